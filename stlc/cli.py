@@ -1,0 +1,125 @@
+"""The ``stlc`` command line: dispatch to :mod:`stlc.commands` and map failures to exit codes.
+
+Exit codes (documented in docs/cli.md):
+
+* 0 -- success: the input is well formed and the property holds (or nothing was to be decided);
+* 1 -- the property does not hold (a spec is violated, falsified, or a check is unsafe/inconclusive);
+* 2 -- bad input or usage: every such problem is reported as a coded diagnostic;
+* 3 -- internal error: a bug in stlc, reported with a request to file an issue.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+EXIT_OK = 0
+EXIT_PROPERTY_FAILS = 1
+EXIT_INPUT_ERROR = 2
+EXIT_INTERNAL_ERROR = 3
+
+#: command name -> module under stlc.commands
+COMMANDS: dict[str, str] = {
+    "compile": "compile",
+    "fmt": "fmt",
+    "monitor": "monitor",
+    "falsify": "falsify",
+    "check": "check",
+    "certify": "certify",
+    "lsp": "lsp",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with usage errors reported as stlc diagnostics (exit 2)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        from stlc.diagnostics import diagnostic
+        from stlc.render import render
+
+        diag = diagnostic(
+            USAGE_ERROR, message, help=f"run `{self.prog} --help` for the accepted arguments"
+        )
+        sys.stderr.write(render([diag], fmt="full", sources={}))
+        raise SystemExit(EXIT_INPUT_ERROR)
+
+
+def _code() -> str:
+    from stlc.diagnostics import code
+
+    return code("usage-error", "the command line is not valid")
+
+
+USAGE_ERROR = _code()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from stlc import __version__
+
+    parser = _Parser(
+        prog="stlc",
+        description="Compile, monitor, falsify and check Signal Temporal Logic specifications.",
+    )
+    parser.add_argument("--version", action="version", version=f"stlc {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    for name, module in COMMANDS.items():
+        try:
+            mod = importlib.import_module(f"stlc.commands.{module}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"stlc.commands.{module}":
+                raise
+            continue
+        mod.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI and return its exit status; never lets a traceback reach the user."""
+    from stlc.diagnostics import INTERNAL_ERROR, StlcError, diagnostic
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args))
+    except StlcError as err:
+        from stlc.render import render
+
+        fmt = getattr(args, "format", "full") or "full"
+        sys.stderr.write(render(err.diagnostics, fmt=fmt if fmt != "json" else "full", sources={}))
+        if fmt == "json":
+            import json
+
+            sys.stdout.write(
+                json.dumps({"diagnostics": [d.to_json() for d in err.diagnostics]}, indent=2)
+                + "\n"
+            )
+        return err.exit_code
+    except KeyboardInterrupt:
+        sys.stderr.write("stlc: interrupted\n")
+        return 130
+    except BrokenPipeError:
+        return EXIT_OK
+    except Exception as exc:  # the one catch-all: turn a bug into a report, not a traceback
+        import traceback
+
+        from stlc.render import render
+
+        diag = diagnostic(
+            INTERNAL_ERROR,
+            f"internal error: {type(exc).__name__}: {exc}",
+            help="this is a bug in stlc; please report it with the command and input that caused"
+            " it (set STLC_TRACEBACK=1 to see the Python traceback)",
+        )
+        sys.stderr.write(render([diag], fmt="full", sources={}))
+        import os
+
+        if os.environ.get("STLC_TRACEBACK"):
+            traceback.print_exc()
+        return EXIT_INTERNAL_ERROR
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
