@@ -120,7 +120,7 @@ def _reverse(x: FloatArray) -> FloatArray:
 
 
 def _pad_blocks(x: FloatArray, length: int, fill: float, width: int) -> FloatArray:
-    """Pad the time axis of ``x`` with ``fill`` to ``length`` and cut it into ``[..., nb, width]``."""
+    """Pad the time axis of ``x`` with ``fill`` to ``length``; cut it into ``[..., nb, width]``."""
     padded = np.full((*x.shape[:-1], length), fill, dtype=np.float64)
     padded[..., : x.shape[-1]] = x
     return padded.reshape(*x.shape[:-1], length // width, width)
@@ -288,11 +288,8 @@ def until(p: npt.ArrayLike, q: npt.ArrayLike, a: int = 0, b: int | None = None) 
         return qa.copy()
     if a >= n:
         return np.full_like(qa, -_INF)
-    if b is None:
-        u = _suffix_until(pa, qa)
-    else:
-        # t' <= min(t+a+c, T-1): a span c >= T-1 reaches T-1 from every start.
-        u = _bounded_until0(pa, qa, min(b - a, n - 1))
+    # For the bounded case a span c >= T-1 already reaches T-1 from every start.
+    u = _suffix_until(pa, qa) if b is None else _bounded_until0(pa, qa, min(b - a, n - 1))
     if a == 0:
         return u
     guard = _future_reduce(pa, 0, a - 1, np.minimum, _INF)
