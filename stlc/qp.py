@@ -1,0 +1,296 @@
+"""A batched dense convex QP solver: primal-dual interior point with Mehrotra's predictor-corrector.
+
+Solves, for every batch member ``i`` independently and all members together,
+
+    minimise    1/2 x' P_i x + q_i' x
+    subject to  G_i x <= h_i,   A_i x = b_i,
+
+with ``P_i`` symmetric positive semidefinite. The data carry a leading batch axis ``B`` (``P`` is
+``[B, n, n]``, ``q`` is ``[B, n]``, ``G`` is ``[B, m, n]``, ``h`` is ``[B, m]``, ``A`` is
+``[B, p, n]``, ``b`` is ``[B, p]``); a matrix given without the batch axis is shared by all members.
+The point of the module is many *small* problems (tens of variables, as in an MPC inside a batched
+simulation): every step works on the whole batch with numpy's stacked linear algebra, and members
+that have converged drop out of the active set so the rest iterate on a smaller batch.
+
+Method (the standard infeasible-start path-following scheme, as in CVXOPT's ``coneqp`` for the
+nonnegative orthant). With slacks ``s = h - G x >= 0`` and multipliers ``z >= 0``, ``y``, the
+residuals are
+
+    r_d = P x + q + G' z + A' y,    r_e = A x - b,    r_i = G x + s - h,    mu = s'z / m.
+
+Each iteration eliminates ``ds`` and ``dz`` from the Newton system and solves the reduced system
+
+    [ P + G' diag(z / s) G   A' ] [dx]   [ -r_d - G' ((z r_i - r_c) / s) ]
+    [ A                      0  ] [dy] = [ -r_e                          ]
+
+then ``dz = (z / s) (G dx) + (z r_i - r_c) / s`` and ``ds = -r_i - G dx``. The predictor uses
+``r_c = s z``; the corrector ``r_c = s z + ds_a dz_a - sigma mu`` with ``sigma = (mu_a / mu)^3``.
+Steps are 0.99 of the largest that keeps ``s, z > 0``.
+
+Termination, per member, with ``eps = tol``:
+
+- solved: ``|r_d|_inf <= eps (1 + max(|Px|, |q|, |G'z|, |A'y|)_inf)``,
+  ``max(|r_i|_inf, |r_e|_inf) <= eps (1 + max(|Gx|, |s|, |h|, |Ax|, |b|)_inf)`` and
+  ``s'z <= eps (1 + |objective|)``;
+- primal infeasible: ``t = -(h'z + b'y) > 0`` and ``|G'z + A'y|_inf <= eps_inf t`` (a Farkas
+  certificate ``(z, y) / t``);
+- dual infeasible (unbounded): ``q'x < 0`` and ``|Px|_inf``, ``max(Gx)_+``, ``|Ax|_inf`` all
+  ``<= eps_inf |q'x|`` (a recession direction ``x / |q'x|``);
+- otherwise, after ``max_iter`` iterations, ``MAX_ITER``.
+
+For a feasible problem ``t = (Px + q)'x`` at the optimum, so the infeasibility test can only fire on
+a feasible problem whose solution has norm above ``1 / eps_inf``.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.diagnostics import code, fail
+
+QP_BAD_INPUT = code("qp-bad-input", "a QP's data have inconsistent shapes or non-finite entries")
+
+FloatArray = NDArray[np.float64]
+
+
+class QPStatus(enum.IntEnum):
+    """Outcome of one batch member's solve."""
+
+    SOLVED = 0
+    PRIMAL_INFEASIBLE = 1
+    DUAL_INFEASIBLE = 2
+    MAX_ITER = 3
+
+
+@dataclass(frozen=True, slots=True)
+class QPSolution:
+    """Per-member results: primal ``x`` [B, n], multipliers ``z`` [B, m] (inequalities) and ``y``
+    [B, p] (equalities), ``objective`` 1/2 x'Px + q'x [B], ``status`` (:class:`QPStatus` values)
+    [B] and ``iterations`` [B]. For members not SOLVED, ``x`` and ``objective`` are the last
+    iterate's (meaningless for infeasible problems)."""
+
+    x: FloatArray
+    z: FloatArray
+    y: FloatArray
+    objective: FloatArray
+    status: NDArray[np.int64]
+    iterations: NDArray[np.int64]
+
+    @property
+    def solved(self) -> NDArray[np.bool_]:
+        return self.status == QPStatus.SOLVED
+
+
+def _batched(name: str, a: FloatArray | None, batch: int, shape: tuple[int, ...]) -> FloatArray:
+    """Broadcast ``a`` to ``[batch, *shape]`` (a missing batch axis means shared data)."""
+    if a is None:
+        return np.zeros((batch, *shape))
+    arr = np.asarray(a, dtype=np.float64)
+    if arr.shape == shape:
+        arr = np.broadcast_to(arr, (batch, *shape))
+    if arr.shape != (batch, *shape):
+        raise fail(
+            QP_BAD_INPUT,
+            f"QP data {name} has shape {arr.shape}, expected {(batch, *shape)} or {shape}",
+        )
+    if not np.all(np.isfinite(arr)):
+        raise fail(QP_BAD_INPUT, f"QP data {name} has non-finite entries")
+    return arr
+
+
+def _mv(M: FloatArray, v: FloatArray) -> FloatArray:
+    """Batched ``M v``: [B, r, c] x [B, c] -> [B, r]."""
+    return (M @ v[:, :, None])[:, :, 0]
+
+
+def _mtv(M: FloatArray, v: FloatArray) -> FloatArray:
+    """Batched ``M' v``: [B, r, c] x [B, r] -> [B, c]."""
+    return (v[:, None, :] @ M)[:, 0, :]
+
+
+def _max_step(v: FloatArray, dv: FloatArray) -> FloatArray:
+    """Largest ``alpha`` in (0, 1] with ``v + alpha dv >= 0`` per member (``v > 0``)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(dv < 0.0, -v / dv, np.inf)
+    return np.minimum(1.0, ratio.min(axis=1, initial=np.inf))
+
+
+def solve_qp(
+    P: FloatArray,
+    q: FloatArray,
+    G: FloatArray | None = None,
+    h: FloatArray | None = None,
+    A: FloatArray | None = None,
+    b: FloatArray | None = None,
+    *,
+    tol: float = 1e-9,
+    infeasibility_tol: float = 1e-9,
+    max_iter: int = 60,
+    regularisation: float = 1e-11,
+) -> QPSolution:
+    """Solve the batch of QPs ``min 1/2 x'Px + q'x  s.t.  G x <= h, A x = b`` (module docstring).
+
+    ``q`` fixes the batch size ``B`` and the dimension ``n`` (``q`` is ``[B, n]``); every other
+    array is ``[B, ...]`` or shared without the batch axis. ``regularisation`` adds ``delta I`` to
+    the (1,1) block and ``-delta I`` to the (2,2) block of the reduced system so LPs and redundant
+    equalities stay solvable; the residuals are always computed on the exact data.
+    """
+    q_arr = np.asarray(q, dtype=np.float64)
+    if q_arr.ndim != 2:
+        raise fail(QP_BAD_INPUT, f"q must be [B, n], got shape {q_arr.shape}")
+    nb, n = q_arr.shape
+    m = 0 if G is None else np.asarray(G).shape[-2]
+    p = 0 if A is None else np.asarray(A).shape[-2]
+    Pb = _batched("P", P, nb, (n, n))
+    qb = _batched("q", q_arr, nb, (n,))
+    Gb = _batched("G", G, nb, (m, n))
+    hb = _batched("h", h, nb, (m,))
+    Ab = _batched("A", A, nb, (p, n))
+    bb = _batched("b", b, nb, (p,))
+
+    x_out = np.zeros((nb, n))
+    z_out = np.zeros((nb, m))
+    y_out = np.zeros((nb, p))
+    status = np.full(nb, int(QPStatus.MAX_ITER), dtype=np.int64)
+    iters = np.full(nb, max_iter, dtype=np.int64)
+
+    eye_n = np.eye(n)
+    reg = np.zeros((n + p, n + p))
+    reg[:n, :n] = regularisation * eye_n
+    reg[n:, n:] = -regularisation * np.eye(p)
+
+    # Initial point (CVXOPT's): (x, y, z) solves the KKT system with identity scaling,
+    #   [P A' G'; A 0 0; G 0 -I] (x, y, z) = (-q, b, h),
+    # then s = -z, and s and z are each shifted into the positive orthant when needed.
+    K0 = np.zeros((nb, n + p, n + p))
+    K0[:, :n, :n] = Pb + np.swapaxes(Gb, 1, 2) @ Gb
+    K0[:, :n, n:] = np.swapaxes(Ab, 1, 2)
+    K0[:, n:, :n] = Ab
+    K0 += reg
+    rhs0 = np.concatenate([-qb + _mtv(Gb, hb), bb], axis=1)
+    sol0 = np.linalg.solve(K0, rhs0[..., None])[..., 0]
+    x, y = sol0[:, :n].copy(), sol0[:, n:].copy()
+    z = _mv(Gb, x) - hb
+    s = -z
+    s = (
+        s
+        + np.where(s.min(axis=1, initial=np.inf) > 0.0, 0.0, 1.0 - s.min(axis=1, initial=0.0))[
+            :, None
+        ]
+    )
+    z = (
+        z
+        + np.where(z.min(axis=1, initial=np.inf) > 0.0, 0.0, 1.0 - z.min(axis=1, initial=0.0))[
+            :, None
+        ]
+    )
+
+    act = np.arange(nb)
+    Pa, qa, Ga, ha, Aa, ba = Pb, qb, Gb, hb, Ab, bb
+    for it in range(max_iter):
+        Px = _mv(Pa, x)
+        Gx = _mv(Ga, x)
+        Ax = _mv(Aa, x)
+        Gtz = _mtv(Ga, z)
+        Aty = _mtv(Aa, y)
+        r_d = Px + qa + Gtz + Aty
+        r_i = Gx + s - ha
+        r_e = Ax - ba
+        gap = np.einsum("bm,bm->b", s, z)
+        obj = 0.5 * np.einsum("bi,bi->b", x, Px) + np.einsum("bi,bi->b", qa, x)
+
+        def inf(a: FloatArray) -> FloatArray:
+            return np.abs(a).max(axis=1, initial=0.0)
+
+        dual_scale = 1.0 + np.maximum.reduce([inf(Px), inf(qa), inf(Gtz), inf(Aty)])
+        prim_scale = 1.0 + np.maximum.reduce([inf(Gx), inf(s), inf(ha), inf(Ax), inf(ba)])
+        prim_res = np.maximum(inf(r_i), inf(r_e))
+        done = (
+            (inf(r_d) <= tol * dual_scale)
+            & (prim_res <= tol * prim_scale)
+            & (gap <= tol * (1.0 + np.abs(obj)))
+        )
+        t_cert = -(np.einsum("bm,bm->b", ha, z) + np.einsum("bp,bp->b", ba, y))
+        pinf = (t_cert > 0.0) & (inf(Gtz + Aty) <= infeasibility_tol * t_cert) & ~done
+        qx = np.einsum("bi,bi->b", qa, x)
+        dscale = infeasibility_tol * np.abs(qx)
+        dinf = (
+            (qx < 0.0)
+            & (inf(Px) <= dscale)
+            & (np.maximum(Gx, 0.0).max(axis=1, initial=0.0) <= dscale)
+            & (inf(Ax) <= dscale)
+            & ~done
+            & ~pinf
+        )
+        finished = done | pinf | dinf
+        if np.any(finished):
+            idx = act[finished]
+            x_out[idx], z_out[idx], y_out[idx] = x[finished], z[finished], y[finished]
+            status[idx] = np.where(
+                done[finished],
+                int(QPStatus.SOLVED),
+                np.where(
+                    pinf[finished], int(QPStatus.PRIMAL_INFEASIBLE), int(QPStatus.DUAL_INFEASIBLE)
+                ),
+            )
+            iters[idx] = it
+            keep = ~finished
+            act = act[keep]
+            if act.size == 0:
+                break
+            Pa, qa, Ga, ha, Aa, ba = Pa[keep], qa[keep], Ga[keep], ha[keep], Aa[keep], ba[keep]
+            x, s, z, y = x[keep], s[keep], z[keep], y[keep]
+            r_d, r_i, r_e, gap = r_d[keep], r_i[keep], r_e[keep], gap[keep]
+        mu = gap / max(m, 1)
+
+        d = z / s
+        H = Pa + np.swapaxes(Ga, 1, 2) @ (d[:, :, None] * Ga)
+        K = np.empty((act.size, n + p, n + p))
+        K[:, :n, :n] = H
+        K[:, :n, n:] = np.swapaxes(Aa, 1, 2)
+        K[:, n:, :n] = Aa
+        K[:, n:, n:] = 0.0
+        K += reg
+        K_fac = K
+
+        def direction(
+            r_c: FloatArray,
+            K_fac: FloatArray = K_fac,
+            d: FloatArray = d,
+            s: FloatArray = s,
+            z: FloatArray = z,
+            Ga: FloatArray = Ga,
+            r_d: FloatArray = r_d,
+            r_i: FloatArray = r_i,
+            r_e: FloatArray = r_e,
+        ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+            w = (z * r_i - r_c) / s
+            rhs = np.concatenate([-r_d - _mtv(Ga, w), -r_e], axis=1)
+            sol = np.linalg.solve(K_fac, rhs[..., None])[..., 0]
+            dx, dy = sol[:, :n], sol[:, n:]
+            Gdx = _mv(Ga, dx)
+            dz = d * Gdx + w
+            ds = -r_i - Gdx
+            return dx, dy, dz, ds
+
+        _, _, dz_a, ds_a = direction(s * z)
+        alpha_a = np.minimum(_max_step(s, ds_a), _max_step(z, dz_a))
+        mu_a = np.einsum("bm,bm->b", s + alpha_a[:, None] * ds_a, z + alpha_a[:, None] * dz_a)
+        sigma = np.clip(mu_a / np.maximum(gap, 1e-300), 0.0, 1.0) ** 3
+        r_c = s * z + ds_a * dz_a - (sigma * mu)[:, None]
+        dx, dy, dz, ds = direction(r_c)
+        alpha = np.minimum(1.0, 0.99 * np.minimum(_max_step(s, ds), _max_step(z, dz)))
+        a = alpha[:, None]
+        x = x + a * dx
+        y = y + a * dy
+        z = z + a * dz
+        s = s + a * ds
+    else:
+        x_out[act], z_out[act], y_out[act] = x, z, y
+
+    objective = 0.5 * np.einsum("bi,bij,bj->b", x_out, Pb, x_out) + np.einsum("bi,bi->b", qb, x_out)
+    return QPSolution(x_out, z_out, y_out, objective, status, iters)
