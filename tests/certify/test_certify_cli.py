@@ -1,0 +1,164 @@
+"""`stlc certify`: the command's run function directly, and through `stlc.cli.main`."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+
+import pytest
+
+from stlc import certify
+from stlc.commands import certify as command
+from stlc.diagnostics import StlcError
+
+
+def _parse(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="stlc")
+    command.register(parser.add_subparsers())
+    return parser.parse_args(["certify", *argv])
+
+
+def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
+    args = _parse(argv)
+    status = args.run(args)
+    return status, capsys.readouterr().out
+
+
+def test_json_certificates(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["--samples", "1000", "--dim", "50", "--beta", "1e-6", "--support", "5"]
+    argv += ["--holdout-violations", "3", "--holdout-samples", "1000", "--format", "json"]
+    status, out = _run(argv, capsys)
+    assert status == 0
+    data = json.loads(out)
+    assert data["inputs"]["samples"] == 1000 and data["inputs"]["beta"] == 1e-6
+    certs = data["certificates"]
+    assert certs["a_priori"]["eps"] == certify.a_priori_eps(1000, 50, 1e-6)
+    assert certs["paper"]["eps"] == certify.paper_eps(1000, 50, 1e-6)
+    assert certs["wait_and_judge"]["eps"] == certify.wait_and_judge_eps(1000, 5, 1e-6)
+    assert certs["holdout"]["eps"] == certify.holdout_eps(1000, 3, 1e-6)
+    assert abs(certs["a_priori"]["eps"] - 0.08915172419254827) < 1e-7
+    assert abs(certs["wait_and_judge"]["eps"] - 0.028927967528828646) < 1e-7
+    assert data["samples_needed"] is None
+
+
+def test_json_samples_needed(capsys: pytest.CaptureFixture[str]) -> None:
+    status, out = _run(
+        ["--eps", "0.01", "--beta", "1e-6", "--dim", "92", "--format", "json"], capsys
+    )
+    assert status == 0
+    data = json.loads(out)
+    assert all(v is None for v in data["certificates"].values())
+    a_priori = data["samples_needed"]["a_priori"]
+    assert a_priori["exact"] == certify.min_samples(0.01, 92, 1e-6) == 14472
+    assert a_priori["explicit"] == 21164
+    assert a_priori["saving_percent"] == pytest.approx(100 * (21164 - 14472) / 21164)
+    paper = data["samples_needed"]["paper"]
+    assert paper["p"] == 92 and paper["helly_dim"] == 95
+    assert paper["exact"] == certify.min_samples(0.01, 95, 1e-6)
+
+
+def test_full_table(capsys: pytest.CaptureFixture[str]) -> None:
+    status, out = _run(["--eps", "0.01", "--beta", "1e-6", "--dim", "92"], capsys)
+    assert status == 0
+    assert "14472" in out and "21164" in out and "31.6 %" in out
+    status, out = _run(
+        ["--samples", "1000", "--dim", "5", "--beta", "1e-6", "--support", "1"], capsys
+    )
+    assert status == 0
+    assert "a priori" in out and "wait-and-judge" in out and "hold-out" not in out
+    assert f"{certify.a_priori_eps(1000, 5, 1e-6):#.6g}" in out
+    assert "holds when" in out
+
+
+def test_paper_not_applicable_is_a_note(capsys: pytest.CaptureFixture[str]) -> None:
+    status, out = _run(
+        ["--samples", "10", "--dim", "9", "--beta", "0.1", "--format", "json"], capsys
+    )
+    assert status == 0
+    data = json.loads(out)
+    assert data["certificates"]["paper"] is None
+    assert data["certificates"]["a_priori"]["eps"] == certify.a_priori_eps(10, 9, 0.1)
+    assert any("p + 2 < N" in note for note in data["notes"])
+
+
+def test_holdout_alone(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["--dim", "3", "--beta", "1e-6", "--holdout-violations", "0"]
+    status, out = _run([*argv, "--holdout-samples", "1000", "--format", "json"], capsys)
+    assert status == 0
+    assert json.loads(out)["certificates"]["holdout"]["eps"] == certify.holdout_eps(1000, 0, 1e-6)
+
+
+@pytest.mark.parametrize(
+    ("argv", "code"),
+    [
+        (["--samples", "0", "--dim", "1", "--beta", "0.1"], certify.BAD_COUNT),
+        (["--samples", "-3", "--dim", "1", "--beta", "0.1"], certify.BAD_COUNT),
+        (["--samples", "100", "--dim", "0", "--beta", "0.1"], certify.BAD_COUNT),
+        (["--samples", "100", "--dim", "1", "--beta", "0"], certify.BAD_BETA),
+        (["--samples", "100", "--dim", "1", "--beta", "1.5"], certify.BAD_BETA),
+        (["--samples", "100", "--dim", "101", "--beta", "0.1"], certify.TOO_FEW_SAMPLES),
+        (
+            ["--samples", "100", "--dim", "1", "--beta", "0.1", "--support", "101"],
+            certify.TOO_FEW_SAMPLES,
+        ),
+        (["--samples", "100", "--dim", "1", "--beta", "0.1", "--support", "-1"], certify.BAD_COUNT),
+        (["--dim", "1", "--beta", "0.1", "--eps", "0"], certify.BAD_EPS),
+        (["--dim", "1", "--beta", "0.1", "--eps", "1"], certify.BAD_EPS),
+        (["--dim", "1", "--beta", "0.1"], command.BAD_OPTIONS),
+        (["--dim", "1", "--beta", "0.1", "--support", "3"], command.BAD_OPTIONS),
+        (
+            ["--samples", "100", "--dim", "1", "--beta", "0.1", "--holdout-violations", "1"],
+            command.BAD_OPTIONS,
+        ),
+        (
+            ["--samples", "100", "--dim", "1", "--beta", "0.1", "--holdout-samples", "1"],
+            command.BAD_OPTIONS,
+        ),
+        (
+            ["--dim", "1", "--beta", "0.1", "--holdout-violations", "5", "--holdout-samples", "4"],
+            certify.TOO_FEW_SAMPLES,
+        ),
+    ],
+)
+def test_bad_input_raises(argv: list[str], code: str) -> None:
+    args = _parse(argv)
+    with pytest.raises(StlcError) as info:
+        args.run(args)
+    assert info.value.diagnostics[0].code == code
+    assert info.value.exit_code == 2
+    assert info.value.diagnostics[0].message
+
+
+# ----------------------------------------------------------------- through stlc.cli.main
+
+needs_render = pytest.mark.skipif(
+    importlib.util.find_spec("stlc.render") is None,
+    reason="stlc.render (the lead's diagnostic renderer) does not exist yet",
+)
+
+
+@needs_render
+def test_main_ok(capsys: pytest.CaptureFixture[str]) -> None:
+    from stlc.cli import main
+
+    status = main(["certify", "--eps", "0.01", "--beta", "1e-6", "--dim", "92", "--format", "json"])
+    assert status == 0
+    assert json.loads(capsys.readouterr().out)["samples_needed"]["a_priori"]["exact"] == 14472
+
+
+@needs_render
+def test_main_bad_input_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
+    from stlc.cli import main
+
+    assert main(["certify", "--samples", "10", "--dim", "11", "--beta", "0.1"]) == 2
+    assert certify.TOO_FEW_SAMPLES in capsys.readouterr().err
+
+
+@needs_render
+def test_main_missing_required_option_exits_2() -> None:
+    from stlc.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["certify", "--samples", "10", "--beta", "0.1"])
+    assert info.value.code == 2
