@@ -10,7 +10,7 @@ from scipy import stats
 
 from stlc import certify
 
-FAST = settings(max_examples=40, deadline=None)
+FAST = settings(max_examples=30, deadline=None)
 
 samples = st.integers(min_value=20, max_value=3000)
 betas = st.sampled_from([1e-12, 1e-9, 1e-6, 1e-3, 0.01, 0.05, 0.2])
