@@ -41,6 +41,7 @@ SCHEDULER_UNREACHABLE = code("scheduler-unreachable", "the Dask scheduler could 
 WORKER_FAILED = code("worker-failed", "a simulation worker process died")
 
 _DISTRIBUTED_HINT = "pip install 'stlc[distributed]'"
+_PRELOAD = ("numpy", "stlc.diagnostics", "stlc.falsify.executors")
 
 
 class Executor(Protocol):
@@ -100,10 +101,13 @@ class ProcessExecutor(_ContextManaged):
         method = start_method or ("forkserver" if "forkserver" in methods else "spawn")
         if method not in methods:
             raise fail(BAD_EXECUTOR_OPTION, f"start method {method!r} is not available here")
+        context = multiprocessing.get_context(method)
+        if method == "forkserver":
+            # the server imports these once and forks every worker from it, so workers start
+            # without re-importing numpy (has no effect once this process's server is running)
+            context.set_forkserver_preload(list(_PRELOAD))
         self._workers = workers
-        self._pool = ProcessPoolExecutor(
-            max_workers=workers, mp_context=multiprocessing.get_context(method)
-        )
+        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
 
     @property
     def parallelism(self) -> int:

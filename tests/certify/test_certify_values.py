@@ -177,14 +177,14 @@ def test_boundary_values() -> None:
         (lambda: certify.a_priori_eps(0, 1, 1e-6), certify.BAD_COUNT),
         (lambda: certify.a_priori_eps(-5, 1, 1e-6), certify.BAD_COUNT),
         (lambda: certify.a_priori_eps(100, 0, 1e-6), certify.BAD_COUNT),
-        (lambda: certify.a_priori_eps(10.5, 1, 1e-6), certify.BAD_COUNT),
+        (lambda: certify.a_priori_eps(10.5, 1, 1e-6), certify.BAD_COUNT),  # type: ignore[arg-type]
         (lambda: certify.a_priori_eps(True, 1, 1e-6), certify.BAD_COUNT),
         (lambda: certify.wait_and_judge_eps(100, -1, 1e-6), certify.BAD_COUNT),
         (lambda: certify.a_priori_eps(100, 1, 0.0), certify.BAD_BETA),
         (lambda: certify.a_priori_eps(100, 1, 1.0), certify.BAD_BETA),
         (lambda: certify.paper_eps(100, 1, -0.1), certify.BAD_BETA),
         (lambda: certify.holdout_eps(100, 1, math.nan), certify.BAD_BETA),
-        (lambda: certify.wait_and_judge_eps(100, 1, "0.1"), certify.BAD_BETA),
+        (lambda: certify.wait_and_judge_eps(100, 1, "0.1"), certify.BAD_BETA),  # type: ignore[arg-type]
         (lambda: certify.min_samples(0.0, 5, 1e-6), certify.BAD_EPS),
         (lambda: certify.min_samples(1.5, 5, 1e-6), certify.BAD_EPS),
         (lambda: certify.explicit_samples(0.1, 5, 2.0), certify.BAD_BETA),
@@ -201,8 +201,8 @@ def test_integral_numpy_and_float_counts_are_accepted() -> None:
     import numpy as np
 
     ref = certify.a_priori_eps(1000, 10, 1e-6)
-    assert certify.a_priori_eps(np.int64(1000), np.int32(10), np.float64(1e-6)) == ref
-    assert certify.a_priori_eps(1000.0, 10, 1e-6) == ref
+    assert certify.a_priori_eps(np.int64(1000), np.int32(10), np.float64(1e-6)) == ref  # type: ignore[arg-type]
+    assert certify.a_priori_eps(1000.0, 10, 1e-6) == ref  # type: ignore[arg-type]
 
 
 # ----------------------------------------------------------------- records

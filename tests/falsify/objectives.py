@@ -91,3 +91,8 @@ def build_scaled_box(scale: float) -> object:
 def worker_pid(x: FloatArray) -> FloatArray:
     """The process id that evaluated each row (to see that work left this process)."""
     return np.full(x.shape[0], float(os.getpid()))
+
+
+def kill_worker(x: FloatArray) -> FloatArray:
+    """Ends the worker process abruptly, like an extern that segfaults."""
+    os._exit(3)

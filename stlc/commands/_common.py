@@ -1,0 +1,54 @@
+"""Helpers shared by the commands: loading with diagnostics, output formats, atomic writes."""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from collections.abc import Sequence
+
+from stlc.diagnostics import Diagnostic, StlcError
+
+FORMATS = ("full", "concise", "json")
+
+
+def emit_diagnostics(diagnostics: Sequence[Diagnostic], fmt: str, sources: dict[str, str]) -> None:
+    """Write diagnostics to stderr (in JSON mode callers put them in their stdout object)."""
+    if not diagnostics or fmt == "json":
+        return
+    from stlc.render import render
+
+    sys.stderr.write(render(list(diagnostics), fmt=fmt, sources=sources))
+
+
+def load_checked(path: str, fmt: str) -> object:
+    """Load and check ``path``; raise :class:`StlcError` (exit 2) when it has errors."""
+    from stlc.passes.check import load
+
+    program = load(path)
+    if not program.ok:
+        raise StlcError([d for d in program.diagnostics], exit_code=2)
+    warnings = [d for d in program.diagnostics if not d.is_error]
+    emit_diagnostics(warnings, fmt if fmt != "json" else "concise", program.sources)
+    return program
+
+
+def write_atomic(path: str, data: str | bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file renamed into place, so that an
+    interruption leaves either the old file or the new one, never half of one."""
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    mode = "wb" if isinstance(data, bytes) else "w"
+    fd, tmp = tempfile.mkstemp(prefix=".stlc-", suffix=".tmp", dir=directory)
+    try:
+        with os.fdopen(fd, mode, **({} if isinstance(data, bytes) else {"encoding": "utf-8"})) as fh:
+            fh.write(data)
+        if os.path.exists(path):
+            os.chmod(tmp, os.stat(path).st_mode & 0o7777)
+        else:
+            os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise

@@ -1,0 +1,101 @@
+"""``stlc fmt FILE... [--check] [--diff]``: rewrite files in canonical form.
+
+The formatter keeps comments, prints parentheses where they help the reader, and checks before
+writing that the result parses back to the same IR (otherwise it writes nothing and reports an
+internal error). ``-`` reads standard input and writes standard output. Exit 0 when done (or,
+with ``--check``, when every file is already formatted), 1 when ``--check`` finds a file to
+reformat, 2 when a file does not parse.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import sys
+from typing import Any
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "fmt",
+        help="format .stl files canonically",
+        description="Rewrite .stl files in canonical form, keeping comments.",
+    )
+    p.add_argument("files", nargs="+", metavar="FILE", help=".stl files (- for stdin)")
+    p.add_argument("--check", action="store_true", help="only report files that would change")
+    p.add_argument("--diff", action="store_true", help="print a diff instead of writing")
+    p.add_argument(
+        "--format", choices=("full", "concise", "json"), default="full", help="diagnostic format"
+    )
+    p.set_defaults(run=run)
+
+
+def format_text(text: str, file: str | None = None) -> tuple[str | None, list[Any]]:
+    """Canonical text of ``text`` (None with diagnostics when it does not parse)."""
+    from stlc.diagnostics import INTERNAL_ERROR, diagnostic
+    from stlc.ir.printer import print_module
+    from stlc.syntax.parser import parse
+
+    module, diags = parse(text, file)
+    if module is None:
+        return None, diags
+    out = print_module(module, text)
+    again, _ = parse(out, file)
+    if again != module:
+        return None, [
+            diagnostic(
+                INTERNAL_ERROR,
+                f"formatting `{file}` would change its meaning; the file was left as it is",
+                help="this is a bug in stlc's printer; please report it with the file",
+            )
+        ]
+    return out, diags
+
+
+def run(args: argparse.Namespace) -> int:
+    from stlc.commands._common import emit_diagnostics, write_atomic
+
+    status = 0
+    for path in args.files:
+        if path == "-":
+            text = sys.stdin.read()
+        else:
+            try:
+                with open(path, encoding="utf-8") as fh:
+                    text = fh.read()
+            except (OSError, UnicodeDecodeError) as exc:
+                from stlc.diagnostics import diagnostic
+                from stlc.passes.resolve import FILE_NOT_FOUND
+
+                emit_diagnostics(
+                    [diagnostic(FILE_NOT_FOUND, f"cannot read `{path}`: {exc}")], args.format, {}
+                )
+                status = 2
+                continue
+        out, diags = format_text(text, path if path != "-" else "<stdin>")
+        if out is None:
+            emit_diagnostics(diags, args.format, {path: text})
+            internal = any(d.code == "internal-error" for d in diags)
+            status = max(status, 3 if internal else 2)
+            continue
+        if path == "-" and not args.check and not args.diff:
+            sys.stdout.write(out)
+            continue
+        if out == text:
+            continue
+        if args.diff:
+            sys.stdout.writelines(
+                difflib.unified_diff(
+                    text.splitlines(keepends=True),
+                    out.splitlines(keepends=True),
+                    fromfile=path,
+                    tofile=path + " (formatted)",
+                )
+            )
+        if args.check:
+            sys.stderr.write(f"would reformat {path}\n")
+            status = max(status, 1)
+        elif not args.diff:
+            write_atomic(path, out)
+            sys.stderr.write(f"formatted {path}\n")
+    return status

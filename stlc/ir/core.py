@@ -1,0 +1,191 @@
+"""Core IR: resolved, typed, normalised programs that the backends compile.
+
+*Expressions* (:class:`Const`, :class:`Sig`, :class:`Op`) are per-sample array programs over
+named signals; every node knows its per-sample ``shape`` (``()`` scalar, ``(n,)`` vector).
+Params are folded to constants and file-level lets are inlined, so an expression depends only
+on the signals of a trace.
+
+*Formulas* are in negation normal form after :func:`stlc.passes.normalise.nnf`: negation only
+inside predicates (``Pred(e)`` has robustness ``e`` and holds iff ``e >= 0``), ``implies``,
+``iff`` and ``xor`` desugared, and every temporal window counted in samples
+(:class:`Window`: ``lo``..``hi`` inclusive, ``hi`` None for unbounded).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TypeAlias
+
+from stlc.diagnostics import Span
+
+# ------------------------------------------------------------------ expressions
+
+
+@dataclass(frozen=True, slots=True)
+class Const:
+    """A constant; ``value`` is a float, or a tuple of floats for a vector."""
+
+    value: float | tuple[float, ...]
+    shape: tuple[int, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class Sig:
+    """The value of signal ``name`` at the current sample."""
+
+    name: str
+    shape: tuple[int, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class Op:
+    """Operation ``fn`` applied to ``args``; ``attrs`` holds static arguments (an index, a
+    degree, table data). Functions are documented in docs/language.md; boolean-valued ops
+    (comparisons, ``and``/``or``/``not``) appear only in ``if`` conditions and init sets."""
+
+    fn: str
+    args: tuple[CExpr, ...]
+    shape: tuple[int, ...] = ()
+    attrs: tuple[object, ...] = ()
+
+
+CExpr: TypeAlias = Const | Sig | Op
+
+
+def signals_of(e: CExpr) -> set[str]:
+    """Names of the signals ``e`` reads."""
+    match e:
+        case Sig(name=name):
+            return {name}
+        case Op(args=args):
+            out: set[str] = set()
+            for a in args:
+                out |= signals_of(a)
+            return out
+        case _:
+            return set()
+
+
+# ------------------------------------------------------------------ formulas
+
+
+@dataclass(frozen=True, slots=True)
+class Window:
+    """A temporal window in samples: ``[lo, hi]`` inclusive; ``hi is None`` means unbounded."""
+
+    lo: int
+    hi: int | None
+
+
+@dataclass(frozen=True, slots=True)
+class Pred:
+    """An atomic formula with robustness ``expr`` (a scalar expression); true iff ``expr >= 0``."""
+
+    expr: CExpr
+    span: Span | None = field(default=None, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class BoolConst:
+    """``true`` (robustness +inf) or ``false`` (-inf)."""
+
+    value: bool
+
+
+@dataclass(frozen=True, slots=True)
+class Not:
+    """Negation; absent after NNF."""
+
+    arg: Formula
+
+
+@dataclass(frozen=True, slots=True)
+class And:
+    args: tuple[Formula, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class Or:
+    args: tuple[Formula, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class Unary:
+    """A unary temporal operator: always, eventually, historically, once, next, prev."""
+
+    op: str
+    window: Window
+    arg: Formula
+
+
+@dataclass(frozen=True, slots=True)
+class Binary:
+    """A binary temporal operator: until, release, since, trigger (the dual of since)."""
+
+    op: str
+    window: Window
+    left: Formula
+    right: Formula
+
+
+Formula: TypeAlias = Pred | BoolConst | Not | And | Or | Unary | Binary
+
+FUTURE_OPS = frozenset({"always", "eventually", "next", "until", "release"})
+PAST_OPS = frozenset({"historically", "once", "prev", "since", "trigger"})
+DUAL = {
+    "always": "eventually",
+    "eventually": "always",
+    "historically": "once",
+    "once": "historically",
+    "next": "next",
+    "prev": "prev",
+    "until": "release",
+    "release": "until",
+    "since": "trigger",
+    "trigger": "since",
+}
+
+
+def subformulas(f: Formula) -> tuple[Formula, ...]:
+    match f:
+        case Not(arg=a) | Unary(arg=a):
+            return (a,)
+        case And(args=args) | Or(args=args):
+            return args
+        case Binary(left=left, right=right):
+            return (left, right)
+        case _:
+            return ()
+
+
+def horizon(f: Formula) -> int | None:
+    """Future horizon in samples: how far past t the robustness at t may look (None: unbounded).
+
+    ``hor(always[a,b] f) = b + hor(f)``, ``hor(f until[a,b] g) = b + max(hor f, hor g)``,
+    ``hor(next f) = 1 + hor(f)``; past operators add nothing; predicates have horizon 0.
+    """
+    match f:
+        case Pred() | BoolConst():
+            return 0
+        case Not(arg=a):
+            return horizon(a)
+        case And(args=args) | Or(args=args):
+            values = [horizon(a) for a in args]
+            return None if any(v is None for v in values) else max(values, default=0)  # type: ignore[type-var]
+        case Unary(op=op, window=w, arg=a):
+            inner = horizon(a)
+            if inner is None:
+                return None
+            if op in PAST_OPS:
+                return inner
+            if op == "next":
+                return inner + 1
+            return None if w.hi is None else w.hi + inner
+        case Binary(op=op, window=w, left=left, right=right):
+            hl, hr = horizon(left), horizon(right)
+            if hl is None or hr is None:
+                return None
+            if op in PAST_OPS:
+                return max(hl, hr)
+            return None if w.hi is None else w.hi + max(hl, hr)
+    raise AssertionError(f)  # pragma: no cover

@@ -1,0 +1,203 @@
+"""Vectorised evaluation of core expressions over batches of samples.
+
+``evaluate(e, signals)`` computes expression ``e`` for every sample at once: each signal is an
+array whose leading axes are batch/time axes and whose trailing axes are the signal's own shape
+(``()`` for scalars, ``(n,)`` for vecN). Shared subexpressions are computed once per call
+(nodes are hashable values, so structurally equal subtrees share a cache entry).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from itertools import combinations_with_replacement
+from math import comb
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.ir.core import CExpr, Const, Op, Sig
+
+Array = NDArray[Any]
+
+
+def monomial_count(n_vars: int, degree: int) -> int:
+    """Number of monomials of degree <= ``degree`` in ``n_vars`` variables: C(n + D, D)."""
+    return comb(n_vars + degree, degree)
+
+
+def monomial_exponents(n_vars: int, degree: int) -> list[tuple[int, ...]]:
+    """Variable-index tuples of every monomial of degree <= D: constant first, then by degree,
+    and within a degree in colexicographic order (``x0, x1, x0*x0, x0*x1, x1*x1, x0*x2, ...``),
+    the order in which :func:`evaluate` stacks them."""
+    out: list[tuple[int, ...]] = []
+    for d in range(degree + 1):
+        combos = combinations_with_replacement(range(n_vars), d)
+        out.extend(sorted(combos, key=lambda t: tuple(reversed(t))))
+    return out
+
+
+def _expand(a: Array, a_shape: tuple[int, ...], b_shape: tuple[int, ...]) -> Array:
+    """Give a scalar operand a trailing axis when the other operand is a vector."""
+    if not a_shape and b_shape:
+        return a[..., None]
+    return a
+
+
+def _sigmoid(x: Array) -> Array:
+    out: Array = 0.5 * (1.0 + np.tanh(0.5 * x))  # overflow-free 1 / (1 + exp(-x))
+    return out
+
+
+_UNARY = {
+    "neg": np.negative,
+    "abs": np.abs,
+    "sqrt": np.sqrt,
+    "exp": np.exp,
+    "log": np.log,
+    "sin": np.sin,
+    "cos": np.cos,
+    "tan": np.tan,
+    "tanh": np.tanh,
+    "atan": np.arctan,
+    "floor": np.floor,
+    "ceil": np.ceil,
+    "sign": np.sign,
+    "sigmoid": _sigmoid,
+    "not": np.logical_not,
+}
+
+_BINARY = {
+    "add": np.add,
+    "sub": np.subtract,
+    "mul": np.multiply,
+    "div": np.divide,
+    "pow": np.power,
+    "atan2": np.arctan2,
+    "le": np.less_equal,
+    "lt": np.less,
+    "ge": np.greater_equal,
+    "gt": np.greater,
+    "eq": np.equal,
+    "ne": np.not_equal,
+    "and": np.logical_and,
+    "or": np.logical_or,
+}
+
+
+class Evaluator:
+    """Evaluates core expressions over one set of signal arrays, caching shared subtrees."""
+
+    def __init__(self, signals: Mapping[str, Array]) -> None:
+        self.signals = signals
+        self.cache: dict[CExpr, Array] = {}
+        self.batch_shape: tuple[int, ...] | None = None
+
+    def __call__(self, e: CExpr) -> Array:
+        hit = self.cache.get(e)
+        if hit is not None:
+            return hit
+        value = self._eval(e)
+        self.cache[e] = value
+        return value
+
+    def _eval(self, e: CExpr) -> Array:
+        match e:
+            case Const(value=value):
+                return np.asarray(value, dtype=np.float64)
+            case Sig(name=name):
+                return np.asarray(self.signals[name])
+            case Op(fn=fn, args=args, attrs=attrs):
+                return self._op(fn, args, attrs, e.shape)
+        raise AssertionError(e)  # pragma: no cover
+
+    def _op(self, fn: str, args: tuple[CExpr, ...], attrs: tuple[object, ...], shape: Any) -> Array:
+        vals = [self(a) for a in args]
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            if fn in _UNARY:
+                return np.asarray(_UNARY[fn](vals[0]))
+            if fn in _BINARY:
+                a, b = vals
+                sa, sb = args[0].shape, args[1].shape
+                return np.asarray(_BINARY[fn](_expand(a, sa, sb), _expand(b, sb, sa)))
+            match fn:
+                case "kron":
+                    a, b = vals
+                    prod = a[..., :, None] * b[..., None, :]
+                    return prod.reshape(*prod.shape[:-2], prod.shape[-2] * prod.shape[-1])
+                case "min" | "max":
+                    reduce = np.minimum if fn == "min" else np.maximum
+                    if len(vals) == 1:
+                        return np.asarray(reduce.reduce(vals[0], axis=-1))
+                    vs = [_expand(v, a.shape, shape) for v, a in zip(vals, args, strict=True)]
+                    return np.asarray(reduce.reduce(np.broadcast_arrays(*vs)))
+                case "norm":
+                    x = vals[0]
+                    if not args[0].shape:
+                        return np.abs(x)
+                    return np.sqrt(np.sum(x * x, axis=-1))
+                case "sat":
+                    x, r = vals
+                    if not args[0].shape:
+                        return np.clip(x, -r, r)
+                    n = np.sqrt(np.sum(x * x, axis=-1))
+                    scale = np.where(n > r, r / np.where(n > 0, n, 1.0), 1.0)
+                    return np.asarray(x * scale[..., None])
+                case "clip":
+                    x, lo, hi = vals
+                    return np.minimum(np.maximum(x, _expand(lo, args[1].shape, shape)), hi)
+                case "dot":
+                    return np.sum(vals[0] * vals[1], axis=-1)
+                case "index":
+                    return np.asarray(vals[0][..., attrs[0]])
+                case "concat":
+                    parts = [v[..., None] if not a.shape else v for v, a in zip(vals, args, strict=True)]
+                    lead = np.broadcast_shapes(*[p.shape[:-1] for p in parts])
+                    parts = [np.broadcast_to(p, (*lead, p.shape[-1])) for p in parts]
+                    return np.concatenate(parts, axis=-1)
+                case "ite":
+                    c, a, b = vals
+                    sa, sb = args[1].shape, args[2].shape
+                    if shape:
+                        c = c[..., None]
+                    return np.where(c, _expand(a, sa, shape), _expand(b, sb, shape))
+                case "monomials":
+                    (x,) = vals
+                    degree = int(attrs[0])  # type: ignore[call-overload]
+                    return _monomials(x, degree)
+                case "interp1":
+                    xs = np.asarray(attrs[0], dtype=np.float64)
+                    ys = np.asarray(attrs[1], dtype=np.float64)
+                    return np.interp(vals[0], xs, ys)
+        raise AssertionError(f"unknown op {fn}")  # pragma: no cover
+
+
+def _monomials(x: Array, degree: int) -> Array:
+    """All monomials of degree <= D of the components of ``x`` (last axis), constant first."""
+    n = x.shape[-1]
+    lead = x.shape[:-1]
+    blocks: list[Array] = [np.ones((*lead, 1))]
+    # prev[k] holds the degree-d monomials whose last variable index is k, stacked
+    prev: list[Array] = [np.ones((*lead, 1)) for _ in range(n)]
+    for _d in range(1, degree + 1):
+        current: list[Array] = []
+        for k in range(n):
+            # monomials of this degree ending with variable k: (monomials ending with j <= k) * x_k
+            sources = np.concatenate(prev[: k + 1], axis=-1) if _d > 1 else np.ones((*lead, 1))
+            current.append(sources * x[..., k : k + 1])
+        prev = current
+        blocks.append(np.concatenate(current, axis=-1))
+    return np.concatenate(blocks, axis=-1)
+
+
+def evaluate(e: CExpr, signals: Mapping[str, Array]) -> Array:
+    """Value of ``e`` for every sample of ``signals`` (see module docstring)."""
+    return Evaluator(signals)(e)
+
+
+def constant_value(e: CExpr) -> float | tuple[float, ...]:
+    """Fold an expression without signals to a float (scalar) or a tuple (vector)."""
+    value = Evaluator({})(e)
+    if value.ndim == 0:
+        return float(value)
+    return tuple(float(v) for v in value.reshape(-1))

@@ -1,0 +1,403 @@
+"""The one printer: surface IR -> canonical stlc text.
+
+``stlc fmt``, the language server's formatter and the emitted ``assume`` files all print through
+:func:`print_module` / :func:`print_expr`, and the parser reads the result back to an equal IR.
+Parentheses are derived from precedence; mixed ``and``/``or``/``xor``/``implies``/``iff`` and
+non-atomic operands of temporal operators are parenthesised for the reader even where the
+grammar would not need it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from stlc.ir import surface as S
+
+LINE_LENGTH = 100
+INDENT = "  "
+
+# precedence levels, loosest first (see docs/language.md)
+P_TOP = 0
+P_IFF = 1
+P_IMPLIES = 2
+P_XOR = 3
+P_OR = 4
+P_AND = 5
+P_BIN_TEMPORAL = 6
+P_PREFIX = 7
+P_COMPARE = 8
+P_SUM = 9
+P_PRODUCT = 10
+P_UNARY = 11
+P_POWER = 12
+P_POSTFIX = 13
+P_ATOM = 14
+
+_BOOL_PREC = {"iff": P_IFF, "implies": P_IMPLIES, "xor": P_XOR, "or": P_OR, "and": P_AND}
+_ARITH_PREC = {"+": P_SUM, "-": P_SUM, "*": P_PRODUCT, "/": P_PRODUCT, "**": P_POWER}
+
+
+def precedence(e: S.Expr) -> int:
+    """The binding strength of ``e``'s outermost construct."""
+    match e:
+        case S.BoolOp(op=op):
+            return _BOOL_PREC[op]
+        case S.BinTemporal():
+            return P_BIN_TEMPORAL
+        case S.Not() | S.Temporal():
+            return P_PREFIX
+        case S.Compare() | S.InSet():
+            return P_COMPARE
+        case S.Arith(op=op):
+            return _ARITH_PREC[op]
+        case S.Neg():
+            return P_UNARY
+        case S.Component() | S.Index() | S.Call():
+            return P_POSTFIX
+        case S.IfThenElse():
+            return P_TOP  # its else-branch extends to the right: parenthesise inside others
+        case _:
+            return P_ATOM
+
+
+def format_number(value: float, text: str | None = None) -> str:
+    """A literal that parses back to ``value`` (the original spelling when it is known)."""
+    if text is not None:
+        return text
+    if math.isinf(value):
+        return "inf"
+    if value.is_integer() and abs(value) < 1e16:
+        return str(int(value))
+    return repr(value)
+
+
+def _string(value: str) -> str:
+    return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _is_simple(e: S.Expr) -> bool:
+    return precedence(e) >= P_POSTFIX or isinstance(e, S.Not | S.Temporal | S.Neg)
+
+
+def print_interval(iv: S.Interval) -> str:
+    return f"[{_bound(iv.lo)}, {_bound(iv.hi)}]"
+
+
+def _bound(e: S.Expr) -> str:
+    match e:
+        case S.Arith(op="*", left=S.Name(id=name), right=S.Number(value=1.0, unit=str(unit))):
+            return f"{name} {unit}"
+        case _:
+            return print_expr(e)
+
+
+def print_expr(e: S.Expr, min_prec: int = P_TOP) -> str:
+    """Print ``e``, parenthesised when it binds looser than ``min_prec``."""
+    text = _expr(e)
+    if precedence(e) < min_prec:
+        return f"({text})"
+    return text
+
+
+def _bool_operand(child: S.Expr, parent_op: str, min_prec: int) -> str:
+    if isinstance(child, S.BoolOp) and child.op != parent_op:
+        return f"({_expr(child)})"
+    return print_expr(child, min_prec)
+
+
+def _expr(e: S.Expr) -> str:
+    match e:
+        case S.Number(value=value, unit=unit, text=text):
+            num = format_number(value, text)
+            return f"{num} {unit}" if unit else num
+        case S.Bool(value=value):
+            return "true" if value else "false"
+        case S.Inf():
+            return "inf"
+        case S.String(value=value):
+            return _string(value)
+        case S.Name(id=name):
+            return name
+        case S.Vector(items=items):
+            return "[" + ", ".join(print_expr(i) for i in items) + "]"
+        case S.Call(func=func, args=args):
+            return f"{func}({_args(args)})"
+        case S.Component(base=base, name=name):
+            return f"{print_expr(base, P_POSTFIX)}.{name}"
+        case S.Index(base=base, index=index):
+            return f"{print_expr(base, P_POSTFIX)}[{print_expr(index)}]"
+        case S.Neg(operand=operand, op=op):
+            return f"{op}{print_expr(operand, P_UNARY)}"
+        case S.Arith(op="**", left=left, right=right):
+            return f"{print_expr(left, P_POSTFIX)} ** {print_expr(right, P_UNARY)}"
+        case S.Arith(op=op, left=left, right=right):
+            prec = _ARITH_PREC[op]
+            return f"{print_expr(left, prec)} {op} {print_expr(right, prec + 1)}"
+        case S.Compare(op=op, left=left, right=right):
+            return f"{print_expr(left, P_SUM)} {op} {print_expr(right, P_SUM)}"
+        case S.InSet(element=element, set=set_):
+            return f"{print_expr(element, P_SUM)} in {print_expr(set_, P_SUM)}"
+        case S.Not(operand=operand):
+            return f"not {_prefix_operand(operand)}"
+        case S.Temporal(op=op, interval=interval, operand=operand):
+            head = op + (print_interval(interval) if interval is not None else "")
+            return f"{head} {_prefix_operand(operand)}"
+        case S.BinTemporal(op=op, interval=interval, left=left, right=right):
+            head = op + (print_interval(interval) if interval is not None else "")
+            lhs = _prefix_operand(left)
+            rhs = _prefix_operand(right) if not isinstance(right, S.BinTemporal) else _expr(right)
+            return f"{lhs} {head} {rhs}"
+        case S.BoolOp(op=op, left=left, right=right):
+            prec = _BOOL_PREC[op]
+            if op == "implies":
+                lhs, rhs = _bool_operand(left, op, prec + 1), _bool_operand(right, op, prec)
+            elif op == "iff":
+                lhs, rhs = _bool_operand(left, op, prec + 1), _bool_operand(right, op, prec + 1)
+            else:
+                lhs, rhs = _bool_operand(left, op, prec), _bool_operand(right, op, prec + 1)
+            return f"{lhs} {op} {rhs}"
+        case S.IfThenElse(cond=cond, then=then, orelse=orelse):
+            return f"if {print_expr(cond)} then {print_expr(then)} else {print_expr(orelse)}"
+    raise AssertionError(f"cannot print {e!r}")  # pragma: no cover
+
+
+def _prefix_operand(e: S.Expr) -> str:
+    """Operands of prefix and temporal operators: bare when atomic, parenthesised otherwise."""
+    if _is_simple(e):
+        return print_expr(e, P_PREFIX)
+    return f"({_expr(e)})"
+
+
+def _args(args: Sequence[S.Expr | S.Keyword]) -> str:
+    parts = []
+    for a in args:
+        if isinstance(a, S.Keyword):
+            parts.append(f"{a.name} = {print_expr(a.value)}")
+        else:
+            parts.append(print_expr(a))
+    return ", ".join(parts)
+
+
+def print_type(t: S.TypeExpr) -> str:
+    match t:
+        case S.NamedType(name=name):
+            return name
+        case S.EnumType(members=members):
+            return "enum { " + ", ".join(members) + " }"
+    raise AssertionError(t)  # pragma: no cover
+
+
+def _formula_lines(head: str, formula: S.Expr, indent: str) -> list[str]:
+    """``head formula`` on one line, or broken before top-level connectives when too long."""
+    one = f"{indent}{head}{print_expr(formula)}"
+    if len(one) <= LINE_LENGTH or not isinstance(formula, S.BoolOp):
+        return [one]
+    op = formula.op
+    operands: list[S.Expr] = []
+
+    def flatten(node: S.Expr) -> None:
+        if isinstance(node, S.BoolOp) and node.op == op and op in ("and", "or", "xor"):
+            flatten(node.left)
+            operands.append(node.right)
+        else:
+            operands.append(node)
+
+    if op in ("and", "or", "xor"):
+        flatten(formula)
+    else:
+        return [one]
+    prec = _BOOL_PREC[op]
+    first = _bool_operand(operands[0], op, prec)
+    lines = [f"{indent}{head}{first}"]
+    for operand in operands[1:]:
+        lines.append(f"{indent}{INDENT}{op} {_bool_operand(operand, op, prec + 1)}")
+    return lines
+
+
+# ------------------------------------------------------------------ declarations
+
+
+@dataclass
+class _Out:
+    """Line sink that interleaves source comments at statement boundaries."""
+
+    comments: list[S.Comment]
+    source: str | None
+    lines: list[str] = field(default_factory=list)
+    last_end: int = -1  # source offset of the end of the last emitted statement
+
+    def leading(self, start: int | None, indent: str) -> None:
+        """Emit own-line comments before offset ``start`` (all remaining when None)."""
+        while self.comments and (start is None or self.comments[0].span.start < start):
+            c = self.comments.pop(0)
+            self.blank_line_before(c.span.start)
+            self.lines.append(indent + c.text)
+            self.last_end = c.span.end
+
+    def trailing(self, end_line: int | None, until: int | None) -> None:
+        """Append comments that start on ``end_line`` (or inside the statement) to its last line."""
+        extra = []
+        while self.comments and (
+            (until is not None and self.comments[0].span.start < until)
+            or (end_line is not None and self.comments[0].span.line == end_line)
+        ):
+            c = self.comments.pop(0)
+            if "\n" in c.text:
+                self.lines.append(c.text)
+                continue
+            extra.append(c.text)
+        if extra and self.lines:
+            self.lines[-1] = self.lines[-1] + "  " + " ".join(extra)
+
+    def blank_line_before(self, start: int) -> None:
+        """Keep one blank line where the source had at least one."""
+        if self.source is None or self.last_end < 0 or not self.lines:
+            return
+        between = self.source[self.last_end : start]
+        if between.count("\n") >= 2 and self.lines[-1].strip() and not self.lines[-1].endswith("{"):
+            self.lines.append("")
+
+    def statement(self, node_span: object, lines: list[str], indent: str) -> None:
+        from stlc.diagnostics import Span
+
+        span = node_span if isinstance(node_span, Span) else None
+        if span is not None:
+            self.leading(span.start, indent)
+            self.blank_line_before(span.start)
+        self.lines.extend(lines)
+        if span is not None:
+            self.trailing(span.end_line, span.end)
+            self.last_end = span.end
+
+
+def _item_lines(item: object, indent: str) -> list[str]:
+    """Lines of a simple (non-block) declaration or statement."""
+    match item:
+        case S.Import(names=names, path=path):
+            return [f"{indent}import {', '.join(names)} from {_string(path)}"]
+        case S.TypeDecl(name=name, type=t):
+            return [f"{indent}type {name} = {print_type(t)}"]
+        case S.Param(name=name, type=t, value=value):
+            ann = f": {print_type(t)}" if t is not None else ""
+            return [f"{indent}param {name}{ann} = {print_expr(value)}"]
+        case S.State(name=name, type=t, set=set_):
+            tail = f" in {print_expr(set_, P_SUM)}" if set_ is not None else ""
+            return [f"{indent}state {name}: {print_type(t)}{tail}"]
+        case S.Input(name=name, type=t, set=set_):
+            tail = f" in {print_expr(set_, P_SUM)}" if set_ is not None else ""
+            return [f"{indent}input {name}: {print_type(t)}{tail}"]
+        case S.Signal(name=name, type=t):
+            return [f"{indent}signal {name}: {print_type(t)}"]
+        case S.Let(name=name, type=t, value=value):
+            ann = f": {print_type(t)}" if t is not None else ""
+            return _formula_lines(f"let {name}{ann} = ", value, indent)
+        case S.Control(targets=targets, target=target, types=types):
+            outs = [
+                n if t is None else f"{n}: {print_type(t)}"
+                for n, t in zip(targets, types or (None,) * len(targets), strict=True)
+            ]
+            lhs = outs[0] if len(outs) == 1 else "(" + ", ".join(outs) + ")"
+            return [f"{indent}control {lhs} = extern {_string(target)}"]
+        case S.Data(source=source, extern=extern, options=options):
+            kw = "data extern " if extern else "data "
+            opts = f"({_args(options)})" if options is not None else ""
+            return [f"{indent}{kw}{_string(source)}{opts}"]
+        case S.Equation(target=target, derivative=derivative, value=value):
+            lhs = f"der({target})" if derivative else f"{target}'"
+            return _formula_lines(f"{lhs} = ", value, indent)
+        case S.Spec(name=name, system=system, formula=formula):
+            on = f" on {system}" if system is not None else ""
+            return _formula_lines(f"spec {name}{on} = ", formula, indent)
+        case S.Assume(name=name, system=system, formula=formula):
+            return _formula_lines(f"assume {name} on {system} = ", formula, indent)
+        case S.FalsifierDecl(system=system, config=config):
+            return [f"{indent}falsifier for {system} = {print_expr(config)}"]
+        case S.Option(name=name, value=value):
+            return [f"{indent}{name} {print_expr(value)}"]
+        case S.Regions(count=count, split=split):
+            return [f"{indent}regions {print_expr(count)} split {print_expr(split)}"]
+    raise AssertionError(f"cannot print {item!r}")  # pragma: no cover
+
+
+def _emit(out: _Out, item: object, indent: str) -> None:
+    inner = indent + INDENT
+    match item:
+        case S.System(name=name, items=items):
+            _block(out, item, f"{indent}system {name} {{", items, indent)
+        case S.Dynamics(kind=kind, args=args, equations=equations):
+            _block(out, item, f"{indent}dynamics {kind}({_args(args)}) {{", equations, indent)
+        case S.Init(constraints=constraints, span=span):
+            header = f"{indent}init {{"
+            out.statement(_head_span(span), [header], indent)
+            for c in constraints:
+                out.statement(c.span, [inner + print_expr(c)], inner)
+            _close(out, span, indent)
+        case S.Check(name=name, system=system, assuming=assuming, items=items):
+            head = f"{indent}check {name} on {system}"
+            if assuming is not None:
+                head += f" assuming {assuming}"
+            if items is None:
+                out.statement(item.span, [head], indent)
+            else:
+                _block(out, item, head + " {", items, indent)
+        case S.Bound(input=inp, items=items):
+            _block(out, item, f"{indent}bound {inp} {{", items, indent)
+        case _:
+            out.statement(getattr(item, "span", None), _item_lines(item, indent), indent)
+
+
+def _head_span(span: object) -> object:
+    """A span covering only the first line of a block, for its header's trailing comment."""
+    from stlc.diagnostics import Span
+
+    if not isinstance(span, Span):
+        return None
+    return Span(span.file, span.start, span.start + 1, span.line, span.column, span.line, span.column)
+
+
+def _block(out: _Out, node: object, header: str, items: Sequence[object], indent: str) -> None:
+    span = getattr(node, "span", None)
+    out.statement(_head_span(span), [header], indent)
+    for child in items:
+        _emit(out, child, indent + INDENT)
+    _close(out, span, indent)
+
+
+def _close(out: _Out, span: object, indent: str) -> None:
+    from stlc.diagnostics import Span
+
+    if isinstance(span, Span):
+        out.leading(span.end - 1, indent + INDENT)
+    out.lines.append(indent + "}")
+    if isinstance(span, Span):
+        out.trailing(span.end_line, None)
+        out.last_end = span.end
+
+
+def print_module(module: S.Module, source: str | None = None) -> str:
+    """Canonical text of ``module``; ``source`` (its original text) lets comments and single
+    blank lines between statements be kept."""
+    comments = sorted(module.comments, key=lambda c: c.span.start) if source is not None else []
+    out = _Out(comments, source)
+    for i, item in enumerate(module.items):
+        span = getattr(item, "span", None)
+        is_block = isinstance(item, S.System | S.Check) and not (
+            isinstance(item, S.Check) and item.items is None
+        )
+        if i > 0 and (is_block or isinstance(module.items[i - 1], S.System | S.Check)):
+            start = span.start if span is not None else None
+            if start is not None:
+                out.leading(start, "")
+            if out.lines and out.lines[-1] != "":
+                out.lines.append("")
+        _emit(out, item, "")
+    out.leading(None, "")
+    text = "\n".join(out.lines).rstrip("\n")
+    return text + "\n" if text else ""
+
+
+def print_decl(item: S.Decl) -> str:
+    """Canonical text of one declaration (no comments)."""
+    return print_module(S.Module((item,)))

@@ -1,0 +1,1299 @@
+"""Check declarations and assemble a :class:`~stlc.ir.program.Program`.
+
+This is the front end's driver: :func:`load` reads a root file and its imports
+(:mod:`stlc.passes.resolve`), then checks every system, spec, assumption and check it can see,
+typechecking and lowering each expression (:mod:`stlc.passes.typecheck`), discretising
+intervals (:mod:`stlc.passes.intervals`) and normalising formulas (:mod:`stlc.passes.normalise`).
+All problems become diagnostics on the returned program; nothing here raises for bad input and
+nothing runs user code.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import os
+from collections.abc import Callable
+
+from stlc.diagnostics import Diagnostic, Severity, Span, code, diagnostic
+from stlc.ir import core as C
+from stlc.ir import surface as S
+from stlc.ir import types as T
+from stlc.ir.program import (
+    BoundConfig,
+    CheckedCheck,
+    CheckedSpec,
+    CheckedSystem,
+    ControlInfo,
+    DataSource,
+    DynamicsInfo,
+    FalsifierConfig,
+    ParamInfo,
+    Program,
+    SetSpec,
+    SignalInfo,
+)
+from stlc.passes.normalise import nnf
+from stlc.passes.resolve import Entry, Loader, LoadedModule, Reader, read_file
+from stlc.passes.typecheck import (
+    BAD_ARGUMENT,
+    TYPE_MISMATCH,
+    Elaborator,
+    Scope,
+    Symbol,
+    Typed,
+    suggest,
+)
+
+UNKNOWN_TYPE = code("unknown-type", "a type name that is not real, bool, int, vecN or an enum")
+UNKNOWN_SYSTEM = code("unknown-system", "a name after `on` that is not a system")
+AMBIGUOUS_SYSTEM = code("ambiguous-system", "a spec that could belong to several systems")
+NOT_A_SPEC = code("not-a-spec", "a check of a name that is not a spec")
+NOT_AN_ASSUMPTION = code("not-an-assumption", "`assuming` a name that is not an assumption")
+NOT_AN_INPUT = code("not-an-input", "a `bound` on a name that is not an input of the system")
+NOT_A_STATE = code("not-a-state", "an equation for a name that is not a state")
+DUPLICATE_EQUATION = code("duplicate-equation", "two equations for the same state")
+DERIVATIVE_IN_DISCRETE = code("derivative-in-discrete", "`der(x)` in discrete-time dynamics")
+UNKNOWN_DYNAMICS = code("unknown-dynamics", "dynamics that are neither discrete nor continuous")
+DUPLICATE_DYNAMICS = code("duplicate-dynamics", "a system with more than one dynamics block")
+MISSING_DYNAMICS = code("missing-dynamics", "a system without dynamics", Severity.WARNING)
+BAD_PERIOD = code("bad-period", "a sampling period that is not a positive duration")
+CYCLIC_DEFINITION = code("cyclic-definition", "lets or specs defined in terms of themselves")
+BAD_EXTERN = code("bad-extern", "an extern target that is not \"module:function\"")
+EXTERN_NOT_FOUND = code("extern-not-found", "an extern module that cannot be found")
+DATA_NOT_FOUND = code("data-not-found", "a data file that does not exist")
+UNKNOWN_OPTION = code("unknown-option", "an option name that the block does not accept")
+BAD_OPTION_VALUE = code("bad-option-value", "an option value of the wrong kind or range")
+DUPLICATE_OPTION = code("duplicate-option", "an option given twice")
+MISSING_OPTION = code("missing-option", "a required option is missing")
+STATE_WITHOUT_EQUATION = code(
+    "state-without-equation", "a state that no equation updates", Severity.WARNING
+)
+UNBOUNDED_INPUT = code(
+    "unbounded-input", "an input without a set of physical limits", Severity.WARNING
+)
+DUPLICATE_MEMBER = code("duplicate-member", "a name declared twice inside a system")
+TYPE_ANNOTATION_MISMATCH = code(
+    "annotation-mismatch", "a value that does not match its declared type"
+)
+SPEC_SYSTEM_MISMATCH = code(
+    "system-mismatch", "a check or assumption whose spec belongs to another system"
+)
+
+OPTIMIZERS = ("uniform", "cross_entropy", "annealing", "cmaes")
+INTERPOLATIONS = ("piecewise_constant", "piecewise_linear", "pchip")
+INTEGRATORS = ("euler", "rk4")
+
+
+def load(
+    path: str,
+    text: str | None = None,
+    reader: Reader = read_file,
+) -> Program:
+    """Load and check ``path`` (with ``text`` instead of the file's content when given)."""
+    loader = Loader(reader)
+    root = loader.load(path, text)
+    checker = Checker(loader)
+    program = checker.program(root)
+    return program
+
+
+# ------------------------------------------------------------------ option schemas
+
+# name -> (kind, description); kinds: int+, int0, prob, real+, real, duration, bool, name:<choices>
+FALSIFIER_OPTIONS: dict[str, tuple[str, str]] = {
+    "budget": ("int+", "simulations to spend"),
+    "samples": ("int+", "simulations to spend (alias of budget)"),
+    "population": ("int+", "candidates per batch"),
+    "control_points": ("int+", "control points per input signal"),
+    "interpolation": ("name:" + ",".join(INTERPOLATIONS), "how control points become signals"),
+    "dwell": ("duration", "minimum time between piecewise-constant switches"),
+    "restarts": ("int0", "restarts of the optimiser"),
+    "elite": ("prob", "elite fraction (cross-entropy)"),
+    "sigma": ("real+", "initial step size (annealing, cmaes), in the unit cube"),
+    "minimize": ("bool", "run the whole budget and minimise robustness"),
+    "horizon": ("duration", "simulation length (default: the spec's horizon)"),
+}
+CHECK_OPTIONS: dict[str, tuple[str, str]] = {
+    "confidence": ("prob", "beta: the probability that a certificate fails"),
+    "iterations": ("int+", "the most falsify-learn rounds"),
+    "falsifier": ("call", "optimizer(options...)"),
+    "window": ("int0", "snapshots taken on each side of the first violation"),
+    "counterexamples": ("int+", "falsifying runs turned into negatives per iteration"),
+    "holdout": ("prob", "fraction of positives held out for the hold-out certificate"),
+    "positives": ("int+", "how many positives to use (a subsample)"),
+    "negatives": ("int0", "a cap on negatives kept from all iterations (0: no cap)"),
+}
+BOUND_OPTIONS: dict[str, tuple[str, str]] = {
+    "features": ("expr", "the feature vector phi(x, d), linear in the bounded input"),
+    "hyperplanes": ("int+", "how many hyperplanes (h = min over them)"),
+    "gamma": ("real+", "sigmoid sharpness of the region blend"),
+    "reward": ("real", "weight of the negatives' part below zero"),
+    "penalty": ("real+", "weight of the negatives' part above zero"),
+    "worst": ("real", "weight of the worst negative"),
+    "norm": ("real+", "bound on the norm of each region's weights (constant excluded)"),
+    "bias": ("real+", "bound on each region's bias"),
+}
+
+
+class Checker:
+    """Checks the declarations of loaded modules (each once) and builds the program."""
+
+    def __init__(self, loader: Loader) -> None:
+        self.loader = loader
+        self.diagnostics: list[Diagnostic] = loader.diagnostics
+        self.systems: dict[tuple[str, str], CheckedSystem | None] = {}
+        self.specs: dict[tuple[str, str, float | None], tuple[C.Formula | None, float | None]] = {}
+        self.checked_specs: dict[tuple[str, str], CheckedSpec | None] = {}
+        self.module_scopes: dict[str, Scope] = {}
+        self.params: dict[tuple[str, str], Symbol | None] = {}
+        self._in_progress: set[tuple[str, str]] = set()
+
+    # ---------------------------------------------------------------- program
+    def program(self, root: LoadedModule) -> Program:
+        program = Program(root=root.path)
+        for path, loaded in self.loader.modules.items():
+            if loaded.module is not None:
+                program.modules[path] = loaded.module
+            if loaded.source is not None:
+                program.sources[path] = loaded.source
+        if root.module is None or any(d.is_error for d in self.diagnostics):
+            program.diagnostics = sorted(self.diagnostics, key=Diagnostic.sort_key)
+            return program
+        program.scope = dict(root.scope)
+        dt_sym = self.file_scope(root.path).lookup("dt")
+        if dt_sym is not None and dt_sym.kind == "param" and isinstance(dt_sym.expr, C.Const):
+            value = dt_sym.expr.value
+            if isinstance(value, float) and value > 0:
+                program.dt = value
+        for name, entry in root.scope.items():
+            decl = entry.decl
+            match decl:
+                case S.System():
+                    system = self.system(entry)
+                    if system is not None:
+                        program.systems[name] = system
+                case S.Spec() | S.Assume():
+                    spec = self.spec(entry)
+                    if spec is not None:
+                        (program.specs if isinstance(decl, S.Spec) else program.assumes)[name] = spec
+                case S.Check():
+                    check = self.check(entry)
+                    if check is not None:
+                        program.checks[decl.name] = check
+                case S.Signal():
+                    sym = self.file_scope(entry.path).lookup(name)
+                    if sym is not None and sym.type is not None:
+                        program.signals[name] = SignalInfo(name, "signal", sym.type, entry.span)
+        assert root.module is not None
+        for decl in root.module.items:
+            if isinstance(decl, S.FalsifierDecl):
+                config = self.falsifier_decl(decl, root)
+                if config is not None:
+                    program.falsifiers[decl.system] = config
+        # systems that imported specs and checks refer to
+        for spec in [*program.specs.values(), *program.assumes.values()]:
+            if spec.system is not None and spec.system not in program.systems:
+                found = self._system_for(spec)
+                if found is not None:
+                    program.systems[spec.system] = found
+        program.diagnostics = sorted(self.diagnostics, key=Diagnostic.sort_key)
+        return program
+
+    def _system_for(self, spec: CheckedSpec) -> CheckedSystem | None:
+        if spec.file is None or spec.system is None:
+            return None
+        loaded = self.loader.modules.get(spec.file)
+        if loaded is None:
+            return None
+        entry = loaded.scope.get(spec.system)
+        if entry is None or not isinstance(entry.decl, S.System):
+            return None
+        return self.system(entry)
+
+    def error(self, code_name: str, message: str, span: Span | None, **kw: object) -> None:
+        self.diagnostics.append(diagnostic(code_name, message, span, **kw))  # type: ignore[arg-type]
+
+    # ---------------------------------------------------------------- scopes
+    def file_scope(self, path: str) -> Scope:
+        """Names visible at the top level of a file: its declarations and imports."""
+        if path in self.module_scopes:
+            return self.module_scopes[path]
+        scope = Scope()
+        self.module_scopes[path] = scope
+        loaded = self.loader.modules[path]
+        for name, entry in loaded.scope.items():
+            if isinstance(entry.decl, S.Check):
+                continue
+            scope.symbols[name] = self._file_symbol(name, entry, scope)
+        return scope
+
+    def _file_symbol(self, name: str, entry: Entry, scope: Scope) -> Symbol:
+        decl = entry.decl
+        match decl:
+            case S.System():
+                return Symbol(name, "system", span=entry.span)
+            case S.Check():
+                return Symbol(name, "check", span=entry.span)
+            case S.TypeDecl(type=enum):
+                return Symbol(name, "type", T.EnumT(name, enum.members), span=entry.span)
+            case S.Signal(type=t):
+                ty = self.resolve_type(t, scope)
+                return Symbol(name, "signal", ty, C.Sig(name, T.shape(ty)) if ty else None, span=entry.span)
+            case S.Param():
+                return self._lazy_param(entry, scope)
+            case S.Let(value=value):
+                elab = Elaborator(scope, where="a let")
+                typed = elab.value(value)
+                self.diagnostics.extend(elab.diagnostics)
+                if typed is None:
+                    return Symbol(name, "let", span=entry.span)
+                return Symbol(name, "let", typed.type, typed.expr, typed.unit, span=entry.span)
+            case S.Spec() | S.Assume():
+                kind = "spec" if isinstance(decl, S.Spec) else "assume"
+
+                def formula(entry: Entry = entry) -> tuple[C.Formula | None, float | None]:
+                    return self.spec_formula(entry)
+
+                return Symbol(name, kind, T.BOOL, span=entry.span, formula=formula)
+        raise AssertionError(decl)  # pragma: no cover
+
+    def _lazy_param(self, entry: Entry, scope: Scope) -> Symbol:
+        decl = entry.decl
+        assert isinstance(decl, S.Param)
+        elab = Elaborator(scope, allow_units=True, where="a param")
+        typed = elab.value(decl.value)
+        self.diagnostics.extend(elab.diagnostics)
+        return self._param_symbol(decl, typed, scope, elab)
+
+    def _param_symbol(
+        self, decl: S.Param, typed: Typed | None, scope: Scope, elab: Elaborator
+    ) -> Symbol:
+        name = decl.name
+        if typed is None:
+            return Symbol(name, "param", span=decl.name_span)
+        if C.signals_of(typed.expr):
+            self.error(
+                "not-constant",
+                f"param `{name}` must be a constant, but its value reads signals",
+                decl.value.span,
+                help="use `let` for values computed from signals",
+            )
+            return Symbol(name, "param", span=decl.name_span)
+        ty = typed.type
+        if decl.type is not None:
+            want = self.resolve_type(decl.type, scope)
+            if want is not None and not _assignable(ty, want):
+                self.error(
+                    TYPE_ANNOTATION_MISMATCH,
+                    f"param `{name}` is declared {want} but its value is a {ty}",
+                    decl.value.span,
+                )
+            elif want is not None:
+                ty = want
+        return Symbol(name, "param", ty, typed.expr, typed.unit, span=decl.name_span)
+
+    def resolve_type(self, t: S.TypeExpr, scope: Scope) -> T.Type | None:
+        match t:
+            case S.EnumType(members=members):
+                return T.EnumT("enum{" + ",".join(members) + "}", members)
+            case S.NamedType(name=name):
+                builtin = T.parse_type_name(name)
+                if builtin is not None:
+                    return builtin
+                sym = scope.lookup(name)
+                if sym is not None and sym.kind == "type" and sym.type is not None:
+                    return sym.type
+                self.error(
+                    UNKNOWN_TYPE,
+                    f"unknown type `{name}`",
+                    t.span,
+                    help=suggest(name, ["real", "bool", "int", "vec2", "vec3"])
+                    or "types are real, bool, int, vecN (vec2, vec3, ...) and enum types",
+                )
+                return None
+        raise AssertionError(t)  # pragma: no cover
+
+    # ---------------------------------------------------------------- systems
+    def system(self, entry: Entry) -> CheckedSystem | None:
+        decl = entry.decl
+        assert isinstance(decl, S.System)
+        key = (entry.path, decl.name)
+        if key in self.systems:
+            return self.systems[key]
+        self.systems[key] = None
+        result = SystemChecker(self, decl, entry.path).check()
+        self.systems[key] = result
+        return result
+
+    def system_scope(self, system: CheckedSystem, parent: Scope) -> Scope:
+        """Names of a checked system: params (as constants), signals, enum members."""
+        scope = Scope(parent=parent)
+        for p in system.params.values():
+            scope.symbols[p.name] = Symbol(
+                p.name, "param", p.type, C.Const(p.value, T.shape(p.type)), p.unit, p.span
+            )
+        for members_name, members in system.enums.items():
+            enum_t = T.EnumT(members_name, members)
+            scope.symbols.setdefault(members_name, Symbol(members_name, "type", enum_t))
+            for i, m in enumerate(members):
+                scope.symbols[m] = Symbol(m, "enum-member", enum_t, C.Const(float(i)))
+        for s in system.signals:
+            scope.symbols[s.name] = Symbol(
+                s.name, s.kind, s.type, C.Sig(s.name, T.shape(s.type)), span=s.span
+            )
+        return scope
+
+    # ---------------------------------------------------------------- specs
+    def _spec_context(
+        self, decl: S.Spec | S.Assume, path: str
+    ) -> tuple[CheckedSystem | None, str | None, bool]:
+        """The system a spec is about: ``on NAME``, else the only system in scope, else none.
+        The flag is False when resolving it failed (already reported)."""
+        scope = self.loader.modules[path].scope
+        name = decl.system
+        span = decl.system_span
+        if name is None:
+            systems = [n for n, e in scope.items() if isinstance(e.decl, S.System)]
+            if len(systems) == 1:
+                name = systems[0]
+            elif len(systems) > 1:
+                self.error(
+                    AMBIGUOUS_SYSTEM,
+                    f"spec `{decl.name}` could be about any of {', '.join(sorted(systems))}",
+                    decl.name_span,
+                    help=f"write `spec {decl.name} on {sorted(systems)[0]} = ...`",
+                )
+                return None, None, False
+            else:
+                return None, None, True
+        entry = scope.get(name)
+        if entry is None or not isinstance(entry.decl, S.System):
+            systems = [n for n, e in scope.items() if isinstance(e.decl, S.System)]
+            self.error(
+                UNKNOWN_SYSTEM,
+                f"`{name}` is not a system" if entry is not None else f"unknown system `{name}`",
+                span,
+                help=suggest(name, systems) or "import the system, e.g."
+                f" `import {name} from \"../systems/{name}.stl\"`",
+            )
+            return None, None, False
+        system = self.system(entry)
+        return system, name, system is not None
+
+    def spec_scope(self, decl: S.Spec | S.Assume, path: str) -> tuple[Scope, CheckedSystem | None, str | None, bool]:
+        system, name, ok = self._spec_context(decl, path)
+        file_scope = self.file_scope(path)
+        scope = self.system_scope(system, file_scope) if system is not None else Scope(parent=file_scope)
+        return scope, system, name, ok
+
+    def spec_dt(self, system: CheckedSystem | None, path: str) -> float | None:
+        if system is not None and system.dt is not None:
+            return system.dt
+        sym = self.file_scope(path).lookup("dt")
+        if sym is not None and sym.kind == "param" and isinstance(sym.expr, C.Const):
+            value = sym.expr.value
+            if isinstance(value, float) and value > 0:
+                return value
+        return None
+
+    def spec_formula(
+        self, entry: Entry, dt: float | None | object = ...
+    ) -> tuple[C.Formula | None, float | None]:
+        """The NNF formula of a spec or assumption (windows in samples of ``dt``)."""
+        decl = entry.decl
+        assert isinstance(decl, S.Spec | S.Assume)
+        key = (entry.path, decl.name)
+        if key in self._in_progress:
+            self.error(
+                CYCLIC_DEFINITION,
+                f"spec `{decl.name}` is defined in terms of itself",
+                decl.name_span,
+            )
+            return None, None
+        scope, system, _, ok = self.spec_scope(decl, entry.path)
+        if not ok:
+            return None, None
+        use_dt = self.spec_dt(system, entry.path) if dt is ... else dt
+        cache_key = (entry.path, decl.name, use_dt)  # type: ignore[arg-type]
+        if cache_key in self.specs:
+            return self.specs[cache_key]
+        self._in_progress.add(key)
+        try:
+            elab = Elaborator(scope, dt=use_dt, where="a spec")  # type: ignore[arg-type]
+            formula, horizon = elab.formula(decl.formula)
+            self.diagnostics.extend(elab.diagnostics)
+        finally:
+            self._in_progress.discard(key)
+        result = (None if formula is None else nnf(formula), horizon)
+        self.specs[cache_key] = result
+        return result
+
+    def spec(self, entry: Entry) -> CheckedSpec | None:
+        decl = entry.decl
+        assert isinstance(decl, S.Spec | S.Assume)
+        key = (entry.path, decl.name)
+        if key in self.checked_specs:
+            return self.checked_specs[key]
+        errors_before = sum(d.is_error for d in self.diagnostics)
+        _, system, system_name, ok = self.spec_scope(decl, entry.path)
+        formula, horizon_s = self.spec_formula(entry)
+        if not ok or formula is None or sum(d.is_error for d in self.diagnostics) > errors_before:
+            self.checked_specs[key] = None
+            return None
+        dt = self.spec_dt(system, entry.path)
+        samples = C.horizon(formula) if dt is not None else None
+        signals = tuple(sorted(_formula_signals(formula)))
+        checked = CheckedSpec(
+            name=decl.name,
+            kind="spec" if isinstance(decl, S.Spec) else "assume",
+            system=system_name,
+            file=entry.path,
+            formula=formula if dt is not None else None,
+            dt=dt,
+            horizon_samples=samples,
+            horizon_seconds=horizon_s if dt is None or samples is None else samples * dt,
+            signals=signals,
+            surface=decl,
+            span=decl.span,
+        )
+        self.checked_specs[key] = checked
+        return checked
+
+    # ---------------------------------------------------------------- checks
+    def check(self, entry: Entry) -> CheckedCheck | None:
+        decl = entry.decl
+        assert isinstance(decl, S.Check)
+        scope = self.loader.modules[entry.path].scope
+        errors_before = sum(d.is_error for d in self.diagnostics)
+        spec_entry = scope.get(decl.name)
+        spec: CheckedSpec | None = None
+        if spec_entry is None or not isinstance(spec_entry.decl, S.Spec):
+            specs = [n for n, e in scope.items() if isinstance(e.decl, S.Spec)]
+            self.error(
+                NOT_A_SPEC,
+                f"`{decl.name}` is not a spec"
+                if spec_entry is not None
+                else f"there is no spec `{decl.name}` to check",
+                decl.name_span,
+                help=suggest(decl.name, specs) or "a check is named after the spec it checks:"
+                f" declare `spec {decl.name} = ...`",
+            )
+        else:
+            spec = self.spec(spec_entry)
+        sys_entry = scope.get(decl.system)
+        system: CheckedSystem | None = None
+        if sys_entry is None or not isinstance(sys_entry.decl, S.System):
+            systems = [n for n, e in scope.items() if isinstance(e.decl, S.System)]
+            self.error(
+                UNKNOWN_SYSTEM,
+                f"unknown system `{decl.system}`",
+                decl.system_span,
+                help=suggest(decl.system, systems),
+            )
+        else:
+            system = self.system(sys_entry)
+        if spec is not None and system is not None and spec.system not in (None, decl.system):
+            self.error(
+                SPEC_SYSTEM_MISMATCH,
+                f"spec `{decl.name}` is about `{spec.system}`, not `{decl.system}`",
+                decl.system_span,
+            )
+        if decl.assuming is not None:
+            a = scope.get(decl.assuming)
+            if a is None or not isinstance(a.decl, S.Assume):
+                assumes = [n for n, e in scope.items() if isinstance(e.decl, S.Assume)]
+                self.error(
+                    NOT_AN_ASSUMPTION,
+                    f"`{decl.assuming}` is not an assumption",
+                    decl.assuming_span,
+                    help=suggest(decl.assuming, assumes)
+                    or f"declare `assume {decl.assuming} on {decl.system} = ...`",
+                )
+            else:
+                self.spec(a)
+        if system is None:
+            return None
+        sys_scope = self.system_scope(system, self.file_scope(entry.path))
+        options, bound, falsifier = self.check_items(decl, system, sys_scope)
+        if sum(d.is_error for d in self.diagnostics) > errors_before:
+            return None
+        return CheckedCheck(
+            name=decl.name,
+            spec=decl.name,
+            system=decl.system,
+            assuming=decl.assuming,
+            file=entry.path,
+            bound=bound,
+            falsifier=falsifier,
+            options=tuple(options.items()),
+            span=decl.span,
+        )
+
+    def check_items(
+        self, decl: S.Check, system: CheckedSystem, scope: Scope
+    ) -> tuple[dict[str, object], BoundConfig | None, FalsifierConfig | None]:
+        options: dict[str, object] = {}
+        bound: BoundConfig | None = None
+        falsifier: FalsifierConfig | None = None
+        seen: dict[str, Span | None] = {}
+        for item in decl.items or ():
+            if isinstance(item, S.Bound):
+                if "bound" in seen:
+                    self.error(
+                        DUPLICATE_OPTION,
+                        "a check learns one bound",
+                        item.name_span,
+                        secondary=[(s, "first bound here") for s in [seen["bound"]] if s],
+                    )
+                    continue
+                seen["bound"] = item.name_span
+                bound = self.bound(item, system, scope)
+                continue
+            if item.name in seen:
+                self.error(
+                    DUPLICATE_OPTION,
+                    f"option `{item.name}` is given twice",
+                    item.name_span,
+                    secondary=[(s, "first given here") for s in [seen[item.name]] if s],
+                )
+                continue
+            seen[item.name] = item.name_span
+            if item.name not in CHECK_OPTIONS:
+                self.unknown_option(item, CHECK_OPTIONS, "a check", extra=["bound"])
+                continue
+            if item.name == "falsifier":
+                falsifier = self.falsifier_config(item.value, scope)
+                continue
+            value = self.option_value(item.name, item.value, CHECK_OPTIONS[item.name][0], scope)
+            if value is not None:
+                options[item.name] = value
+        return options, bound, falsifier
+
+    def unknown_option(
+        self,
+        item: S.Option | S.Keyword,
+        schema: dict[str, tuple[str, str]],
+        where: str,
+        extra: list[str] | None = None,
+    ) -> None:
+        names = sorted([*schema, *(extra or [])])
+        span = item.name_span if isinstance(item, S.Option) else item.span
+        self.error(
+            UNKNOWN_OPTION,
+            f"{where} has no option `{item.name}`",
+            span,
+            help=suggest(item.name, names) or "options are " + ", ".join(f"`{n}`" for n in names),
+        )
+
+    def option_value(self, name: str, value: S.Expr, kind: str, scope: Scope) -> object | None:
+        """Check an option's value against its kind (see the schemas above)."""
+        elab = Elaborator(scope, allow_units=True, where="an option")
+        if kind.startswith("name:"):
+            choices = kind[5:].split(",")
+            if isinstance(value, S.Name) and value.id in choices:
+                return value.id
+            shown = value.id if isinstance(value, S.Name) else "this"
+            self.error(
+                BAD_OPTION_VALUE,
+                f"`{shown}` is not a valid `{name}`",
+                value.span,
+                help=suggest(shown, choices) or "choose one of " + ", ".join(choices),
+            )
+            return None
+        if kind == "bool":
+            if isinstance(value, S.Bool):
+                return value.value
+            self.error(BAD_OPTION_VALUE, f"`{name}` is `true` or `false`", value.span)
+            return None
+        if kind == "duration":
+            seconds = elab.seconds(value)
+            self.diagnostics.extend(elab.diagnostics)
+            if seconds is not None and (seconds <= 0 or math.isinf(seconds)):
+                self.error(BAD_OPTION_VALUE, f"`{name}` must be a positive duration", value.span)
+                return None
+            return seconds
+        number = elab.scalar_constant(value, f"`{name}`")
+        self.diagnostics.extend(elab.diagnostics)
+        if number is None:
+            return None
+        problem = None
+        if kind in ("int+", "int0"):
+            lo = 1 if kind == "int+" else 0
+            if not float(number).is_integer() or number < lo:
+                problem = f"a whole number >= {lo}"
+            else:
+                return int(number)
+        elif kind == "prob":
+            if not 0 < number < 1:
+                problem = "a number strictly between 0 and 1"
+        elif kind == "real+":
+            if not number > 0:
+                problem = "a positive number"
+        if problem is not None:
+            self.error(
+                BAD_OPTION_VALUE,
+                f"`{name}` must be {problem}, not {number:g}",
+                value.span,
+            )
+            return None
+        return number
+
+    def falsifier_config(self, value: S.Expr, scope: Scope) -> FalsifierConfig | None:
+        """``optimizer(option = value, ...)``; the optimizer alone is a bare name."""
+        if isinstance(value, S.Name):
+            value = S.Call(value.id, (), span=value.span, func_span=value.span)
+        if not isinstance(value, S.Call):
+            self.error(
+                BAD_OPTION_VALUE,
+                "a falsifier is `optimizer(options...)`",
+                value.span,
+                help="for example `cross_entropy(budget = 1000, control_points = 10)`",
+            )
+            return None
+        if value.func not in OPTIMIZERS:
+            self.error(
+                BAD_OPTION_VALUE,
+                f"unknown optimizer `{value.func}`",
+                value.func_span or value.span,
+                help=suggest(value.func, OPTIMIZERS) or "optimizers are " + ", ".join(OPTIMIZERS),
+            )
+            return None
+        options: dict[str, object] = {}
+        for arg in value.args:
+            if not isinstance(arg, S.Keyword):
+                self.error(
+                    BAD_ARGUMENT,
+                    "falsifier options are named: `option = value`",
+                    arg.span,
+                )
+                continue
+            if arg.name not in FALSIFIER_OPTIONS:
+                self.unknown_option(arg, FALSIFIER_OPTIONS, f"optimizer `{value.func}`")
+                continue
+            if arg.name in options or (arg.name in ("budget", "samples") and "budget" in options):
+                self.error(DUPLICATE_OPTION, f"option `{arg.name}` is given twice", arg.span)
+                continue
+            v = self.option_value(arg.name, arg.value, FALSIFIER_OPTIONS[arg.name][0], scope)
+            if v is not None:
+                options["budget" if arg.name == "samples" else arg.name] = v
+        if "dwell" in options and options.get("interpolation", "piecewise_constant") != "piecewise_constant":
+            self.error(
+                BAD_OPTION_VALUE,
+                "a minimum dwell time applies to piecewise-constant inputs only",
+                value.span,
+            )
+        return FalsifierConfig(value.func.replace("_", "-"), tuple(options.items()))
+
+    def falsifier_decl(self, decl: S.FalsifierDecl, root: LoadedModule) -> FalsifierConfig | None:
+        entry = root.scope.get(decl.system)
+        if entry is None or not isinstance(entry.decl, S.System):
+            self.error(UNKNOWN_SYSTEM, f"unknown system `{decl.system}`", decl.system_span)
+            return None
+        system = self.system(entry)
+        if system is None:
+            return None
+        return self.falsifier_config(decl.config, self.system_scope(system, self.file_scope(root.path)))
+
+    def bound(self, item: S.Bound, system: CheckedSystem, scope: Scope) -> BoundConfig | None:
+        inp = next((i for i in system.inputs if i.name == item.input), None)
+        if inp is None:
+            self.error(
+                NOT_AN_INPUT,
+                f"`{item.input}` is not an input of system `{system.name}`",
+                item.name_span,
+                help=suggest(item.input, [i.name for i in system.inputs])
+                or "a bound constrains one of the system's `input`s",
+            )
+            return None
+        features: Typed | None = None
+        hyperplanes = 1
+        regions = 1
+        split: C.CExpr | None = None
+        options: dict[str, object] = {}
+        seen: set[str] = set()
+        for opt in item.items:
+            if isinstance(opt, S.Regions):
+                if "regions" in seen:
+                    self.error(DUPLICATE_OPTION, "`regions` is given twice", opt.span)
+                    continue
+                seen.add("regions")
+                count = self.option_value("regions", opt.count, "int+", scope)
+                if isinstance(count, int):
+                    if count > 2:
+                        self.error(
+                            BAD_OPTION_VALUE,
+                            f"stlc learns 1 or 2 regions, not {count}",
+                            opt.count.span,
+                        )
+                    regions = count
+                elab = Elaborator(scope, where="a region split")
+                g = elab.scalar(opt.split, "split")
+                self.diagnostics.extend(elab.diagnostics)
+                if g is not None:
+                    split = g.expr
+                continue
+            if opt.name in seen:
+                self.error(DUPLICATE_OPTION, f"option `{opt.name}` is given twice", opt.name_span)
+                continue
+            seen.add(opt.name)
+            if opt.name not in BOUND_OPTIONS:
+                self.unknown_option(opt, BOUND_OPTIONS, "a bound", extra=["regions"])
+                continue
+            if opt.name == "features":
+                elab = Elaborator(scope, where="features")
+                features = elab.number(opt.value)
+                self.diagnostics.extend(elab.diagnostics)
+                continue
+            v = self.option_value(opt.name, opt.value, BOUND_OPTIONS[opt.name][0], scope)
+            if v is None:
+                continue
+            if opt.name == "hyperplanes":
+                hyperplanes = int(v)  # type: ignore[call-overload]
+            else:
+                options[opt.name] = v
+        if "features" not in seen:
+            self.error(
+                MISSING_OPTION,
+                f"bound `{item.input}` needs `features`",
+                item.name_span,
+                help="for example `features monomials(x, degree = 2) * [1, d]`",
+            )
+            return None
+        if features is None:
+            return None
+        return BoundConfig(
+            input=item.input,
+            features=features.expr,
+            feature_dim=T.dim(features.type),
+            hyperplanes=hyperplanes,
+            regions=regions,
+            split=split,
+            options=tuple(options.items()),
+        )
+
+
+def _assignable(value: T.Type, target: T.Type) -> bool:
+    if value == target:
+        return True
+    return isinstance(target, T.RealT | T.IntT) and isinstance(value, T.RealT | T.IntT)
+
+
+def _formula_signals(f: C.Formula) -> set[str]:
+    if isinstance(f, C.Pred):
+        return C.signals_of(f.expr)
+    out: set[str] = set()
+    for sub_f in C.subformulas(f):
+        out |= _formula_signals(sub_f)
+    return out
+
+
+# ------------------------------------------------------------------ systems
+
+
+class SystemChecker:
+    """Checks one system declaration."""
+
+    def __init__(self, checker: Checker, decl: S.System, path: str) -> None:
+        self.checker = checker
+        self.decl = decl
+        self.path = path
+        self.scope = Scope(parent=checker.file_scope(path))
+        self.params: dict[str, ParamInfo] = {}
+        self.enums: dict[str, tuple[str, ...]] = {}
+        self.members: dict[str, Span | None] = {}
+
+    def error(self, code_name: str, message: str, span: Span | None, **kw: object) -> None:
+        self.checker.error(code_name, message, span, **kw)
+
+    def elab(self, where: str, *, allow_units: bool = False, allow_temporal: bool = False) -> Elaborator:
+        return Elaborator(self.scope, allow_units=allow_units, allow_temporal=allow_temporal, where=where)
+
+    def absorb(self, elab: Elaborator) -> None:
+        self.checker.diagnostics.extend(elab.diagnostics)
+
+    def declare(self, name: str, span: Span | None) -> bool:
+        if name in self.members:
+            prior = self.members[name]
+            self.error(
+                DUPLICATE_MEMBER,
+                f"`{name}` is declared twice in system `{self.decl.name}`",
+                span,
+                secondary=[(prior, "first declared here")] if prior else (),
+            )
+            return False
+        self.members[name] = span
+        return True
+
+    def check(self) -> CheckedSystem | None:
+        errors_before = sum(d.is_error for d in self.checker.diagnostics)
+        items = self.decl.items
+        # enum types first: states may use them
+        for it in items:
+            if isinstance(it, S.TypeDecl) and self.declare(it.name, it.name_span):
+                self._enum(it.name, it.type.members, it.name_span)
+        states: list[SignalInfo] = []
+        inputs: list[SignalInfo] = []
+        controls: list[ControlInfo] = []
+        outputs: list[SignalInfo] = []
+        # params in order (a param may use the params before it)
+        for it in items:
+            if isinstance(it, S.Param) and self.declare(it.name, it.name_span):
+                elab = self.elab("a param", allow_units=True)
+                typed = elab.value(it.value)
+                self.absorb(elab)
+                sym = self.checker._param_symbol(it, typed, self.scope, elab)
+                self.scope.symbols[it.name] = sym
+                if sym.expr is not None and isinstance(sym.expr, C.Const) and sym.type is not None:
+                    self.params[it.name] = ParamInfo(it.name, sym.expr.value, sym.type, sym.unit, it.name_span)
+        # signals: states, inputs, control outputs (types known before any expression is checked)
+        for it in items:
+            match it:
+                case S.State() | S.Input():
+                    if not self.declare(it.name, it.name_span):
+                        continue
+                    ty = self.checker.resolve_type(it.type, self.scope)
+                    if isinstance(ty, T.EnumT) and isinstance(it.type, S.EnumType):
+                        self._enum(it.name + "_mode", ty.members, it.name_span, ty)
+                    if ty is None:
+                        continue
+                    if isinstance(it, S.Input) and not isinstance(ty, T.RealT | T.VecT):
+                        self.error(
+                            TYPE_MISMATCH,
+                            f"input `{it.name}` must be real or vecN, not {ty}",
+                            it.type.span,
+                        )
+                        continue
+                    info = SignalInfo(it.name, "state" if isinstance(it, S.State) else "input", ty, it.name_span)
+                    (states if isinstance(it, S.State) else inputs).append(info)
+                    self.scope.symbols[it.name] = Symbol(it.name, info.kind, ty, C.Sig(it.name, T.shape(ty)), span=it.name_span)
+                case S.Control():
+                    control = self._control(it)
+                    if control is None:
+                        continue
+                    controls.append(control)
+                    for name, t, span in zip(
+                        it.targets, it.types or (None,) * len(it.targets), it.name_spans or (None,) * len(it.targets), strict=False
+                    ):
+                        if not self.declare(name, span):
+                            continue
+                        ty = T.REAL if t is None else self.checker.resolve_type(t, self.scope)
+                        if ty is None:
+                            continue
+                        outputs.append(SignalInfo(name, "control", ty, span))
+                        self.scope.symbols[name] = Symbol(name, "control", ty, C.Sig(name, T.shape(ty)), span=span)
+        # sets of states and inputs (now that params are known)
+        states = [self._with_set(s, it) for s in states for it in items if isinstance(it, S.State) and it.name == s.name]
+        inputs = [self._with_set(s, it) for s in inputs for it in items if isinstance(it, S.Input) and it.name == s.name]
+        for inp in inputs:
+            if inp.set is None:
+                self.error(
+                    UNBOUNDED_INPUT,
+                    f"input `{inp.name}` has no physical limits",
+                    inp.span,
+                    help="falsification needs a set: `input u: real in [lo, hi]`",
+                    severity=Severity.WARNING,
+                )
+        lets = self._lets([it for it in items if isinstance(it, S.Let)])
+        dynamics = self._dynamics([it for it in items if isinstance(it, S.Dynamics)], states)
+        init = self._init([it for it in items if isinstance(it, S.Init)])
+        data = self._data([it for it in items if isinstance(it, S.Data)])
+        if sum(d.is_error for d in self.checker.diagnostics) > errors_before:
+            return None
+        return CheckedSystem(
+            name=self.decl.name,
+            file=self.path,
+            params=self.params,
+            states=tuple(states),
+            inputs=tuple(inputs),
+            lets=tuple(lets),
+            controls=tuple(controls),
+            control_outputs=tuple(outputs),
+            dynamics=dynamics,
+            init=tuple(init),
+            data=data,
+            enums=self.enums,
+            surface=self.decl,
+        )
+
+    def _enum(self, name: str, members: tuple[str, ...], span: Span | None, ty: T.EnumT | None = None) -> None:
+        enum_t = ty or T.EnumT(name, members)
+        self.enums[enum_t.name] = members
+        self.scope.symbols[name] = Symbol(name, "type", enum_t, span=span)
+        for i, m in enumerate(members):
+            if self.declare(m, span):
+                self.scope.symbols[m] = Symbol(m, "enum-member", enum_t, C.Const(float(i)), span=span)
+
+    def _with_set(self, info: SignalInfo, decl: S.State | S.Input) -> SignalInfo:
+        if decl.set is None:
+            return info
+        if isinstance(info.type, T.EnumT | T.BoolT):
+            self.error(TYPE_MISMATCH, f"`{info.name}` is a {info.type}; it takes no set", decl.set.span)
+            return info
+        elab = self.elab(f"the set of `{info.name}`")
+        spec = elab.set_spec(decl.set, info.type)
+        self.absorb(elab)
+        if isinstance(spec, SetSpec):
+            if spec.kind == "ball" and T.dim(info.type) == 1:
+                spec = SetSpec("interval", (spec.centre[0] - spec.radius,), (spec.centre[0] + spec.radius,))
+            return SignalInfo(info.name, info.kind, info.type, info.span, spec)
+        return info
+
+    def _control(self, it: S.Control) -> ControlInfo | None:
+        target = it.target
+        module, sep, func = target.partition(":")
+        if not sep or not module or not func or not func.isidentifier() or not all(
+            part.isidentifier() for part in module.split(".")
+        ):
+            self.error(
+                BAD_EXTERN,
+                f"`{target}` is not \"module:function\"",
+                it.target_span,
+                help='write `extern "my_controller:control"` for my_controller.py beside this file',
+            )
+            return None
+        module_path = self._find_module(module, it.target_span)
+        return ControlInfo(it.targets, module, func, module_path, it.span)
+
+    def _find_module(self, module: str, span: Span | None) -> str | None:
+        """The file of ``module`` beside this system's file; importable modules are accepted
+        without importing them (``find_spec`` of a top-level name runs no code)."""
+        base = os.path.dirname(self.path)
+        rel = module.replace(".", os.sep)
+        for candidate in (os.path.join(base, rel + ".py"), os.path.join(base, rel, "__init__.py")):
+            if os.path.isfile(candidate):
+                return os.path.normpath(candidate)
+        if "." not in module:
+            try:
+                if importlib.util.find_spec(module) is not None:
+                    return None
+            except (ImportError, ValueError):
+                pass
+        self.error(
+            EXTERN_NOT_FOUND,
+            f"no module `{module}` beside `{self.path}`",
+            span,
+            help=f"create `{os.path.join(base, rel + '.py')}`, or install the module",
+        )
+        return None
+
+    def _lets(self, lets: list[S.Let]) -> list[SignalInfo]:
+        """Check lets in dependency order; report cycles."""
+        by_name: dict[str, S.Let] = {}
+        for let in lets:
+            if self.declare(let.name, let.name_span):
+                by_name[let.name] = let
+        # provisional symbols so that lets may refer to each other in any order
+        order: list[str] = []
+        state: dict[str, int] = {}  # 1 visiting, 2 done
+        deps = {n: _names_in(let.value) & set(by_name) for n, let in by_name.items()}
+
+        def visit(n: str, chain: list[str]) -> None:
+            if state.get(n) == 2:
+                return
+            if state.get(n) == 1:
+                cycle = chain[chain.index(n) :] + [n]
+                self.error(
+                    CYCLIC_DEFINITION,
+                    "lets defined in terms of each other: " + " -> ".join(cycle),
+                    by_name[n].name_span,
+                    help="a let may use states, inputs and earlier lets, not itself",
+                )
+                return
+            state[n] = 1
+            for d in sorted(deps[n]):
+                visit(d, [*chain, n])
+            state[n] = 2
+            order.append(n)
+
+        for n in by_name:
+            visit(n, [])
+        out: list[SignalInfo] = []
+        for n in order:
+            let = by_name[n]
+            elab = self.elab("a let")
+            typed = elab.value(let.value)
+            self.absorb(elab)
+            if typed is None:
+                continue
+            ty = typed.type
+            if let.type is not None:
+                want = self.checker.resolve_type(let.type, self.scope)
+                if want is not None and not _assignable(ty, want):
+                    self.error(
+                        TYPE_ANNOTATION_MISMATCH,
+                        f"let `{n}` is declared {want} but its value is a {ty}",
+                        let.value.span,
+                    )
+                    continue
+            if isinstance(ty, T.BoolT):
+                self.error(
+                    TYPE_MISMATCH,
+                    f"let `{n}` is a condition; a let names a value",
+                    let.value.span,
+                    help="name formulas with `spec` (outside the system) instead",
+                )
+                continue
+            out.append(SignalInfo(n, "let", ty, let.name_span, expr=typed.expr))
+            self.scope.symbols[n] = Symbol(n, "let", ty, C.Sig(n, T.shape(ty)), span=let.name_span)
+        return out
+
+    def _dynamics(self, blocks: list[S.Dynamics], states: list[SignalInfo]) -> DynamicsInfo | None:
+        if not blocks:
+            self.error(
+                MISSING_DYNAMICS,
+                f"system `{self.decl.name}` has no dynamics",
+                self.decl.name_span,
+                help="add `dynamics discrete(dt) { x' = ... }`",
+                severity=Severity.WARNING,
+            )
+            return None
+        for extra in blocks[1:]:
+            self.error(
+                DUPLICATE_DYNAMICS,
+                "a system has one dynamics block",
+                extra.kind_span,
+                secondary=[(s, "the first one") for s in [blocks[0].kind_span] if s],
+            )
+        block = blocks[0]
+        if block.kind not in ("discrete", "continuous"):
+            self.error(
+                UNKNOWN_DYNAMICS,
+                f"unknown dynamics `{block.kind}`",
+                block.kind_span,
+                help=suggest(block.kind, ["discrete", "continuous"])
+                or "dynamics are `discrete(dt)` or `continuous(dt, integrator = rk4)`",
+            )
+            return None
+        positional = [a for a in block.args if not isinstance(a, S.Keyword)]
+        keywords = {a.name: a for a in block.args if isinstance(a, S.Keyword)}
+        integrator = "step" if block.kind == "discrete" else "euler"
+        dt: float | None = None
+        if len(positional) != 1:
+            self.error(
+                BAD_PERIOD,
+                f"`{block.kind}` takes the sampling period as its one positional argument",
+                block.span,
+                help=f"write `dynamics {block.kind}(0.1 s)` or `{block.kind}(dt)`",
+            )
+        else:
+            elab = self.elab("a sampling period", allow_units=True)
+            dt = elab.seconds(positional[0])
+            self.absorb(elab)
+            if dt is not None and (dt <= 0 or math.isinf(dt)):
+                self.error(
+                    BAD_PERIOD,
+                    f"the sampling period must be a positive duration, not {dt:g} s",
+                    positional[0].span,
+                )
+                dt = None
+        for name, kw in keywords.items():
+            if name == "integrator" and block.kind == "continuous":
+                if isinstance(kw.value, S.Name) and kw.value.id in INTEGRATORS:
+                    integrator = kw.value.id
+                else:
+                    shown = kw.value.id if isinstance(kw.value, S.Name) else "this"
+                    self.error(
+                        BAD_OPTION_VALUE,
+                        f"unknown integrator `{shown}`",
+                        kw.value.span,
+                        help="integrators are `euler` and `rk4`",
+                    )
+            else:
+                self.error(
+                    UNKNOWN_OPTION,
+                    f"`{block.kind}` dynamics take no option `{name}`",
+                    kw.span,
+                    help="continuous dynamics take `integrator = euler | rk4`"
+                    if block.kind == "continuous"
+                    else "discrete dynamics take only the period",
+                )
+        by_state = {s.name: s for s in states}
+        updates: list[tuple[str, C.CExpr]] = []
+        derivatives: list[tuple[str, C.CExpr]] = []
+        seen: dict[str, Span | None] = {}
+        for eq in block.equations:
+            target = by_state.get(eq.target)
+            if target is None:
+                sym = self.scope.lookup(eq.target)
+                what = f"a {sym.kind}" if sym is not None else "not declared"
+                self.error(
+                    NOT_A_STATE,
+                    f"`{eq.target}` is {what}; equations define states",
+                    eq.name_span,
+                    help=suggest(eq.target, by_state) or "declare it with `state`",
+                )
+                continue
+            if eq.target in seen:
+                self.error(
+                    DUPLICATE_EQUATION,
+                    f"state `{eq.target}` has two equations",
+                    eq.name_span,
+                    secondary=[(s, "first equation") for s in [seen[eq.target]] if s],
+                )
+                continue
+            seen[eq.target] = eq.name_span
+            if eq.derivative and block.kind == "discrete":
+                self.error(
+                    DERIVATIVE_IN_DISCRETE,
+                    f"`der({eq.target})` in discrete dynamics",
+                    eq.name_span,
+                    help=f"write `{eq.target}' = ...` for the next sample, or use"
+                    " `dynamics continuous(dt)`",
+                )
+                continue
+            if eq.derivative and not isinstance(target.type, T.RealT | T.VecT):
+                self.error(
+                    TYPE_MISMATCH,
+                    f"`{eq.target}` is a {target.type}; only real states have derivatives",
+                    eq.name_span,
+                    help=f"update it with `{eq.target}' = ...`",
+                )
+                continue
+            elab = self.elab("a dynamics equation")
+            typed = elab.value(eq.value)
+            self.absorb(elab)
+            if typed is None:
+                continue
+            if not self._fits(typed.type, target.type):
+                self.error(
+                    TYPE_MISMATCH if T.dim(typed.type) == T.dim(target.type) else "dimension-mismatch",
+                    f"`{eq.target}` is a {target.type} but this is a {typed.type}",
+                    eq.value.span,
+                )
+                continue
+            expr = typed.expr
+            if isinstance(target.type, T.VecT) and not expr.shape:
+                expr = C.Op("concat", (expr,) * target.type.dim, (target.type.dim,))
+            (derivatives if eq.derivative else updates).append((eq.target, expr))
+        for s in states:
+            if s.name not in seen:
+                self.error(
+                    STATE_WITHOUT_EQUATION,
+                    f"state `{s.name}` has no equation; it keeps its initial value",
+                    s.span,
+                    severity=Severity.WARNING,
+                )
+        if dt is None:
+            return None
+        return DynamicsInfo(block.kind, dt, integrator, tuple(updates), tuple(derivatives), block.span)
+
+    def _fits(self, value: T.Type, target: T.Type) -> bool:
+        if isinstance(target, T.EnumT):
+            return value == target
+        if isinstance(target, T.IntT):
+            return isinstance(value, T.IntT | T.RealT)
+        if isinstance(target, T.RealT):
+            return isinstance(value, T.RealT | T.IntT)
+        if isinstance(target, T.VecT):
+            return value == target or isinstance(value, T.RealT | T.IntT)
+        return value == target
+
+    def _init(self, blocks: list[S.Init]) -> list[C.Formula]:
+        out: list[C.Formula] = []
+        for block in blocks:
+            for c in block.constraints:
+                elab = self.elab("the initial set")
+                f, _ = elab.formula(c)
+                self.absorb(elab)
+                if f is not None:
+                    out.append(nnf(f))
+        return out
+
+    def _data(self, blocks: list[S.Data]) -> DataSource | None:
+        if not blocks:
+            return None
+        for extra in blocks[1:]:
+            self.error(DUPLICATE_OPTION, "a system has one data source", extra.span)
+        d = blocks[0]
+        options: list[tuple[str, object]] = []
+        for arg in d.options or ():
+            if not isinstance(arg, S.Keyword):
+                self.error(BAD_ARGUMENT, "data options are named: `option = value`", arg.span)
+                continue
+            elab = self.elab("a data option", allow_units=True)
+            value = elab.scalar_constant(arg.value, f"`{arg.name}`")
+            self.absorb(elab)
+            if value is not None:
+                options.append((arg.name, value))
+        base = os.path.dirname(self.path)
+        if d.extern:
+            module, sep, func = d.source.partition(":")
+            if not sep or not module or not func.isidentifier():
+                self.error(
+                    BAD_EXTERN,
+                    f"`{d.source}` is not \"module:function\"",
+                    d.source_span,
+                    help='write `data extern "my_data:sample"` for my_data.py beside this file',
+                )
+                return None
+            module_path = self._find_module(module, d.source_span)
+            return DataSource(None, d.source, module_path, tuple(options), d.span)
+        path = os.path.normpath(os.path.join(base, d.source))
+        if not os.path.isfile(path):
+            self.error(
+                DATA_NOT_FOUND,
+                f"data file `{path}` does not exist",
+                d.source_span,
+                help="data paths are relative to the system's file",
+            )
+            return None
+        return DataSource(path, None, None, tuple(options), d.span)
+
+
+def _names_in(e: S.Expr) -> set[str]:
+    """Every bare name an expression mentions (for dependency ordering)."""
+    out: set[str] = set()
+
+    def walk(node: object) -> None:
+        if isinstance(node, S.Name):
+            out.add(node.id)
+            return
+        if isinstance(node, tuple):
+            for x in node:
+                walk(x)
+            return
+        if hasattr(node, "__dataclass_fields__"):
+            for name in node.__dataclass_fields__:
+                if name != "span":
+                    walk(getattr(node, name))
+
+    walk(e)
+    return out
+
+
+def lower_spec(program: Program, name: str, dt: float) -> tuple[CheckedSpec | None, list[Diagnostic]]:
+    """Re-lower spec (or assumption) ``name`` of ``program`` for sampling period ``dt``."""
+    spec = program.specs.get(name) or program.assumes.get(name)
+    if spec is None or spec.file is None:
+        return None, []
+    loader = Loader(lambda p: program.sources[p] if p in program.sources else read_file(p))
+    loaded = loader.load(spec.file)
+    checker = Checker(loader)
+    entry = loaded.scope.get(name)
+    if entry is None:
+        return None, list(loader.diagnostics)
+    formula, horizon_s = checker.spec_formula(entry, dt)
+    diags = [d for d in checker.diagnostics if d.is_error]
+    if formula is None:
+        return None, diags
+    samples = C.horizon(formula)
+    return (
+        CheckedSpec(
+            name=spec.name,
+            kind=spec.kind,
+            system=spec.system,
+            file=spec.file,
+            formula=formula,
+            dt=dt,
+            horizon_samples=samples,
+            horizon_seconds=None if samples is None else samples * dt,
+            signals=spec.signals,
+            surface=spec.surface,
+            span=spec.span,
+        ),
+        diags,
+    )
+
+
+

@@ -1,0 +1,186 @@
+"""Resolve: load a file and its imports, build each module's scope of declarations.
+
+Imports resolve relative to the importing file. Each module's scope holds its own top-level
+declarations and the names it imports; duplicate names, unknown imported names, missing files and
+import cycles are reported here. Nothing is executed: only ``.stl`` text is read.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from stlc.diagnostics import Diagnostic, Span, code, diagnostic
+from stlc.ir import surface as S
+from stlc.passes.typecheck import suggest
+from stlc.syntax.parser import parse
+
+FILE_NOT_FOUND = code("file-not-found", "a file that does not exist or cannot be read")
+IMPORT_NOT_FOUND = code("import-not-found", "an imported file that does not exist")
+IMPORT_CYCLE = code("import-cycle", "files that import each other in a cycle")
+UNKNOWN_IMPORT = code("unknown-import", "an imported name the file does not declare")
+DUPLICATE_NAME = code("duplicate-name", "two declarations with the same name in one scope")
+NOT_STL_FILE = code("not-utf8", "a file that is not UTF-8 text")
+
+Reader = Callable[[str], str]
+
+
+def read_file(path: str) -> str:
+    """Read a source file as UTF-8 (raises OSError / UnicodeDecodeError)."""
+    with open(path, encoding="utf-8") as fh:
+        return fh.read()
+
+
+def check_key(name: str) -> str:
+    """Checks have a namespace of their own (a check is named after the spec it checks)."""
+    return "check:" + name
+
+
+def decl_name(decl: S.Decl) -> tuple[str, Span | None] | None:
+    """The name a top-level declaration binds (None for imports and falsifier defaults)."""
+    match decl:
+        case S.Check():
+            return check_key(decl.name), decl.name_span
+        case S.System() | S.Spec() | S.Assume() | S.Signal() | S.Param() | S.Let():
+            return decl.name, decl.name_span
+        case S.TypeDecl():
+            return decl.name, decl.name_span
+        case _:
+            return None
+
+
+@dataclass
+class Entry:
+    """A name in a module's scope: its declaration and the file that declares it."""
+
+    decl: S.Decl
+    path: str
+    span: Span | None
+
+
+@dataclass
+class LoadedModule:
+    path: str
+    module: S.Module | None
+    source: str | None
+    scope: dict[str, Entry] = field(default_factory=dict)
+
+
+class Loader:
+    """Loads modules once each, following imports; collects every diagnostic."""
+
+    def __init__(self, reader: Reader = read_file) -> None:
+        self.reader = reader
+        self.modules: dict[str, LoadedModule] = {}
+        self.diagnostics: list[Diagnostic] = []
+        self._stack: list[str] = []
+
+    def load(self, path: str, text: str | None = None, at: Span | None = None) -> LoadedModule:
+        key = os.path.normpath(path)
+        if key in self.modules:
+            return self.modules[key]
+        if text is None:
+            try:
+                text = self.reader(key)
+            except UnicodeDecodeError:
+                self.diagnostics.append(
+                    diagnostic(NOT_STL_FILE, f"`{key}` is not UTF-8 text", at)
+                )
+                text = None
+            except OSError as exc:
+                kind = IMPORT_NOT_FOUND if at is not None else FILE_NOT_FOUND
+                reason = exc.strerror or "cannot be read"
+                self.diagnostics.append(
+                    diagnostic(
+                        kind,
+                        f"cannot read `{key}`: {reason.lower()}",
+                        at,
+                        help="import paths are relative to the importing file"
+                        if at is not None
+                        else "check the path",
+                    )
+                )
+                text = None
+        if text is None:
+            loaded = LoadedModule(key, None, None)
+            self.modules[key] = loaded
+            return loaded
+        module, diags = parse(text, key)
+        self.diagnostics.extend(diags)
+        loaded = LoadedModule(key, module, text)
+        self.modules[key] = loaded
+        if module is not None:
+            self._stack.append(key)
+            self._build_scope(loaded)
+            self._stack.pop()
+        return loaded
+
+    def _build_scope(self, loaded: LoadedModule) -> None:
+        assert loaded.module is not None
+        scope = loaded.scope
+        for decl in loaded.module.items:
+            named = decl_name(decl)
+            if named is None:
+                continue
+            self._bind(scope, named[0], Entry(decl, loaded.path, named[1]), named[1])
+        for decl in loaded.module.items:
+            if not isinstance(decl, S.Import):
+                continue
+            target_path = os.path.normpath(
+                os.path.join(os.path.dirname(loaded.path), decl.path)
+            )
+            if target_path in self._stack:
+                cycle = " -> ".join([*self._stack[self._stack.index(target_path) :], target_path])
+                self.diagnostics.append(
+                    diagnostic(
+                        IMPORT_CYCLE,
+                        f"import cycle: {cycle}",
+                        decl.path_span or decl.span,
+                        help="move the shared declarations into a file that both import",
+                    )
+                )
+                continue
+            target = self.load(target_path, at=decl.path_span or decl.span)
+            if target.module is None:
+                continue
+            for name, span in zip(decl.names, decl.name_spans or (None,) * len(decl.names), strict=False):
+                entry = target.scope.get(name)
+                if entry is None and check_key(name) in target.scope:
+                    name = check_key(name)
+                    entry = target.scope[name]
+                if entry is None:
+                    self.diagnostics.append(
+                        diagnostic(
+                            UNKNOWN_IMPORT,
+                            f"`{decl.path}` declares no `{name}`",
+                            span or decl.span,
+                            help=suggest(name, target.scope) or _declared(target),
+                        )
+                    )
+                    continue
+                self._bind(scope, name, Entry(entry.decl, entry.path, span), span)
+
+    def _bind(self, scope: dict[str, Entry], name: str, entry: Entry, span: Span | None) -> None:
+        prior = scope.get(name)
+        if prior is not None:
+            if prior.decl is entry.decl:
+                return
+            self.diagnostics.append(
+                diagnostic(
+                    DUPLICATE_NAME,
+                    f"`{name}` is declared twice",
+                    span,
+                    secondary=[(prior.span, "first declared here")] if prior.span else (),
+                    help="every top-level name in a file (with the names it imports) is unique",
+                )
+            )
+            return
+        scope[name] = entry
+
+
+def _declared(target: LoadedModule) -> str | None:
+    names = sorted(n.removeprefix("check:") for n in target.scope)
+    if not names:
+        return "that file declares nothing"
+    return "it declares " + ", ".join(f"`{n}`" for n in names[:8])

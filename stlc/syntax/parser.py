@@ -1,0 +1,829 @@
+"""Text -> surface IR. One cached LALR(1) lark parser; lark never reaches the user.
+
+:func:`parse` returns a :class:`~stlc.ir.surface.Module` (or None) and a list of diagnostics;
+it never raises on any text. When the whole file does not parse, it is re-parsed one top-level
+declaration at a time so that every declaration's first syntax error is reported.
+"""
+
+from __future__ import annotations
+
+import re
+import threading
+from collections.abc import Iterator
+from functools import lru_cache
+from importlib import resources
+from typing import Any
+
+from stlc.diagnostics import Diagnostic, Severity, Span, code, diagnostic
+from stlc.ir import surface as S
+from stlc.syntax.source import Source
+
+SYNTAX_ERROR = code("syntax-error", "the text does not follow the grammar")
+UNEXPECTED_CHARACTER = code("unexpected-character", "a character that cannot start any token")
+UNEXPECTED_END = code("unexpected-end", "the file ends in the middle of a declaration")
+UNCLOSED_DELIMITER = code("unclosed-delimiter", "an opening bracket or comment is never closed")
+UNMATCHED_DELIMITER = code("unmatched-delimiter", "a closing bracket without its opening one")
+CHAINED_COMPARISON = code("chained-comparison", "comparisons do not chain")
+UNKNOWN_UNIT = code("unknown-unit", "a number is followed by a name that is not a time unit")
+UNKNOWN_OPERATOR = code("unknown-operator", "a name stands where an operator is expected")
+BAD_INTERVAL_SYNTAX = code("bad-interval-syntax", "an interval is not of the form [lo, hi]")
+BAD_NUMBER = code("bad-number", "a numeric literal is not valid")
+
+#: canonical names of the temporal operators and their aliases
+UNARY_TEMPORAL = {
+    "always": "always",
+    "alw": "always",
+    "G": "always",
+    "□": "always",
+    "eventually": "eventually",
+    "ev": "eventually",
+    "F": "eventually",
+    "◇": "eventually",
+    "next": "next",
+    "X": "next",
+    "◯": "next",
+    "historically": "historically",
+    "H": "historically",
+    "■": "historically",
+    "once": "once",
+    "O": "once",
+    "◆": "once",
+    "prev": "prev",
+    "Y": "prev",
+}
+BINARY_TEMPORAL = {"until": "until", "U": "until", "release": "release", "R": "release"}
+BINARY_TEMPORAL.update({"since": "since", "S": "since"})
+#: single-letter aliases: ordinary names except right before an interval or as a call
+ALIASES = {"G", "F", "X", "H", "O", "Y", "U", "R", "S"}
+BOOL_OPS = {
+    "and": "and", "&&": "and", "&": "and", "∧": "and",
+    "or": "or", "||": "or", "|": "or", "∨": "or",
+    "xor": "xor", "⊕": "xor",
+    "implies": "implies", "->": "implies", "=>": "implies", "→": "implies", "⇒": "implies",
+    "iff": "iff", "<->": "iff", "↔": "iff", "⇔": "iff",
+}  # fmt: skip
+COMPARE_OPS = {"≤": "<=", "≥": ">=", "≠": "!="}
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "min": 60.0, "h": 3600.0}
+
+# A newline is dropped after these tokens (the expression goes on) ...
+_CONTINUE_AFTER = {
+    "AND", "OR", "XOR", "IMPLIES", "IFF", "NOT", "BIN_TEMPORAL", "UN_TEMPORAL", "INTERVAL",
+    "CMP", "ADD_OP", "MUL_OP", "POW", "EQUAL", "COMMA", "IN", "IF", "THEN", "ELSE", "DOT",
+    "SPLIT", "COLON",
+}  # fmt: skip
+# ... and before these (a line that starts with a binary operator other than `-`).
+_CONTINUE_BEFORE = {
+    "AND", "OR", "XOR", "IMPLIES", "IFF", "BIN_TEMPORAL", "CMP", "MUL_OP", "POW", "THEN",
+    "ELSE", "SPLIT",
+}  # fmt: skip
+_OPEN = {"LPAR": "RPAR", "LSQB": "RSQB", "LBRACE": "RBRACE"}
+_CLOSE = {v: k for k, v in _OPEN.items()}
+
+#: top-level keywords: a line starting with one begins a new declaration (for recovery)
+TOP_LEVEL_KEYWORDS = (
+    "import", "system", "spec", "check", "assume", "signal", "param", "let", "type", "falsifier",
+)  # fmt: skip
+
+_TOKEN_WORDS = {
+    "NAME": "a name", "NUMBER": "a number", "STRING": "a string", "LPAR": "`(`",
+    "RPAR": "`)`", "LSQB": "`[`", "RSQB": "`]`", "LBRACE": "`{`", "RBRACE": "`}`",
+    "EQUAL": "`=`", "COMMA": "`,`", "COLON": "`:`", "DOT": "`.`", "_NL": "a new line",
+    "$END": "the end of the file", "CMP": "a comparison", "ADD_OP": "`+` or `-`",
+    "MUL_OP": "`*` or `/`", "POW": "`**`", "AND": "`and`", "OR": "`or`", "XOR": "`xor`",
+    "IMPLIES": "`implies`", "IFF": "`iff`", "NOT": "`not`", "INTERVAL": "an interval",
+    "UNIT": "a time unit", "PRIMED": "a primed name (`x'`)", "UN_TEMPORAL": "a temporal operator",
+    "BIN_TEMPORAL": "`until`, `release` or `since`", "TRUE": "`true`", "FALSE": "`false`",
+    "INF": "`inf`",
+}  # fmt: skip
+
+
+_CONTINUATION = re.compile(
+    r"(?:\s|//[^\n]*|#[^\n]*|/\*.*?\*/)*"
+    r"(?P<tok>\}|$|(?:and|or|xor|implies|iff|until|release|since|then|else|split)(?![\w'])"
+    r"|&|\||->|=>|<->|<=|>=|==|!=|<|>|\*|/(?![/*])|\+|[∧∨→⇒↔⇔⊕≤≥≠])",
+    re.DOTALL,
+)
+
+
+class _Postlexer:
+    """Make newlines end statements only where a statement can end.
+
+    A newline is dropped inside ``()`` and ``[]``, after a token that needs a right operand,
+    before a line that starts with a binary operator other than ``-`` (the expression goes on),
+    before ``}`` and at the start or end of the text. The text after a newline is inspected
+    directly: the next token cannot be lexed yet, since the contextual lexer needs the parser
+    state that the newline itself decides.
+    """
+
+    always_accept = ("_NL",)
+
+    def process(self, stream: Iterator[Any]) -> Iterator[Any]:
+        text: str = getattr(_COMMENTS, "text", "")
+        stack: list[str] = []
+        prev_type: str | None = None
+        for tok in stream:
+            kind = tok.type
+            if kind == "_NL":
+                if (stack and stack[-1] != "LBRACE") or prev_type in _CONTINUE_AFTER:
+                    continue
+                if prev_type is None or prev_type in ("LBRACE", "_NL"):
+                    continue
+                if _CONTINUATION.match(text, tok.end_pos) is not None:
+                    continue
+                prev_type = kind
+                yield tok
+                continue
+            if kind in _OPEN:
+                stack.append(kind)
+            elif kind in _CLOSE and stack and stack[-1] == _CLOSE[kind]:
+                stack.pop()
+            prev_type = kind
+            yield tok
+
+
+_COMMENTS = threading.local()
+
+
+def _collect_comment(tok: Any) -> Any:
+    sink = getattr(_COMMENTS, "sink", None)
+    if sink is not None:
+        sink.append(tok)
+    return tok
+
+
+@lru_cache(maxsize=1)
+def _lark() -> Any:
+    from lark import Lark
+
+    grammar = resources.files("stlc.syntax").joinpath("stl.lark").read_text(encoding="utf-8")
+    return Lark(
+        grammar,
+        parser="lalr",
+        lexer="contextual",
+        postlex=_Postlexer(),
+        propagate_positions=True,
+        maybe_placeholders=True,
+        lexer_callbacks={"COMMENT": _collect_comment, "BLOCK_COMMENT": _collect_comment},
+        cache=True,
+    )
+
+
+# ------------------------------------------------------------------ tree -> surface IR
+
+
+class _Builder:
+    """Turns a lark tree into surface IR, collecting (not raising) semantic syntax errors."""
+
+    def __init__(self, source: Source, base: int) -> None:
+        self.source = source
+        self.base = base
+        self.diagnostics: list[Diagnostic] = []
+
+    # positions --------------------------------------------------------
+    def span_of(self, node: Any) -> Span | None:
+        from lark import Token, Tree
+
+        if isinstance(node, Token):
+            if node.start_pos is None:
+                return None
+            return self.source.span(self.base + node.start_pos, self.base + node.end_pos)
+        if isinstance(node, Tree):
+            meta = node.meta
+            if getattr(meta, "empty", True):
+                return None
+            return self.source.span(self.base + meta.start_pos, self.base + meta.end_pos)
+        return None
+
+    def error(self, code_name: str, message: str, span: Span | None, help: str | None = None) -> None:
+        self.diagnostics.append(diagnostic(code_name, message, span, help=help))
+
+    # dispatch ---------------------------------------------------------
+    def build(self, node: Any) -> Any:
+        from lark import Token
+
+        if isinstance(node, Token):
+            return self.token(node)
+        method = getattr(self, "r_" + node.data, None)
+        if method is None:  # pragma: no cover - grammar and builder are kept in step
+            raise AssertionError(f"no builder for rule {node.data}")
+        return method(node, node.children)
+
+    def token(self, tok: Any) -> S.Expr:
+        span = self.span_of(tok)
+        if tok.type == "NAME":
+            return S.Name(str(tok), span=span)
+        raise AssertionError(f"unexpected token {tok.type}")  # pragma: no cover
+
+    def expr(self, node: Any) -> S.Expr:
+        result = self.build(node)
+        return result  # type: ignore[no-any-return]
+
+    # module -----------------------------------------------------------
+    def r_start(self, node: Any, ch: list[Any]) -> tuple[S.Decl, ...]:
+        return tuple(self.build(c) for c in ch)
+
+    def r_import_decl(self, node: Any, ch: list[Any]) -> S.Import:
+        names = ch[0].children
+        return S.Import(
+            tuple(str(n) for n in names),
+            self.string_value(ch[1]),
+            span=self.span_of(node),
+            name_spans=tuple(self.span_of(n) for n in names),
+            path_span=self.span_of(ch[1]),
+        )
+
+    def string_value(self, tok: Any) -> str:
+        text = str(tok)[1:-1]
+        return re.sub(r"\\(.)", r"\1", text)
+
+    def r_system_decl(self, node: Any, ch: list[Any]) -> S.System:
+        return S.System(
+            str(ch[0]),
+            tuple(self.build(c) for c in ch[1:]),
+            span=self.span_of(node),
+            name_span=self.span_of(ch[0]),
+        )
+
+    def type_or_none(self, node: Any) -> S.TypeExpr | None:
+        return None if node is None else self.build(node)  # type: ignore[no-any-return]
+
+    def r_named_type(self, node: Any, ch: list[Any]) -> S.NamedType:
+        return S.NamedType(str(ch[0]), span=self.span_of(node))
+
+    def r_enum_type(self, node: Any, ch: list[Any]) -> S.EnumType:
+        return S.EnumType(tuple(str(c) for c in ch), span=self.span_of(node))
+
+    def r_param_decl(self, node: Any, ch: list[Any]) -> S.Param:
+        return S.Param(
+            str(ch[0]),
+            self.type_or_none(ch[1]),
+            self.expr(ch[2]),
+            span=self.span_of(node),
+            name_span=self.span_of(ch[0]),
+        )
+
+    def r_state_decl(self, node: Any, ch: list[Any]) -> S.State:
+        return S.State(
+            str(ch[0]),
+            self.build(ch[1]),
+            None if ch[2] is None else self.expr(ch[2]),
+            span=self.span_of(node),
+            name_span=self.span_of(ch[0]),
+        )
+
+    def r_input_decl(self, node: Any, ch: list[Any]) -> S.Input:
+        return S.Input(
+            str(ch[0]),
+            self.build(ch[1]),
+            None if ch[2] is None else self.expr(ch[2]),
+            span=self.span_of(node),
+            name_span=self.span_of(ch[0]),
+        )
+
+    def r_signal_decl(self, node: Any, ch: list[Any]) -> S.Signal:
+        return S.Signal(
+            str(ch[0]), self.build(ch[1]), span=self.span_of(node), name_span=self.span_of(ch[0])
+        )
+
+    def r_let_decl(self, node: Any, ch: list[Any]) -> S.Let:
+        return S.Let(
+            str(ch[0]),
+            self.type_or_none(ch[1]),
+            self.expr(ch[2]),
+            span=self.span_of(node),
+            name_span=self.span_of(ch[0]),
+        )
+
+    def r_type_decl(self, node: Any, ch: list[Any]) -> S.TypeDecl:
+        return S.TypeDecl(
+            str(ch[0]), self.build(ch[1]), span=self.span_of(node), name_span=self.span_of(ch[0])
+        )
+
+    def r_control_decl(self, node: Any, ch: list[Any]) -> S.Control:
+        targets = ch[0].children
+        names = [t.children[0] for t in targets]
+        return S.Control(
+            tuple(str(n) for n in names),
+            self.string_value(ch[1]),
+            tuple(self.type_or_none(t.children[1]) for t in targets),
+            span=self.span_of(node),
+            name_spans=tuple(self.span_of(n) for n in names),
+            target_span=self.span_of(ch[1]),
+        )
+
+    def r_dynamics_decl(self, node: Any, ch: list[Any]) -> S.Dynamics:
+        args = self.arguments(ch[1])
+        return S.Dynamics(
+            str(ch[0]),
+            args,
+            tuple(self.build(c) for c in ch[2:]),
+            span=self.span_of(node),
+            kind_span=self.span_of(ch[0]),
+        )
+
+    def r_update_eq(self, node: Any, ch: list[Any]) -> S.Equation:
+        tok = ch[0]
+        name_span = self.source.span(self.base + tok.start_pos, self.base + tok.end_pos - 1)
+        return S.Equation(
+            str(tok)[:-1], False, self.expr(ch[1]), span=self.span_of(node), name_span=name_span
+        )
+
+    def r_der_eq(self, node: Any, ch: list[Any]) -> S.Equation:
+        return S.Equation(
+            str(ch[0]), True, self.expr(ch[1]), span=self.span_of(node), name_span=self.span_of(ch[0])
+        )
+
+    def r_init_decl(self, node: Any, ch: list[Any]) -> S.Init:
+        return S.Init(tuple(self.expr(c) for c in ch), span=self.span_of(node))
+
+    def r_data_decl(self, node: Any, ch: list[Any]) -> S.Data:
+        return self._data(node, ch, extern=False)
+
+    def r_data_extern_decl(self, node: Any, ch: list[Any]) -> S.Data:
+        return self._data(node, ch, extern=True)
+
+    def _data(self, node: Any, ch: list[Any], extern: bool) -> S.Data:
+        options = None if ch[1] is None else self.arguments(ch[1].children[0])
+        return S.Data(
+            self.string_value(ch[0]),
+            extern,
+            options,
+            span=self.span_of(node),
+            source_span=self.span_of(ch[0]),
+        )
+
+    def r_spec_decl(self, node: Any, ch: list[Any]) -> S.Spec:
+        return S.Spec(
+            str(ch[0]),
+            None if ch[1] is None else str(ch[1]),
+            self.expr(ch[2]),
+            span=self.span_of(node),
+            name_span=self.span_of(ch[0]),
+            system_span=self.span_of(ch[1]) if ch[1] is not None else None,
+        )
+
+    def r_assume_decl(self, node: Any, ch: list[Any]) -> S.Assume:
+        return S.Assume(
+            str(ch[0]),
+            str(ch[1]),
+            self.expr(ch[2]),
+            span=self.span_of(node),
+            name_span=self.span_of(ch[0]),
+            system_span=self.span_of(ch[1]),
+        )
+
+    def r_falsifier_decl(self, node: Any, ch: list[Any]) -> S.FalsifierDecl:
+        return S.FalsifierDecl(
+            str(ch[0]), self.expr(ch[1]), span=self.span_of(node), system_span=self.span_of(ch[0])
+        )
+
+    def r_check_decl(self, node: Any, ch: list[Any]) -> S.Check:
+        body = None if ch[3] is None else tuple(self.build(c) for c in ch[3].children)
+        return S.Check(
+            str(ch[0]),
+            str(ch[1]),
+            None if ch[2] is None else str(ch[2]),
+            body,
+            span=self.span_of(node),
+            name_span=self.span_of(ch[0]),
+            system_span=self.span_of(ch[1]),
+            assuming_span=None if ch[2] is None else self.span_of(ch[2]),
+        )
+
+    def r_bound_block(self, node: Any, ch: list[Any]) -> S.Bound:
+        return S.Bound(
+            str(ch[0]),
+            tuple(self.build(c) for c in ch[1:]),
+            span=self.span_of(node),
+            name_span=self.span_of(ch[0]),
+        )
+
+    def r_regions_option(self, node: Any, ch: list[Any]) -> S.Regions:
+        return S.Regions(self.expr(ch[0]), self.expr(ch[1]), span=self.span_of(node))
+
+    def r_option(self, node: Any, ch: list[Any]) -> S.Option:
+        return S.Option(
+            str(ch[0]), self.expr(ch[1]), span=self.span_of(node), name_span=self.span_of(ch[0])
+        )
+
+    # expressions --------------------------------------------------------
+    def r_binary_bool(self, node: Any, ch: list[Any]) -> S.Expr:
+        return S.BoolOp(
+            BOOL_OPS[str(ch[1])], self.expr(ch[0]), self.expr(ch[2]), span=self.span_of(node)
+        )
+
+    def r_binary_temporal(self, node: Any, ch: list[Any]) -> S.Expr:
+        op = BINARY_TEMPORAL[str(ch[1])]
+        return S.BinTemporal(
+            op, self.interval(ch[2]), self.expr(ch[0]), self.expr(ch[3]), span=self.span_of(node)
+        )
+
+    def r_binary_temporal_alias(self, node: Any, ch: list[Any]) -> S.Expr:
+        name = str(ch[1])
+        left = self.expr(ch[0])
+        right = self.expr(ch[3])
+        if name not in BINARY_TEMPORAL or name not in ALIASES:
+            if isinstance(left, S.Number) and left.unit is None and self.is_adjacent(ch[0], ch[1]):
+                self.error(
+                    UNKNOWN_UNIT,
+                    f"`{name}` is not a time unit",
+                    self.span_of(ch[1]),
+                    help="time units are s, ms, us, min and h; other quantities take no unit",
+                )
+            else:
+                self.error(
+                    UNKNOWN_OPERATOR,
+                    f"`{name}` stands where an operator is expected",
+                    self.span_of(ch[1]),
+                    help="the binary temporal operators are `until` (U), `release` (R) and"
+                    " `since` (S); a missing operator such as `and` or `*` may be meant",
+                )
+            return left
+        return S.BinTemporal(
+            BINARY_TEMPORAL[name], self.interval(ch[2]), left, right, span=self.span_of(node)
+        )
+
+    def is_adjacent(self, left: Any, tok: Any) -> bool:
+        """True when only spaces separate ``left`` and ``tok`` (a unit-like juxtaposition)."""
+        end = self.span_of(left)
+        start = self.span_of(tok)
+        if end is None or start is None:
+            return False
+        return self.source.text[end.end : start.start].strip() == ""
+
+    def r_not_(self, node: Any, ch: list[Any]) -> S.Expr:
+        return S.Not(self.expr(ch[1]), span=self.span_of(node))
+
+    def r_unary_temporal(self, node: Any, ch: list[Any]) -> S.Expr:
+        op = UNARY_TEMPORAL[str(ch[0])]
+        return S.Temporal(op, self.interval(ch[1]), self.expr(ch[2]), span=self.span_of(node))
+
+    def r_unary_temporal_alias(self, node: Any, ch: list[Any]) -> S.Expr:
+        name = str(ch[0])
+        operand = self.expr(ch[2])
+        if name not in ALIASES or name not in UNARY_TEMPORAL or name in ("X", "Y"):
+            self.error(
+                UNKNOWN_OPERATOR,
+                f"`{name}` is followed by an interval but is not a timed temporal operator",
+                self.span_of(ch[0]),
+                help="timed operators are always (G), eventually (F), historically (H) and"
+                " once (O); to index a vector write `v[0]`",
+            )
+            return operand
+        return S.Temporal(
+            UNARY_TEMPORAL[name], self.interval(ch[1]), operand, span=self.span_of(node)
+        )
+
+    def interval(self, tok: Any) -> S.Interval | None:
+        if tok is None:
+            return None
+        text = str(tok)
+        start = self.base + tok.start_pos
+        inner = text[1:-1]
+        sep = inner.find(",")
+        if sep < 0:
+            sep = inner.find(":")
+        parts = [(inner[:sep], start + 1), (inner[sep + 1 :], start + 2 + sep)]
+        bounds: list[S.Expr] = []
+        whole = self.source.span(start, start + len(text))
+        if "," in inner[sep + 1 :] or ":" in inner[sep + 1 :]:
+            self.error(
+                BAD_INTERVAL_SYNTAX,
+                "an interval has exactly two bounds",
+                whole,
+                help="write `[lo, hi]`, for example `[0, 10 s]`",
+            )
+        for part, offset in parts:
+            bounds.append(self.interval_bound(part, offset, whole))
+        return S.Interval(bounds[0], bounds[1], span=whole)
+
+    _BOUND = re.compile(
+        r"^\s*(?:(?P<num>(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?)\s*(?P<unit>[A-Za-zµ_]\w*)?"
+        r"|(?P<name>[A-Za-z_]\w*)\s*(?P<nunit>[A-Za-zµ_]\w*)?|(?P<inf>inf|∞))\s*$"
+    )
+
+    def interval_bound(self, text: str, offset: int, whole: Span) -> S.Expr:
+        lead = len(text) - len(text.lstrip())
+        span = self.source.span(offset + lead, offset + len(text.rstrip()))
+        if not text.strip():
+            span = self.source.span(offset, offset + max(1, len(text)))
+        m = self._BOUND.match(text)
+        if m is None or not text.strip():
+            self.error(
+                BAD_INTERVAL_SYNTAX,
+                f"`{text.strip()}` is not an interval bound" if text.strip() else "missing bound",
+                span,
+                help="a bound is a number with an optional time unit (`500 ms`), a param name,"
+                " or `inf`",
+            )
+            return S.Number(0.0, span=span)
+        if m.group("inf"):
+            return S.Inf(span=span)
+        unit = m.group("unit") or m.group("nunit")
+        if unit is not None and unit not in TIME_UNITS:
+            self.error(
+                UNKNOWN_UNIT,
+                f"`{unit}` is not a time unit",
+                span,
+                help="time units are s, ms, us, min and h",
+            )
+            unit = None
+        if m.group("name"):
+            name = S.Name(m.group("name"), span=span)
+            if unit is None:
+                return name
+            return S.Arith("*", name, S.Number(1.0, unit, "1", span=span), span=span)
+        num = m.group("num")
+        return S.Number(float(num), unit, num, span=span)
+
+    def r_compare(self, node: Any, ch: list[Any]) -> S.Expr:
+        op = str(ch[1])
+        return S.Compare(
+            COMPARE_OPS.get(op, op), self.expr(ch[0]), self.expr(ch[2]), span=self.span_of(node)
+        )
+
+    def r_in_set(self, node: Any, ch: list[Any]) -> S.Expr:
+        return S.InSet(self.expr(ch[0]), self.expr(ch[1]), span=self.span_of(node))
+
+    def r_arith(self, node: Any, ch: list[Any]) -> S.Expr:
+        return S.Arith(str(ch[1]), self.expr(ch[0]), self.expr(ch[2]), span=self.span_of(node))
+
+    def r_neg(self, node: Any, ch: list[Any]) -> S.Expr:
+        return S.Neg(self.expr(ch[1]), str(ch[0]), span=self.span_of(node))
+
+    def r_component(self, node: Any, ch: list[Any]) -> S.Expr:
+        return S.Component(self.expr(ch[0]), str(ch[1]), span=self.span_of(node))
+
+    def r_index(self, node: Any, ch: list[Any]) -> S.Expr:
+        return S.Index(self.expr(ch[0]), self.expr(ch[1]), span=self.span_of(node))
+
+    def r_call(self, node: Any, ch: list[Any]) -> S.Expr:
+        name = str(ch[0])
+        args = self.arguments(ch[1])
+        span = self.span_of(node)
+        if name in ALIASES and name in UNARY_TEMPORAL and len(args) == 1:
+            arg = args[0]
+            if not isinstance(arg, S.Keyword):
+                return S.Temporal(UNARY_TEMPORAL[name], None, arg, span=span)
+        return S.Call(name, args, span=span, func_span=self.span_of(ch[0]))
+
+    def arguments(self, node: Any) -> tuple[S.Expr | S.Keyword, ...]:
+        if node is None:
+            return ()
+        return tuple(self.build(c) for c in node.children)
+
+    def r_keyword_argument(self, node: Any, ch: list[Any]) -> S.Keyword:
+        return S.Keyword(str(ch[0]), self.expr(ch[1]), span=self.span_of(node))
+
+    def r_number(self, node: Any, ch: list[Any]) -> S.Expr:
+        text = str(ch[0])
+        unit = None if ch[1] is None else str(ch[1])
+        return S.Number(float(text), unit, text, span=self.span_of(node))
+
+    def r_name(self, node: Any, ch: list[Any]) -> S.Expr:
+        return S.Name(str(ch[0]), span=self.span_of(node))
+
+    def r_true_(self, node: Any, ch: list[Any]) -> S.Expr:
+        return S.Bool(True, span=self.span_of(node))
+
+    def r_false_(self, node: Any, ch: list[Any]) -> S.Expr:
+        return S.Bool(False, span=self.span_of(node))
+
+    def r_inf(self, node: Any, ch: list[Any]) -> S.Expr:
+        return S.Inf(span=self.span_of(node))
+
+    def r_string(self, node: Any, ch: list[Any]) -> S.Expr:
+        return S.String(self.string_value(ch[0]), span=self.span_of(node))
+
+    def r_paren(self, node: Any, ch: list[Any]) -> S.Expr:
+        return self.expr(ch[0])
+
+    def r_vector(self, node: Any, ch: list[Any]) -> S.Expr:
+        return S.Vector(tuple(self.expr(c) for c in ch), span=self.span_of(node))
+
+    def r_ite(self, node: Any, ch: list[Any]) -> S.Expr:
+        return S.IfThenElse(
+            self.expr(ch[0]), self.expr(ch[1]), self.expr(ch[2]), span=self.span_of(node)
+        )
+
+
+# ------------------------------------------------------------------ errors
+
+
+def _describe_expected(expected: set[str]) -> str:
+    words = sorted({_TOKEN_WORDS.get(t, f"`{t.lower()}`") for t in expected if t != "_NL"})
+    if "_NL" in expected:
+        words.append("a new line")
+    if not words:
+        return ""
+    if len(words) > 6:
+        return "; expected " + ", ".join(words[:6]) + ", …"
+    return "; expected " + ", ".join(words)
+
+
+def _token_text(tok: Any) -> str:
+    if tok.type == "_NL":
+        return "end of line"
+    if tok.type == "$END":
+        return "end of file"
+    return f"`{tok}`"
+
+
+def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagnostic:
+    from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
+
+    if isinstance(exc, UnexpectedCharacters):
+        pos = base + exc.pos_in_stream
+        ch = source.text[pos] if pos < len(source.text) else ""
+        span = source.span(pos)
+        if ch == '"':
+            return diagnostic(
+                UNCLOSED_DELIMITER,
+                "unterminated string",
+                span,
+                help="close the string with `\"` on the same line",
+            )
+        if source.text.startswith("/*", pos):
+            return diagnostic(
+                UNCLOSED_DELIMITER,
+                "unterminated block comment",
+                source.span(pos, pos + 2),
+                help="close it with `*/`",
+            )
+        if ch == "'":
+            return diagnostic(
+                UNEXPECTED_CHARACTER,
+                "a prime `'` must follow a state name directly",
+                span,
+                help="write the next-state equation as `x' = ...` with no space before `'`",
+            )
+        shown = repr(ch)[1:-1] if ch else "end of input"
+        return diagnostic(
+            UNEXPECTED_CHARACTER,
+            f"unexpected character `{shown}`",
+            span,
+            help="this character has no meaning in stlc outside strings and comments",
+        )
+    if isinstance(exc, UnexpectedEOF):
+        span = source.span(end, end)
+        return diagnostic(
+            UNEXPECTED_END,
+            "the declaration is not finished at the end of the file",
+            span,
+            help="a closing `}` or `)` may be missing",
+        )
+    if isinstance(exc, UnexpectedToken):
+        tok = exc.token
+        expected = set(exc.expected or ())
+        if tok.type == "$END" or tok.start_pos is None:
+            return diagnostic(
+                UNEXPECTED_END,
+                "the declaration is not finished at the end of the file"
+                + _describe_expected(expected),
+                source.span(end, end),
+                help="a closing `}`, `)` or `]` may be missing",
+            )
+        start = base + tok.start_pos
+        span = source.span(start, base + (tok.end_pos or tok.start_pos + 1))
+        if tok.type == "_NL":
+            span = source.span(start, start)
+        if tok.type == "CMP" and "CMP" not in expected:
+            return diagnostic(
+                CHAINED_COMPARISON,
+                "comparisons do not chain",
+                span,
+                help="write `x in [lo, hi]` for a range, or join comparisons with `and`",
+            )
+        if tok.type in _CLOSE:
+            return diagnostic(
+                UNMATCHED_DELIMITER,
+                f"unexpected {_token_text(tok)}" + _describe_expected(expected),
+                span,
+                help="brackets must be balanced; an operand may be missing before it",
+            )
+        if tok.type == "_NL" and expected & {"RPAR", "RSQB"}:
+            return diagnostic(
+                UNCLOSED_DELIMITER,
+                "the line ends before its bracket is closed" + _describe_expected(expected),
+                span,
+            )
+        return diagnostic(
+            SYNTAX_ERROR,
+            f"unexpected {_token_text(tok)}" + _describe_expected(expected),
+            span,
+            help=_hint_for(tok, expected),
+        )
+    raise exc  # pragma: no cover - lark only raises the three above
+
+
+def _hint_for(tok: Any, expected: set[str]) -> str | None:
+    if tok.type == "EQUAL" and "CMP" in expected:
+        return "use `==` to compare; `=` only binds names"
+    if tok.type == "_NL" and expected:
+        return "the line ends in the middle of an expression or declaration"
+    if tok.type == "NAME" and "EQUAL" in expected:
+        return "a declaration is `kind NAME = value`"
+    if tok.type == "NAME" and {"AND", "OR"} & expected:
+        return "an operator such as `and`, `or` or `*` may be missing"
+    return None
+
+
+# ------------------------------------------------------------------ entry points
+
+
+def _top_level_chunks(text: str) -> list[tuple[int, int]]:
+    """Split ``text`` into top-level declarations: lines that start with a top-level keyword
+    outside any brace, bracket, string or comment."""
+    starts = []
+    depth = 0
+    i = 0
+    n = len(text)
+    line_start = True
+    keyword = re.compile(r"[ \t]*(" + "|".join(TOP_LEVEL_KEYWORDS) + r")\b")
+    while i < n:
+        if line_start and depth <= 0 and keyword.match(text, i):
+            starts.append(i)
+            depth = 0
+        line_start = False
+        ch = text[i]
+        if ch == "\n":
+            line_start = True
+        elif ch in "([{":
+            depth += 1
+        elif ch in ")]}":
+            depth -= 1
+        elif ch == '"':
+            j = text.find('"', i + 1)
+            nl = text.find("\n", i + 1)
+            i = j if j >= 0 and (nl < 0 or j < nl) else (nl - 1 if nl >= 0 else n)
+        elif text.startswith("//", i) or ch == "#":
+            nl = text.find("\n", i)
+            i = (nl - 1) if nl >= 0 else n
+        elif text.startswith("/*", i):
+            j = text.find("*/", i + 2)
+            i = j + 1 if j >= 0 else n
+        i += 1
+    if not starts or starts[0] != 0:
+        starts.insert(0, 0)
+    bounds = starts + [n]
+    return [(bounds[k], bounds[k + 1]) for k in range(len(starts))]
+
+
+def _parse_text(
+    source: Source, base: int, end: int
+) -> tuple[tuple[S.Decl, ...] | None, list[Diagnostic], list[Any]]:
+    from lark.exceptions import UnexpectedInput
+
+    comments: list[Any] = []
+    _COMMENTS.sink = comments
+    _COMMENTS.text = source.text[base:end]
+    try:
+        tree = _lark().parse(_COMMENTS.text)
+    except UnexpectedInput as exc:
+        return None, [_convert_error(exc, source, base, end)], comments
+    finally:
+        _COMMENTS.sink = None
+        _COMMENTS.text = ""
+    builder = _Builder(source, base)
+    items = builder.r_start(tree, tree.children)
+    return items, builder.diagnostics, comments
+
+
+def parse(text: str, file: str | None = None) -> tuple[S.Module | None, list[Diagnostic]]:
+    """Parse ``text`` into a module; returns ``(module or None, diagnostics)`` and never raises.
+
+    The module is None when the text has syntax errors; then each top-level declaration that
+    fails contributes its first error.
+    """
+    source = Source(file, text)
+    return parse_source(source)
+
+
+def parse_source(source: Source) -> tuple[S.Module | None, list[Diagnostic]]:
+    """Parse a :class:`Source`; see :func:`parse`."""
+    try:
+        items, diags, comments = _parse_text(source, 0, len(source.text))
+        if items is None:
+            diags = []
+            for start, end in _top_level_chunks(source.text):
+                if not source.text[start:end].strip():
+                    continue
+                _, chunk_diags, _ = _parse_text(source, start, end)
+                diags.extend(chunk_diags)
+            if not diags:  # the chunks parse alone but not together; report the whole-file error
+                _, diags, _ = _parse_text(source, 0, len(source.text))
+            return None, sorted(diags, key=Diagnostic.sort_key)
+    except RecursionError:
+        return None, [
+            diagnostic(
+                SYNTAX_ERROR,
+                "the text nests too deeply to be parsed",
+                source.span(0, 0),
+                help="split the formula into named specs or lets",
+            )
+        ]
+    module_comments = tuple(
+        S.Comment(str(c).rstrip(), source.span(c.start_pos, c.end_pos)) for c in comments
+    )
+    module = S.Module(items, file=source.name, comments=module_comments)
+    return (None if any(d.severity is Severity.ERROR for d in diags) else module), diags
