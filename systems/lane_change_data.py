@@ -47,8 +47,8 @@ COLUMNS = ("dX", "Y", "dv", "psi", "a2")
 STATE_COLUMNS = ("dX", "Y", "dv", "psi")
 
 QUANTILE_PROBS = np.array(
-    [0.0, 0.005, 0.01, 0.025, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.975, 0.99]
-    + [0.995, 1.0],  # noqa: RUF005
+    [0.0, 0.005, 0.01, 0.025, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95]  # noqa: RUF005
+    + [0.975, 0.99, 0.995, 1.0]
 )
 # Rows follow COLUMNS; quantiles of the real SPMD snapshots at QUANTILE_PROBS.
 _QUANTILE_TABLE = """
