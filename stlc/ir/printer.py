@@ -190,29 +190,56 @@ def print_type(t: S.TypeExpr) -> str:
 
 
 def _formula_lines(head: str, formula: S.Expr, indent: str) -> list[str]:
-    """``head formula`` on one line, or broken before top-level connectives when too long."""
+    """``head formula`` on one line, or broken when it is longer than the line length:
+    before the top-level connectives of an ``and``/``or``/``xor`` chain, before each ``else``
+    of an ``if`` chain, or one item a line for a long vector or call."""
     one = f"{indent}{head}{print_expr(formula)}"
-    if len(one) <= LINE_LENGTH or not isinstance(formula, S.BoolOp):
+    if len(one) <= LINE_LENGTH:
         return [one]
-    op = formula.op
-    operands: list[S.Expr] = []
+    inner = indent + INDENT
+    match formula:
+        case S.BoolOp(op=op) if op in ("and", "or", "xor"):
+            operands: list[S.Expr] = []
 
-    def flatten(node: S.Expr) -> None:
-        if isinstance(node, S.BoolOp) and node.op == op and op in ("and", "or", "xor"):
-            flatten(node.left)
-            operands.append(node.right)
-        else:
-            operands.append(node)
+            def flatten(node: S.Expr) -> None:
+                if isinstance(node, S.BoolOp) and node.op == op:
+                    flatten(node.left)
+                    operands.append(node.right)
+                else:
+                    operands.append(node)
 
-    if op in ("and", "or", "xor"):
-        flatten(formula)
-    else:
-        return [one]
-    prec = _BOOL_PREC[op]
-    first = _bool_operand(operands[0], op, prec)
-    lines = [f"{indent}{head}{first}"]
-    for operand in operands[1:]:
-        lines.append(f"{indent}{INDENT}{op} {_bool_operand(operand, op, prec + 1)}")
+            flatten(formula)
+            prec = _BOOL_PREC[op]
+            lines = [f"{indent}{head}{_bool_operand(operands[0], op, prec)}"]
+            for operand in operands[1:]:
+                lines.append(f"{inner}{op} {_bool_operand(operand, op, prec + 1)}")
+            return lines
+        case S.IfThenElse():
+            lines = []
+            node: S.Expr = formula
+            first = True
+            while isinstance(node, S.IfThenElse):
+                text = f"if {print_expr(node.cond)} then {print_expr(node.then)}"
+                lines.append(f"{indent}{head}{text}" if first else f"{inner}else {text}")
+                first = False
+                node = node.orelse
+            lines.append(f"{inner}else {print_expr(node)}")
+            return lines
+        case S.Vector(items=items):
+            return _broken_list(f"{indent}{head}[", list(items), f"{indent}]", inner)
+        case S.Call(func=func, args=args):
+            return _broken_list(f"{indent}{head}{func}(", list(args), f"{indent})", inner)
+    return [one]
+
+
+def _broken_list(
+    opener: str, items: list[S.Expr | S.Keyword], closer: str, inner: str
+) -> list[str]:
+    lines = [opener]
+    for i, item in enumerate(items):
+        comma = "," if i < len(items) - 1 else ""
+        lines.append(f"{inner}{_args([item])}{comma}")
+    lines.append(closer)
     return lines
 
 
@@ -226,6 +253,7 @@ class _Out:
     comments: list[S.Comment]
     source: str | None
     lines: list[str] = field(default_factory=list)
+    trailing_at: dict[int, int] = field(default_factory=dict)  # line index -> code width
     last_end: int = -1  # source offset of the end of the last emitted statement
 
     def leading(self, start: int | None, indent: str) -> None:
@@ -249,7 +277,31 @@ class _Out:
                 continue
             extra.append(c.text)
         if extra and self.lines:
+            self.trailing_at[len(self.lines) - 1] = len(self.lines[-1])
             self.lines[-1] = self.lines[-1] + "  " + " ".join(extra)
+
+    def aligned(self) -> list[str]:
+        """Lines with the trailing comments of consecutive lines aligned (as gofmt does)."""
+        lines = list(self.lines)
+        run: list[int] = []
+
+        def flush() -> None:
+            if len(run) > 1:
+                width = max(self.trailing_at[i] for i in run)
+                for i in run:
+                    code, comment = lines[i][: self.trailing_at[i]], lines[i][self.trailing_at[i] :]
+                    lines[i] = code.ljust(width) + comment
+            run.clear()
+
+        for i in range(len(lines)):
+            if i in self.trailing_at and (not run or run[-1] == i - 1):
+                run.append(i)
+            else:
+                flush()
+                if i in self.trailing_at:
+                    run.append(i)
+        flush()
+        return lines
 
     def blank_line_before(self, start: int) -> None:
         """Keep one blank line where the source had at least one."""
@@ -281,7 +333,7 @@ def _item_lines(item: object, indent: str) -> list[str]:
             return [f"{indent}type {name} = {print_type(t)}"]
         case S.Param(name=name, type=t, value=value):
             ann = f": {print_type(t)}" if t is not None else ""
-            return [f"{indent}param {name}{ann} = {print_expr(value)}"]
+            return _formula_lines(f"param {name}{ann} = ", value, indent)
         case S.State(name=name, type=t, set=set_):
             tail = f" in {print_expr(set_, P_SUM)}" if set_ is not None else ""
             return [f"{indent}state {name}: {print_type(t)}{tail}"]
@@ -313,9 +365,9 @@ def _item_lines(item: object, indent: str) -> list[str]:
         case S.Assume(name=name, system=system, formula=formula):
             return _formula_lines(f"assume {name} on {system} = ", formula, indent)
         case S.FalsifierDecl(system=system, config=config):
-            return [f"{indent}falsifier for {system} = {print_expr(config)}"]
+            return _formula_lines(f"falsifier for {system} = ", config, indent)
         case S.Option(name=name, value=value):
-            return [f"{indent}{name} {print_expr(value)}"]
+            return _formula_lines(f"{name} ", value, indent)
         case S.Regions(count=count, split=split):
             return [f"{indent}regions {print_expr(count)} split {print_expr(split)}"]
     raise AssertionError(f"cannot print {item!r}")  # pragma: no cover
@@ -394,7 +446,7 @@ def print_module(module: S.Module, source: str | None = None) -> str:
                 out.lines.append("")
         _emit(out, item, "")
     out.leading(None, "")
-    text = "\n".join(out.lines).rstrip("\n")
+    text = "\n".join(out.aligned()).rstrip("\n")
     return text + "\n" if text else ""
 
 

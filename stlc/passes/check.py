@@ -123,6 +123,7 @@ CHECK_OPTIONS: dict[str, tuple[str, str]] = {
     "holdout": ("prob", "fraction of positives held out for the hold-out certificate"),
     "positives": ("int+", "how many positives to use (a subsample)"),
     "negatives": ("int0", "a cap on negatives kept from all iterations (0: no cap)"),
+    "search": ("search", "`search INPUT in SET`: the falsifier's range for an input (repeatable)"),
 }
 BOUND_OPTIONS: dict[str, tuple[str, str]] = {
     "features": ("expr", "the feature vector phi(x, d), linear in the bounded input"),
@@ -550,6 +551,19 @@ class Checker:
                 seen["bound"] = item.name_span
                 bound = self.bound(item, system, scope)
                 continue
+            if item.name == "search":
+                found = self.search_range(item.value, system)
+                if found is not None:
+                    ranges = dict(options.get("search", ()))  # type: ignore[call-overload]
+                    if found[0] in ranges:
+                        self.error(
+                            DUPLICATE_OPTION,
+                            f"the search range of `{found[0]}` is given twice",
+                            item.value.span,
+                        )
+                    ranges[found[0]] = found[1]
+                    options["search"] = tuple(ranges.items())
+                continue
             if item.name in seen:
                 self.error(
                     DUPLICATE_OPTION,
@@ -569,6 +583,31 @@ class Checker:
             if value is not None:
                 options[item.name] = value
         return options, bound, falsifier
+
+    def search_range(self, value: S.Expr, system: CheckedSystem) -> tuple[str, SetSpec] | None:
+        """``search INPUT in SET``: restrict the falsifier's search for one input."""
+        if not (isinstance(value, S.InSet) and isinstance(value.element, S.Name)):
+            self.error(
+                BAD_OPTION_VALUE,
+                "write `search INPUT in SET`",
+                value.span,
+                help="for example `search a2 in [3, 4]`",
+            )
+            return None
+        name = value.element.id
+        inp = next((i for i in system.inputs if i.name == name), None)
+        if inp is None:
+            self.error(
+                NOT_AN_INPUT,
+                f"`{name}` is not an input of system `{system.name}`",
+                value.element.span,
+                help=suggest(name, [i.name for i in system.inputs]),
+            )
+            return None
+        elab = Elaborator(self.system_scope(system, Scope()), where="a search range")
+        spec = elab.set_spec(value.set, inp.type)
+        self.diagnostics.extend(elab.diagnostics)
+        return (name, spec) if isinstance(spec, SetSpec) else None
 
     def unknown_option(
         self,
