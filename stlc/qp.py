@@ -34,8 +34,13 @@ Termination, per member, with ``eps = tol``:
   ``s'z <= eps (1 + |objective|)``;
 - primal infeasible: ``t = -(h'z + b'y) > 0`` and ``|G'z + A'y|_inf <= eps_inf t`` (a Farkas
   certificate ``(z, y) / t``);
-- dual infeasible (unbounded): ``q'x < 0`` and ``|Px|_inf``, ``max(Gx)_+``, ``|Ax|_inf`` all
-  ``<= eps_inf |q'x|`` (a recession direction ``x / |q'x|``);
+- dual infeasible (unbounded): ``q'x < -1 / eps_inf`` and ``|Px|_inf``, ``max(Gx - h)_+``,
+  ``|Ax - b|_inf`` all ``<= eps_inf |q'x|`` (the iterate runs off along a recession direction
+  ``x / |q'x|``);
+- stalled: the best iterate so far (by the largest of the three relative residuals above) has not
+  improved for ``stall_iters`` iterations and its residuals are within ``stall_accept * eps``:
+  that iterate is returned as solved (near the optimum the reduced system is ill-conditioned and
+  limits the attainable accuracy; iterating on only degrades the dual residual);
 - otherwise, after ``max_iter`` iterations, ``MAX_ITER``.
 
 For a feasible problem ``t = (Px + q)'x`` at the optimum, so the infeasibility test can only fire on
@@ -127,10 +132,12 @@ def solve_qp(
     A: FloatArray | None = None,
     b: FloatArray | None = None,
     *,
-    tol: float = 1e-9,
-    infeasibility_tol: float = 1e-9,
+    tol: float = 1e-8,
+    infeasibility_tol: float = 1e-7,
     max_iter: int = 60,
     regularisation: float = 1e-11,
+    stall_iters: int = 4,
+    stall_accept: float = 100.0,
 ) -> QPSolution:
     """Solve the batch of QPs ``min 1/2 x'Px + q'x  s.t.  G x <= h, A x = b`` (module docstring).
 
@@ -190,6 +197,9 @@ def solve_qp(
     )
 
     act = np.arange(nb)
+    best_merit = np.full(nb, np.inf)
+    best_it = np.zeros(nb, dtype=np.int64)
+    best_x, best_z, best_y = x.copy(), z.copy(), y.copy()
     Pa, qa, Ga, ha, Aa, ba = Pb, qb, Gb, hb, Ab, bb
     for it in range(max_iter):
         Px = _mv(Pa, x)
@@ -219,13 +229,29 @@ def solve_qp(
         qx = np.einsum("bi,bi->b", qa, x)
         dscale = infeasibility_tol * np.abs(qx)
         dinf = (
-            (qx < 0.0)
+            (qx < -1.0 / infeasibility_tol)
             & (inf(Px) <= dscale)
-            & (np.maximum(Gx, 0.0).max(axis=1, initial=0.0) <= dscale)
-            & (inf(Ax) <= dscale)
+            & (np.maximum(Gx - ha, 0.0).max(axis=1, initial=0.0) <= dscale)
+            & (inf(r_e) <= dscale)
             & ~done
             & ~pinf
         )
+        # Near the solution the reduced system's conditioning limits attainable accuracy; keep
+        # each member's best iterate and accept it once progress has stalled.
+        merit = np.maximum.reduce(
+            [inf(r_d) / dual_scale, prim_res / prim_scale, gap / (1.0 + np.abs(obj))]
+        )
+        better = merit < best_merit
+        best_merit = np.where(better, merit, best_merit)
+        best_it = np.where(better, it, best_it)
+        best_x = np.where(better[:, None], x, best_x)
+        best_z = np.where(better[:, None], z, best_z)
+        best_y = np.where(better[:, None], y, best_y)
+        stalled = (it - best_it >= stall_iters) & (best_merit <= stall_accept * tol)
+        done = done | stalled
+        x = np.where(stalled[:, None], best_x, x)
+        z = np.where(stalled[:, None], best_z, z)
+        y = np.where(stalled[:, None], best_y, y)
         finished = done | pinf | dinf
         if np.any(finished):
             idx = act[finished]
@@ -244,6 +270,8 @@ def solve_qp(
                 break
             Pa, qa, Ga, ha, Aa, ba = Pa[keep], qa[keep], Ga[keep], ha[keep], Aa[keep], ba[keep]
             x, s, z, y = x[keep], s[keep], z[keep], y[keep]
+            best_x, best_z, best_y = best_x[keep], best_z[keep], best_y[keep]
+            best_merit, best_it = best_merit[keep], best_it[keep]
             r_d, r_i, r_e, gap = r_d[keep], r_i[keep], r_e[keep], gap[keep]
         mu = gap / max(m, 1)
 
