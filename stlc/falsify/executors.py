@@ -156,6 +156,16 @@ class DaskExecutor(_ContextManaged):
                 help="start one with `dask scheduler` and `dask worker ADDRESS`, or drop "
                 f"--scheduler to run locally; the client side needs {_DISTRIBUTED_HINT}",
             ) from None
+        if not self._client.nthreads():
+            try:
+                self._client.wait_for_workers(1, timeout=timeout)
+            except TimeoutError:
+                self._client.close()
+                raise fail(
+                    SCHEDULER_UNREACHABLE,
+                    f"the Dask scheduler at {address!r} has no workers",
+                    help="start some with `dask worker ADDRESS`",
+                ) from None
         threads = self._client.nthreads()
         self._parallelism = max(1, sum(int(n) for n in threads.values()))
 

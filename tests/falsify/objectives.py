@@ -96,3 +96,16 @@ def worker_pid(x: FloatArray) -> FloatArray:
 def kill_worker(x: FloatArray) -> FloatArray:
     """Ends the worker process abruptly, like an extern that segfaults."""
     os._exit(3)
+
+
+COUNTER_BUILDS: list[int] = []
+
+
+def build_build_counter() -> object:
+    """A factory whose function reports how many times its process has built it."""
+    COUNTER_BUILDS.append(os.getpid())
+
+    def count(x: FloatArray) -> FloatArray:
+        return np.full(x.shape[0], float(len(COUNTER_BUILDS)))
+
+    return count

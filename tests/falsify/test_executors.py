@@ -41,7 +41,7 @@ def dask_address() -> Iterator[str]:
         protocol="tcp",
         host="127.0.0.1",
         scheduler_port=0,
-        dashboard_address=None,
+        dashboard_address=":0",  # None would still bind the HTTP server to 8787
     )
     try:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
@@ -108,9 +108,7 @@ def test_dask_keeps_order(dask: DaskExecutor) -> None:
 
 
 @pytest.mark.parametrize("which", ["in-process", "pool", "dask"])
-def test_stlc_error_in_worker_comes_back_intact(
-    which: str, request: pytest.FixtureRequest
-) -> None:
+def test_stlc_error_in_worker_comes_back_intact(which: str, request: pytest.FixtureRequest) -> None:
     executor: Executor = (
         InProcessExecutor() if which == "in-process" else request.getfixturevalue(which)
     )
@@ -130,11 +128,13 @@ def test_cached_factory_builds_once_per_process(pool: ProcessExecutor) -> None:
     x = np.random.default_rng(0).random((8, 6)) * 10
     assert np.array_equal(fn(x), 3.0 * obj.small_box(x))
     assert np.array_equal(clone(x[:2]), 3.0 * obj.small_box(x[:2]))
-    assert obj.BUILDS == [os.getpid()]  # the clone shared the cached build
+    assert [os.getpid()] == obj.BUILDS  # the clone shared the cached build
     assert len(pickle.dumps(fn)) < 200  # only the recipe travels
     remote = pool.map(fn, [x[:4], x[4:]] * 3)
     assert np.array_equal(np.concatenate(remote[:2]), 3.0 * obj.small_box(x))
-    assert obj.BUILDS == [os.getpid()]  # workers built their own copies
+    assert [os.getpid()] == obj.BUILDS  # workers built their own copies
+    counts = pool.map(CachedFactory(obj.build_build_counter), [x[:1]] * 8)
+    assert all(c[0] == 1.0 for c in counts)  # each worker built once, however many chunks
     with pytest.raises(TypeError):
         CachedFactory(obj.build_scaled_box, ([1.0],))  # type: ignore[arg-type]
 
@@ -169,3 +169,21 @@ def test_missing_distributed(monkeypatch: pytest.MonkeyPatch) -> None:
         make_executor(scheduler="tcp://127.0.0.1:8786")
     diag = excinfo.value.diagnostics[0]
     assert diag.code == "distributed-missing" and diag.help == "pip install 'stlc[distributed]'"
+
+
+def test_scheduler_without_workers() -> None:
+    distributed = pytest.importorskip("distributed")
+    cluster = distributed.LocalCluster(
+        n_workers=0,
+        processes=False,
+        protocol="tcp",
+        host="127.0.0.1",
+        scheduler_port=0,
+        dashboard_address=":0",  # None would still bind the HTTP server to 8787
+    )
+    try:
+        with pytest.raises(StlcError) as excinfo:
+            DaskExecutor(cluster.scheduler_address, timeout=0.5)
+        assert "no workers" in excinfo.value.diagnostics[0].message
+    finally:
+        cluster.close()
