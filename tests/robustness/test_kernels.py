@@ -215,6 +215,28 @@ def test_binary_matches_brute_force(
     assert_exact(kernel(p, q, a, b), per_trace(ref, p, q, a=a, b=b))
 
 
+def ref_until_closed(p: list[float], q: list[float], a: int, b: int | None) -> list[float]:
+    """The paper's until: p must also hold at the instant t' where q is met."""
+    n = len(p)
+    return [
+        max(
+            (min(q[tp], min(p[t : tp + 1])) for tp in _window_future(t, n, a, b)),
+            default=-INF,
+        )
+        for t in range(n)
+    ]
+
+
+@settings(max_examples=40, deadline=None)
+@given(case=with_window(count=2))
+def test_paper_closed_until_is_until_of_p_and_q(
+    case: tuple[tuple[FloatArray, ...], tuple[int, int | None]],
+) -> None:
+    """docs/semantics.md: p U_closed[a,b] q == p U[a,b] (p and q)."""
+    (p, q), (a, b) = case
+    assert_exact(K.until(p, np.minimum(p, q), a, b), per_trace(ref_until_closed, p, q, a=a, b=b))
+
+
 @settings(max_examples=50, deadline=None)
 @given(pq=traces(count=2))
 def test_untimed_until_is_the_rtamt_recurrence(pq: tuple[FloatArray, FloatArray]) -> None:
@@ -394,3 +416,11 @@ def test_soft_min_max_within_bound(x: FloatArray, axis: int, tau: float) -> None
 def test_soft_max_bound_is_tight_for_equal_entries() -> None:
     x = np.full(8, 2.5)
     np.testing.assert_allclose(K.soft_max(x, -1, 0.3), 2.5 + 0.3 * math.log(8), rtol=1e-14)
+
+
+def test_documented_example_of_open_vs_closed_until() -> None:
+    """The example in docs/semantics.md: rho_p = (1, -1), rho_q = (2, 2), until[1,1] at t = 0."""
+    p = np.array([1.0, -1.0])
+    q = np.array([2.0, 2.0])
+    assert K.until(p, q, 1, 1)[0] == 1.0
+    assert K.until(p, np.minimum(p, q), 1, 1)[0] == -1.0

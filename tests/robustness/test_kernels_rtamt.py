@@ -103,7 +103,7 @@ def test_timed_binary_matches_rtamt(
 @pytest.mark.parametrize("seed", range(4))
 def test_untimed_matches_rtamt(formula: str, kernel: Binary, seed: int) -> None:
     rng = np.random.default_rng(seed)
-    n = int(rng.integers(1, 30))
+    n = int(rng.integers(2, 30))  # RTAMT 0.4.10 crashes on one-sample traces
     p, q = _trace(rng, n), _trace(rng, n)
     np.testing.assert_array_equal(kernel(p, q), rtamt_robustness(formula, p, q))
 
