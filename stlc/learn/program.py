@@ -9,8 +9,8 @@ weights ``w = [w_1; ...; w_R]`` the plane is ``h(z) = w . Phi(z)``. The program 
                 -b_max <= w_r[0] <= b_max,  ||w_r[1:]||_2 <= n_max      for every region r
 
 (the paper's eq. (SVM) with ``M^nc = u``, ``M^nw = v``, ``k_p = 0``, plus the worst-negative term
-of the authors' code). For ``k_c <= k_w`` the best split of a given ``h_j`` is ``u_j = min(h_j, 0)``,
-``v_j = max(h_j, 0)``, so the program is the same as minimising
+of the authors' code). For ``k_c <= k_w`` the best split of a given ``h_j`` is
+``u_j = min(h_j, 0)``, ``v_j = max(h_j, 0)``, so the program is the same as minimising
 
     J(w) = sum_j [k_c h_j + (k_w - k_c) max(h_j, 0)] + k_max n_neg max_j h_j,
 
@@ -80,6 +80,22 @@ def plane_objective(h_neg: FloatArray, costs: PlaneCosts) -> float:
     )
 
 
+GATE_FLOOR = 1e-12
+
+
+def _sparse_gated(gated: FloatArray) -> sp.csr_matrix:
+    """``gated`` as a sparse matrix with entries below ``GATE_FLOOR * max|row|`` dropped.
+
+    Away from the split one region's sigmoid is ~1e-20, not 0; keeping those entries makes every
+    row dense in all ``R p`` weights and clarabel's LDL factorisation about 4x slower. Dropping
+    them changes ``h`` by at most ``1e-12`` relative, far below the solver's tolerance, and the
+    caller verifies every positive against the exact (undropped) features anyway.
+    """
+    scale = np.max(np.abs(gated), axis=1, keepdims=True) if gated.size else gated
+    kept = np.where(np.abs(gated) >= GATE_FLOOR * scale, gated, 0.0)
+    return sp.csr_matrix(kept)
+
+
 def solve_plane(
     pos_gated: FloatArray, neg_gated: FloatArray, regions: int, costs: PlaneCosts
 ) -> PlaneSolution:
@@ -91,48 +107,52 @@ def solve_plane(
     n_pos, k = pos_gated.shape
     n_neg = neg_gated.shape[0]
     p = k // regions
-    n_var = k + n_neg + 1  # x = [w, e, t]
-    eye_neg = sp.identity(n_neg, format="csr")
-    zeros_nk = sp.csr_matrix((n_neg, k))
-    col_neg = sp.csr_matrix((n_neg, 1))
-    neg_sp = sp.csr_matrix(neg_gated)
+    # x = [w (k), h (n_neg), e (n_neg), t]; the negatives' values h_j = Phi_j w are variables so
+    # that each negative's dense feature row appears once.
+    n_var = k + 2 * n_neg + 1
+    i_h, i_e, i_t = k, k + n_neg, k + 2 * n_neg
+    eye = sp.identity(n_neg, format="csr")
+    zero_n = sp.csr_matrix((n_neg, n_neg))
+    zero_nk = sp.csr_matrix((n_neg, k))
+    col = sp.csr_matrix((n_neg, 1))
+    ones = sp.csr_matrix(np.ones((n_neg, 1)))
     bias_rows = sp.lil_matrix((2 * regions, n_var))
+    soc_rows = sp.lil_matrix((regions * p, n_var))
     for r in range(regions):
         bias_rows[2 * r, r * p] = 1.0
         bias_rows[2 * r + 1, r * p] = -1.0
-    soc_blocks = []
-    for r in range(regions):
-        block = sp.lil_matrix((p, n_var))
         for i in range(1, p):
-            block[i, r * p + i] = -1.0
-        soc_blocks.append(block.tocsr())
+            soc_rows[r * p + i, r * p + i] = -1.0
     a_mat = sp.vstack(
         [
-            sp.hstack([sp.csr_matrix(-pos_gated), sp.csr_matrix((n_pos, n_neg + 1))]),
-            sp.hstack([neg_sp, -eye_neg, col_neg]),  # h_j - e_j <= 0
-            sp.hstack([zeros_nk, -eye_neg, col_neg]),  # -e_j <= 0
-            sp.hstack([neg_sp, sp.csr_matrix((n_neg, n_neg)), -np.ones((n_neg, 1))]),  # h_j <= t
+            sp.hstack([_sparse_gated(neg_gated), -eye, zero_n, col]),  # Phi_j w - h_j = 0
+            sp.hstack([-_sparse_gated(pos_gated), sp.csr_matrix((n_pos, 2 * n_neg + 1))]),
+            sp.hstack([zero_nk, eye, -eye, col]),  # h_j - e_j <= 0
+            sp.hstack([zero_nk, zero_n, -eye, col]),  # -e_j <= 0
+            sp.hstack([zero_nk, eye, zero_n, -ones]),  # h_j - t <= 0
             bias_rows.tocsr(),
-            *soc_blocks,
+            soc_rows.tocsr(),
         ],
         format="csc",
     )
     b_vec = np.zeros(a_mat.shape[0])
-    off = n_pos + 3 * n_neg
+    off = n_neg + n_pos + 3 * n_neg
     b_vec[off : off + 2 * regions] = costs.bias_bound
     soc_off = off + 2 * regions
-    for r in range(regions):
-        b_vec[soc_off + r * p] = costs.norm_bound
+    b_vec[soc_off + p * np.arange(regions)] = costs.norm_bound
     q = np.zeros(n_var)
-    q[:k] = costs.reward * neg_gated.sum(axis=0)
-    q[k : k + n_neg] = costs.penalty - costs.reward
-    q[-1] = costs.worst * n_neg
-    cones = [clarabel.NonnegativeConeT(n_pos + 3 * n_neg + 2 * regions)] + [
-        clarabel.SecondOrderConeT(p) for _ in range(regions)
+    q[i_h:i_e] = costs.reward
+    q[i_e:i_t] = costs.penalty - costs.reward
+    q[i_t] = costs.worst * n_neg
+    cones = [
+        clarabel.ZeroConeT(n_neg),
+        clarabel.NonnegativeConeT(n_pos + 3 * n_neg + 2 * regions),
+        *[clarabel.SecondOrderConeT(p) for _ in range(regions)],
     ]
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     settings.max_threads = 1
+    settings.direct_solve_method = "qdldl"
     solver = clarabel.DefaultSolver(sp.csc_matrix((n_var, n_var)), q, a_mat, b_vec, cones, settings)
     sol = solver.solve()
     status = str(sol.status)
@@ -157,7 +177,7 @@ def solve_plane(
     return PlaneSolution(
         weights=x[:k].reshape(regions, p).copy(),
         objective=float(sol.obj_val),
-        positive_duals=z[:n_pos].copy(),
+        positive_duals=z[n_neg : n_neg + n_pos].copy(),
         iterations=int(sol.iterations),
         seconds=float(sol.solve_time),
     )

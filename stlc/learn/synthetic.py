@@ -76,7 +76,9 @@ def _faces(x: FloatArray) -> tuple[FloatArray, FloatArray]:
     b = np.zeros((n, 3))
     a[:, 0, 0] = np.where(left, 1.0, -0.3 * x[:, 2])
     a[:, 0, 1] = np.where(left, 0.3 * x[:, 1], 1.0)
-    b[:, 0] = np.where(left, 0.5 + 0.2 * x[:, 2] - 0.1 * x[:, 3] ** 2, 0.4 + 0.2 * x[:, 1] * x[:, 3])
+    b[:, 0] = np.where(
+        left, 0.5 + 0.2 * x[:, 2] - 0.1 * x[:, 3] ** 2, 0.4 + 0.2 * x[:, 1] * x[:, 3]
+    )
     a[:, 1, 0] = -1.0
     b[:, 1] = 0.6
     a[:, 2, 1] = -1.0
