@@ -45,7 +45,10 @@ _PRELOAD = ("numpy", "stlc.diagnostics", "stlc.falsify.executors")
 
 
 class Executor(Protocol):
-    """Runs a batch function over chunks; ``parallelism`` is how many chunks it runs at once."""
+    """Runs a batch function over chunks; ``parallelism`` is how many chunks it runs at once.
+
+    Executors are context managers: ``with make_executor(...) as executor:`` closes them.
+    """
 
     @property
     def parallelism(self) -> int: ...
@@ -57,6 +60,15 @@ class Executor(Protocol):
     def close(self) -> None:
         """Release workers and connections; the executor is unusable afterwards."""
         ...
+
+    def __enter__(self) -> Self: ...
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None: ...
 
 
 class _ContextManaged:

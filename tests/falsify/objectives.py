@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,7 +24,8 @@ BOX_CENTER = np.array([7.0, 2.0, 8.5, 3.0, 6.0, 1.5])
 
 def small_box(x: FloatArray, half_width: float = 1.0) -> FloatArray:
     """``rho = max_i(|x_i - c_i| - w)``: negative exactly inside the cube of half-width ``w``."""
-    return np.max(np.abs(x - BOX_CENTER) - half_width, axis=1)
+    out: FloatArray = np.max(np.abs(x - BOX_CENTER) - half_width, axis=1)
+    return out
 
 
 def wide_box(x: FloatArray) -> FloatArray:
@@ -44,12 +46,14 @@ def sines(x: FloatArray) -> FloatArray:
     nearest other minimum is 2 pi / 3 away in one coordinate, costing 0.1 (2 pi / 3)^2 = 0.44.
     """
     d = x - SINES_TARGET
-    return np.sum(1.0 + np.sin(3.0 * x), axis=1) + 0.1 * np.sum(d * d, axis=1) - 0.3
+    out: FloatArray = np.sum(1.0 + np.sin(3.0 * x), axis=1) + 0.1 * np.sum(d * d, axis=1) - 0.3
+    return out
 
 
 def never_negative(x: FloatArray) -> FloatArray:
     """``rho = 1 + |x|^2``: never falsified, so every run spends its whole budget."""
-    return 1.0 + np.sum(x * x, axis=1)
+    out: FloatArray = 1.0 + np.sum(x * x, axis=1)
+    return out
 
 
 def with_infinities(x: FloatArray) -> FloatArray:
@@ -78,7 +82,7 @@ def returns_nan(x: FloatArray) -> FloatArray:
 BUILDS: list[int] = []
 
 
-def build_scaled_box(scale: float) -> object:
+def build_scaled_box(scale: float) -> Callable[[FloatArray], FloatArray]:
     """A factory for :class:`CachedFactory`: records each build (with the process id)."""
     BUILDS.append(os.getpid())
 
@@ -101,7 +105,7 @@ def kill_worker(x: FloatArray) -> FloatArray:
 COUNTER_BUILDS: list[int] = []
 
 
-def build_build_counter() -> object:
+def build_build_counter() -> Callable[[FloatArray], FloatArray]:
     """A factory whose function reports how many times its process has built it."""
     COUNTER_BUILDS.append(os.getpid())
 

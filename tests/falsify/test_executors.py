@@ -6,6 +6,7 @@ import os
 import pickle
 import sys
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -147,11 +148,12 @@ def test_dead_worker_is_a_diagnostic() -> None:
 
 def test_make_executor() -> None:
     assert isinstance(make_executor(), InProcessExecutor)
-    with make_executor(workers=1) as executor:  # type: ignore[attr-defined]
+    with make_executor(workers=1) as executor:
         assert isinstance(executor, ProcessExecutor) and executor.parallelism == 1
+    kwargs: dict[str, Any]
     for kwargs in ({"workers": 0}, {"workers": 2, "scheduler": "tcp://127.0.0.1:1"}):
         with pytest.raises(StlcError) as excinfo:
-            make_executor(**kwargs)  # type: ignore[arg-type]
+            make_executor(**kwargs)
         assert excinfo.value.diagnostics[0].code == "bad-executor-option"
 
 

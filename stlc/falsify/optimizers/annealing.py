@@ -84,12 +84,8 @@ class Annealing(Optimizer):
                 unit = np.where(accept[:, None], proposal, unit)
                 values = np.where(accept, new, values)
                 rate = float(np.mean(accept))
-                step = min(
-                    0.5,
-                    max(
-                        self.min_step, step * math.exp(self.adapt * (rate - self.target_acceptance))
-                    ),
-                )
+                factor = math.exp(self.adapt * (rate - self.target_acceptance))
+                step = min(0.5, max(self.min_step, step * factor))
                 temperature *= self.cooling
                 current = float(np.min(values))
                 if current < best:
