@@ -498,8 +498,9 @@ class _Builder:
         return S.Interval(bounds[0], bounds[1], span=whole)
 
     _BOUND = re.compile(
-        r"^\s*(?:(?P<num>(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?)\s*(?P<unit>[A-Za-zµ_]\w*)?"
-        r"|(?P<name>[A-Za-z_]\w*)\s*(?P<nunit>[A-Za-zµ_]\w*)?|(?P<inf>inf|∞))\s*$"
+        r"^\s*(?:(?P<inf>inf|∞)"
+        r"|(?P<num>-?\s*(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?)\s*(?P<unit>[A-Za-zµ_]\w*)?"
+        r"|(?P<name>[A-Za-z_]\w*)\s*(?P<nunit>[A-Za-zµ_]\w*)?)\s*$"
     )
 
     def interval_bound(self, text: str, offset: int, whole: Span) -> S.Expr:
@@ -533,7 +534,7 @@ class _Builder:
             if unit is None:
                 return name
             return S.Arith("*", name, S.Number(1.0, unit, "1", span=span), span=span)
-        num = m.group("num")
+        num = m.group("num").replace(" ", "").replace("\t", "")
         return S.Number(float(num), unit, num, span=span)
 
     def r_compare(self, node: Any, ch: list[Any]) -> S.Expr:
