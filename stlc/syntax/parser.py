@@ -676,6 +676,10 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
     if isinstance(exc, UnexpectedToken):
         tok = exc.token
         expected = set(exc.expected or ())
+        stack = _value_stack(exc)
+        literal = _bad_literal(stack, tok, source, base)
+        if literal is not None:
+            return literal
         if tok.type == "$END" or tok.start_pos is None:
             return diagnostic(
                 UNEXPECTED_END,
@@ -688,7 +692,7 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
         span = source.span(start, base + (tok.end_pos or tok.start_pos + 1))
         if tok.type == "_NL":
             span = source.span(start, start)
-        if tok.type == "CMP" and "CMP" not in expected:
+        if tok.type == "CMP" and "CMP" not in expected and _is_tree(stack[-1:], "compare"):
             return diagnostic(
                 CHAINED_COMPARISON,
                 "comparisons do not chain",
@@ -715,6 +719,57 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
             help=_hint_for(tok, expected),
         )
     raise exc  # pragma: no cover - lark only raises the three above
+
+
+def _value_stack(exc: Any) -> list[Any]:
+    """The LALR parser's value stack at an error (what was read before the bad token)."""
+    parser = getattr(exc, "interactive_parser", None)
+    state = getattr(parser, "parser_state", None)
+    return list(getattr(state, "value_stack", None) or [])
+
+
+def _is_tree(items: list[Any], *rules: str) -> bool:
+    from lark import Tree
+
+    return bool(items) and isinstance(items[-1], Tree) and items[-1].data in rules
+
+
+def _bad_literal(stack: list[Any], tok: Any, source: Source, base: int) -> Diagnostic | None:
+    """A number followed directly by a name (``1e``, ``1e5x``, ``3 kg``) or by ``.digits``
+    (``1.5.2``): report the literal, not the grammar state it leaves the parser in."""
+    from lark import Token
+
+    if len(stack) < 2 or not _is_tree(stack[:-1], "number"):
+        return None
+    number, after = stack[-2], stack[-1]
+    if number.children[1] is not None or not isinstance(after, Token):
+        return None  # the number already has a unit
+    num_end = base + number.meta.end_pos
+    text = str(number.children[0])
+    if after.type == "NAME" and str(after) not in ALIASES:
+        name = str(after)
+        start = base + after.start_pos
+        if start == num_end and name[0] in "eE" and "e" not in text.lower():
+            return diagnostic(
+                BAD_NUMBER,
+                f"`{text}{name}` is not a valid number",
+                source.span(base + number.meta.start_pos, base + after.end_pos),
+                help="an exponent needs digits, as in `1e3` or `2.5e-4`",
+            )
+        return diagnostic(
+            UNKNOWN_UNIT,
+            f"`{name}` is not a time unit",
+            source.span(start, base + after.end_pos),
+            help="time units are s, ms, us, min and h; other quantities take no unit",
+        )
+    if after.type == "DOT" and tok.type == "NUMBER" and base + after.start_pos == num_end:
+        return diagnostic(
+            BAD_NUMBER,
+            f"`{text}.{tok}` is not a valid number",
+            source.span(base + number.meta.start_pos, base + tok.end_pos),
+            help="a number has at most one decimal point",
+        )
+    return None
 
 
 def _hint_for(tok: Any, expected: set[str]) -> str | None:
