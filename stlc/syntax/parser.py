@@ -690,6 +690,16 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
             )
         start = base + tok.start_pos
         span = source.span(start, base + (tok.end_pos or tok.start_pos + 1))
+        # a closed `/* */` is skipped by the lexer, so a `/` `*` pair that reaches the parser
+        # opens a comment that never ends
+        opener = start if source.text.startswith("/*", start) else start - 1
+        if tok.type == "MUL_OP" and source.text.startswith("/*", opener):
+            return diagnostic(
+                UNCLOSED_DELIMITER,
+                "unterminated block comment",
+                source.span(opener, opener + 2),
+                help="close it with `*/`",
+            )
         if tok.type == "_NL":
             span = source.span(start, start)
         if tok.type == "CMP" and "CMP" not in expected and _is_tree(stack[-1:], "compare"):
