@@ -130,15 +130,19 @@ class Binary:
 
 Formula: TypeAlias = Pred | BoolConst | Not | And | Or | Unary | Binary
 
-FUTURE_OPS = frozenset({"always", "eventually", "next", "until", "release"})
-PAST_OPS = frozenset({"historically", "once", "prev", "since", "trigger"})
+FUTURE_OPS = frozenset({"always", "eventually", "next", "next_strong", "until", "release"})
+PAST_OPS = frozenset({"historically", "once", "prev", "prev_strong", "since", "trigger"})
+# ``next``/``prev`` are weak (true, +inf, past the end of the trace); their exact duals are the
+# strong forms (-inf there), so that negation normal form preserves robustness at every sample.
 DUAL = {
     "always": "eventually",
     "eventually": "always",
     "historically": "once",
     "once": "historically",
-    "next": "next",
-    "prev": "prev",
+    "next": "next_strong",
+    "next_strong": "next",
+    "prev": "prev_strong",
+    "prev_strong": "prev",
     "until": "release",
     "release": "until",
     "since": "trigger",
@@ -178,7 +182,7 @@ def horizon(f: Formula) -> int | None:
                 return None
             if op in PAST_OPS:
                 return inner
-            if op == "next":
+            if op in ("next", "next_strong"):
                 return inner + 1
             return None if w.hi is None else w.hi + inner
         case Binary(op=op, window=w, left=left, right=right):

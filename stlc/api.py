@@ -1,0 +1,121 @@
+"""The Python API: load a spec file and evaluate robustness from code.
+
+>>> import stlc
+>>> specs = stlc.load("specs/arch/chasing_cars.stl")
+>>> rho = specs["CC1"].robustness({"y4": y4, "y5": y5})   # arrays [B, T] -> [B, T]
+
+Loading checks the file as ``stlc compile`` does and raises :class:`stlc.StlcError` (with the
+diagnostics) when it has errors. Nothing in a spec file is executed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.diagnostics import StlcError, diagnostic
+from stlc.ir.program import CheckedSpec, Program
+
+
+class CompiledSpec:
+    """One spec compiled for a sampling period: ``robustness(signals) -> [B, T]``.
+
+    Signals are arrays ``[..., T]`` (scalars) or ``[..., T, n]`` (vecN) keyed by name, sampled
+    every ``dt`` seconds (the spec's declared period unless another is given to
+    :meth:`Specs.spec`).
+    """
+
+    def __init__(self, spec: CheckedSpec, *, smooth: bool = False, temperature: float = 0.1):
+        from stlc.robustness.compile import Robustness
+
+        assert spec.formula is not None
+        self.spec = spec
+        self.name = spec.name
+        self.dt = spec.dt
+        self.horizon_samples = spec.horizon_samples
+        self.horizon_seconds = spec.horizon_seconds
+        self._program = Robustness(spec.formula, smooth=smooth, temperature=temperature)
+
+    @property
+    def signals(self) -> tuple[str, ...]:
+        return self.spec.signals
+
+    def robustness(self, signals: Mapping[str, Any]) -> NDArray[np.float64]:
+        """The robustness signal ``rho(t)`` for every sample (warns if traces are shorter than
+        the horizon)."""
+        out = self._program(signals)
+        self._program.check_length(int(out.shape[-1]))
+        return out
+
+    def value(self, signals: Mapping[str, Any]) -> NDArray[np.float64]:
+        """``rho(0)`` per batch member, from the horizon prefix only."""
+        return self._program.at_zero(signals)
+
+    def satisfied(self, signals: Mapping[str, Any]) -> NDArray[np.bool_]:
+        return np.asarray(self.value(signals) >= 0)
+
+    def __repr__(self) -> str:
+        return f"CompiledSpec({self.name!r}, horizon={self.horizon_seconds} s, dt={self.dt})"
+
+
+class Specs(Mapping[str, CompiledSpec]):
+    """The specs of a checked file, compiled on first use."""
+
+    def __init__(self, program: Program) -> None:
+        self.program = program
+        self._cache: dict[tuple[str, float | None, bool, float], CompiledSpec] = {}
+
+    def __getitem__(self, name: str) -> CompiledSpec:
+        return self.spec(name)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.program.specs)
+
+    def __len__(self) -> int:
+        return len(self.program.specs)
+
+    def spec(
+        self, name: str, dt: float | None = None, *, smooth: bool = False, temperature: float = 0.1
+    ) -> CompiledSpec:
+        """Spec ``name`` compiled for period ``dt`` (default: the declared one)."""
+        from stlc.passes.check import lower_spec
+
+        spec = self.program.specs.get(name) or self.program.assumes.get(name)
+        if spec is None:
+            raise KeyError(name)
+        key = (name, dt, smooth, temperature)
+        if key not in self._cache:
+            use_dt = dt if dt is not None else spec.dt
+            if use_dt is None:
+                raise StlcError(
+                    diagnostic(
+                        "trace-dt-mismatch",
+                        f"spec `{name}` has no declared sampling period; pass dt=...",
+                    )
+                )
+            if spec.formula is None or spec.dt != use_dt:
+                lowered, diags = lower_spec(self.program, name, use_dt)
+                if lowered is None:
+                    raise StlcError(diags)
+                spec = lowered
+            self._cache[key] = CompiledSpec(spec, smooth=smooth, temperature=temperature)
+        return self._cache[key]
+
+    def robustness(self, signals: Mapping[str, Any]) -> NDArray[np.float64]:
+        """Robustness of the file's only spec."""
+        if len(self.program.specs) != 1:
+            raise ValueError(f"the file has {len(self.program.specs)} specs; pick one by name")
+        return self.spec(next(iter(self.program.specs))).robustness(signals)
+
+
+def load(path: str) -> Specs:
+    """Load and check ``path``; raise :class:`StlcError` if it has errors."""
+    from stlc.passes.check import load as load_program
+
+    program = load_program(path)
+    if not program.ok:
+        raise StlcError([d for d in program.diagnostics if d.is_error])
+    return Specs(program)

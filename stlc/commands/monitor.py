@@ -1,0 +1,115 @@
+"""``stlc monitor SPEC.stl --trace TRACE.csv``: robustness of specs over a recorded trace.
+
+Exit 0 when every spec holds (robustness >= 0 at t = 0), 1 when one is violated, 2 on bad input.
+Loads neither cvxpy nor matplotlib; runs no user code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+from stlc.diagnostics import code
+
+UNKNOWN_SPEC = code("unknown-spec", "a spec name the file does not declare")
+NO_SPECS = code("no-specs", "a file without specs to monitor")
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "monitor",
+        help="evaluate specs over a recorded trace (CSV)",
+        description="Evaluate the robustness of specs over a CSV trace whose first column is"
+        " `time` and whose other columns are named after signals (vectors as NAME[0], NAME[1]).",
+    )
+    p.add_argument("spec_file", metavar="SPEC.stl", help="file declaring the specs")
+    p.add_argument("--trace", required=True, metavar="TRACE.csv", help="the recorded trace")
+    p.add_argument(
+        "--spec", action="append", default=None, metavar="NAME", help="spec to evaluate (repeatable; default all)"
+    )
+    p.add_argument("--format", choices=("full", "concise", "json"), default="full")
+    p.add_argument(
+        "--signal-out", metavar="OUT.csv", default=None, help="write each spec's robustness signal"
+    )
+    p.set_defaults(run=run)
+
+
+def json_number(x: float) -> float | str:
+    """Finite floats as numbers; infinities as the strings "inf" / "-inf" (JSON has none)."""
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return x
+
+
+def run(args: argparse.Namespace) -> int:
+    from stlc.commands._common import load_checked
+    from stlc.diagnostics import StlcError, diagnostic
+    from stlc.ir import types as T
+    from stlc.passes.check import lower_spec
+    from stlc.passes.typecheck import suggest
+    from stlc.robustness.compile import Robustness
+    from stlc.traces import check_length, read_csv, write_csv
+
+    program: Any = load_checked(args.spec_file, args.format)
+    specs = program.specs
+    if not specs:
+        raise StlcError(diagnostic(NO_SPECS, f"`{args.spec_file}` declares no spec"))
+    names = args.spec or list(specs)
+    for name in names:
+        if name not in specs:
+            raise StlcError(
+                diagnostic(
+                    UNKNOWN_SPEC,
+                    f"`{args.spec_file}` has no spec `{name}`",
+                    help=suggest(name, specs) or "specs: " + ", ".join(sorted(specs)),
+                )
+            )
+    chosen = [specs[n] for n in names]
+    # the signals a column may name: the specs' systems' signals and the file's signals
+    expected: dict[str, tuple[int, ...]] = {}
+    for s in program.signals.values():
+        expected[s.name] = T.shape(s.type)
+    for sp in chosen:
+        if sp.system is not None and sp.system in program.systems:
+            for sig in program.systems[sp.system].signals:
+                expected.setdefault(sig.name, T.shape(sig.type))
+    required = sorted({sig for sp in chosen for sig in sp.signals})
+    declared_dt = next((sp.dt for sp in chosen if sp.dt is not None), program.dt)
+    trace = read_csv(args.trace, expected, required, declared_dt)
+    results = []
+    robustness_signals = {}
+    for sp in chosen:
+        lowered = sp
+        if sp.formula is None or sp.dt is None or abs(sp.dt - trace.dt) > 1e-12 * trace.dt:
+            lowered, diags = lower_spec(program, sp.name, trace.dt)
+            if lowered is None:
+                raise StlcError(diags or [diagnostic("internal-error", "cannot lower spec")])
+        check_length(trace, lowered.horizon_samples, f"spec `{sp.name}`")
+        prog = Robustness(lowered.formula)
+        if args.signal_out:
+            rho = prog(trace.signals)
+            robustness_signals[sp.name] = rho
+            value = float(rho[0])
+        else:
+            value = float(prog.at_zero(trace.signals))
+        results.append({"spec": sp.name, "robustness": value, "satisfied": bool(value >= 0)})
+    if args.signal_out:
+        write_csv(args.signal_out, trace.time, robustness_signals)
+    if args.format == "json":
+        out = {
+            "trace": args.trace,
+            "samples": trace.samples,
+            "dt": trace.dt,
+            "results": [{**r, "robustness": json_number(r["robustness"])} for r in results],
+        }
+        sys.stdout.write(json.dumps(out, indent=2) + "\n")
+    else:
+        width = max(len(r["spec"]) for r in results)
+        sys.stdout.write(f"{args.trace}: {trace.samples} samples, dt = {trace.dt:g} s\n")
+        for r in results:
+            verdict = "holds" if r["satisfied"] else "VIOLATED"
+            sys.stdout.write(f"  {r['spec']:<{width}}  robustness {r['robustness']:+.6g}  {verdict}\n")
+    return 0 if all(r["satisfied"] for r in results) else 1

@@ -1,0 +1,200 @@
+"""Compile core formulas to batched robustness programs.
+
+A :class:`Robustness` program takes signals as arrays with leading batch axes on a uniform grid
+(``[B, T]`` per scalar signal, ``[B, T, n]`` per vecN; any number of leading axes, or none) and
+returns the robustness signal ``[B, T]``: ``rho(f)(t)`` for every sample ``t``. Semantics are
+those of docs/semantics.md (RTAMT's offline discrete-time monitor):
+
+* ``Pred(e)``: ``e`` (``a <= b`` scores ``b - a``); ``And``/``Or``: pointwise min/max;
+* ``always``/``eventually``/``historically``/``once``: sliding min/max over the window;
+* ``until``/``release``/``since``/``trigger`` and ``next``/``prev``: the kernels of
+  :mod:`stlc.robustness.kernels`.
+
+Shared subformulas (structurally equal subtrees) and shared subexpressions of predicates are
+computed once per call. :meth:`Robustness.at_zero` evaluates only the horizon prefix of the
+traces, so its cost does not depend on trace length for bounded formulas.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.ir import core as C
+from stlc.ir.evaluate import Evaluator
+from stlc.robustness import kernels as K
+
+Array = NDArray[np.float64]
+
+
+class TraceTooShortWarning(UserWarning):
+    """A monitored trace is shorter than the formula's horizon: values near t = 0 then depend
+    on the end-of-trace convention."""
+
+
+_UNARY_KERNELS = {
+    "always": K.sliding_min,
+    "eventually": K.sliding_max,
+    "historically": K.past_sliding_min,
+    "once": K.past_sliding_max,
+}
+_BINARY_KERNELS = {
+    "until": K.until,
+    "release": K.release,
+    "since": K.since,
+    "trigger": K.trigger,
+}
+
+
+class Robustness:
+    """The robustness program of one NNF formula (windows in samples).
+
+    ``smooth`` replaces min/max by log-sum-exp with ``temperature`` (in the units of the
+    robustness) for and/or/always/eventually/historically/once; each such operator then stays
+    within ``temperature * log(m)`` of the exact value, ``m`` its number of operands or window
+    samples (docs/semantics.md). Until/since and next/prev stay exact.
+    """
+
+    def __init__(self, formula: C.Formula, *, smooth: bool = False, temperature: float = 0.1):
+        self.formula = formula
+        self.horizon = C.horizon(formula)
+        self.smooth = smooth
+        self.temperature = float(temperature)
+        self.signals = _signals(formula)
+
+    # ---------------------------------------------------------------- evaluation
+    def __call__(self, signals: Mapping[str, Any]) -> Array:
+        """Robustness signal ``[..., T]`` for signals ``[..., T(, n)]``."""
+        arrays = self._arrays(signals)
+        if arrays is None:
+            raise ValueError("robustness needs at least one signal or an explicit length")
+        lead = _lead_shape(arrays, self._shapes())
+        ev = Evaluator(arrays)
+        memo: dict[C.Formula, Array] = {}
+        return np.broadcast_to(self._eval(self.formula, ev, memo, lead), lead).copy()
+
+    def at_zero(self, signals: Mapping[str, Any]) -> Array:
+        """``rho(f)(0)`` for each batch member, from the horizon prefix of the traces only."""
+        arrays = self._arrays(signals)
+        if arrays is None:
+            raise ValueError("robustness needs at least one signal")
+        if self.horizon is not None:
+            keep = self.horizon + 1
+            shapes = self._shapes()
+            arrays = {
+                k: (v[..., :keep, :] if shapes.get(k) else v[..., :keep]) for k, v in arrays.items()
+            }
+        lead = _lead_shape(arrays, self._shapes())
+        ev = Evaluator(arrays)
+        memo: dict[C.Formula, Array] = {}
+        out = np.broadcast_to(self._eval(self.formula, ev, memo, lead), lead)
+        return np.array(out[..., 0])
+
+    def check_length(self, samples: int) -> bool:
+        """Warn (and return False) when ``samples`` do not cover the horizon."""
+        if self.horizon is not None and samples < self.horizon + 1:
+            warnings.warn(
+                f"the trace has {samples} samples but the formula looks {self.horizon} samples"
+                " ahead; values near t = 0 use the end-of-trace convention",
+                TraceTooShortWarning,
+                stacklevel=2,
+            )
+            return False
+        return True
+
+    def _shapes(self) -> dict[str, tuple[int, ...]]:
+        return dict(self.signals)
+
+    def _arrays(self, signals: Mapping[str, Any]) -> dict[str, Array] | None:
+        shapes = self._shapes()
+        missing = [name for name in shapes if name not in signals]
+        if missing:
+            raise KeyError(f"missing signals: {', '.join(sorted(missing))}")
+        arrays = {name: np.asarray(signals[name], dtype=np.float64) for name in shapes}
+        for name, arr in arrays.items():
+            shape = shapes[name]
+            if shape and arr.shape[-1:] != shape:
+                raise ValueError(f"signal {name} must end in axis {shape}, got {arr.shape}")
+        return arrays if arrays else None
+
+    def _eval(
+        self, f: C.Formula, ev: Evaluator, memo: dict[C.Formula, Array], lead: tuple[int, ...]
+    ) -> Array:
+        hit = memo.get(f)
+        if hit is not None:
+            return hit
+        value = self._compute(f, ev, memo, lead)
+        memo[f] = value
+        return value
+
+    def _compute(
+        self, f: C.Formula, ev: Evaluator, memo: dict[C.Formula, Array], lead: tuple[int, ...]
+    ) -> Array:
+        match f:
+            case C.Pred(expr=e):
+                return np.broadcast_to(np.asarray(ev(e), dtype=np.float64), lead)
+            case C.BoolConst(value=v):
+                return np.full(lead, np.inf if v else -np.inf)
+            case C.And(args=args) | C.Or(args=args):
+                parts = [self._eval(a, ev, memo, lead) for a in args]
+                is_and = isinstance(f, C.And)
+                if self.smooth:
+                    stacked = np.stack(np.broadcast_arrays(*parts), axis=-1)
+                    soft = K.soft_min if is_and else K.soft_max
+                    return soft(stacked, axis=-1, temperature=self.temperature)
+                reduce = np.minimum if is_and else np.maximum
+                out = parts[0]
+                for p in parts[1:]:
+                    out = reduce(out, p)
+                return out
+            case C.Unary(op=op, window=w, arg=a):
+                x = np.ascontiguousarray(self._eval(a, ev, memo, lead))
+                if op in ("next", "next_strong"):
+                    return K.next_(x, strong=op == "next_strong")
+                if op in ("prev", "prev_strong"):
+                    return K.prev(x, strong=op == "prev_strong")
+                if self.smooth and op in ("always", "eventually"):
+                    kernel = K.smooth_sliding_min if op == "always" else K.smooth_sliding_max
+                    return kernel(x, w.lo, w.hi, self.temperature)
+                return _UNARY_KERNELS[op](x, w.lo, w.hi)
+            case C.Binary(op=op, window=w, left=left, right=right):
+                p = np.ascontiguousarray(self._eval(left, ev, memo, lead))
+                q = np.ascontiguousarray(self._eval(right, ev, memo, lead))
+                return _BINARY_KERNELS[op](p, q, w.lo, w.hi)
+            case C.Not(arg=a):
+                return -self._eval(a, ev, memo, lead)
+        raise AssertionError(f)  # pragma: no cover
+
+
+def _signals(f: C.Formula) -> tuple[tuple[str, tuple[int, ...]], ...]:
+    found: dict[str, tuple[int, ...]] = {}
+
+    def walk_expr(e: C.CExpr) -> None:
+        match e:
+            case C.Sig(name=name, shape=shape):
+                found[name] = shape
+            case C.Op(args=args):
+                for a in args:
+                    walk_expr(a)
+            case _:
+                pass
+
+    def walk(g: C.Formula) -> None:
+        if isinstance(g, C.Pred):
+            walk_expr(g.expr)
+        for s in C.subformulas(g):
+            walk(s)
+
+    walk(f)
+    return tuple(sorted(found.items()))
+
+
+def _lead_shape(
+    arrays: Mapping[str, Array], shapes: Mapping[str, tuple[int, ...]]
+) -> tuple[int, ...]:
+    leads = [arr.shape[: arr.ndim - len(shapes[name])] for name, arr in arrays.items()]
+    return tuple(np.broadcast_shapes(*leads))

@@ -1,0 +1,241 @@
+"""Read and write traces: CSV files whose first column is ``time`` and whose other columns are
+named after signals (vector components as ``NAME[0]``, ``NAME[1]``, ...).
+
+Reading checks everything a monitor relies on and reports each problem as a coded diagnostic
+naming the row (1-based, counting the header as row 1) or the column: missing or extra columns,
+non-numeric cells, NaN, non-uniform or decreasing time, a sampling period that differs from the
+declared one.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.diagnostics import StlcError, code, diagnostic, fail
+
+TRACE_UNREADABLE = code("trace-unreadable", "a trace file that cannot be read")
+TRACE_EMPTY = code("trace-empty", "a trace without samples")
+TRACE_NO_TIME = code("trace-no-time", "a trace whose first column is not `time`")
+TRACE_MISSING_COLUMN = code("trace-missing-column", "a signal the spec needs has no column")
+TRACE_EXTRA_COLUMN = code("trace-extra-column", "a column that names no declared signal")
+TRACE_DUPLICATE_COLUMN = code("trace-duplicate-column", "two columns with the same name")
+TRACE_ROW_LENGTH = code("trace-row-length", "a row with more or fewer cells than the header")
+TRACE_NOT_NUMERIC = code("trace-not-numeric", "a cell that is not a number")
+TRACE_NAN = code("trace-nan", "a NaN or infinite value in a trace")
+TRACE_TIME_ORDER = code("trace-time-order", "time that does not increase")
+TRACE_NON_UNIFORM = code("trace-non-uniform", "samples that are not evenly spaced in time")
+TRACE_DT_MISMATCH = code("trace-dt-mismatch", "a sampling period other than the declared dt")
+TRACE_TOO_SHORT = code("trace-too-short", "a trace shorter than the spec's horizon")
+
+#: relative tolerance on the sampling period
+DT_TOLERANCE = 1e-6
+
+_COMPONENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")
+
+
+@dataclass(frozen=True)
+class Trace:
+    """Samples of named signals on a uniform grid: ``signals[name]`` is ``[T]`` or ``[T, n]``."""
+
+    path: str
+    time: NDArray[np.float64]
+    signals: dict[str, NDArray[np.float64]]
+    dt: float
+
+    @property
+    def samples(self) -> int:
+        return int(self.time.shape[0])
+
+
+def _cell_error(path: str, fields: list[list[str]], header: list[str]) -> StlcError:
+    for r, row in enumerate(fields):
+        for c, cell in enumerate(row):
+            try:
+                float(cell)
+            except ValueError:
+                shown = cell.strip() or "(empty)"
+                return fail(
+                    TRACE_NOT_NUMERIC,
+                    f"{path}: row {r + 2}, column `{header[c]}`: `{shown}` is not a number",
+                    help="every cell after the header is a number (use . as decimal point)",
+                )
+    return fail(TRACE_NOT_NUMERIC, f"{path}: a cell is not a number")
+
+
+def read_csv(
+    path: str,
+    expected: Mapping[str, tuple[int, ...]],
+    required: Sequence[str] | None = None,
+    dt: float | None = None,
+) -> Trace:
+    """Read ``path`` and check it against the ``expected`` signals (name -> per-sample shape).
+
+    Every column must name an expected signal (or a component of one); every signal in
+    ``required`` (default: all expected) must be present, each vector with all its components.
+    ``dt``, when given, is the declared sampling period the trace must have.
+    """
+    try:
+        with open(path, encoding="utf-8", newline="") as fh:
+            text = fh.read()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise fail(TRACE_UNREADABLE, f"cannot read trace `{path}`: {exc}") from None
+    lines = text.splitlines()
+    while lines and not lines[-1].strip():
+        lines.pop()
+    if not lines:
+        raise fail(TRACE_EMPTY, f"trace `{path}` is empty", help="the first line names the columns")
+    header = [h.strip() for h in lines[0].split(",")]
+    if header[0] != "time":
+        raise fail(
+            TRACE_NO_TIME,
+            f"{path}: the first column is `{header[0]}`, not `time`",
+            help="write the header as `time,x,y,...`",
+        )
+    seen: dict[str, int] = {}
+    for i, h in enumerate(header):
+        if h in seen:
+            raise fail(
+                TRACE_DUPLICATE_COLUMN,
+                f"{path}: column `{h}` appears twice (columns {seen[h] + 1} and {i + 1})",
+            )
+        seen[h] = i
+    # map columns to signals
+    columns: dict[str, dict[int, int]] = {}  # signal -> component -> column index
+    for i, h in enumerate(header[1:], start=1):
+        m = _COMPONENT.match(h)
+        name, comp = (m.group(1), int(m.group(2))) if m else (h, -1)
+        shape = expected.get(name)
+        if shape is None:
+            from stlc.passes.typecheck import suggest
+
+            hint = suggest(name, expected)
+            raise fail(
+                TRACE_EXTRA_COLUMN,
+                f"{path}: column `{h}` names no declared signal",
+                help=hint or "declared signals: " + ", ".join(sorted(expected)) or None,
+            )
+        if (comp >= 0) != bool(shape) or (shape and comp >= shape[0]):
+            want = f"`{name}[0]` .. `{name}[{shape[0] - 1}]`" if shape else f"`{name}`"
+            raise fail(
+                TRACE_EXTRA_COLUMN,
+                f"{path}: column `{h}` does not fit signal `{name}`",
+                help=f"`{name}` is written as {want}",
+            )
+        columns.setdefault(name, {})[comp] = i
+    for name in required if required is not None else expected:
+        shape = expected[name]
+        have = columns.get(name, {})
+        want = list(range(shape[0])) if shape else [-1]
+        missing = [k for k in want if k not in have]
+        if missing:
+            col = f"{name}[{missing[0]}]" if shape else name
+            raise fail(
+                TRACE_MISSING_COLUMN,
+                f"{path}: no column `{col}` for signal `{name}`",
+                help="the spec reads this signal; add the column to the trace",
+            )
+    rows = lines[1:]
+    if not rows:
+        raise fail(TRACE_EMPTY, f"trace `{path}` has a header but no samples")
+    width = len(header)
+    counts = [row.count(",") for row in rows]
+    bad = next((r for r, c in enumerate(counts) if c != width - 1), None)
+    if bad is not None:
+        raise fail(
+            TRACE_ROW_LENGTH,
+            f"{path}: row {bad + 2} has {counts[bad] + 1} cells, the header {width}",
+        )
+    try:
+        data = np.array(",".join(rows).split(","), dtype=np.float64).reshape(len(rows), width)
+    except ValueError:
+        raise _cell_error(path, [row.split(",") for row in rows], header) from None
+    finite = np.isfinite(data)
+    if not finite.all():
+        r, c = (int(v) for v in np.argwhere(~finite)[0])
+        raise fail(
+            TRACE_NAN,
+            f"{path}: row {r + 2}, column `{header[c]}` is {data[r, c]!r}",
+            help="a trace must be complete: fill or drop the sample",
+        )
+    time = data[:, 0]
+    if len(time) >= 2:
+        steps = np.diff(time)
+        if (steps <= 0).any():
+            r = int(np.argmax(steps <= 0))
+            raise fail(
+                TRACE_TIME_ORDER,
+                f"{path}: time does not increase at row {r + 3} ({time[r + 1]:g} after {time[r]:g})",
+                help="sort the samples by time and remove duplicates",
+            )
+        step = float((time[-1] - time[0]) / (len(time) - 1))
+        off = np.abs(steps - step) > DT_TOLERANCE * step + 1e-12 * max(1.0, float(np.abs(time).max()))
+        if off.any():
+            r = int(np.argmax(off))
+            raise fail(
+                TRACE_NON_UNIFORM,
+                f"{path}: samples are not evenly spaced: row {r + 3} is {steps[r]:g} s after the"
+                f" previous one, the mean step is {step:g} s",
+                help="resample the trace on a uniform grid",
+            )
+    else:
+        step = dt if dt is not None else 1.0
+    if dt is not None and abs(step - dt) > DT_TOLERANCE * dt:
+        raise fail(
+            TRACE_DT_MISMATCH,
+            f"{path}: the trace is sampled every {step:g} s but the spec declares dt = {dt:g} s",
+            help="resample the trace, or change the declared period",
+        )
+    signals: dict[str, NDArray[np.float64]] = {}
+    for name, comps in columns.items():
+        shape = expected[name]
+        if shape:
+            signals[name] = np.ascontiguousarray(data[:, [comps[k] for k in range(shape[0])]])
+        else:
+            signals[name] = np.ascontiguousarray(data[:, comps[-1]])
+    return Trace(path, time, signals, float(dt if dt is not None else step))
+
+
+def column_names(name: str, shape: tuple[int, ...]) -> list[str]:
+    """CSV column names of a signal: ``x`` or ``p[0], p[1], ...``."""
+    if not shape:
+        return [name]
+    return [f"{name}[{i}]" for i in range(shape[0])]
+
+
+def write_csv(path: str, time: NDArray[np.float64], columns: Mapping[str, NDArray[np.float64]]) -> None:
+    """Write ``time`` and named columns (each ``[T]`` or ``[T, n]``) atomically."""
+    from stlc.commands._common import write_atomic
+
+    names = ["time"]
+    arrays = [np.asarray(time, dtype=np.float64)[:, None]]
+    for name, values in columns.items():
+        arr = np.asarray(values, dtype=np.float64)
+        if arr.ndim == 1:
+            names.append(name)
+            arrays.append(arr[:, None])
+        else:
+            names.extend(column_names(name, arr.shape[1:]))
+            arrays.append(arr.reshape(arr.shape[0], -1))
+    table = np.hstack(arrays)
+    row = ",".join(["%r"] * table.shape[1])  # repr: the shortest text that reads back exactly
+    body = "\n".join([row % tuple(r) for r in table.tolist()])
+    write_atomic(path, ",".join(names) + "\n" + body + "\n")
+
+
+def check_length(trace: Trace, horizon: int | None, what: str) -> None:
+    """Raise ``trace-too-short`` when the trace does not cover ``horizon`` samples."""
+    if horizon is not None and trace.samples < horizon + 1:
+        raise StlcError(
+            diagnostic(
+                TRACE_TOO_SHORT,
+                f"{trace.path}: {what} looks {horizon} samples ({horizon * trace.dt:g} s) ahead,"
+                f" but the trace has {trace.samples} samples",
+                help=f"record at least {horizon + 1} samples, so that the value at t = 0 does"
+                " not depend on how the trace ends",
+            )
+        )
