@@ -3,11 +3,13 @@
 Solves, for every batch member ``i`` independently and all members together,
 
     minimise    1/2 x' P_i x + q_i' x
-    subject to  G_i x <= h_i,   A_i x = b_i,
+    subject to  G_i x <= h_i,   A_i x = b_i,   (optionally) lb_i <= x <= ub_i,
 
 with ``P_i`` symmetric positive semidefinite. The data carry a leading batch axis ``B`` (``P`` is
 ``[B, n, n]``, ``q`` is ``[B, n]``, ``G`` is ``[B, m, n]``, ``h`` is ``[B, m]``, ``A`` is
 ``[B, p, n]``, ``b`` is ``[B, p]``); a matrix given without the batch axis is shared by all members.
+Bounds are the rows ``[I; -I] x <= [ub; -lb]`` appended to ``G``, handled without forming them:
+their part of ``G' diag(z/s) G`` is diagonal, which matters when they outnumber the dense rows.
 The point of the module is many *small* problems (tens of variables, as in an MPC inside a batched
 simulation): every step works on the whole batch with numpy's stacked linear algebra, and members
 that have converged drop out of the active set so the rest iterate on a smaller batch.
@@ -73,7 +75,8 @@ class QPStatus(enum.IntEnum):
 
 @dataclass(frozen=True, slots=True)
 class QPSolution:
-    """Per-member results: primal ``x`` [B, n], multipliers ``z`` [B, m] (inequalities) and ``y``
+    """Per-member results: primal ``x`` [B, n], multipliers ``z`` [B, m (+ 2n)] (inequalities,
+    then the upper and the lower bounds when given) and ``y``
     [B, p] (equalities), ``objective`` 1/2 x'Px + q'x [B], ``status`` (:class:`QPStatus` values)
     [B] and ``iterations`` [B]. For members not SOLVED, ``x`` and ``objective`` are the last
     iterate's (meaningless for infeasible problems)."""
@@ -131,6 +134,8 @@ def solve_qp(
     h: FloatArray | None = None,
     A: FloatArray | None = None,
     b: FloatArray | None = None,
+    lb: FloatArray | None = None,
+    ub: FloatArray | None = None,
     *,
     tol: float = 1e-8,
     infeasibility_tol: float = 1e-7,
@@ -158,9 +163,40 @@ def solve_qp(
     hb = _batched("h", h, nb, (m,))
     Ab = _batched("A", A, nb, (p, n))
     bb = _batched("b", b, nb, (p,))
+    box = lb is not None or ub is not None
+    if box:
+        if lb is None or ub is None:
+            raise fail(QP_BAD_INPUT, "give both lb and ub (use G rows for one-sided bounds)")
+        lbb = _batched("lb", lb, nb, (n,))
+        ubb = _batched("ub", ub, nb, (n,))
+        if np.any(lbb > ubb):
+            raise fail(QP_BAD_INPUT, "QP bounds have lb > ub")
+        h_full = np.concatenate([hb, ubb, -lbb], axis=1)
+    else:
+        h_full = hb
+
+    def gmv(Gm: FloatArray, v: FloatArray) -> FloatArray:
+        """Rows of ``[G; I; -I] v`` (the bound rows only when bounds are given)."""
+        gv = _mv(Gm, v)
+        return np.concatenate([gv, v, -v], axis=1) if box else gv
+
+    def gtv(Gm: FloatArray, w: FloatArray) -> FloatArray:
+        """``[G; I; -I]' w``."""
+        out = _mtv(Gm, w[:, :m])
+        return out + w[:, m : m + n] - w[:, m + n :] if box else out
+
+    def gtdg(Gt: FloatArray, Gm: FloatArray, d: FloatArray) -> FloatArray:
+        """``[G; I; -I]' diag(d) [G; I; -I]``: dense rows by matmul, bound rows diagonal."""
+        out = Gt @ (d[:, :m, None] * Gm)
+        if box:
+            diag = d[:, m : m + n] + d[:, m + n :]
+            out[:, np.arange(n), np.arange(n)] += diag
+        return out
+
+    m_rows = m + 2 * n if box else m
 
     x_out = np.zeros((nb, n))
-    z_out = np.zeros((nb, m))
+    z_out = np.zeros((nb, m_rows))
     y_out = np.zeros((nb, p))
     status = np.full(nb, int(QPStatus.MAX_ITER), dtype=np.int64)
     iters = np.full(nb, max_iter, dtype=np.int64)
@@ -174,14 +210,14 @@ def solve_qp(
     #   [P A' G'; A 0 0; G 0 -I] (x, y, z) = (-q, b, h),
     # then s = -z, and s and z are each shifted into the positive orthant when needed.
     K0 = np.zeros((nb, n + p, n + p))
-    K0[:, :n, :n] = Pb + np.swapaxes(Gb, 1, 2) @ Gb
+    K0[:, :n, :n] = Pb + gtdg(np.swapaxes(Gb, 1, 2), Gb, np.ones((nb, m_rows)))
     K0[:, :n, n:] = np.swapaxes(Ab, 1, 2)
     K0[:, n:, :n] = Ab
     K0 += reg
-    rhs0 = np.concatenate([-qb + _mtv(Gb, hb), bb], axis=1)
+    rhs0 = np.concatenate([-qb + gtv(Gb, h_full), bb], axis=1)
     sol0 = np.linalg.solve(K0, rhs0[..., None])[..., 0]
     x, y = sol0[:, :n].copy(), sol0[:, n:].copy()
-    z = _mv(Gb, x) - hb
+    z = gmv(Gb, x) - h_full
     s = -z
     s = (
         s
@@ -200,12 +236,13 @@ def solve_qp(
     best_merit = np.full(nb, np.inf)
     best_it = np.zeros(nb, dtype=np.int64)
     best_x, best_z, best_y = x.copy(), z.copy(), y.copy()
-    Pa, qa, Ga, ha, Aa, ba = Pb, qb, Gb, hb, Ab, bb
+    Pa, qa, Ga, ha, Aa, ba = Pb, qb, Gb, h_full, Ab, bb
+    GTa = np.ascontiguousarray(np.swapaxes(Gb, 1, 2))  # contiguous G' keeps matmul on BLAS
     for it in range(max_iter):
         Px = _mv(Pa, x)
-        Gx = _mv(Ga, x)
+        Gx = gmv(Ga, x)
         Ax = _mv(Aa, x)
-        Gtz = _mtv(Ga, z)
+        Gtz = gtv(Ga, z)
         Aty = _mtv(Aa, y)
         r_d = Px + qa + Gtz + Aty
         r_i = Gx + s - ha
@@ -269,14 +306,15 @@ def solve_qp(
             if act.size == 0:
                 break
             Pa, qa, Ga, ha, Aa, ba = Pa[keep], qa[keep], Ga[keep], ha[keep], Aa[keep], ba[keep]
+            GTa = GTa[keep]
             x, s, z, y = x[keep], s[keep], z[keep], y[keep]
             best_x, best_z, best_y = best_x[keep], best_z[keep], best_y[keep]
             best_merit, best_it = best_merit[keep], best_it[keep]
             r_d, r_i, r_e, gap = r_d[keep], r_i[keep], r_e[keep], gap[keep]
-        mu = gap / max(m, 1)
+        mu = gap / max(m_rows, 1)
 
         d = z / s
-        H = Pa + np.swapaxes(Ga, 1, 2) @ (d[:, :, None] * Ga)
+        H = Pa + gtdg(GTa, Ga, d)
         K = np.empty((act.size, n + p, n + p))
         K[:, :n, :n] = H
         K[:, :n, n:] = np.swapaxes(Aa, 1, 2)
@@ -297,10 +335,10 @@ def solve_qp(
             r_e: FloatArray = r_e,
         ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
             w = (z * r_i - r_c) / s
-            rhs = np.concatenate([-r_d - _mtv(Ga, w), -r_e], axis=1)
+            rhs = np.concatenate([-r_d - gtv(Ga, w), -r_e], axis=1)
             sol = np.linalg.solve(K_fac, rhs[..., None])[..., 0]
             dx, dy = sol[:, :n], sol[:, n:]
-            Gdx = _mv(Ga, dx)
+            Gdx = gmv(Ga, dx)
             dz = d * Gdx + w
             ds = -r_i - Gdx
             return dx, dy, dz, ds

@@ -102,6 +102,7 @@ SLACK_COST = 1e6
 A2_TAU = 2.0  # a2_k = a2(0) exp(-k Ts / tau)
 FEAS_TOL = 1e-7
 PRUNE_RTOL = 1e-9
+REACH_MARGIN = 1e-4
 
 FREE, CLEAR, AHEAD = 0, 1, 2
 
@@ -214,6 +215,20 @@ class CondensedMPC:
         self.G0 = G0
         self.h0 = np.concatenate([bound, bound, [0.0]])
         self.batch = nb
+        # The split into a longitudinal half (side 0: a1, rows dX_k >= 4) and a lateral half
+        # (side 1: r1, rows Y_k >= 3.5); P is block diagonal over them (module docstring).
+        lon, lat = slice(0, n), slice(n, 2 * n)
+        self.P_half = np.stack([self.P[:, lon, lon], self.P[:, lat, lat]], axis=1)
+        self.q_half = np.stack([q[:, lon], q[:, lat]], axis=1)
+        self.lin_half = np.stack([su[:, :, 0, lon], su[:, :, 1, lat]], axis=1)  # [B, 2, N, N]
+        self.off_half = np.stack([self.dx_off, self.y_off], axis=1)  # [B, 2, N]
+        self.bound_half = np.array([A1_MAX, R1_MAX])
+        self.thr_half = np.array([DX_AHEAD, Y_CLEAR])
+        # Largest dX_k / Y_k reachable within the input box, each step on its own; one input
+        # (the box corner sign(lin)) attains all of a side's maxima at once.
+        self.reach_half = self.off_half + self.bound_half[None, :, None] * np.abs(
+            self.lin_half
+        ).sum(axis=3)
 
     def collision_rows(
         self, member: NDArray[np.int64], pattern: NDArray[np.int8]
@@ -264,6 +279,126 @@ class CondensedMPC:
         return (pattern == FREE) & ~ok
 
 
+def _solve_halves(
+    mpc: CondensedMPC,
+    member: NDArray[np.int64],
+    side: NDArray[np.int64],
+    enforced: NDArray[np.bool_],
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Solve half QPs at ``s = 0`` together: side 0 ``min J_lon(a)`` s.t. box and ``dX_k >= 4``
+    on ``enforced`` steps, side 1 ``min J_lat(r)`` s.t. box and ``Y_k >= 3.5`` there.
+    Returns ``(u [K, N], value [K], multiplier sum of the collision rows [K])``."""
+    n = HORIZON
+    k = member.shape[0]
+    lin = mpc.lin_half[member, side]
+    off = mpc.off_half[member, side]
+    bound = mpc.bound_half[side]
+    G = np.where(enforced[..., None], -lin, 0.0)
+    h = np.where(enforced, off - mpc.thr_half[side][:, None], 1.0)
+    box = np.repeat(bound[:, None], n, axis=1)
+    sol = solve_qp(mpc.P_half[member, side], mpc.q_half[member, side], G, h, lb=-box, ub=box)
+    bad = sol.status != QPStatus.SOLVED
+    if np.any(bad):
+        raise fail(
+            MPC_SOLVER_FAILED,
+            f"{int(bad.sum())} of {k} MPC half-subproblems did not converge",
+            help="the state may be far outside the range the MPC was designed for",
+        )
+    return sol.x, sol.objective, sol.z[:, :n].sum(axis=1)
+
+
+def _split_branch_and_bound(
+    mpc: CondensedMPC,
+) -> tuple[FloatArray, FloatArray, NDArray[np.int8], NDArray[np.int64], NDArray[np.bool_]]:
+    """Branch and bound at ``s = 0`` on the decoupled halves, certified for the slack.
+
+    Returns ``(z, J, pattern, half_qps, fallback)``; members with ``fallback`` set could not be
+    certified this way (module docstring) and their other outputs are meaningless.
+    """
+    nb, n = mpc.batch, HORIZON
+    reach_ok = mpc.reach_half >= mpc.thr_half[None, :, None] + REACH_MARGIN  # [B, 2, N]
+    # with s = 0 every step needs one reachable mode; otherwise the slack is forced positive
+    fallback = ~(reach_ok.any(axis=1).all(axis=1))
+    incumbent = np.full(nb, np.inf)
+    z_best = np.zeros((nb, 2 * n + 1))
+    pat_best = np.zeros((nb, n), dtype=np.int8)
+    qps = np.zeros(nb, dtype=np.int64)
+    hard_bound = np.full(nb, np.inf)  # least lower bound of the nodes not explored (need slack)
+
+    # root nodes: all steps free, both halves to solve
+    member = np.arange(nb)
+    pattern = np.zeros((nb, n), dtype=np.int8)
+    u = np.zeros((nb, 2, n))
+    val = np.zeros((nb, 2))
+    lam = np.zeros((nb, 2))
+    todo = np.ones((nb, 2), dtype=bool)
+    free_value = np.zeros(nb)
+    for depth in range(n + 1):
+        if member.size == 0:
+            break
+        ni, si = np.nonzero(todo)
+        enforced = pattern[ni] == np.where(si == 0, AHEAD, CLEAR)[:, None]
+        uu, vv, ll = _solve_halves(mpc, member[ni], si, enforced)
+        u[ni, si], val[ni, si], lam[ni, si] = uu, vv, ll
+        np.add.at(qps, member[ni], 1)
+        total = val.sum(axis=1) + mpc.const[member]
+        if depth == 0:
+            free_value = total.copy()
+        # the s = 0 bound is valid with s free only if the multipliers stay below the slack cost
+        uncertified = lam.sum(axis=1) > SLACK_COST * (1.0 - 1e-6)
+        fallback[member[uncertified]] = True
+        dx = np.einsum("kij,kj->ki", mpc.lin_half[member, 0], u[:, 0]) + mpc.off_half[member, 0]
+        y = np.einsum("kij,kj->ki", mpc.lin_half[member, 1], u[:, 1]) + mpc.off_half[member, 1]
+        ok = (dx >= DX_AHEAD - FEAS_TOL) | (y >= Y_CLEAR - FEAS_TOL)
+        viol = (pattern == FREE) & ~ok
+        inc = incumbent[member]
+        alive = _improves(total, inc)
+        feasible = alive & ~viol.any(axis=1)
+        if np.any(feasible):
+            fi = np.flatnonzero(feasible)
+            fi = fi[np.argsort(-total[fi])]
+            fi = fi[total[fi] < incumbent[member[fi]]]
+            incumbent[member[fi]] = total[fi]
+            z_best[member[fi], :n] = u[fi, 0]
+            z_best[member[fi], n : 2 * n] = u[fi, 1]
+            z_best[member[fi], -1] = 0.0
+            pat_best[member[fi]] = pattern[fi]
+        bi = np.flatnonzero(alive & ~feasible)
+        if bi.size == 0:
+            break
+        step = viol[bi].argmax(axis=1)
+        # children: (clear at step -> lateral re-solve), (ahead at step -> longitudinal re-solve)
+        cm = np.repeat(member[bi], 2)
+        cstep = np.repeat(step, 2)
+        cside = np.tile([1, 0], bi.size)
+        cpat = np.repeat(pattern[bi], 2, axis=0)
+        cpat[np.arange(cm.size), cstep] = np.where(cside == 1, CLEAR, AHEAD)
+        reachable = reach_ok[cm, cside, cstep]
+        # a child whose new mode is unreachable needs s >= thr - reach: bound it, do not solve
+        need = np.maximum(mpc.thr_half[cside] - mpc.reach_half[cm, cside, cstep], 0.0)
+        hard = SLACK_COST * need + free_value[np.repeat(bi, 2)]
+        np.minimum.at(hard_bound, cm[~reachable], hard[~reachable])
+        cbound = np.repeat(total[bi], 2)
+        inc = incumbent[cm]
+        keep = reachable & _improves(cbound, inc)
+        parent = np.repeat(bi, 2)[keep]
+        member, pattern = cm[keep], cpat[keep]
+        u, val, lam = u[parent].copy(), val[parent].copy(), lam[parent].copy()
+        todo = np.zeros((member.size, 2), dtype=bool)
+        todo[np.arange(member.size), cside[keep]] = True
+    # unexplored slack-needing nodes could still beat the incumbent: not certified
+    fallback |= _improves(hard_bound, incumbent) & np.isfinite(hard_bound)
+    fallback |= ~np.isfinite(incumbent)
+    return z_best, incumbent, pat_best, qps, fallback
+
+
+def _improves(value: FloatArray, incumbent: FloatArray) -> NDArray[np.bool_]:
+    """``value`` beats ``incumbent`` by more than the relative pruning gap (always, if none)."""
+    with np.errstate(invalid="ignore"):
+        gap = PRUNE_RTOL * (1.0 + np.abs(incumbent))
+        return np.where(np.isfinite(incumbent), value < incumbent - gap, True)
+
+
 def switch_patterns() -> NDArray[np.int8]:
     """The N + 1 single-switch patterns [N+1, N]: row j is "clear" for k < j, "ahead" after."""
     j = np.arange(HORIZON + 1)[:, None]
@@ -271,59 +406,78 @@ def switch_patterns() -> NDArray[np.int8]:
     return np.where(k < j, CLEAR, AHEAD).astype(np.int8)
 
 
-def solve_miqp(
-    x0: FloatArray, a2: FloatArray
+def solve_miqp_full(
+    mpc: CondensedMPC, members: NDArray[np.int64]
 ) -> tuple[FloatArray, FloatArray, NDArray[np.int8], NDArray[np.int64]]:
-    """Exact batched solution of the collision-avoiding MPC (module docstring).
+    """Branch and bound on the full 31-variable node QPs (slack included) for ``members``.
 
-    Returns ``(z [B, 31], J [B], pattern [B, N], nodes [B])``: the optimal condensed decision
-    vector, its cost ``J`` (constant included), an optimal mode pattern and the number of QPs
-    solved per member.
+    Returns ``(z [K, 31], J [K], pattern [K, N], qps [K])`` per member: the optimal condensed
+    decision vector, its cost ``J`` (constant included), an optimal mode pattern and the number of
+    QPs solved. Incumbents start from the N + 1 single-switch patterns.
     """
-    mpc = CondensedMPC(x0, a2)
-    nb = mpc.batch
+    nb = members.shape[0]
     sw = switch_patterns()
-    member = np.repeat(np.arange(nb), sw.shape[0])
+    member = np.repeat(members, sw.shape[0])
     pattern = np.tile(sw, (nb, 1))
     z, val = mpc.solve_nodes(member, pattern)
     val_sw = val.reshape(nb, -1)
     best = val_sw.argmin(axis=1)
-    incumbent = val_sw[np.arange(nb), best]
-    z_best = z.reshape(nb, sw.shape[0], -1)[np.arange(nb), best]
-    pat_best = np.repeat(sw[None], nb, axis=0)[np.arange(nb), best]
+    rows = np.arange(nb)
+    incumbent = val_sw[rows, best]
+    z_best = z.reshape(nb, sw.shape[0], -1)[rows, best]
+    pat_best = sw[best].copy()
     nodes = np.full(nb, sw.shape[0], dtype=np.int64)
 
-    # Branch and bound from the root (all steps free).
-    member = np.arange(nb)
+    # local index 0..K-1 of each open node's member; start from the root (all steps free)
+    local = rows.copy()
     pattern = np.zeros((nb, HORIZON), dtype=np.int8)
     for _ in range(HORIZON + 1):
-        if member.size == 0:
+        if local.size == 0:
             break
-        z, val = mpc.solve_nodes(member, pattern)
-        np.add.at(nodes, member, 1)
-        alive = val < incumbent[member] - PRUNE_RTOL * (1.0 + np.abs(incumbent[member]))
-        viol = mpc.violated(member, pattern, z)
+        z, val = mpc.solve_nodes(members[local], pattern)
+        np.add.at(nodes, local, 1)
+        inc = incumbent[local]
+        alive = _improves(val, inc)
+        viol = mpc.violated(members[local], pattern, z)
         feasible = alive & ~viol.any(axis=1)
         if np.any(feasible):
-            # several feasible nodes of one member: keep the best (sort so the last write wins)
+            # several feasible nodes of one member: write in decreasing value, the best wins
             fi = np.flatnonzero(feasible)
             fi = fi[np.argsort(-val[fi])]
-            incumbent[member[fi]] = val[fi]
-            z_best[member[fi]] = z[fi]
-            pat_best[member[fi]] = pattern[fi]
-        branch = alive & ~feasible
-        bi = np.flatnonzero(branch)
+            better = val[fi] < incumbent[local[fi]]
+            fi = fi[better]
+            incumbent[local[fi]] = val[fi]
+            z_best[local[fi]] = z[fi]
+            pat_best[local[fi]] = pattern[fi]
+        bi = np.flatnonzero(alive & ~feasible)
         if bi.size == 0:
             break
         step = viol[bi].argmax(axis=1)
         child = np.repeat(pattern[bi], 2, axis=0)
         child[np.arange(0, 2 * bi.size, 2), step] = CLEAR
         child[np.arange(1, 2 * bi.size, 2), step] = AHEAD
-        cmember = np.repeat(member[bi], 2)
+        clocal = np.repeat(local[bi], 2)
         cbound = np.repeat(val[bi], 2)
-        keep = cbound < incumbent[cmember] - PRUNE_RTOL * (1.0 + np.abs(incumbent[cmember]))
-        member, pattern = cmember[keep], child[keep]
+        inc = incumbent[clocal]
+        keep = _improves(cbound, inc)
+        local, pattern = clocal[keep], child[keep]
     return z_best, incumbent, pat_best, nodes
+
+
+def solve_miqp(
+    x0: FloatArray, a2: FloatArray
+) -> tuple[FloatArray, FloatArray, NDArray[np.int8], NDArray[np.int64]]:
+    """Exact batched solution of the collision-avoiding MPC: ``(z [B, 31], J [B], pattern
+    [B, N], qps [B])`` as :func:`solve_miqp_full`, via the split branch and bound (module
+    docstring) with the full one as fallback for the members it cannot certify."""
+    mpc = CondensedMPC(x0, a2)
+    z, val, pattern, qps, fallback = _split_branch_and_bound(mpc)
+    fb = np.flatnonzero(fallback)
+    if fb.size:
+        zf, vf, pf, nf = solve_miqp_full(mpc, fb)
+        z[fb], val[fb], pattern[fb] = zf, vf, pf
+        qps[fb] += 2 * nf  # a full QP costs about two half QPs
+    return z, val, pattern, qps
 
 
 def solve_qp_plain(x0: FloatArray, a2: FloatArray) -> tuple[FloatArray, FloatArray]:
