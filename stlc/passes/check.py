@@ -1047,8 +1047,15 @@ class SystemChecker:
 
         for n in by_name:
             visit(n, [])
+        # a let on a cycle has no value; a placeholder keeps its uses from being reported as
+        # unknown names on top of the cycle
+        cyclic = {n for n in by_name if _reaches(n, n, deps)}
+        for n in cyclic:
+            self.scope.symbols[n] = Symbol(n, "let", span=by_name[n].name_span)
         out: list[SignalInfo] = []
         for n in order:
+            if n in cyclic:
+                continue
             let = by_name[n]
             elab = self.elab("a let")
             typed = elab.value(let.value)
@@ -1278,6 +1285,20 @@ class SystemChecker:
             )
             return None
         return DataSource(path, None, None, tuple(options), d.span)
+
+
+def _reaches(start: str, goal: str, deps: dict[str, set[str]]) -> bool:
+    """True when ``goal`` is reachable from ``start`` in one or more dependency steps."""
+    seen: set[str] = set()
+    todo = list(deps.get(start, ()))
+    while todo:
+        n = todo.pop()
+        if n == goal:
+            return True
+        if n not in seen:
+            seen.add(n)
+            todo.extend(deps.get(n, ()))
+    return False
 
 
 def _names_in(e: S.Expr) -> set[str]:
