@@ -28,15 +28,13 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar, Protocol
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from stlc.diagnostics import code, fail
-
-if TYPE_CHECKING:
-    from stlc.falsify.executors import Executor
+from stlc.falsify.executors import Executor, InProcessExecutor
 
 FloatArray = NDArray[np.float64]
 Objective = Callable[[FloatArray], FloatArray]
@@ -196,8 +194,6 @@ class Budget:
         stop_at_negative: bool,
         on_progress: Callable[[Progress], None] | None,
     ) -> None:
-        from stlc.falsify.executors import InProcessExecutor
-
         self.problem = problem
         self.budget = budget
         self.stop_at_negative = stop_at_negative
