@@ -13,7 +13,7 @@ State ``x = [dX, Y, v1, dv, psi]``, input ``u = [a1, r1]``, human acceleration `
 
 - Prediction model: the plant ``dX' = dv, Y' = v1 sin(psi), v1' = a1, dv' = a1 - a2, psi' = r1``
   linearised with ``Y' = v1(0) psi`` (``v1(0)`` the current AV speed, held over the horizon), i.e.
-  ``x' = A x + B u + E a2``, discretised by zero-order hold at ``Ts = 0.1`` s on ``u`` *and* ``a2``:
+  ``x' = A x + B u + E a2``, discretised by zero-order hold at ``Ts = 0.1`` s on ``u`` and ``a2``:
   ``[Ad Bd Ed] = [I 0] expm(Ts [[A, B, E], [0, 0, 0]])``. ``A`` is nilpotent (``A^2 = 0``: the
   only couplings are ``dX <- dv`` and ``Y <- psi`` and neither ``dv`` nor ``psi`` depends on the
   state), so the exponential is exactly ``Ad = I + Ts A``, ``Bd = Ts B + Ts^2/2 A B``,
@@ -25,7 +25,8 @@ State ``x = [dX, Y, v1, dv, psi]``, input ``u = [a1, r1]``, human acceleration `
   with ``Q = diag(0.2, 2, 0.3, 0, 1)``, ``R = diag(0.02, 0.2)`` (no factor 1/2, no separate
   terminal weight: the last stage carries ``Q`` like the others).
 - Target ``x_ref = [1.4 v2, 0, 35, 35, 0]`` with ``v2 = v1(0) - dv(0)``, the human's *current*
-  speed, held over the horizon: a 1.4 s headway ahead of the human, the target lane's centre, 35 m/s.
+  speed, held over the horizon: a 1.4 s headway ahead of the human, the target lane's centre,
+  35 m/s.
   The fourth entry (``dv``) is the "35" of the authors' code; it is very likely a slip (a speed
   difference of 35 m/s is meaningless) but its weight is ``Q[3, 3] = 0``, so it has no effect on
   the optimum or on ``J``. We keep 35 for fidelity.
@@ -51,20 +52,46 @@ human may move in while ahead and must move out again once it falls back (ahead-
 from e.g. ``dX = 4.5, Y = 3.52, v1 = 30, dv = -3, psi = -0.02, a2 = 4`` step 1 can only be
 "ahead" (``Y_1 >= 3.5`` is unreachable) while step 2 can only be "clear" (``dX_2 >= 4`` is
 unreachable), so every single-switch pattern needs slack and the optimum does not (the tests check
-this state against SCIP). We therefore use branch and bound over patterns, batched over members:
+this state against SCIP). We therefore use branch and bound over patterns, batched over members.
 
-- A node fixes the modes of some steps and leaves the rest free; its bound is the QP with only the
-  fixed steps' collision rows (a relaxation, so a valid lower bound; every node QP is feasible
-  thanks to the slack). The single-switch patterns are solved first as incumbents.
-- A node whose solution satisfies the disjunction at every free step (to 1e-7) is feasible: its
-  value updates the incumbent. Otherwise it branches on its first violated free step into a
-  "clear" and an "ahead" child. Nodes whose bound is not below the member's incumbent by more than
-  ``1e-9 (1 + |incumbent|)`` are pruned.
-- All open nodes of all members are solved together as one batch of QPs per round
-  (:func:`stlc.qp.solve_qp`); the depth is at most N, so at most N + 1 rounds.
+Branch and bound (:func:`solve_miqp_full`, the general method). A node fixes the modes of some
+steps and leaves the rest free; its bound is the 31-variable QP with only the fixed steps'
+collision rows (a relaxation: a valid lower bound; every node QP is feasible thanks to the slack).
+The N + 1 single-switch patterns are solved first as incumbents. A node whose solution satisfies
+the disjunction at every free step (to 1e-7) is feasible and updates the incumbent; otherwise it
+branches on its first violated free step into a "clear" and an "ahead" child. Nodes whose bound
+is not below the member's incumbent by more than ``1e-9 (1 + |incumbent|)`` are pruned. All open
+nodes of all members are solved together, one batch of QPs per round (:func:`stlc.qp.solve_qp`);
+the depth is at most N, so at most N + 1 rounds.
 
-The result is the exact optimum of the MIQP up to the QP tolerance and the 1e-9 relative pruning
-gap: it equals SCIP on the big-M model whenever ``M`` exceeds the constraint range.
+Split branch and bound (the fast path, :func:`solve_miqp`). The model decouples: ``dX, v1, dv``
+depend only on ``a1`` and ``Y, psi`` only on ``r1`` (``Y' = v1(0) psi`` with ``v1(0)`` fixed), and
+``Q``, ``R`` are diagonal, so ``J = J_lon(a1) + J_lat(r1) + 1e6 s``. "Ahead" rows involve only
+``a1`` and "clear" rows only ``r1``; the slack is the only coupling. At ``s = 0`` a node's QP is
+therefore two independent 15-variable QPs, ``f`` (lateral, clear rows) and ``g`` (longitudinal,
+ahead rows), and a child re-solves only the half whose rows it changed. Three facts keep this exact
+for the problem *with* the slack:
+
+1. Bound. Let ``f(s), g(s)`` be the halves' values with thresholds lowered by ``s``. They are convex
+   with subgradient ``-Lambda`` at 0 (``Lambda``: the sum of the collision multipliers), so every
+   solution in the node's subtree costs at least ``1e6 s + f(s) + g(s) >= f(0) + g(0) +
+   (1e6 - Lambda_f - Lambda_g) s >= f(0) + g(0)`` whenever ``Lambda_f + Lambda_g <= 1e6``.
+   A member for which some node has larger multipliers is not certified (see below).
+2. Reachability. ``dX_k`` is linear in ``a1`` and the box is symmetric, so its largest value is
+   ``off_k + 4 sum_j |lin_kj|``, and one input (the box corner) attains all steps' maxima at once;
+   likewise for ``Y_k``. A mode is used only where it is reachable with margin 1e-4, so every half
+   QP is strictly feasible. A child whose new mode is unreachable needs ``s >= thr - reach``, so
+   every solution below it costs at least ``1e6 (thr - reach) + f_free + g_free``; it is not
+   solved, and the member is not certified unless the final incumbent is below that bound.
+3. Incumbents are ``s = 0`` solutions of the full problem, hence upper bounds.
+
+A member that is not certified (no ``s = 0`` solution at all, a node with ``Lambda > 1e6``, or an
+unexplored slack node that could win) is solved again by :func:`solve_miqp_full`. On the
+falsifier's states this never happens except where a collision is unavoidable within the horizon.
+
+The result is the exact optimum of the MIQP up to the QP tolerance (1e-8) and the 1e-9 relative
+pruning gap: it equals SCIP on the big-M model whenever ``M`` exceeds the constraint range (the
+tests compare on random initial states and closed-loop states).
 """
 
 from __future__ import annotations
@@ -149,7 +176,8 @@ def _unpack(signals: Mapping[str, Any]) -> tuple[FloatArray, FloatArray]:
 
 class CondensedMPC:
     """The MPC of one batch of states, condensed: ``J(z) = 1/2 z'Pz + q'z + const`` over
-    ``z = [a1_0..a1_{N-1}, r1_0..r1_{N-1}, s]`` and the predicted ``dX_k = dx_lin[k] z + dx_off[k]``,
+    ``z = [a1_0..a1_{N-1}, r1_0..r1_{N-1}, s]`` and the predicted
+    ``dX_k = dx_lin[k] z + dx_off[k]``,
     ``Y_k = y_lin[k] z + y_off[k]`` (k = 1..N as rows 0..N-1).
 
     Prediction: ``x_k = Ad^k x0 + sum_{j<k} Ad^{k-1-j} (Bd u_j + Ed a2_j)`` with
