@@ -40,11 +40,15 @@ BAD_WINDOW = diagnostics.code(
 BAD_TEMPERATURE = diagnostics.code(
     "bad-temperature", "a smoothing temperature must be a finite number > 0"
 )
+BAD_TRACE_SHAPE = diagnostics.code(
+    "bad-trace-shape", "a signal passed to a robustness kernel has no time axis"
+)
 
 _INF = np.inf
 
 __all__ = [
     "BAD_TEMPERATURE",
+    "BAD_TRACE_SHAPE",
     "BAD_WINDOW",
     "FloatArray",
     "next_",
@@ -72,7 +76,7 @@ def _as_float(x: npt.ArrayLike) -> FloatArray:
     arr = np.asarray(x, dtype=np.float64)
     if arr.ndim == 0:
         raise diagnostics.fail(
-            BAD_WINDOW,
+            BAD_TRACE_SHAPE,
             "a signal must have a time axis (shape [..., T]), got a scalar",
             help="pass a 1-d trace or a batch of traces with time along the last axis",
         )

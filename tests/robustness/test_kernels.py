@@ -336,6 +336,12 @@ def test_bad_temperatures_are_diagnosed(tau: float) -> None:
     assert info.value.diagnostics[0].code == K.BAD_TEMPERATURE
 
 
+def test_scalar_signal_is_diagnosed() -> None:
+    with pytest.raises(StlcError) as info:
+        K.next_(np.float64(1.0))
+    assert info.value.diagnostics[0].code == K.BAD_TRACE_SHAPE
+
+
 def test_numpy_integer_windows_are_accepted() -> None:
     x = np.arange(6.0)
     a, b = np.int64(1), np.int32(2)  # window bounds read from numpy arrays by the compiler

@@ -55,6 +55,8 @@ UNARY_TIMED: list[tuple[str, Callable[[FloatArray, int, int], FloatArray]]] = [
 BINARY_TIMED: list[tuple[str, Callable[[FloatArray, FloatArray, int, int], FloatArray]]] = [
     ("(p >= 0) until[{a},{b}] (q >= 0)", K.until),
     ("(p >= 0) since[{a},{b}] (q >= 0)", K.since),
+    ("not((not(p >= 0)) until[{a},{b}] (not(q >= 0)))", K.release),
+    ("not((not(p >= 0)) since[{a},{b}] (not(q >= 0)))", K.trigger),
 ]
 UNTIMED: list[tuple[str, Binary]] = [
     ("always(p >= 0)", lambda p, q: K.sliding_min(p, 0, None)),
