@@ -149,6 +149,7 @@ class Checker:
         self.module_scopes: dict[str, Scope] = {}
         self.params: dict[tuple[str, str], Symbol | None] = {}
         self._in_progress: set[tuple[str, str]] = set()
+        self._contexts: dict[tuple[str, str], tuple[CheckedSystem | None, str | None, bool]] = {}
 
     # ---------------------------------------------------------------- program
     def program(self, root: LoadedModule) -> Program:
@@ -350,7 +351,15 @@ class Checker:
         self, decl: S.Spec | S.Assume, path: str
     ) -> tuple[CheckedSystem | None, str | None, bool]:
         """The system a spec is about: ``on NAME``, else the only system in scope, else none.
-        The flag is False when resolving it failed (already reported)."""
+        The flag is False when resolving it failed (already reported, once per spec)."""
+        key = (path, decl.name)
+        if key not in self._contexts:
+            self._contexts[key] = self._find_spec_context(decl, path)
+        return self._contexts[key]
+
+    def _find_spec_context(
+        self, decl: S.Spec | S.Assume, path: str
+    ) -> tuple[CheckedSystem | None, str | None, bool]:
         scope = self.loader.modules[path].scope
         name = decl.system
         span = decl.system_span
