@@ -38,6 +38,7 @@ from stlc.passes.resolve import Entry, Loader, LoadedModule, Reader, read_file
 from stlc.passes.typecheck import (
     BAD_ARGUMENT,
     TYPE_MISMATCH,
+    UNDEFINED_VALUE,
     Elaborator,
     Scope,
     Symbol,
@@ -282,6 +283,16 @@ class Checker:
                 help="use `let` for values computed from signals",
             )
             return Symbol(name, "param", span=decl.name_span)
+        if isinstance(typed.expr, C.Const):
+            values = typed.expr.value if isinstance(typed.expr.value, tuple) else (typed.expr.value,)
+            if any(math.isnan(v) for v in values):
+                self.error(
+                    UNDEFINED_VALUE,
+                    f"param `{name}` evaluates to NaN",
+                    decl.value.span,
+                    help="check the arguments of sqrt, log and divisions by zero",
+                )
+                return Symbol(name, "param", span=decl.name_span)
         ty = typed.type
         if decl.type is not None:
             want = self.resolve_type(decl.type, scope)
