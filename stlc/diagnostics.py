@@ -176,6 +176,10 @@ class StlcError(Exception):
         first = self.diagnostics[0] if self.diagnostics else None
         super().__init__(f"[{first.code}] {first.message}" if first else "stlc error")
 
+    def __reduce__(self) -> tuple[type[StlcError], tuple[tuple[Diagnostic, ...], int]]:
+        # pickled across process and Dask workers with its diagnostics intact
+        return (StlcError, (self.diagnostics, self.exit_code))
+
 
 def fail(
     code_name: str,
