@@ -109,7 +109,6 @@ FALSIFIER_OPTIONS: dict[str, tuple[str, str]] = {
     "control_points": ("int+", "control points per input signal"),
     "interpolation": ("name:" + ",".join(INTERPOLATIONS), "how control points become signals"),
     "dwell": ("duration", "minimum time between piecewise-constant switches"),
-    "restarts": ("int0", "restarts of the optimiser"),
     "elite": ("prob", "elite fraction (cross-entropy)"),
     "sigma": ("real+", "initial step size (annealing, cmaes), in the unit cube"),
     "minimize": ("bool", "run the whole budget and minimise robustness"),

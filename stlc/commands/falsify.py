@@ -1,0 +1,298 @@
+"""``stlc falsify SPEC.stl``: search for inputs and initial states that violate a spec.
+
+Exit 0 when the budget finds no violation, 1 when a counterexample is found, 2 on bad input.
+This command simulates, so it loads the system's ``extern`` modules (and says which).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+OPTIMIZER_NAMES = ("uniform", "cross-entropy", "annealing", "cmaes")
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "falsify",
+        help="search for a counterexample to a spec",
+        description="Search the system's inputs and initial set for a run that violates a spec.",
+    )
+    p.add_argument("spec_file", metavar="SPEC.stl")
+    p.add_argument("--spec", default=None, metavar="NAME", help="the spec (default: the only one)")
+    p.add_argument("--budget", type=int, default=None, metavar="N", help="simulations to spend")
+    p.add_argument("--optimizer", choices=OPTIMIZER_NAMES, default=None)
+    p.add_argument("--population", type=int, default=None, metavar="N", help="batch size")
+    p.add_argument("--control-points", type=int, default=None, metavar="K")
+    p.add_argument(
+        "--interpolation", choices=("piecewise_constant", "piecewise_linear", "pchip"), default=None
+    )
+    p.add_argument("--dwell", type=float, default=None, metavar="S", help="minimum dwell (s)")
+    p.add_argument(
+        "--minimize", action="store_true", default=None, help="spend the whole budget minimising"
+    )
+    p.add_argument("--seed", type=int, default=0, metavar="S")
+    p.add_argument("--out", default=None, metavar="DIR", help="where counterexamples are written")
+    p.add_argument("--workers", type=int, default=None, metavar="N", help="local processes")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler")
+    p.add_argument("--format", choices=("full", "concise", "json"), default="full")
+    p.set_defaults(run=run)
+
+
+def _announce(message: str) -> None:
+    sys.stderr.write(message + "\n")
+
+
+def build_objective(path: str, spec_name: str, settings: Any, seed: int) -> Any:
+    """Rebuild the objective in a worker process from its recipe (used by the executors)."""
+    from stlc.commands._common import load_checked
+
+    problem = make_problem(load_checked(path, "concise"), spec_name, settings, seed, None)
+    return problem.evaluate
+
+
+def make_problem(program: Any, spec_name: str, settings: Any, seed: int, announce: Any) -> Any:
+    from stlc.diagnostics import fail
+    from stlc.falsify.problem import SPEC_WITHOUT_SYSTEM, FalsificationProblem
+
+    spec = program.specs[spec_name]
+    if spec.system is None or spec.system not in program.systems:
+        raise fail(
+            SPEC_WITHOUT_SYSTEM,
+            f"spec `{spec_name}` is not about a system, so there is nothing to simulate",
+            help="write `spec NAME on SYSTEM = ...` with the system imported",
+        )
+    return FalsificationProblem(
+        program.systems[spec.system], spec, settings, announce=announce, rng_seed=seed
+    )
+
+
+def optimizer_options(settings: Any) -> dict[str, Any]:
+    """Falsifier options of the language -> the optimiser's own option names."""
+    opts: dict[str, Any] = {}
+    extra = dict(settings.options)
+    if settings.population is not None and settings.optimizer != "cmaes":
+        opts["population"] = settings.population
+    if settings.optimizer == "cmaes" and settings.population is not None:
+        opts["population"] = settings.population
+    if "elite" in extra and settings.optimizer == "cross-entropy":
+        opts["elite_fraction"] = extra["elite"]
+    if "sigma" in extra:
+        if settings.optimizer == "cmaes":
+            opts["sigma0"] = extra["sigma"]
+        elif settings.optimizer == "annealing":
+            opts["step"] = extra["sigma"]
+    return opts
+
+
+def run(args: argparse.Namespace) -> int:
+    from stlc.commands._common import load_checked
+    from stlc.diagnostics import fail
+    from stlc.falsify.executors import CachedFactory, make_executor
+    from stlc.falsify.optimizers import make_optimizer
+    from stlc.falsify.optimizers.base import BAD_BUDGET, SearchProblem
+    from stlc.falsify.problem import Settings, choose_spec
+
+    if args.budget is not None and args.budget < 1:
+        raise fail(BAD_BUDGET, f"--budget must be at least 1, not {args.budget}")
+    program: Any = load_checked(args.spec_file, args.format)
+    spec = choose_spec(program, args.spec, args.spec_file)
+    overrides = {
+        "optimizer": args.optimizer,
+        "budget": args.budget,
+        "population": args.population,
+        "control_points": args.control_points,
+        "interpolation": args.interpolation,
+        "dwell": args.dwell,
+        "minimize": args.minimize,
+    }
+    settings = Settings.resolve(program, spec, overrides)
+    started = time.perf_counter()
+    problem = make_problem(program, spec.name, settings, args.seed, _announce)
+    executor = make_executor(args.workers, args.scheduler)
+    try:
+        if args.workers or args.scheduler:
+            objective: Any = CachedFactory(
+                build_objective, (os.path.abspath(args.spec_file), spec.name, settings, args.seed)
+            )
+        else:
+            objective = problem.evaluate
+        search = SearchProblem(problem.lo, problem.hi, objective, executor=executor)
+        optimizer = make_optimizer(settings.optimizer, **optimizer_options(settings))
+        rng = np.random.default_rng(args.seed)
+        with _progress(args.format, settings.budget, spec.name) as on_progress:
+            result = optimizer.minimize(
+                search,
+                settings.budget,
+                rng,
+                stop_at_negative=not settings.minimize,
+                on_progress=on_progress,
+            )
+    finally:
+        executor.close()
+    seconds = time.perf_counter() - started
+    counterexample = None
+    if result.falsified:
+        counterexample = write_counterexample(
+            problem, result.best_params, args.out or _default_out(args.spec_file), spec.name
+        )
+    report = {
+        "spec": spec.name,
+        "system": spec.system,
+        "falsified": bool(result.falsified),
+        "robustness": float(result.best_value),
+        "simulations": int(result.simulations),
+        "seconds": round(seconds, 4),
+        "counterexample": counterexample,
+    }
+    if args.format == "json":
+        from stlc.commands.monitor import json_number
+
+        sys.stdout.write(json.dumps({**report, "robustness": json_number(report["robustness"])}, indent=2) + "\n")
+    else:
+        _table(report, settings, result)
+    return 1 if result.falsified else 0
+
+
+def _default_out(spec_file: str) -> str:
+    base = os.path.splitext(os.path.basename(spec_file))[0]
+    return os.path.join(os.path.dirname(spec_file) or ".", f"{base}.falsify")
+
+
+class _progress:
+    """A rich progress bar on stderr when it is a terminal; nothing otherwise."""
+
+    def __init__(self, fmt: str, budget: int, name: str) -> None:
+        self.enabled = fmt != "json" and sys.stderr.isatty()
+        self.budget = budget
+        self.name = name
+        self.bar: Any = None
+
+    def __enter__(self) -> Any:
+        if not self.enabled:
+            return None
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+        self.bar = Progress(
+            TextColumn(f"falsifying {self.name}"),
+            BarColumn(),
+            TextColumn("{task.completed}/{task.total} simulations"),
+            TextColumn("best {task.fields[best]}"),
+            TimeElapsedColumn(),
+            console=Console(stderr=True),
+            transient=True,
+        )
+        self.bar.start()
+        task = self.bar.add_task("falsify", total=self.budget, best="-")
+
+        def update(p: Any) -> None:
+            self.bar.update(task, completed=p.simulations, best=f"{p.best_value:+.4g}")
+
+        return update
+
+    def __exit__(self, *exc: object) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def _table(report: dict[str, Any], settings: Any, result: Any) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"falsify {report['spec']} on {report['system']}", show_header=False)
+    table.add_column("", style="bold")
+    table.add_column("")
+    verdict = "FALSIFIED" if report["falsified"] else "not falsified"
+    table.add_row("verdict", verdict)
+    table.add_row("robustness", f"{report['robustness']:+.6g}")
+    table.add_row("simulations", f"{report['simulations']} of {settings.budget}")
+    table.add_row("optimizer", f"{settings.optimizer} (restarts {result.restarts})")
+    table.add_row("seconds", f"{report['seconds']:.2f}")
+    if report["counterexample"]:
+        table.add_row("trace", report["counterexample"]["csv"])
+        if report["counterexample"].get("plot"):
+            table.add_row("plot", report["counterexample"]["plot"])
+    Console().print(table)
+
+
+def write_counterexample(problem: Any, params: Any, out_dir: str, name: str) -> dict[str, Any]:
+    """Write the counterexample's trace (CSV, `stlc monitor` columns) and a plot (PNG)."""
+    from stlc.traces import write_csv
+
+    signals = problem.simulate(np.asarray(params)[None])
+    one = {k: v[0] for k, v in signals.items()}
+    os.makedirs(out_dir, exist_ok=True)
+    csv_path = os.path.join(out_dir, f"{name}.counterexample.csv")
+    write_csv(csv_path, problem.time(), one)
+    png_path: str | None = os.path.join(out_dir, f"{name}.counterexample.png")
+    try:
+        plot_trace(problem, one, png_path, name)
+    except ImportError:
+        png_path = None
+    return {"csv": csv_path, "plot": png_path}
+
+
+def plot_trace(problem: Any, signals: dict[str, Any], path: str, title: str) -> None:
+    """Plot the deciding predicate (with its threshold and the violation time) and every
+    input and state of one trace."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from stlc.commands._common import write_atomic
+    from stlc.falsify.problem import threshold, witness
+    from stlc.ir.evaluate import evaluate
+
+    t = problem.time()
+    spec_f = problem.spec.formula
+    found = witness(spec_f, signals)
+    system = problem.system
+    panels = [s for s in (*system.inputs, *system.states)]
+    rows = len(panels) + (1 if found else 0)
+    fig, axes = plt.subplots(rows, 1, figsize=(8, 1.6 * rows + 0.6), sharex=True, squeeze=False)
+    ax_iter = iter(axes[:, 0])
+    if found is not None:
+        pred, k = found
+        ax = next(ax_iter)
+        th = threshold(pred)
+        if th is not None:
+            expr, level = th
+            values = np.broadcast_to(evaluate(expr, signals), t.shape)
+            ax.plot(t, values, color="tab:red", label="deciding quantity")
+            ax.axhline(level, color="black", linestyle="--", linewidth=1, label=f"threshold {level:g}")
+        else:
+            values = np.broadcast_to(evaluate(pred.expr, signals), t.shape)
+            ax.plot(t, values, color="tab:red", label="predicate robustness")
+            ax.axhline(0, color="black", linestyle="--", linewidth=1)
+        ax.axvline(t[min(k, len(t) - 1)], color="tab:purple", linewidth=1, label=f"violation at {t[min(k, len(t) - 1)]:g} s")
+        ax.legend(loc="best", fontsize=7)
+        ax.set_ylabel("spec", fontsize=8)
+    for info in panels:
+        ax = next(ax_iter)
+        v = np.asarray(signals[info.name])
+        if v.ndim == 1:
+            ax.plot(t, v, label=info.name)
+        else:
+            for i in range(v.shape[1]):
+                ax.plot(t, v[:, i], label=f"{info.name}[{i}]")
+        if found is not None:
+            ax.axvline(t[min(found[1], len(t) - 1)], color="tab:purple", linewidth=0.8)
+        ax.set_ylabel(f"{info.kind} {info.name}", fontsize=8)
+        ax.legend(loc="upper right", fontsize=7)
+    axes[-1, 0].set_xlabel("time (s)")
+    fig.suptitle(f"counterexample to {title}")
+    fig.tight_layout()
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    write_atomic(path, buf.getvalue())

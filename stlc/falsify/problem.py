@@ -1,0 +1,250 @@
+"""Falsification problems: a system, a spec and a parameterisation -> ``params -> robustness``.
+
+A parameter vector is ``[initial-set coordinates in [0, 1] | input control points]``
+(:class:`~stlc.system.initial.InitialSet`, :class:`~stlc.system.inputs.InputParameterisation`).
+:meth:`FalsificationProblem.evaluate` decodes a batch, simulates it for the spec's horizon and
+returns each run's robustness at t = 0. A candidate whose initial state violates an init
+constraint that cannot be sampled exactly scores ``+inf`` (never a counterexample) and still
+counts as a simulation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.diagnostics import code, fail
+from stlc.ir import core as C
+from stlc.ir.program import CheckedSpec, CheckedSystem, Program, SetSpec
+from stlc.robustness.compile import Robustness
+from stlc.system.initial import InitialSet
+from stlc.system.inputs import InputParameterisation
+from stlc.system.simulate import Projector, Simulator
+
+Array = NDArray[np.float64]
+
+UNKNOWN_SPEC = code("unknown-spec", "a spec name the file does not declare")
+AMBIGUOUS_SPEC = code("ambiguous-spec", "a file with several specs and no --spec")
+SPEC_WITHOUT_SYSTEM = code("spec-without-system", "a spec that is not about a system")
+UNBOUNDED_HORIZON = code("unbounded-horizon", "a spec without a finite horizon to simulate")
+
+OPTIMIZER_DEFAULTS: dict[str, Any] = {
+    "optimizer": "cross-entropy",
+    "budget": 1000,
+    "control_points": 10,
+    "interpolation": "piecewise_linear",
+}
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Everything that defines a falsification run besides the seed."""
+
+    optimizer: str = "cross-entropy"
+    budget: int = 1000
+    population: int | None = None
+    control_points: int = 10
+    interpolation: str = "piecewise_linear"
+    dwell: float | None = None
+    horizon: float | None = None
+    minimize: bool = False
+    options: tuple[tuple[str, Any], ...] = ()
+    search: tuple[tuple[str, SetSpec], ...] = ()
+
+    @staticmethod
+    def resolve(
+        program: Program, spec: CheckedSpec, overrides: Mapping[str, Any] | None = None
+    ) -> Settings:
+        """Defaults, then the file's ``falsifier for SYSTEM``, then a check of this spec's
+        ``falsifier`` and ``search`` options, then command-line ``overrides``."""
+        merged: dict[str, Any] = dict(OPTIMIZER_DEFAULTS)
+        search: dict[str, SetSpec] = {}
+        if spec.system is not None and spec.system in program.falsifiers:
+            cfg = program.falsifiers[spec.system]
+            merged["optimizer"] = cfg.optimizer
+            merged.update(dict(cfg.options))
+        check = program.checks.get(spec.name)
+        if check is not None:
+            if check.falsifier is not None:
+                merged["optimizer"] = check.falsifier.optimizer
+                merged.update(dict(check.falsifier.options))
+            search.update(dict(check.get("search", ())))  # type: ignore[arg-type]
+        for key, value in (overrides or {}).items():
+            if value is not None:
+                merged[key] = value
+        extra = {
+            k: v
+            for k, v in merged.items()
+            if k not in ("optimizer", "budget", "population", "control_points", "interpolation",
+                         "dwell", "horizon", "minimize")
+        }
+        return Settings(
+            optimizer=str(merged["optimizer"]),
+            budget=int(merged["budget"]),
+            population=None if merged.get("population") is None else int(merged["population"]),
+            control_points=int(merged["control_points"]),
+            interpolation=str(merged["interpolation"]),
+            dwell=None if merged.get("dwell") is None else float(merged["dwell"]),
+            horizon=None if merged.get("horizon") is None else float(merged["horizon"]),
+            minimize=bool(merged.get("minimize", False)),
+            options=tuple(sorted(extra.items())),
+            search=tuple(sorted(search.items())),
+        )
+
+
+def choose_spec(program: Program, name: str | None, path: str) -> CheckedSpec:
+    """The spec to falsify: ``name``, else the file's only spec, else the only checked one."""
+    from stlc.passes.typecheck import suggest
+
+    specs = program.specs
+    if name is not None:
+        if name not in specs:
+            raise fail(
+                UNKNOWN_SPEC,
+                f"`{path}` has no spec `{name}`",
+                help=suggest(name, specs) or "specs: " + ", ".join(sorted(specs)) if specs else None,
+            )
+        return specs[name]
+    if len(specs) == 1:
+        return next(iter(specs.values()))
+    checked = [c.spec for c in program.checks.values() if c.spec in specs]
+    if len(checked) == 1:
+        return specs[checked[0]]
+    if not specs:
+        raise fail(UNKNOWN_SPEC, f"`{path}` declares no spec")
+    raise fail(
+        AMBIGUOUS_SPEC,
+        f"`{path}` declares {len(specs)} specs",
+        help="choose one with --spec: " + ", ".join(sorted(specs)),
+    )
+
+
+@dataclass
+class FalsificationProblem:
+    """See the module docstring."""
+
+    system: CheckedSystem
+    spec: CheckedSpec
+    settings: Settings
+    announce: Callable[[str], None] | None = None
+    project: Projector | None = None
+    rng_seed: int = 0
+    simulator: Simulator = field(init=False)
+
+    def __post_init__(self) -> None:
+        spec = self.spec
+        if spec.formula is None or spec.horizon_samples is None and self.settings.horizon is None:
+            raise fail(
+                UNBOUNDED_HORIZON,
+                f"spec `{spec.name}` has no finite horizon to simulate",
+                help="bound its temporal operators (`always[0, 10 s]`) or set the falsifier's"
+                " `horizon = ...`",
+            )
+        dt = self.system.dt
+        assert dt is not None
+        if self.settings.horizon is not None:
+            steps = int(round(self.settings.horizon / dt)) + 1
+        else:
+            assert spec.horizon_samples is not None
+            steps = spec.horizon_samples + 1
+        self.steps = max(steps, 1)
+        self.dt = dt
+        self.initial = InitialSet(self.system)
+        self.initial.check_not_thin(np.random.default_rng(self.rng_seed))
+        self.inputs = InputParameterisation(
+            self.system.inputs,
+            self.steps,
+            dt,
+            points=self.settings.control_points,
+            interpolation=self.settings.interpolation,
+            dwell=self.settings.dwell,
+            search=dict(self.settings.search),
+        )
+        self.simulator = Simulator(self.system, announce=self.announce)
+        assert spec.formula is not None
+        self.robustness = Robustness(spec.formula)
+        n0 = self.initial.size
+        self.lo = np.concatenate([np.zeros(n0), self.inputs.lo])
+        self.hi = np.concatenate([np.ones(n0), self.inputs.hi])
+
+    @property
+    def dimension(self) -> int:
+        return int(self.lo.shape[0])
+
+    def decode(self, params: Array) -> tuple[dict[str, Array], dict[str, Array], NDArray[np.bool_]]:
+        """Initial states, input signals and init feasibility of parameter rows."""
+        params = np.atleast_2d(np.asarray(params, dtype=np.float64))
+        n0 = self.initial.size
+        x0 = self.initial.decode(params[:, :n0])
+        ok = self.initial.feasible(x0)
+        inputs = self.inputs.decode(params[:, n0:])
+        return x0, inputs, ok
+
+    def simulate(self, params: Array) -> dict[str, Array]:
+        """Every signal ``[B, T(, n)]`` of the runs of ``params``."""
+        x0, inputs, _ = self.decode(params)
+        return self.simulator.simulate(x0, inputs, self.steps, self.project)
+
+    def evaluate(self, params: Array) -> Array:
+        """Robustness at t = 0 of each row (``+inf`` where the initial state is infeasible)."""
+        x0, inputs, ok = self.decode(params)
+        signals = self.simulator.simulate(x0, inputs, self.steps, self.project)
+        rho = self.robustness.at_zero(signals)
+        return np.where(ok, rho, np.inf)
+
+    def time(self) -> Array:
+        return np.arange(self.steps) * self.dt
+
+
+def witness(formula: C.Formula, signals: Mapping[str, Array], t: int = 0) -> tuple[C.Pred, int] | None:
+    """The predicate and sample that decide ``formula``'s robustness at ``t`` for one trace
+    (signals ``[T(, n)]``): follow min for and/always, max for or/eventually."""
+    from stlc.robustness.compile import Robustness
+
+    def rho(f: C.Formula) -> Array:
+        return Robustness(f)({k: v[None] for k, v in signals.items()})[0]
+
+    def walk(f: C.Formula, t: int) -> tuple[C.Pred, int] | None:
+        match f:
+            case C.Pred():
+                return f, t
+            case C.And(args=args) | C.Or(args=args):
+                values = [rho(a)[t] for a in args]
+                pick = int(np.argmin(values)) if isinstance(f, C.And) else int(np.argmax(values))
+                return walk(args[pick], t)
+            case C.Unary(op=op, window=w, arg=a):
+                r = rho(a)
+                n = r.shape[0]
+                if op in ("next", "next_strong"):
+                    return walk(a, t + 1) if t + 1 < n else None
+                if op in ("prev", "prev_strong"):
+                    return walk(a, t - 1) if t >= 1 else None
+                if op in ("always", "eventually"):
+                    lo, hi = t + w.lo, n - 1 if w.hi is None else min(t + w.hi, n - 1)
+                else:
+                    lo, hi = 0 if w.hi is None else max(t - w.hi, 0), t - w.lo
+                if lo > hi or lo >= n:
+                    return None
+                seg = r[lo : hi + 1]
+                k = int(np.argmin(seg)) if op in ("always", "historically") else int(np.argmax(seg))
+                return walk(a, lo + k)
+            case C.Binary(left=left, right=right):
+                rl, rr = rho(left)[t], rho(right)[t]
+                return walk(left if rl < rr else right, t)
+        return None
+
+    return walk(formula, t)
+
+
+def threshold(pred: C.Pred) -> tuple[C.CExpr, float] | None:
+    """``(expression, threshold)`` when a predicate compares an expression with a constant."""
+    match pred.expr:
+        case C.Op(fn="sub", args=(a, C.Const(value=float() as c))):
+            return a, c
+        case C.Op(fn="sub", args=(C.Const(value=float() as c), b)):
+            return b, c
+    return None

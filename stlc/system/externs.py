@@ -1,0 +1,68 @@
+"""Load ``extern`` Python callables: controllers and data generators.
+
+This is the only place stlc runs user code, and only commands that simulate (``falsify``,
+``check``) call it; each load is announced on stderr. Protocols (docs/language.md):
+
+* controller: ``f(t: float, signals: Mapping[str, ndarray]) -> tuple[ndarray, ...]`` where each
+  signal is ``[B]`` (scalar) or ``[B, n]`` (vecN) at the current sample and each output is
+  ``[B]`` or ``[B, n]``, in the order of ``control (a, b) = extern ...``. A function with
+  ``f.batched = False`` is called once per batch member with ``B = 1`` arrays.
+* data generator: ``sample(rng: numpy.random.Generator, **options) -> Mapping[str, ndarray]``
+  with one column per signal (``[N]`` or ``[N, n]``, or vector components ``NAME[i]``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import sys
+from collections.abc import Callable
+from typing import Any
+
+from stlc.diagnostics import code, fail
+
+EXTERN_IMPORT_FAILED = code("extern-import-failed", "an extern module that fails to import")
+EXTERN_MISSING_FUNCTION = code("extern-missing-function", "an extern module without the function")
+EXTERN_FAILED = code("extern-failed", "an extern callable that raised an exception")
+EXTERN_BAD_OUTPUT = code("extern-bad-output", "an extern callable whose result has the wrong shape")
+
+_LOADED: dict[tuple[str | None, str], Any] = {}
+
+
+def load_callable(
+    module: str, function: str, module_path: str | None, *, announce: Callable[[str], None] | None = None
+) -> Callable[..., Any]:
+    """Import ``module`` (from ``module_path`` when it lies beside the spec) and return
+    ``module.function``; failures become diagnostics."""
+    key = (module_path, module)
+    mod = _LOADED.get(key)
+    if mod is None:
+        where = module_path or module
+        if announce is not None:
+            announce(f"stlc: loading extern module {where}")
+        try:
+            if module_path is not None:
+                spec = importlib.util.spec_from_file_location(f"stlc_extern_{module}", module_path)
+                if spec is None or spec.loader is None:
+                    raise ImportError(f"cannot load {module_path}")
+                mod = importlib.util.module_from_spec(spec)
+                sys.modules[spec.name] = mod
+                spec.loader.exec_module(mod)
+            else:
+                mod = importlib.import_module(module)
+        except Exception as exc:  # user code: any failure is reported, never a traceback
+            raise fail(
+                EXTERN_IMPORT_FAILED,
+                f"extern module `{where}` failed to import: {type(exc).__name__}: {exc}",
+                help="run `python -c 'import ...'` on the module to see the full error",
+            ) from None
+        _LOADED[key] = mod
+    fn = getattr(mod, function, None)
+    if not callable(fn):
+        names = [n for n in dir(mod) if not n.startswith("_") and callable(getattr(mod, n))]
+        raise fail(
+            EXTERN_MISSING_FUNCTION,
+            f"extern module `{module}` has no function `{function}`",
+            help="it defines " + ", ".join(names[:10]) if names else None,
+        )
+    return fn  # type: ignore[no-any-return]

@@ -1,0 +1,331 @@
+"""Initial sets: from ``init { ... }`` constraints to an exact parameterisation.
+
+The constraints (and the states' declared sets) are analysed once:
+
+* bounds on one component (``x in [a, b]``, ``x >= a``, ``p in box(...)``) and fixed values
+  (``x == c``, ``mode == keeping``) give each state component a box ``[lo, hi]``;
+* a coupling ``norm(a - b) <= r`` (or ``abs(a - b) <= r``) where ``a`` has no box of its own
+  from ``init`` is sampled as ``a = b + r * ball(u)``, exactly;
+* every other constraint is checked on the decoded state: a candidate that violates it is
+  infeasible (the falsifier scores it +inf; random sampling draws again, a bounded number of
+  times).
+
+:meth:`InitialSet.decode` maps a unit-cube vector to states; nothing loops until luck strikes:
+an empty box is an ``init-empty`` error and a set that random sampling hits less than once in a
+thousand draws is ``init-too-thin``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.diagnostics import code, fail
+from stlc.ir import core as C
+from stlc.ir import types as T
+from stlc.ir.evaluate import Evaluator
+from stlc.ir.program import CheckedSystem
+
+Array = NDArray[np.float64]
+
+INIT_EMPTY = code("init-empty", "an initial set with no point in it")
+INIT_UNBOUNDED = code("init-unbounded", "a state whose initial value has no bounds")
+INIT_TOO_THIN = code("init-too-thin", "an initial set too thin to sample")
+
+#: a constraint holds when its robustness is at least -tolerance
+TOLERANCE = 1e-9
+
+
+def _component(e: C.CExpr) -> tuple[str, int] | None:
+    """``(state, component)`` when ``e`` reads one component of a signal (-1: a scalar)."""
+    match e:
+        case C.Sig(name=name, shape=()):
+            return name, -1
+        case C.Op(fn="index", args=(C.Sig(name=name),), attrs=(i,)):
+            return name, int(i)  # type: ignore[call-overload]
+    return None
+
+
+def _const(e: C.CExpr) -> float | None:
+    if isinstance(e, C.Const) and not isinstance(e.value, tuple):
+        return float(e.value)
+    return None
+
+
+@dataclass
+class _Coupling:
+    state: str
+    anchor: str
+    radius: float
+    dim: int
+    offset: int = 0
+
+
+@dataclass
+class InitialSet:
+    """The exact parameterisation of a system's initial set (see the module docstring)."""
+
+    system: CheckedSystem
+    lo: dict[str, Array] = field(default_factory=dict)
+    hi: dict[str, Array] = field(default_factory=dict)
+    couplings: list[_Coupling] = field(default_factory=list)
+    constraints: list[C.Formula] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        sysm = self.system
+        shapes = {s.name: T.shape(s.type) for s in sysm.states}
+        init_boxed: set[str] = set()
+        for s in sysm.states:
+            n = T.dim(s.type)
+            lo = np.full(n, -np.inf)
+            hi = np.full(n, np.inf)
+            if s.set is not None and s.set.kind != "ball":
+                lo = np.asarray(s.set.lo, dtype=np.float64).copy()
+                hi = np.asarray(s.set.hi, dtype=np.float64).copy()
+            self.lo[s.name], self.hi[s.name] = lo, hi
+        preds: list[C.Formula] = []
+        for f in sysm.init:
+            preds.extend(f.args if isinstance(f, C.And) else (f,))
+        pending: list[C.Formula] = []
+        for f in preds:
+            if not self._absorb(f, shapes, init_boxed):
+                pending.append(f)
+        for f in pending:
+            coupling = self._coupling(f, shapes, init_boxed)
+            if coupling is not None and all(c.state != coupling.state for c in self.couplings):
+                self.couplings.append(coupling)
+            else:
+                self.constraints.append(f)
+        coupled = {c.state for c in self.couplings}
+        for s in sysm.states:
+            if s.name in coupled:
+                continue
+            lo, hi = self.lo[s.name], self.hi[s.name]
+            if np.isinf(lo).any() or np.isinf(hi).any():
+                raise fail(
+                    INIT_UNBOUNDED,
+                    f"state `{s.name}` has no bounded initial range",
+                    help=f"add `{s.name} in [lo, hi]` (or `{s.name} == value`) to `init`",
+                )
+            if (lo > hi).any():
+                raise fail(
+                    INIT_EMPTY,
+                    f"the initial set of `{s.name}` is empty: its bounds are"
+                    f" {lo.tolist()} to {hi.tolist()}",
+                    help="the init constraints and the state's declared set do not overlap",
+                )
+        # every state set stays a constraint too (couplings may leave it)
+        for c in self.couplings:
+            s = next(x for x in sysm.states if x.name == c.state)
+            if s.set is not None:
+                self.constraints.append(_set_constraint(c.state, shapes[c.state], s.set))
+        # parameter layout: free box components, then couplings
+        self.free: list[tuple[str, int]] = []
+        for s in sysm.states:
+            if s.name in coupled:
+                continue
+            for i in range(T.dim(s.type)):
+                if self.hi[s.name][i] > self.lo[s.name][i]:
+                    self.free.append((s.name, i))
+        offset = len(self.free)
+        for c in self.couplings:
+            c.offset = offset
+            offset += max(1, c.dim)
+        self.size = offset
+        self._order = self._coupling_order()
+
+    # ---------------------------------------------------------------- analysis
+    def _absorb(self, f: C.Formula, shapes: dict[str, tuple[int, ...]], boxed: set[str]) -> bool:
+        """Fold a bound or a fixed value on one component into the box; True if absorbed."""
+        if not isinstance(f, C.Pred):
+            return False
+        e = f.expr
+        match e:
+            case C.Op(fn="sub", args=(a, b)):
+                comp, c = _component(a), _const(b)
+                if comp is not None and c is not None and comp[0] in shapes:
+                    self._tighten(comp, lo=c)
+                    boxed.add(comp[0])
+                    return True
+                comp, c = _component(b), _const(a)
+                if comp is not None and c is not None and comp[0] in shapes:
+                    self._tighten(comp, hi=c)
+                    boxed.add(comp[0])
+                    return True
+            case C.Op(fn="neg", args=(C.Op(fn="abs", args=(C.Op(fn="sub", args=(a, b)),)),)):
+                comp, c = _component(a), _const(b)
+                if comp is None:
+                    comp, c = _component(b), _const(a)
+                if comp is not None and c is not None and comp[0] in shapes:
+                    self._tighten(comp, lo=c, hi=c)
+                    boxed.add(comp[0])
+                    return True
+            case C.Op(fn="ite", args=(C.Op(fn="eq", args=(a, b)), C.Const(value=hi_v), _)):
+                comp, c = _component(a), _const(b)
+                if comp is not None and c is not None and hi_v == np.inf and comp[0] in shapes:
+                    self._tighten(comp, lo=c, hi=c)
+                    boxed.add(comp[0])
+                    return True
+        return False
+
+    def _tighten(self, comp: tuple[str, int], lo: float | None = None, hi: float | None = None) -> None:
+        name, i = comp
+        i = max(i, 0)
+        if lo is not None:
+            self.lo[name][i] = max(self.lo[name][i], lo)
+        if hi is not None:
+            self.hi[name][i] = min(self.hi[name][i], hi)
+
+    def _coupling(
+        self, f: C.Formula, shapes: dict[str, tuple[int, ...]], boxed: set[str]
+    ) -> _Coupling | None:
+        if not isinstance(f, C.Pred):
+            return None
+        match f.expr:
+            case C.Op(fn="sub", args=(r_e, C.Op(fn="norm" | "abs", args=(C.Op(fn="sub", args=(a, b)),)))):
+                r = _const(r_e)
+                if r is None or r < 0 or not (isinstance(a, C.Sig) and isinstance(b, C.Sig)):
+                    return None
+                if a.name not in shapes or b.name not in shapes or a.shape != b.shape:
+                    return None
+                dim = T.dim(T.VecT(a.shape[0])) if a.shape else 1
+                for dep, anchor in ((a.name, b.name), (b.name, a.name)):
+                    if dep not in boxed:
+                        return _Coupling(dep, anchor, r, dim)
+        return None
+
+    def _coupling_order(self) -> list[_Coupling]:
+        coupled = {c.state: c for c in self.couplings}
+        order: list[_Coupling] = []
+        done: set[str] = set()
+
+        def visit(c: _Coupling, depth: int = 0) -> None:
+            if c.state in done or depth > len(coupled):
+                return
+            if c.anchor in coupled:
+                visit(coupled[c.anchor], depth + 1)
+            done.add(c.state)
+            order.append(c)
+
+        for c in self.couplings:
+            visit(c)
+        return order
+
+    # ---------------------------------------------------------------- decoding
+    def decode(self, u: Array) -> dict[str, Array]:
+        """States ``[B(, n)]`` for unit-cube rows ``u [B, size]``."""
+        u = np.asarray(u, dtype=np.float64)
+        batch = u.shape[0]
+        out: dict[str, Array] = {}
+        for s in self.system.states:
+            lo, hi = self.lo[s.name], self.hi[s.name]
+            base = np.where(np.isfinite(lo), lo, 0.0)
+            out[s.name] = np.broadcast_to(base, (batch, T.dim(s.type))).copy()
+        for j, (name, i) in enumerate(self.free):
+            lo, hi = self.lo[name][i], self.hi[name][i]
+            out[name][:, i] = lo + u[:, j] * (hi - lo)
+        for c in self._order:
+            out[c.state] = out[c.anchor] + c.radius * _ball(u[:, c.offset : c.offset + c.dim], c.dim)
+        for s in self.system.states:
+            if not T.shape(s.type):
+                out[s.name] = out[s.name][:, 0]
+        return out
+
+    def feasible(self, states: dict[str, Array]) -> NDArray[np.bool_]:
+        """Which decoded states satisfy the remaining constraints."""
+        batch = next(iter(states.values())).shape[0] if states else 1
+        ok = np.ones(batch, dtype=bool)
+        if not self.constraints:
+            return ok
+        ev = Evaluator(states)
+        for f in self.constraints:
+            ok &= _holds(f, ev, batch)
+        return ok
+
+    def sample(self, rng: np.random.Generator, n: int, max_rounds: int = 50) -> dict[str, Array]:
+        """``n`` random initial states (uniform over boxes and balls, constraints enforced)."""
+        kept: list[dict[str, Array]] = []
+        have = 0
+        for _ in range(max_rounds):
+            u = rng.random((max(n - have, 1) * 2, self.size))
+            states = self.decode(u)
+            ok = self.feasible(states)
+            if ok.any():
+                kept.append({k: v[ok] for k, v in states.items()})
+                have += int(ok.sum())
+            if have >= n:
+                break
+        if have < n:
+            raise fail(
+                INIT_TOO_THIN,
+                f"drew only {have} of {n} initial states satisfying every init constraint",
+                help="the init constraints leave almost no room; widen them",
+            )
+        return {k: np.concatenate([c[k] for c in kept])[:n] for k in kept[0]}
+
+    def check_not_thin(self, rng: np.random.Generator, draws: int = 2000) -> float:
+        """The fraction of random parameter vectors that are feasible (an error below 1e-3)."""
+        if not self.constraints:
+            return 1.0
+        u = rng.random((draws, self.size))
+        rate = float(self.feasible(self.decode(u)).mean())
+        if rate < 1e-3:
+            raise fail(
+                INIT_TOO_THIN,
+                f"only {rate:.2%} of candidate initial states satisfy the init constraints",
+                help="write bounds as `x in [lo, hi]` and couplings as `norm(a - b) <= r`, which"
+                " stlc samples exactly; other constraints are checked by rejection",
+            )
+        return rate
+
+
+def _ball(u: Array, dim: int) -> Array:
+    """Map the unit cube onto the unit ball: uniform for dims 1 and 2 (polar with sqrt radius)."""
+    if dim == 1:
+        return (2.0 * u - 1.0)[:, :1]
+    if dim == 2:
+        r = np.sqrt(u[:, 0])
+        a = 2.0 * np.pi * u[:, 1]
+        return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+    v = 2.0 * u - 1.0
+    n = np.linalg.norm(v, axis=1, keepdims=True)
+    return np.where(n > 1.0, v / np.where(n > 0, n, 1.0), v)
+
+
+def _holds(f: C.Formula, ev: Evaluator, batch: int) -> NDArray[np.bool_]:
+    match f:
+        case C.Pred(expr=e):
+            return np.broadcast_to(np.asarray(ev(e)) >= -TOLERANCE, (batch,))
+        case C.And(args=args):
+            out = np.ones(batch, dtype=bool)
+            for a in args:
+                out &= _holds(a, ev, batch)
+            return out
+        case C.Or(args=args):
+            out = np.zeros(batch, dtype=bool)
+            for a in args:
+                out |= _holds(a, ev, batch)
+            return out
+        case C.BoolConst(value=v):
+            return np.full(batch, v)
+    raise AssertionError(f)  # pragma: no cover
+
+
+def _set_constraint(name: str, shape: tuple[int, ...], spec: object) -> C.Formula:
+    from stlc.ir.program import SetSpec
+    from stlc.passes.typecheck import sub
+
+    assert isinstance(spec, SetSpec)
+    sig = C.Sig(name, shape)
+    if spec.kind == "ball":
+        diff = sub(sig, C.Const(tuple(spec.centre), shape)) if shape else sub(sig, C.Const(spec.centre[0]))
+        norm = C.Op("norm", (diff,)) if shape else C.Op("abs", (diff,))
+        return C.Pred(sub(C.Const(spec.radius), norm))
+    terms: list[C.Formula] = []
+    for i, (lo, hi) in enumerate(zip(spec.lo, spec.hi, strict=True)):
+        x = C.Op("index", (sig,), (), (i,)) if shape else sig
+        terms.append(C.Pred(sub(x, C.Const(lo))))
+        terms.append(C.Pred(sub(C.Const(hi), x)))
+    return C.And(tuple(terms))

@@ -1,0 +1,180 @@
+"""Input parameterisations: a falsifier's parameter vector -> input signals ``[B, T(, n)]``.
+
+Each input gets ``K`` control points per component over the horizon ``[0, H]``
+(``H = (T - 1) dt``), searched within the input's search range (``search u in SET`` in a check,
+else its physical set; a ball ``ball(r)`` is searched over its bounding box and saturated by the
+simulator):
+
+* ``piecewise_constant``: value ``v_j`` on the j-th of K segments. Without a dwell time the
+  segments have equal length. With a minimum dwell ``d`` (ARCH-COMP instance 2) K more
+  parameters ``w_j in [0, 1]`` set the segment lengths ``d + (H - K d) w_j / sum(w)``, so every
+  segment lasts at least ``d`` and every parameter vector is valid (no rejection);
+* ``piecewise_linear``: linear interpolation between K equally spaced knots;
+* ``pchip``: monotone piecewise-cubic Hermite interpolation (no overshoot) between the knots.
+
+All decoding is vectorised over the batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.diagnostics import code, fail
+from stlc.ir import types as T
+from stlc.ir.program import SetSpec, SignalInfo
+
+Array = NDArray[np.float64]
+
+BAD_PARAMETERISATION = code(
+    "bad-parameterisation", "input control points that cannot fit the horizon"
+)
+INTERPOLATIONS = ("piecewise_constant", "piecewise_linear", "pchip")
+
+
+def set_box(spec: SetSpec | None, dim: int, name: str) -> tuple[Array, Array]:
+    """Per-component search bounds of a set (a ball's bounding box)."""
+    if spec is None:
+        raise fail(
+            "unbounded-input",
+            f"input `{name}` has no set to search",
+            help=f"declare `input {name}: ... in [lo, hi]`, or give `search {name} in [lo, hi]`",
+        )
+    if spec.kind == "ball":
+        c = np.asarray(spec.centre, dtype=np.float64)
+        return c - spec.radius, c + spec.radius
+    return np.asarray(spec.lo, dtype=np.float64), np.asarray(spec.hi, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class InputBlock:
+    """The parameters of one input: K control points x n components (+ K dwell weights)."""
+
+    name: str
+    dim: int
+    vector: bool
+    lo: Array
+    hi: Array
+    offset: int
+    dwell_offset: int | None
+
+
+class InputParameterisation:
+    """Maps parameters to input signals (see the module docstring)."""
+
+    def __init__(
+        self,
+        inputs: Sequence[SignalInfo],
+        steps: int,
+        dt: float,
+        *,
+        points: int = 10,
+        interpolation: str = "piecewise_linear",
+        dwell: float | None = None,
+        search: Mapping[str, SetSpec] | None = None,
+    ) -> None:
+        if interpolation not in INTERPOLATIONS:
+            raise fail(BAD_PARAMETERISATION, f"unknown interpolation `{interpolation}`")
+        if points < 1:
+            raise fail(BAD_PARAMETERISATION, "an input needs at least one control point")
+        if interpolation != "piecewise_constant" and points < 2 and steps > 1:
+            points = 2 if points < 2 else points
+        self.steps = steps
+        self.dt = dt
+        self.points = points
+        self.interpolation = interpolation
+        self.horizon = (steps - 1) * dt
+        self.dwell = dwell
+        if dwell is not None:
+            if interpolation != "piecewise_constant":
+                raise fail(BAD_PARAMETERISATION, "a dwell time applies to piecewise-constant inputs")
+            if points * dwell > self.horizon + 1e-9:
+                raise fail(
+                    BAD_PARAMETERISATION,
+                    f"{points} segments of at least {dwell:g} s do not fit a {self.horizon:g} s"
+                    " horizon",
+                    help=f"use at most {max(1, int(self.horizon // dwell))} control points",
+                )
+        blocks = []
+        offset = 0
+        lo_parts: list[Array] = []
+        hi_parts: list[Array] = []
+        for inp in inputs:
+            dim = T.dim(inp.type)
+            spec = (search or {}).get(inp.name, inp.set)
+            lo, hi = set_box(spec, dim, inp.name)
+            dwell_offset = None
+            n_values = points * dim
+            if dwell is not None:
+                dwell_offset = offset + n_values
+            blocks.append(
+                InputBlock(inp.name, dim, isinstance(inp.type, T.VecT), lo, hi, offset, dwell_offset)
+            )
+            lo_parts.append(np.tile(lo, points))
+            hi_parts.append(np.tile(hi, points))
+            offset += n_values
+            if dwell is not None:
+                lo_parts.append(np.zeros(points))
+                hi_parts.append(np.ones(points))
+                offset += points
+        self.blocks = tuple(blocks)
+        self.size = offset
+        self.lo = np.concatenate(lo_parts) if lo_parts else np.zeros(0)
+        self.hi = np.concatenate(hi_parts) if hi_parts else np.zeros(0)
+        self.times = np.arange(steps) * dt
+
+    def decode(self, params: Array) -> dict[str, Array]:
+        """Input signals for parameter rows ``params [B, size]`` (box coordinates)."""
+        params = np.asarray(params, dtype=np.float64)
+        batch = params.shape[0]
+        out: dict[str, Array] = {}
+        for blk in self.blocks:
+            values = params[:, blk.offset : blk.offset + self.points * blk.dim]
+            values = values.reshape(batch, self.points, blk.dim)
+            if self.interpolation == "piecewise_constant":
+                idx = self._segments(params, blk, batch)  # [B, T]
+                signal = np.take_along_axis(values, idx[:, :, None], axis=1)
+            elif self.interpolation == "piecewise_linear":
+                signal = self._linear(values)
+            else:
+                signal = self._pchip(values)
+            signal = np.clip(signal, blk.lo, blk.hi)
+            out[blk.name] = signal if blk.vector else signal[:, :, 0]
+        return out
+
+    def _segments(self, params: Array, blk: InputBlock, batch: int) -> NDArray[np.intp]:
+        k = self.points
+        if self.horizon <= 0 or k == 1:
+            return np.zeros((batch, self.steps), dtype=np.intp)
+        if blk.dwell_offset is None:
+            seg = np.floor(self.times / self.horizon * k + 1e-9).astype(np.intp)
+            return np.broadcast_to(np.minimum(seg, k - 1), (batch, self.steps)).copy()
+        assert self.dwell is not None
+        w = params[:, blk.dwell_offset : blk.dwell_offset + k]
+        w = np.where(w.sum(axis=1, keepdims=True) > 0, w, 1.0)
+        slack = self.horizon - k * self.dwell
+        lengths = self.dwell + slack * w / w.sum(axis=1, keepdims=True)
+        bounds = np.cumsum(lengths, axis=1)[:, :-1]  # [B, K-1] switch times
+        idx = np.sum(self.times[None, :, None] >= bounds[:, None, :] - 1e-9, axis=-1)
+        return idx.astype(np.intp)
+
+    def _linear(self, values: Array) -> Array:
+        k = self.points
+        if k == 1 or self.horizon <= 0:
+            return np.repeat(values[:, :1], self.steps, axis=1)
+        s = self.times / self.horizon * (k - 1)
+        i = np.minimum(np.floor(s).astype(np.intp), k - 2)
+        frac = (s - i)[None, :, None]
+        return values[:, i] * (1 - frac) + values[:, i + 1] * frac
+
+    def _pchip(self, values: Array) -> Array:
+        k = self.points
+        if k < 3 or self.horizon <= 0:
+            return self._linear(values)
+        from scipy.interpolate import PchipInterpolator
+
+        knots = np.linspace(0.0, self.horizon, k)
+        return np.asarray(PchipInterpolator(knots, values, axis=1)(self.times))
