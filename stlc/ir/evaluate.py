@@ -86,19 +86,22 @@ _BINARY = {
 
 
 class Evaluator:
-    """Evaluates core expressions over one set of signal arrays, caching shared subtrees."""
+    """Evaluates core expressions over one set of signal arrays, caching shared subtrees.
+
+    The cache is keyed on node identity (hashing a frozen tree costs its size), so a subtree
+    shared by several expressions is computed once per evaluator.
+    """
 
     def __init__(self, signals: Mapping[str, Array]) -> None:
         self.signals = signals
-        self.cache: dict[CExpr, Array] = {}
-        self.batch_shape: tuple[int, ...] | None = None
+        self.cache: dict[int, tuple[CExpr, Array]] = {}
 
     def __call__(self, e: CExpr) -> Array:
-        hit = self.cache.get(e)
-        if hit is not None:
-            return hit
+        hit = self.cache.get(id(e))
+        if hit is not None and hit[0] is e:
+            return hit[1]
         value = self._eval(e)
-        self.cache[e] = value
+        self.cache[id(e)] = (e, value)
         return value
 
     def _eval(self, e: CExpr) -> Array:
@@ -108,68 +111,77 @@ class Evaluator:
             case Sig(name=name):
                 return np.asarray(self.signals[name])
             case Op(fn=fn, args=args, attrs=attrs):
-                return self._op(fn, args, attrs, e.shape)
+                vals = [self(a) for a in args]
+                with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                    return apply_op(fn, vals, tuple(a.shape for a in args), attrs, e.shape)
         raise AssertionError(e)  # pragma: no cover
 
-    def _op(self, fn: str, args: tuple[CExpr, ...], attrs: tuple[object, ...], shape: Any) -> Array:
-        vals = [self(a) for a in args]
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            if fn in _UNARY:
-                return np.asarray(_UNARY[fn](vals[0]))
-            if fn in _BINARY:
-                a, b = vals
-                sa, sb = args[0].shape, args[1].shape
-                return np.asarray(_BINARY[fn](_expand(a, sa, sb), _expand(b, sb, sa)))
-            match fn:
-                case "kron":
-                    a, b = vals
-                    prod = a[..., :, None] * b[..., None, :]
-                    return prod.reshape(*prod.shape[:-2], prod.shape[-2] * prod.shape[-1])
-                case "min" | "max":
-                    reduce = np.minimum if fn == "min" else np.maximum
-                    if len(vals) == 1:
-                        return np.asarray(reduce.reduce(vals[0], axis=-1))
-                    vs = [_expand(v, a.shape, shape) for v, a in zip(vals, args, strict=True)]
-                    return np.asarray(reduce.reduce(np.broadcast_arrays(*vs)))
-                case "norm":
-                    x = vals[0]
-                    if not args[0].shape:
-                        return np.abs(x)
-                    return np.sqrt(np.sum(x * x, axis=-1))
-                case "sat":
-                    x, r = vals
-                    if not args[0].shape:
-                        return np.clip(x, -r, r)
-                    n = np.sqrt(np.sum(x * x, axis=-1))
-                    scale = np.where(n > r, r / np.where(n > 0, n, 1.0), 1.0)
-                    return np.asarray(x * scale[..., None])
-                case "clip":
-                    x, lo, hi = vals
-                    return np.minimum(np.maximum(x, _expand(lo, args[1].shape, shape)), hi)
-                case "dot":
-                    return np.sum(vals[0] * vals[1], axis=-1)
-                case "index":
-                    return np.asarray(vals[0][..., attrs[0]])
-                case "concat":
-                    parts = [v[..., None] if not a.shape else v for v, a in zip(vals, args, strict=True)]
-                    lead = np.broadcast_shapes(*[p.shape[:-1] for p in parts])
-                    parts = [np.broadcast_to(p, (*lead, p.shape[-1])) for p in parts]
-                    return np.concatenate(parts, axis=-1)
-                case "ite":
-                    c, a, b = vals
-                    sa, sb = args[1].shape, args[2].shape
-                    if shape:
-                        c = c[..., None]
-                    return np.where(c, _expand(a, sa, shape), _expand(b, sb, shape))
-                case "monomials":
-                    (x,) = vals
-                    degree = int(attrs[0])  # type: ignore[call-overload]
-                    return _monomials(x, degree)
-                case "interp1":
-                    xs = np.asarray(attrs[0], dtype=np.float64)
-                    ys = np.asarray(attrs[1], dtype=np.float64)
-                    return np.interp(vals[0], xs, ys)
-        raise AssertionError(f"unknown op {fn}")  # pragma: no cover
+
+def apply_op(
+    fn: str,
+    vals: list[Array],
+    arg_shapes: tuple[tuple[int, ...], ...],
+    attrs: tuple[object, ...],
+    shape: tuple[int, ...],
+) -> Array:
+    """Apply core operation ``fn`` to evaluated arguments (see docs/language.md)."""
+    if fn in _UNARY:
+        return np.asarray(_UNARY[fn](vals[0]))
+    if fn in _BINARY:
+        a, b = vals
+        sa, sb = arg_shapes
+        return np.asarray(_BINARY[fn](_expand(a, sa, sb), _expand(b, sb, sa)))
+    match fn:
+        case "kron":
+            a, b = vals
+            prod = a[..., :, None] * b[..., None, :]
+            return prod.reshape(*prod.shape[:-2], prod.shape[-2] * prod.shape[-1])
+        case "min" | "max":
+            reduce = np.minimum if fn == "min" else np.maximum
+            if len(vals) == 1:
+                return np.asarray(reduce.reduce(vals[0], axis=-1))
+            vs = [_expand(v, sa, shape) for v, sa in zip(vals, arg_shapes, strict=True)]
+            out = vs[0]
+            for v in vs[1:]:
+                out = reduce(out, v)
+            return np.asarray(out)
+        case "norm":
+            x = vals[0]
+            if not arg_shapes[0]:
+                return np.abs(x)
+            return np.sqrt(np.einsum("...i,...i->...", x, x))
+        case "sat":
+            x, r = vals
+            if not arg_shapes[0]:
+                return np.clip(x, -r, r)
+            n = np.sqrt(np.einsum("...i,...i->...", x, x))
+            scale = np.where(n > r, r / np.where(n > 0, n, 1.0), 1.0)
+            return np.asarray(x * scale[..., None])
+        case "clip":
+            x, lo, hi = vals
+            return np.minimum(np.maximum(x, _expand(lo, arg_shapes[1], shape)), _expand(hi, arg_shapes[2], shape))
+        case "dot":
+            return np.asarray(np.einsum("...i,...i->...", vals[0], vals[1]))
+        case "index":
+            return np.asarray(vals[0][..., attrs[0]])
+        case "concat":
+            parts = [v[..., None] if not sa else v for v, sa in zip(vals, arg_shapes, strict=True)]
+            lead = np.broadcast_shapes(*[p.shape[:-1] for p in parts])
+            parts = [np.broadcast_to(p, (*lead, p.shape[-1])) for p in parts]
+            return np.concatenate(parts, axis=-1)
+        case "ite":
+            c, a, b = vals
+            if shape:
+                c = c[..., None] if np.ndim(c) else c
+            return np.where(c, _expand(a, arg_shapes[1], shape), _expand(b, arg_shapes[2], shape))
+        case "monomials":
+            degree = int(attrs[0])  # type: ignore[call-overload]
+            return _monomials(vals[0], degree)
+        case "interp1":
+            xs = np.asarray(attrs[0], dtype=np.float64)
+            ys = np.asarray(attrs[1], dtype=np.float64)
+            return np.interp(vals[0], xs, ys)
+    raise AssertionError(f"unknown op {fn}")  # pragma: no cover
 
 
 def _monomials(x: Array, degree: int) -> Array:

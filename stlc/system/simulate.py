@@ -29,7 +29,6 @@ from numpy.typing import NDArray
 from stlc.diagnostics import fail
 from stlc.ir import core as C
 from stlc.ir import types as T
-from stlc.ir.evaluate import Evaluator
 from stlc.ir.program import CheckedSystem, SetSpec, SignalInfo
 from stlc.system.externs import EXTERN_BAD_OUTPUT, EXTERN_FAILED, load_callable
 
@@ -113,6 +112,26 @@ class Simulator:
                 pre.append(let)
         self.pre_lets = tuple(pre)
         self.post_lets = tuple(post)
+        from stlc.ir.codegen import compile_exprs, inline
+
+        defs: dict[str, C.CExpr] = {}
+        pre_exprs: dict[str, C.CExpr] = {}
+        for let in pre:
+            assert let.expr is not None
+            defs[let.name] = pre_exprs[let.name] = inline(let.expr, defs)
+        post_defs: dict[str, C.CExpr] = {}
+        post_exprs: dict[str, C.CExpr] = {}
+        for let in post:
+            assert let.expr is not None
+            post_defs[let.name] = post_exprs[let.name] = inline(let.expr, post_defs)
+        self._pre = compile_exprs(pre_exprs) if pre_exprs else None
+        self._post = compile_exprs(post_exprs) if post_exprs else None
+        dyn = sysm.dynamics
+        step_exprs = {f"u:{n}": e for n, e in dyn.updates}
+        step_exprs.update({f"d:{n}": e for n, e in dyn.derivatives})
+        self._step = compile_exprs(step_exprs)
+        all_defs = {**defs, **{n: inline(e, defs) for n, e in post_defs.items()}}
+        self._stage = compile_exprs({n: inline(e, all_defs) for n, e in dyn.derivatives})
         self.input_sets = {i.name: i.set for i in sysm.inputs}
         # a state's declared set is its physical range: the simulator keeps it inside
         self.state_sets = {s.name: s.set for s in sysm.states if s.set is not None}
@@ -223,24 +242,26 @@ class Simulator:
                 cur.update(project(k, cur))
             for inp in sysm.inputs:
                 cur[inp.name] = saturate(cur[inp.name], self.input_sets[inp.name])
-            self._lets(self.pre_lets, cur)
+            if self._pre is not None:
+                cur.update(self._pre(cur))
             for ctrl in controls:
                 self._call_control(ctrl, k * self.dt, cur, batch)
-            self._lets(self.post_lets, cur)
+            if self._post is not None:
+                cur.update(self._post(cur))
             for name, buf in out.items():
                 buf[:, k] = cur[name]
             if k == steps - 1:
                 break
-            ev = Evaluator(cur)
+            step = self._step(cur)
             new_state = dict(state)
             if derivs:
                 if dyn.integrator == "rk4":
                     new_state.update(self._rk4(cur, derivs))
                 else:
-                    for name, e in derivs:
-                        new_state[name] = state[name] + self.dt * _value(ev(e), state[name])
-            for name, e in updates:
-                new_state[name] = _value(ev(e), state[name])
+                    for name, _ in derivs:
+                        new_state[name] = state[name] + self.dt * step[f"d:{name}"]
+            for name, _ in updates:
+                new_state[name] = _value(step[f"u:{name}"], state[name])
             for name, spec in self.state_sets.items():
                 new_state[name] = saturate(new_state[name], spec)
             state = new_state
@@ -248,16 +269,6 @@ class Simulator:
         self.stats.steps += batch * steps
         self.stats.seconds += time.perf_counter() - started
         return out
-
-    def _lets(self, lets: tuple[SignalInfo, ...], cur: dict[str, Array]) -> None:
-        if not lets:
-            return
-        ev = Evaluator(cur)
-        for let in lets:
-            assert let.expr is not None
-            value = ev(let.expr)
-            cur[let.name] = value
-            ev.signals = cur  # type: ignore[misc]
 
     def _rk4(self, cur: dict[str, Array], derivs: tuple[tuple[str, C.CExpr], ...]) -> dict[str, Array]:
         """One classic Runge-Kutta step of the continuous states; inputs, controls and
@@ -268,10 +279,8 @@ class Simulator:
         def f(values: Mapping[str, Array]) -> dict[str, Array]:
             stage = dict(cur)
             stage.update(values)
-            self._lets(self.pre_lets, stage)
-            self._lets(self.post_lets, stage)
-            ev = Evaluator(stage)
-            return {name: _value(ev(e), base[name]) for name, e in derivs}
+            out = self._stage(stage)
+            return {name: _value(out[name], base[name]) for name, _ in derivs}
 
         k1 = f(base)
         k2 = f({n: base[n] + 0.5 * dt * k1[n] for n in base})
