@@ -52,6 +52,7 @@ a feasible problem whose solution has norm above ``1 / eps_inf``.
 from __future__ import annotations
 
 import enum
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -118,6 +119,48 @@ def _mv(M: FloatArray, v: FloatArray) -> FloatArray:
 def _mtv(M: FloatArray, v: FloatArray) -> FloatArray:
     """Batched ``M' v``: [B, r, c] x [B, r] -> [B, c]."""
     return (v[:, None, :] @ M)[:, 0, :]
+
+
+_Solver = Callable[[FloatArray], FloatArray]
+
+# Below this batch size numpy's LAPACK solve beats the Python loop of the triangular solves.
+_CHOLESKY_MIN_BATCH = 24
+
+
+def _factorise(K: FloatArray, definite: bool) -> _Solver:
+    """A solver ``r -> K^-1 r`` for the batch ``K`` [B, k, k].
+
+    Positive definite ``K`` (no equalities) with a large enough batch: one batched Cholesky
+    ``K = L L'`` and substitution loops over the k rows, vectorised over the batch, so predictor
+    and corrector share the factorisation. Otherwise (or if Cholesky fails) LU per solve.
+    """
+    if definite and K.shape[0] >= _CHOLESKY_MIN_BATCH:
+        try:
+            L = np.linalg.cholesky(K)
+        except np.linalg.LinAlgError:
+            pass
+        else:
+            diag = np.diagonal(L, axis1=1, axis2=2).copy()
+            LT = np.ascontiguousarray(np.swapaxes(L, 1, 2))
+
+            def cholesky_solve(r: FloatArray) -> FloatArray:
+                k = r.shape[1]
+                y = np.empty_like(r)
+                for j in range(k):
+                    y[:, j] = (r[:, j] - np.einsum("bk,bk->b", L[:, j, :j], y[:, :j])) / diag[:, j]
+                x = np.empty_like(r)
+                for j in range(k - 1, -1, -1):
+                    x[:, j] = (
+                        y[:, j] - np.einsum("bk,bk->b", LT[:, j, j + 1 :], x[:, j + 1 :])
+                    ) / diag[:, j]
+                return x
+
+            return cholesky_solve
+
+    def lu_solve(r: FloatArray) -> FloatArray:
+        return np.linalg.solve(K, r[..., None])[..., 0]
+
+    return lu_solve
 
 
 def _max_step(v: FloatArray, dv: FloatArray) -> FloatArray:
@@ -321,11 +364,11 @@ def solve_qp(
         K[:, n:, :n] = Aa
         K[:, n:, n:] = 0.0
         K += reg
-        K_fac = K
+        solver = _factorise(K, p == 0)
 
         def direction(
             r_c: FloatArray,
-            K_fac: FloatArray = K_fac,
+            solver: _Solver = solver,
             d: FloatArray = d,
             s: FloatArray = s,
             z: FloatArray = z,
@@ -336,7 +379,7 @@ def solve_qp(
         ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
             w = (z * r_i - r_c) / s
             rhs = np.concatenate([-r_d - gtv(Ga, w), -r_e], axis=1)
-            sol = np.linalg.solve(K_fac, rhs[..., None])[..., 0]
+            sol = solver(rhs)
             dx, dy = sol[:, :n], sol[:, n:]
             Gdx = gmv(Ga, dx)
             dz = d * Gdx + w

@@ -54,44 +54,32 @@ from e.g. ``dX = 4.5, Y = 3.52, v1 = 30, dv = -3, psi = -0.02, a2 = 4`` step 1 c
 unreachable), so every single-switch pattern needs slack and the optimum does not (the tests check
 this state against SCIP). We therefore use branch and bound over patterns, batched over members.
 
-Branch and bound (:func:`solve_miqp_full`, the general method). A node fixes the modes of some
+Branch and bound (:func:`solve_miqp_full`), batched over members. A node fixes the modes of some
 steps and leaves the rest free; its bound is the 31-variable QP with only the fixed steps'
 collision rows (a relaxation: a valid lower bound; every node QP is feasible thanks to the slack).
-The N + 1 single-switch patterns are solved first as incumbents. A node whose solution satisfies
-the disjunction at every free step (to 1e-7) is feasible and updates the incumbent; otherwise it
-branches on its first violated free step into a "clear" and an "ahead" child. Nodes whose bound
-is not below the member's incumbent by more than ``1e-9 (1 + |incumbent|)`` are pruned. All open
-nodes of all members are solved together, one batch of QPs per round (:func:`stlc.qp.solve_qp`);
-the depth is at most N, so at most N + 1 rounds.
+A node whose solution satisfies the disjunction at every free step (to 1e-7) is feasible and
+updates the member's incumbent; otherwise it branches on its first violated free step into a
+"clear" and an "ahead" child. A node is pruned unless its bound is below the incumbent by more
+than ``1e-9 (1 + |incumbent|)``. All open nodes of all members are solved together, one batch of
+QPs per round (:func:`stlc.qp.solve_qp`); the depth is at most N, so at most N + 1 rounds.
 
-Split branch and bound (the fast path, :func:`solve_miqp`). The model decouples: ``dX, v1, dv``
-depend only on ``a1`` and ``Y, psi`` only on ``r1`` (``Y' = v1(0) psi`` with ``v1(0)`` fixed), and
-``Q``, ``R`` are diagonal, so ``J = J_lon(a1) + J_lat(r1) + 1e6 s``. "Ahead" rows involve only
-``a1`` and "clear" rows only ``r1``; the slack is the only coupling. At ``s = 0`` a node's QP is
-therefore two independent 15-variable QPs, ``f`` (lateral, clear rows) and ``g`` (longitudinal,
-ahead rows), and a child re-solves only the half whose rows it changed. Three facts keep this exact
-for the problem *with* the slack:
+Two exact devices keep the tree tiny (about 2.5 QPs per state along closed loops):
 
-1. Bound. Let ``f(s), g(s)`` be the halves' values with thresholds lowered by ``s``. They are convex
-   with subgradient ``-Lambda`` at 0 (``Lambda``: the sum of the collision multipliers), so every
-   solution in the node's subtree costs at least ``1e6 s + f(s) + g(s) >= f(0) + g(0) +
-   (1e6 - Lambda_f - Lambda_g) s >= f(0) + g(0)`` whenever ``Lambda_f + Lambda_g <= 1e6``.
-   A member for which some node has larger multipliers is not certified (see below).
-2. Reachability. ``dX_k`` is linear in ``a1`` and the box is symmetric, so its largest value is
-   ``off_k + 4 sum_j |lin_kj|``, and one input (the box corner) attains all steps' maxima at once;
-   likewise for ``Y_k``. A mode is used only where it is reachable with margin 1e-4, so every half
-   QP is strictly feasible. A child whose new mode is unreachable needs ``s >= thr - reach``, so
-   every solution below it costs at least ``1e6 (thr - reach) + f_free + g_free``; it is not
-   solved, and the member is not certified unless the final incumbent is below that bound.
-3. Incumbents are ``s = 0`` solutions of the full problem, hence upper bounds.
-
-A member that is not certified (no ``s = 0`` solution at all, a node with ``Lambda > 1e6``, or an
-unexplored slack node that could win) is solved again by :func:`solve_miqp_full`. On the
-falsifier's states this never happens except where a collision is unavoidable within the horizon.
+- Reachability. ``dX_k`` is linear in the ``a1`` sequence and the box is symmetric, so its largest
+  value is ``reach_k = off_k + 4 sum_j |lin_kj|`` (likewise ``Y_k`` with ``r1``). "Ahead" at step
+  k therefore needs slack ``need_k = max(4 - reach_k, 0)`` whatever the other steps do, and every
+  solution using it costs at least ``1e6 need_k + J_free`` (``J_free``: the root relaxation, no
+  collision rows). A mode is excluded (and, if it is the only alternative, the other one fixed at
+  the root) as soon as that exceeds the incumbent.
+- First incumbent: the pattern taking at each step the mode that needs less slack, solved with the
+  root in the first round. In the states where a collision constraint cannot be met without
+  slack (common along closed loops: the plant's Euler step and ``sin`` differ from the model by
+  centimetres, so the plan that kept ``Y_k`` exactly at 3.5 is no longer reachable), this pattern
+  is usually optimal and the need test fixes almost every step.
 
 The result is the exact optimum of the MIQP up to the QP tolerance (1e-8) and the 1e-9 relative
 pruning gap: it equals SCIP on the big-M model whenever ``M`` exceeds the constraint range (the
-tests compare on random initial states and closed-loop states).
+tests compare on random initial states, closed-loop states and the counterexample above).
 """
 
 from __future__ import annotations
@@ -126,10 +114,10 @@ R1_MAX = 0.2
 Y_CLEAR = 3.5
 DX_AHEAD = 4.0
 SLACK_COST = 1e6
+SLACK_MAX = 1e4
 A2_TAU = 2.0  # a2_k = a2(0) exp(-k Ts / tau)
 FEAS_TOL = 1e-7
 PRUNE_RTOL = 1e-9
-REACH_MARGIN = 1e-4
 
 FREE, CLEAR, AHEAD = 0, 1, 2
 
@@ -242,12 +230,13 @@ class CondensedMPC:
         bound = np.concatenate([np.full(n, A1_MAX), np.full(n, R1_MAX)])
         self.G0 = G0
         self.h0 = np.concatenate([bound, bound, [0.0]])
+        # The same box as bounds for stlc.qp (handled diagonally); the slack's upper bound is
+        # artificial and far beyond any slack a finite state needs (the thresholds are 4 m).
+        self.lb = np.concatenate([-bound, [0.0]])
+        self.ub = np.concatenate([bound, [SLACK_MAX]])
         self.batch = nb
-        # The split into a longitudinal half (side 0: a1, rows dX_k >= 4) and a lateral half
-        # (side 1: r1, rows Y_k >= 3.5); P is block diagonal over them (module docstring).
+        # Side 0: dX_k as a function of a1 (rows "ahead"), side 1: Y_k of r1 (rows "clear").
         lon, lat = slice(0, n), slice(n, 2 * n)
-        self.P_half = np.stack([self.P[:, lon, lon], self.P[:, lat, lat]], axis=1)
-        self.q_half = np.stack([q[:, lon], q[:, lat]], axis=1)
         self.lin_half = np.stack([su[:, :, 0, lon], su[:, :, 1, lat]], axis=1)  # [B, 2, N, N]
         self.off_half = np.stack([self.dx_off, self.y_off], axis=1)  # [B, 2, N]
         self.bound_half = np.array([A1_MAX, R1_MAX])
@@ -281,11 +270,9 @@ class CondensedMPC:
         self, member: NDArray[np.int64], pattern: NDArray[np.int8]
     ) -> tuple[FloatArray, FloatArray]:
         """Solve the node QPs (member, pattern) together: ``(z [K, 31], J [K])``."""
-        Gc, hc = self.collision_rows(member, pattern)
+        G, h = self.collision_rows(member, pattern)
         k = member.shape[0]
-        G = np.concatenate([np.broadcast_to(self.G0, (k, *self.G0.shape)), Gc], axis=1)
-        h = np.concatenate([np.broadcast_to(self.h0, (k, self.h0.shape[0])), hc], axis=1)
-        sol = solve_qp(self.P[member], self.q[member], G, h)
+        sol = solve_qp(self.P[member], self.q[member], G, h, lb=self.lb, ub=self.ub)
         bad = sol.status != QPStatus.SOLVED
         if np.any(bad):
             raise fail(
@@ -307,119 +294,6 @@ class CondensedMPC:
         return (pattern == FREE) & ~ok
 
 
-def _solve_halves(
-    mpc: CondensedMPC,
-    member: NDArray[np.int64],
-    side: NDArray[np.int64],
-    enforced: NDArray[np.bool_],
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Solve half QPs at ``s = 0`` together: side 0 ``min J_lon(a)`` s.t. box and ``dX_k >= 4``
-    on ``enforced`` steps, side 1 ``min J_lat(r)`` s.t. box and ``Y_k >= 3.5`` there.
-    Returns ``(u [K, N], value [K], multiplier sum of the collision rows [K])``."""
-    n = HORIZON
-    k = member.shape[0]
-    lin = mpc.lin_half[member, side]
-    off = mpc.off_half[member, side]
-    bound = mpc.bound_half[side]
-    G = np.where(enforced[..., None], -lin, 0.0)
-    h = np.where(enforced, off - mpc.thr_half[side][:, None], 1.0)
-    box = np.repeat(bound[:, None], n, axis=1)
-    sol = solve_qp(mpc.P_half[member, side], mpc.q_half[member, side], G, h, lb=-box, ub=box)
-    bad = sol.status != QPStatus.SOLVED
-    if np.any(bad):
-        raise fail(
-            MPC_SOLVER_FAILED,
-            f"{int(bad.sum())} of {k} MPC half-subproblems did not converge",
-            help="the state may be far outside the range the MPC was designed for",
-        )
-    return sol.x, sol.objective, sol.z[:, :n].sum(axis=1)
-
-
-def _split_branch_and_bound(
-    mpc: CondensedMPC,
-) -> tuple[FloatArray, FloatArray, NDArray[np.int8], NDArray[np.int64], NDArray[np.bool_]]:
-    """Branch and bound at ``s = 0`` on the decoupled halves, certified for the slack.
-
-    Returns ``(z, J, pattern, half_qps, fallback)``; members with ``fallback`` set could not be
-    certified this way (module docstring) and their other outputs are meaningless.
-    """
-    nb, n = mpc.batch, HORIZON
-    reach_ok = mpc.reach_half >= mpc.thr_half[None, :, None] + REACH_MARGIN  # [B, 2, N]
-    # with s = 0 every step needs one reachable mode; otherwise the slack is forced positive
-    fallback = ~(reach_ok.any(axis=1).all(axis=1))
-    incumbent = np.full(nb, np.inf)
-    z_best = np.zeros((nb, 2 * n + 1))
-    pat_best = np.zeros((nb, n), dtype=np.int8)
-    qps = np.zeros(nb, dtype=np.int64)
-    hard_bound = np.full(nb, np.inf)  # least lower bound of the nodes not explored (need slack)
-
-    # root nodes: all steps free, both halves to solve
-    member = np.arange(nb)
-    pattern = np.zeros((nb, n), dtype=np.int8)
-    u = np.zeros((nb, 2, n))
-    val = np.zeros((nb, 2))
-    lam = np.zeros((nb, 2))
-    todo = np.ones((nb, 2), dtype=bool)
-    free_value = np.zeros(nb)
-    for depth in range(n + 1):
-        if member.size == 0:
-            break
-        ni, si = np.nonzero(todo)
-        enforced = pattern[ni] == np.where(si == 0, AHEAD, CLEAR)[:, None]
-        uu, vv, ll = _solve_halves(mpc, member[ni], si, enforced)
-        u[ni, si], val[ni, si], lam[ni, si] = uu, vv, ll
-        np.add.at(qps, member[ni], 1)
-        total = val.sum(axis=1) + mpc.const[member]
-        if depth == 0:
-            free_value = total.copy()
-        # the s = 0 bound is valid with s free only if the multipliers stay below the slack cost
-        uncertified = lam.sum(axis=1) > SLACK_COST * (1.0 - 1e-6)
-        fallback[member[uncertified]] = True
-        dx = np.einsum("kij,kj->ki", mpc.lin_half[member, 0], u[:, 0]) + mpc.off_half[member, 0]
-        y = np.einsum("kij,kj->ki", mpc.lin_half[member, 1], u[:, 1]) + mpc.off_half[member, 1]
-        ok = (dx >= DX_AHEAD - FEAS_TOL) | (y >= Y_CLEAR - FEAS_TOL)
-        viol = (pattern == FREE) & ~ok
-        inc = incumbent[member]
-        alive = _improves(total, inc)
-        feasible = alive & ~viol.any(axis=1)
-        if np.any(feasible):
-            fi = np.flatnonzero(feasible)
-            fi = fi[np.argsort(-total[fi])]
-            fi = fi[total[fi] < incumbent[member[fi]]]
-            incumbent[member[fi]] = total[fi]
-            z_best[member[fi], :n] = u[fi, 0]
-            z_best[member[fi], n : 2 * n] = u[fi, 1]
-            z_best[member[fi], -1] = 0.0
-            pat_best[member[fi]] = pattern[fi]
-        bi = np.flatnonzero(alive & ~feasible)
-        if bi.size == 0:
-            break
-        step = viol[bi].argmax(axis=1)
-        # children: (clear at step -> lateral re-solve), (ahead at step -> longitudinal re-solve)
-        cm = np.repeat(member[bi], 2)
-        cstep = np.repeat(step, 2)
-        cside = np.tile([1, 0], bi.size)
-        cpat = np.repeat(pattern[bi], 2, axis=0)
-        cpat[np.arange(cm.size), cstep] = np.where(cside == 1, CLEAR, AHEAD)
-        reachable = reach_ok[cm, cside, cstep]
-        # a child whose new mode is unreachable needs s >= thr - reach: bound it, do not solve
-        need = np.maximum(mpc.thr_half[cside] - mpc.reach_half[cm, cside, cstep], 0.0)
-        hard = SLACK_COST * need + free_value[np.repeat(bi, 2)]
-        np.minimum.at(hard_bound, cm[~reachable], hard[~reachable])
-        cbound = np.repeat(total[bi], 2)
-        inc = incumbent[cm]
-        keep = reachable & _improves(cbound, inc)
-        parent = np.repeat(bi, 2)[keep]
-        member, pattern = cm[keep], cpat[keep]
-        u, val, lam = u[parent].copy(), val[parent].copy(), lam[parent].copy()
-        todo = np.zeros((member.size, 2), dtype=bool)
-        todo[np.arange(member.size), cside[keep]] = True
-    # unexplored slack-needing nodes could still beat the incumbent: not certified
-    fallback |= _improves(hard_bound, incumbent) & np.isfinite(hard_bound)
-    fallback |= ~np.isfinite(incumbent)
-    return z_best, incumbent, pat_best, qps, fallback
-
-
 def _improves(value: FloatArray, incumbent: FloatArray) -> NDArray[np.bool_]:
     """``value`` beats ``incumbent`` by more than the relative pruning gap (always, if none)."""
     with np.errstate(invalid="ignore"):
@@ -434,47 +308,83 @@ def switch_patterns() -> NDArray[np.int8]:
     return np.where(k < j, CLEAR, AHEAD).astype(np.int8)
 
 
+def _mode_need(mpc: CondensedMPC, members: NDArray[np.int64]) -> FloatArray:
+    """``need[K, 2, N]``: the least slack with which mode (side 0 "ahead", side 1 "clear") can
+    hold at step k at all, ``max(thr - reach_k, 0)`` (reach: the box maximum of dX_k or Y_k)."""
+    return np.maximum(mpc.thr_half[None, :, None] - mpc.reach_half[members], 0.0)
+
+
 def solve_miqp_full(
-    mpc: CondensedMPC, members: NDArray[np.int64]
+    mpc: CondensedMPC,
+    members: NDArray[np.int64],
+    incumbent: FloatArray | None = None,
+    z_incumbent: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray, NDArray[np.int8], NDArray[np.int64]]:
     """Branch and bound on the full 31-variable node QPs (slack included) for ``members``.
 
     Returns ``(z [K, 31], J [K], pattern [K, N], qps [K])`` per member: the optimal condensed
-    decision vector, its cost ``J`` (constant included), an optimal mode pattern and the number of
-    QPs solved. Incumbents start from the N + 1 single-switch patterns.
+    decision vector, its cost ``J`` (constant included), an optimal mode pattern (0 where the
+    step was left free) and the number of QPs solved. ``incumbent``/``z_incumbent`` optionally
+    seed known feasible solutions (``inf`` where none).
+
+    Besides the bound, a mode that needs slack ``need`` at a step (:func:`_mode_need`) is
+    excluded once ``1e6 need + J_free >= incumbent`` (``J_free``: the root relaxation's cost, a
+    lower bound on everything but the slack term); the incumbent starts from the pattern that
+    takes at each step the mode needing less slack, so in the slack cases most modes are forced.
     """
     nb = members.shape[0]
-    sw = switch_patterns()
-    member = np.repeat(members, sw.shape[0])
-    pattern = np.tile(sw, (nb, 1))
-    z, val = mpc.solve_nodes(member, pattern)
-    val_sw = val.reshape(nb, -1)
-    best = val_sw.argmin(axis=1)
+    n = HORIZON
     rows = np.arange(nb)
-    incumbent = val_sw[rows, best]
-    z_best = z.reshape(nb, sw.shape[0], -1)[rows, best]
-    pat_best = sw[best].copy()
-    nodes = np.full(nb, sw.shape[0], dtype=np.int64)
+    inc = np.full(nb, np.inf) if incumbent is None else incumbent.copy()
+    z_best = np.zeros((nb, 2 * n + 1)) if z_incumbent is None else z_incumbent.copy()
+    pat_best = np.zeros((nb, n), dtype=np.int8)
+    nodes = np.zeros(nb, dtype=np.int64)
+    need = _mode_need(mpc, members)  # [K, 2, N]
 
-    # local index 0..K-1 of each open node's member; start from the root (all steps free)
-    local = rows.copy()
-    pattern = np.zeros((nb, HORIZON), dtype=np.int8)
-    for _ in range(HORIZON + 1):
+    # root relaxation and the least-slack pattern, solved together
+    heur = np.where(need[:, 1] <= need[:, 0], CLEAR, AHEAD).astype(np.int8)
+    z, val = mpc.solve_nodes(
+        np.concatenate([members, members]),
+        np.concatenate([np.zeros((nb, n), dtype=np.int8), heur]),
+    )
+    nodes += 2
+    free_value = val[:nb]
+    root_ok = ~mpc.violated(members, np.zeros((nb, n), dtype=np.int8), z[:nb]).any(axis=1)
+    cand_val = np.where(root_ok, free_value, val[nb:])
+    cand_z = np.where(root_ok[:, None], z[:nb], z[nb:])
+    cand_pat = np.where(root_ok[:, None], 0, heur).astype(np.int8)
+    better = cand_val < inc
+    inc[better], z_best[better], pat_best[better] = (
+        cand_val[better],
+        cand_z[better],
+        cand_pat[better],
+    )
+
+    def possible(local: NDArray[np.int64]) -> NDArray[np.bool_]:
+        """``[K', 2, N]``: modes not excluded by their slack need at the current incumbents."""
+        cap = (inc[local] - free_value[local]) / SLACK_COST
+        return need[local] <= (cap * (1.0 + 1e-9) + 1e-12)[:, None, None]
+
+    # root: steps with a single possible mode are fixed to it
+    local = rows[~root_ok]
+    poss = possible(local)
+    pattern = np.where(
+        poss[:, 1] & ~poss[:, 0], CLEAR, np.where(poss[:, 0] & ~poss[:, 1], AHEAD, FREE)
+    ).astype(np.int8)
+    for _ in range(n + 1):
         if local.size == 0:
             break
         z, val = mpc.solve_nodes(members[local], pattern)
         np.add.at(nodes, local, 1)
-        inc = incumbent[local]
-        alive = _improves(val, inc)
+        alive = _improves(val, inc[local])
         viol = mpc.violated(members[local], pattern, z)
         feasible = alive & ~viol.any(axis=1)
         if np.any(feasible):
             # several feasible nodes of one member: write in decreasing value, the best wins
             fi = np.flatnonzero(feasible)
             fi = fi[np.argsort(-val[fi])]
-            better = val[fi] < incumbent[local[fi]]
-            fi = fi[better]
-            incumbent[local[fi]] = val[fi]
+            fi = fi[val[fi] < inc[local[fi]]]
+            inc[local[fi]] = val[fi]
             z_best[local[fi]] = z[fi]
             pat_best[local[fi]] = pattern[fi]
         bi = np.flatnonzero(alive & ~feasible)
@@ -482,30 +392,24 @@ def solve_miqp_full(
             break
         step = viol[bi].argmax(axis=1)
         child = np.repeat(pattern[bi], 2, axis=0)
-        child[np.arange(0, 2 * bi.size, 2), step] = CLEAR
-        child[np.arange(1, 2 * bi.size, 2), step] = AHEAD
+        cside = np.tile([1, 0], bi.size)
+        cstep = np.repeat(step, 2)
+        child[np.arange(child.shape[0]), cstep] = np.where(cside == 1, CLEAR, AHEAD)
         clocal = np.repeat(local[bi], 2)
-        cbound = np.repeat(val[bi], 2)
-        inc = incumbent[clocal]
-        keep = _improves(cbound, inc)
+        ok = possible(clocal)[np.arange(clocal.size), cside, cstep]
+        keep = ok & _improves(np.repeat(val[bi], 2), inc[clocal])
         local, pattern = clocal[keep], child[keep]
-    return z_best, incumbent, pat_best, nodes
+    return z_best, inc, pat_best, nodes
 
 
 def solve_miqp(
     x0: FloatArray, a2: FloatArray
 ) -> tuple[FloatArray, FloatArray, NDArray[np.int8], NDArray[np.int64]]:
-    """Exact batched solution of the collision-avoiding MPC: ``(z [B, 31], J [B], pattern
-    [B, N], qps [B])`` as :func:`solve_miqp_full`, via the split branch and bound (module
-    docstring) with the full one as fallback for the members it cannot certify."""
+    """Exact batched solution of the collision-avoiding MPC for states ``x0`` [B, 5] and current
+    human accelerations ``a2`` [B]: ``(z [B, 31], J [B], pattern [B, N], qps [B])`` as in
+    :func:`solve_miqp_full`."""
     mpc = CondensedMPC(x0, a2)
-    z, val, pattern, qps, fallback = _split_branch_and_bound(mpc)
-    fb = np.flatnonzero(fallback)
-    if fb.size:
-        zf, vf, pf, nf = solve_miqp_full(mpc, fb)
-        z[fb], val[fb], pattern[fb] = zf, vf, pf
-        qps[fb] += 2 * nf  # a full QP costs about two half QPs
-    return z, val, pattern, qps
+    return solve_miqp_full(mpc, np.arange(mpc.batch))
 
 
 def solve_qp_plain(x0: FloatArray, a2: FloatArray) -> tuple[FloatArray, FloatArray]:
