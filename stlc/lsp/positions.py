@@ -1,0 +1,102 @@
+"""Character offsets <-> LSP positions.
+
+The front end counts code points (:class:`stlc.diagnostics.Span` has 1-based line/column in code
+points and ``start``/``end`` character offsets). LSP positions are 0-based lines and columns in
+the code units of the negotiated encoding: UTF-16 unless client and server agreed on UTF-8 or
+UTF-32. A character outside the Basic Multilingual Plane is 2 UTF-16 units, 4 UTF-8 units; a
+character of U+0080..U+07FF is 2 UTF-8 units, U+0800..U+FFFF 3.
+
+Lines end at ``\\n``; a ``\\r`` before it belongs to the line (LSP also counts ``\\r\\n`` and
+``\\r`` alone as line ends, but the front end's lines end at ``\\n``, so the server follows it).
+"""
+
+from __future__ import annotations
+
+import bisect
+from dataclasses import dataclass, field
+
+UTF16 = "utf-16"
+UTF8 = "utf-8"
+UTF32 = "utf-32"
+
+
+def units(char: str, encoding: str = UTF16) -> int:
+    """Code units of one character in ``encoding``."""
+    cp = ord(char)
+    if encoding == UTF32:
+        return 1
+    if encoding == UTF8:
+        return 1 if cp < 0x80 else 2 if cp < 0x800 else 3 if cp < 0x10000 else 4
+    return 2 if cp >= 0x10000 else 1
+
+
+def length(text: str, encoding: str = UTF16) -> int:
+    """Code units of ``text`` in ``encoding``."""
+    if encoding == UTF32:
+        return len(text)
+    if encoding == UTF8:
+        return len(text.encode("utf-8"))
+    return len(text.encode("utf-16-le")) // 2
+
+
+@dataclass(frozen=True)
+class LineIndex:
+    """A text's line starts, to convert offsets and (line, column) pairs both ways."""
+
+    text: str
+    encoding: str = UTF16
+    _starts: list[int] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        starts = [0]
+        find = self.text.find
+        i = find("\n")
+        while i >= 0:
+            starts.append(i + 1)
+            i = find("\n", i + 1)
+        object.__setattr__(self, "_starts", starts)
+
+    @property
+    def line_count(self) -> int:
+        return len(self._starts)
+
+    def line(self, line: int) -> str:
+        """The text of 0-based ``line`` without its ``\\n`` (empty past the end)."""
+        if line < 0 or line >= len(self._starts):
+            return ""
+        start = self._starts[line]
+        end = self._starts[line + 1] - 1 if line + 1 < len(self._starts) else len(self.text)
+        return self.text[start:end]
+
+    def position(self, offset: int) -> tuple[int, int]:
+        """0-based (line, column in code units) of character ``offset`` (clamped to the text)."""
+        offset = max(0, min(offset, len(self.text)))
+        line = bisect.bisect_right(self._starts, offset) - 1
+        start = self._starts[line]
+        return line, length(self.text[start:offset], self.encoding)
+
+    def offset(self, line: int, column: int) -> int:
+        """Character offset of a 0-based (line, column in code units) position.
+
+        Past the end of a line it is the line's end; past the last line, the end of the text;
+        a column inside a surrogate pair (or a UTF-8 sequence) rounds down to its character.
+        """
+        if line < 0:
+            return 0
+        if line >= len(self._starts):
+            return len(self.text)
+        start = self._starts[line]
+        text = self.line(line)
+        if self.encoding == UTF32:
+            return start + max(0, min(column, len(text)))
+        used = 0
+        for i, ch in enumerate(text):
+            step = units(ch, self.encoding)
+            if used + step > column:
+                return start + i
+            used += step
+        return start + len(text)
+
+    def range(self, start: int, end: int) -> tuple[tuple[int, int], tuple[int, int]]:
+        """LSP (start, end) positions of the character range ``[start, end)``."""
+        return self.position(start), self.position(max(start, end))

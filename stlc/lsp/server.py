@@ -1,0 +1,543 @@
+"""``stlc lsp``: the language server, over stdio (pygls 2).
+
+Every feature is a thin translation between LSP types and :mod:`stlc.lsp.analysis`:
+
+* diagnostics on open, on change (debounced, ``debounce`` seconds), on save and when a file that
+  an open document imports changes (its dependants are re-checked); from the front end only
+  (parse, resolve, typecheck, intervals), never a falsifier;
+* hover, formatting (the printer of ``stlc fmt``), document symbols, go to definition, find
+  references and completion;
+* the command ``stlc.check`` runs ``stlc check FILE --check NAME --format json`` in a
+  subprocess with work-done progress, and reports its result as a message.
+
+The front end runs on one worker thread (analyses are queued, never concurrent), so the event
+loop keeps answering requests while a document is checked or a ``stlc check`` runs. Positions
+are converted with :class:`~stlc.lsp.positions.LineIndex` in the negotiated encoding (UTF-16
+unless the client offers UTF-8 or UTF-32 first).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import sys
+import uuid
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+from lsprotocol import types as L
+from pygls.lsp.server import LanguageServer
+from pygls.uris import from_fs_path, to_fs_path
+
+from stlc import __version__
+from stlc.diagnostics import Diagnostic, Severity, Span
+from stlc.lsp import docs
+from stlc.lsp.analysis import Analysis, analyse
+from stlc.lsp.positions import LineIndex
+from stlc.passes.resolve import read_file
+
+CHECK_COMMAND = "stlc.check"
+DEFAULT_DEBOUNCE = 0.25
+
+_SEVERITY = {
+    Severity.ERROR: L.DiagnosticSeverity.Error,
+    Severity.WARNING: L.DiagnosticSeverity.Warning,
+    Severity.NOTE: L.DiagnosticSeverity.Information,
+}
+_SYMBOL_KIND = {
+    "system": L.SymbolKind.Class,
+    "spec": L.SymbolKind.Property,
+    "assume": L.SymbolKind.Interface,
+    "check": L.SymbolKind.Event,
+    "signal": L.SymbolKind.Variable,
+    "state": L.SymbolKind.Field,
+    "input": L.SymbolKind.Field,
+    "param": L.SymbolKind.Constant,
+    "let": L.SymbolKind.Variable,
+    "type": L.SymbolKind.Enum,
+    "control": L.SymbolKind.Function,
+    "dynamics": L.SymbolKind.Method,
+    "module": L.SymbolKind.Module,
+    "falsifier": L.SymbolKind.Object,
+}
+_COMPLETION_KIND = {
+    "keyword": L.CompletionItemKind.Keyword,
+    "function": L.CompletionItemKind.Function,
+    "variable": L.CompletionItemKind.Variable,
+    "constant": L.CompletionItemKind.Constant,
+    "class": L.CompletionItemKind.Class,
+    "property": L.CompletionItemKind.Property,
+    "enum": L.CompletionItemKind.EnumMember,
+    "module": L.CompletionItemKind.Module,
+}
+
+
+@dataclass
+class _Cached:
+    version: int | None
+    analysis: Analysis
+
+
+class StlcLanguageServer(LanguageServer):
+    """The server's state: analyses per open document, debounce timers, running checks."""
+
+    def __init__(self) -> None:
+        super().__init__("stlc", __version__)
+        self.debounce = DEFAULT_DEBOUNCE
+        self.docs_url = docs.DOCS_URL
+        self.cache: dict[str, _Cached] = {}
+        self.deps: dict[str, set[str]] = {}  # uri -> the files its analysis read
+        self.timers: dict[str, asyncio.TimerHandle] = {}
+        self.tasks: set[asyncio.Task[Any]] = set()
+        self.worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="stlc-front-end")
+
+    # ---------------------------------------------------------------- documents
+    @property
+    def encoding(self) -> str:
+        enc = self.workspace.position_encoding
+        return str(getattr(enc, "value", enc) or "utf-16")
+
+    def path_of(self, uri: str) -> str:
+        path = to_fs_path(uri)
+        if path is None:  # untitled: and other schemes: a name under the working directory
+            path = os.path.join(os.getcwd(), uri.rsplit("/", 1)[-1] or "untitled.stl")
+        return os.path.normpath(os.path.abspath(path))
+
+    def open_paths(self) -> dict[str, str]:
+        """Path -> URI of every open document."""
+        return {self.path_of(uri): uri for uri in list(self.workspace.text_documents)}
+
+    def reader(self, path: str) -> str:
+        """Read an import: an open document's unsaved text, else the file on disk."""
+        uri = self.open_paths().get(os.path.normpath(path))
+        if uri is not None:
+            return self.workspace.get_text_document(uri).source
+        return read_file(path)
+
+    def _analyse(self, uri: str, text: str) -> Analysis:
+        return analyse(self.path_of(uri), text, self.reader, self.docs_url)
+
+    async def analysis(self, uri: str) -> Analysis:
+        """The analysis of the document's current text (cached per version)."""
+        doc = self.workspace.get_text_document(uri)
+        cached = self.cache.get(uri)
+        if (
+            cached is not None
+            and cached.version == doc.version
+            and cached.analysis.text == doc.source
+        ):
+            return cached.analysis
+        text = doc.source
+        result = await asyncio.get_running_loop().run_in_executor(
+            self.worker, self._analyse, uri, text
+        )
+        if doc.version == self.workspace.get_text_document(uri).version:
+            self.cache[uri] = _Cached(doc.version, result)
+            self.deps[uri] = result.dependencies
+        return result
+
+    def schedule(self, uri: str, delay: float | None = None) -> None:
+        """Check ``uri`` after ``delay`` seconds, replacing a check already scheduled."""
+        old = self.timers.pop(uri, None)
+        if old is not None:
+            old.cancel()
+        loop = asyncio.get_running_loop()
+        wait = self.debounce if delay is None else delay
+        self.timers[uri] = loop.call_later(wait, self._start_publish, uri)
+
+    def _start_publish(self, uri: str) -> None:
+        self.timers.pop(uri, None)
+        task = asyncio.get_running_loop().create_task(self.publish(uri))
+        self.tasks.add(task)
+        task.add_done_callback(self.tasks.discard)
+
+    async def publish(self, uri: str) -> None:
+        """Check ``uri`` and publish its diagnostics (unless it changed meanwhile)."""
+        if uri not in self.workspace.text_documents:
+            return
+        doc = self.workspace.get_text_document(uri)
+        version = doc.version
+        analysis = await self.analysis(uri)
+        if uri not in self.workspace.text_documents:
+            return
+        if self.workspace.get_text_document(uri).version != version:
+            return  # a newer check is scheduled
+        self.text_document_publish_diagnostics(
+            L.PublishDiagnosticsParams(
+                uri=uri, diagnostics=self.lsp_diagnostics(analysis), version=version
+            )
+        )
+
+    def recheck_dependants(self, path: str) -> None:
+        """Re-check every open document whose last analysis read ``path``."""
+        path = os.path.normpath(path)
+        for uri, deps in list(self.deps.items()):
+            if path in deps and uri in self.workspace.text_documents:
+                self.cache.pop(uri, None)
+                self.schedule(uri)
+
+    # ---------------------------------------------------------------- conversions
+    def index(self, text: str) -> LineIndex:
+        return LineIndex(text, self.encoding)
+
+    def lsp_range(self, span: Span | None, text: str | None) -> L.Range:
+        if span is None or text is None:
+            return L.Range(L.Position(0, 0), L.Position(0, 0))
+        (sl, sc), (el, ec) = self.index(text).range(span.start, span.end)
+        return L.Range(L.Position(sl, sc), L.Position(el, ec))
+
+    def location(self, span: Span, analysis: Analysis) -> L.Location | None:
+        if span.file is None:
+            return None
+        text = analysis.text_of(span.file)
+        if text is None:
+            try:
+                text = read_file(span.file)
+            except (OSError, UnicodeDecodeError):
+                return None
+        return L.Location(
+            uri=from_fs_path(span.file) or span.file, range=self.lsp_range(span, text)
+        )
+
+    def lsp_diagnostics(self, analysis: Analysis) -> list[L.Diagnostic]:
+        caps = self.client_capabilities.text_document
+        publish = caps.publish_diagnostics if caps is not None else None
+        related_ok = bool(publish and publish.related_information)
+        link_ok = bool(publish and publish.code_description_support)
+        out: list[L.Diagnostic] = []
+        for diag, span, prefix in analysis.diagnostics():
+            out.append(self.lsp_diagnostic(diag, span, prefix, analysis, related_ok, link_ok))
+        return out
+
+    def lsp_diagnostic(
+        self,
+        diag: Diagnostic,
+        span: Span | None,
+        prefix: str | None,
+        analysis: Analysis,
+        related_ok: bool,
+        link_ok: bool,
+    ) -> L.Diagnostic:
+        message = (prefix or "") + diag.message
+        if diag.help:
+            message += f"\nhelp: {diag.help}"
+        for note in diag.notes:
+            message += f"\nnote: {note}"
+        related: list[L.DiagnosticRelatedInformation] = []
+        labels = [lab for lab in diag.labels if not lab.primary or prefix is not None]
+        for lab in labels:
+            loc = self.location(lab.span, analysis)
+            if loc is not None:
+                text = lab.message or (diag.message if lab.primary else "related")
+                related.append(L.DiagnosticRelatedInformation(location=loc, message=text))
+        return L.Diagnostic(
+            range=self.lsp_range(span, analysis.text),
+            message=message,
+            severity=_SEVERITY.get(diag.severity, L.DiagnosticSeverity.Error),
+            code=diag.code,
+            code_description=L.CodeDescription(href=docs.code_url(diag.code, analysis.docs_url))
+            if link_ok
+            else None,
+            source="stlc",
+            related_information=related or None if related_ok else None,
+        )
+
+    def offset(self, analysis: Analysis, pos: L.Position) -> int:
+        return self.index(analysis.text).offset(pos.line, pos.character)
+
+    # ---------------------------------------------------------------- stlc.check
+    async def run_check(self, uri: str, name: str, token: str) -> None:
+        """Run ``stlc check`` for check ``name`` of ``uri`` with progress, then report."""
+        path = self.path_of(uri)
+        progress = self.work_done_progress
+        use_progress = bool(
+            self.client_capabilities.window and self.client_capabilities.window.work_done_progress
+        )
+        if use_progress:
+            try:
+                await progress.create_async(token)
+            except (asyncio.CancelledError, RuntimeError, OSError):
+                use_progress = False
+        if use_progress:
+            progress.begin(
+                token,
+                L.WorkDoneProgressBegin(
+                    title=f"stlc check {name}", message=os.path.basename(path), cancellable=True
+                ),
+            )
+        cmd = [sys.executable, "-m", "stlc", "check", path, "--check", name, "--format", "json"]
+        status, message, kind = await self._run_subprocess(cmd, token, name, use_progress)
+        if use_progress:
+            progress.end(token, L.WorkDoneProgressEnd(message=status))
+        self.window_show_message(L.ShowMessageParams(type=kind, message=message))
+
+    async def _run_subprocess(
+        self, cmd: Sequence[str], token: str, name: str, use_progress: bool
+    ) -> tuple[str, str, L.MessageType]:
+        try:
+            proc = await asyncio.create_subprocess_exec(
+                *cmd,
+                stdin=asyncio.subprocess.DEVNULL,
+                stdout=asyncio.subprocess.PIPE,
+                stderr=asyncio.subprocess.PIPE,
+            )
+        except OSError as exc:
+            return "failed", f"stlc check {name}: cannot start: {exc}", L.MessageType.Error
+        communicate = asyncio.ensure_future(proc.communicate())
+        elapsed = 0
+        while True:
+            done, _ = await asyncio.wait({communicate}, timeout=1.0)
+            if done:
+                break
+            elapsed += 1
+            cancel = self.work_done_progress.tokens.get(token)
+            if cancel is not None and cancel.cancelled():
+                proc.kill()
+                await communicate
+                return "cancelled", f"stlc check {name}: cancelled", L.MessageType.Info
+            if use_progress:
+                self.work_done_progress.report(
+                    token, L.WorkDoneProgressReport(message=f"running for {elapsed} s")
+                )
+        stdout, stderr = communicate.result()
+        return _check_outcome(name, proc.returncode or 0, stdout, stderr)
+
+
+def _check_outcome(
+    name: str, returncode: int, stdout: bytes, stderr: bytes
+) -> tuple[str, str, L.MessageType]:
+    """(progress end text, message, message type) for a finished ``stlc check``."""
+    out = stdout.decode("utf-8", "replace")
+    err = stderr.decode("utf-8", "replace")
+    summary = ""
+    try:
+        data = json.loads(out) if out.strip() else None
+    except json.JSONDecodeError:
+        data = None
+    if isinstance(data, dict):
+        for key in ("verdict", "status", "result", "summary"):
+            if isinstance(data.get(key), str | int | float | bool):
+                summary = f"{key}: {data[key]}"
+                break
+        diags = data.get("diagnostics")
+        if not summary and isinstance(diags, list) and diags and isinstance(diags[0], dict):
+            summary = f"[{diags[0].get('code')}] {diags[0].get('message')}"
+    if not summary:
+        lines = [ln.strip() for ln in err.splitlines() if ln.strip()]
+        summary = lines[0] if lines else ""
+    if returncode == 0:
+        return "done", f"stlc check {name}: the check passed. {summary}".strip(), L.MessageType.Info
+    if returncode == 1:
+        return (
+            "property fails",
+            f"stlc check {name}: the property does not hold. {summary}".strip(),
+            L.MessageType.Warning,
+        )
+    return (
+        f"failed (exit {returncode})",
+        f"stlc check {name} failed (exit {returncode}): {summary}".strip(),
+        L.MessageType.Error,
+    )
+
+
+# ------------------------------------------------------------------ features
+
+
+def create_server() -> StlcLanguageServer:
+    """A server with every feature registered (not yet started)."""
+    server = StlcLanguageServer()
+
+    @server.feature(L.INITIALIZE)
+    def initialize(ls: StlcLanguageServer, params: L.InitializeParams) -> None:
+        options = params.initialization_options
+        if isinstance(options, dict):
+            debounce = options.get("debounce")
+            if isinstance(debounce, int | float) and 0 <= debounce <= 10:
+                ls.debounce = float(debounce)
+            url = options.get("docsUrl")
+            if isinstance(url, str) and url:
+                ls.docs_url = url
+
+    @server.feature(L.TEXT_DOCUMENT_DID_OPEN)
+    def did_open(ls: StlcLanguageServer, params: L.DidOpenTextDocumentParams) -> None:
+        uri = params.text_document.uri
+        ls.schedule(uri, delay=0.0)
+        ls.recheck_dependants(ls.path_of(uri))
+
+    @server.feature(L.TEXT_DOCUMENT_DID_CHANGE)
+    def did_change(ls: StlcLanguageServer, params: L.DidChangeTextDocumentParams) -> None:
+        uri = params.text_document.uri
+        ls.schedule(uri)
+        ls.recheck_dependants(ls.path_of(uri))
+
+    @server.feature(L.TEXT_DOCUMENT_DID_SAVE)
+    def did_save(ls: StlcLanguageServer, params: L.DidSaveTextDocumentParams) -> None:
+        ls.recheck_dependants(ls.path_of(params.text_document.uri))
+
+    @server.feature(L.TEXT_DOCUMENT_DID_CLOSE)
+    def did_close(ls: StlcLanguageServer, params: L.DidCloseTextDocumentParams) -> None:
+        uri = params.text_document.uri
+        timer = ls.timers.pop(uri, None)
+        if timer is not None:
+            timer.cancel()
+        ls.cache.pop(uri, None)
+        ls.deps.pop(uri, None)
+        ls.text_document_publish_diagnostics(L.PublishDiagnosticsParams(uri=uri, diagnostics=[]))
+        ls.recheck_dependants(ls.path_of(uri))
+
+    @server.feature(L.WORKSPACE_DID_CHANGE_WATCHED_FILES)
+    def watched(ls: StlcLanguageServer, params: L.DidChangeWatchedFilesParams) -> None:
+        for change in params.changes:
+            ls.recheck_dependants(ls.path_of(change.uri))
+
+    @server.feature(L.TEXT_DOCUMENT_HOVER)
+    async def hover(ls: StlcLanguageServer, params: L.HoverParams) -> L.Hover | None:
+        analysis = await ls.analysis(params.text_document.uri)
+        found = analysis.hover(ls.offset(analysis, params.position))
+        if found is None:
+            return None
+        text, span = found
+        return L.Hover(
+            contents=L.MarkupContent(kind=L.MarkupKind.Markdown, value=text),
+            range=ls.lsp_range(span, analysis.text),
+        )
+
+    @server.feature(L.TEXT_DOCUMENT_FORMATTING)
+    async def formatting(
+        ls: StlcLanguageServer, params: L.DocumentFormattingParams
+    ) -> list[L.TextEdit] | None:
+        from stlc.commands.fmt import format_text
+
+        doc = ls.workspace.get_text_document(params.text_document.uri)
+        text = doc.source
+        path = ls.path_of(params.text_document.uri)
+        loop = asyncio.get_running_loop()
+        out, _ = await loop.run_in_executor(ls.worker, format_text, text, path)
+        if out is None:
+            return None  # it does not parse: the diagnostics say why
+        if out == text:
+            return []
+        end = ls.index(text).position(len(text))
+        whole = L.Range(L.Position(0, 0), L.Position(*end))
+        return [L.TextEdit(range=whole, new_text=out)]
+
+    @server.feature(L.TEXT_DOCUMENT_DOCUMENT_SYMBOL)
+    async def symbols(
+        ls: StlcLanguageServer, params: L.DocumentSymbolParams
+    ) -> list[L.DocumentSymbol] | list[L.SymbolInformation]:
+        analysis = await ls.analysis(params.text_document.uri)
+        caps = ls.client_capabilities.text_document
+        nested = bool(
+            caps
+            and caps.document_symbol
+            and caps.document_symbol.hierarchical_document_symbol_support
+        )
+
+        def convert(node: Any) -> L.DocumentSymbol:
+            return L.DocumentSymbol(
+                name=node.name,
+                kind=_SYMBOL_KIND.get(node.kind, L.SymbolKind.Variable),
+                detail=node.detail or None,
+                range=ls.lsp_range(node.span, analysis.text),
+                selection_range=ls.lsp_range(node.selection, analysis.text),
+                children=[convert(c) for c in node.children] or None,
+            )
+
+        if nested:
+            return [convert(n) for n in analysis.symbols()]
+        flat: list[L.SymbolInformation] = []
+        uri = params.text_document.uri
+
+        def add(node: Any, container: str | None) -> None:
+            flat.append(
+                L.SymbolInformation(
+                    name=node.name,
+                    kind=_SYMBOL_KIND.get(node.kind, L.SymbolKind.Variable),
+                    location=L.Location(uri=uri, range=ls.lsp_range(node.span, analysis.text)),
+                    container_name=container,
+                )
+            )
+            for child in node.children:
+                add(child, node.name)
+
+        for n in analysis.symbols():
+            add(n, None)
+        return flat
+
+    @server.feature(L.TEXT_DOCUMENT_DEFINITION)
+    async def definition(ls: StlcLanguageServer, params: L.DefinitionParams) -> L.Location | None:
+        analysis = await ls.analysis(params.text_document.uri)
+        target = analysis.definition_at(ls.offset(analysis, params.position))
+        if target is None or target.span is None:
+            return None
+        return ls.location(target.span, analysis)
+
+    @server.feature(L.TEXT_DOCUMENT_REFERENCES)
+    async def references(
+        ls: StlcLanguageServer, params: L.ReferenceParams
+    ) -> list[L.Location] | None:
+        analysis = await ls.analysis(params.text_document.uri)
+        spans = analysis.references(
+            ls.offset(analysis, params.position), params.context.include_declaration
+        )
+        locations = [loc for loc in (ls.location(s, analysis) for s in spans) if loc]
+        return locations or None
+
+    @server.feature(L.TEXT_DOCUMENT_COMPLETION, L.CompletionOptions(trigger_characters=[":", "."]))
+    async def completion(ls: StlcLanguageServer, params: L.CompletionParams) -> L.CompletionList:
+        analysis = await ls.analysis(params.text_document.uri)
+        items = analysis.completions(ls.offset(analysis, params.position))
+        return L.CompletionList(
+            is_incomplete=False,
+            items=[
+                L.CompletionItem(
+                    label=c.label,
+                    kind=_COMPLETION_KIND.get(c.kind, L.CompletionItemKind.Text),
+                    detail=c.detail or None,
+                )
+                for c in items
+            ],
+        )
+
+    @server.command(CHECK_COMMAND)
+    async def check(ls: StlcLanguageServer, *args: Any) -> dict[str, Any]:
+        """``stlc.check(uri, position | name)``: start ``stlc check`` in the background."""
+        if not args or not isinstance(args[0], str):
+            return {"started": False, "reason": "expected the document URI as first argument"}
+        uri = args[0]
+        name: str | None = None
+        if len(args) > 1 and isinstance(args[1], str):
+            name = args[1]
+        elif uri in ls.workspace.text_documents:
+            analysis = await ls.analysis(uri)
+            offset = 0
+            if len(args) > 1 and isinstance(args[1], dict):
+                line, character = args[1].get("line", 0), args[1].get("character", 0)
+                if isinstance(line, int) and isinstance(character, int):
+                    offset = ls.index(analysis.text).offset(line, character)
+            name = analysis.check_at(offset)
+        if name is None:
+            ls.window_show_message(
+                L.ShowMessageParams(
+                    type=L.MessageType.Warning,
+                    message="stlc check: put the cursor in a `check` block (or its spec)",
+                )
+            )
+            return {"started": False, "reason": "no check under the cursor"}
+        token = f"stlc-check-{uuid.uuid4().hex[:12]}"
+        task = asyncio.get_running_loop().create_task(ls.run_check(uri, name, token))
+        ls.tasks.add(task)
+        task.add_done_callback(ls.tasks.discard)
+        return {"started": True, "check": name, "token": token}
+
+    return server
+
+
+def main() -> int:
+    """Serve LSP on stdin/stdout until the client says exit."""
+    server = create_server()
+    server.start_io()
+    return 0
