@@ -53,6 +53,7 @@ class PlaneCosts:
     worst: float = 300.0
     norm_bound: float = 1.0
     bias_bound: float = 10.0
+    solver_tol: float = 1e-8  # clarabel's gap (abs and rel) and feasibility tolerances
 
 
 @dataclass(frozen=True, slots=True)
@@ -153,6 +154,9 @@ def solve_plane(
     settings.verbose = False
     settings.max_threads = 1
     settings.direct_solve_method = "qdldl"
+    settings.tol_gap_abs = costs.solver_tol
+    settings.tol_gap_rel = costs.solver_tol
+    settings.tol_feas = costs.solver_tol
     solver = clarabel.DefaultSolver(sp.csc_matrix((n_var, n_var)), q, a_mat, b_vec, cones, settings)
     sol = solver.solve()
     status = str(sol.status)

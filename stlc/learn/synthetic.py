@@ -68,10 +68,10 @@ def input_linear_features(state_monomials: FloatArray, d: FloatArray) -> FloatAr
     return np.concatenate(blocks, axis=1)
 
 
-def _faces(x: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _faces(x: FloatArray, split: float = 0.0) -> tuple[FloatArray, FloatArray]:
     """True faces ``a [N, 3, 2]``, ``b [N, 3]`` of the bound ``a d <= b`` at states ``x [N, 4]``."""
     n = x.shape[0]
-    left = x[:, 0] < 0.0
+    left = x[:, 0] < split
     a = np.zeros((n, 3, 2))
     b = np.zeros((n, 3))
     a[:, 0, 0] = np.where(left, 1.0, -0.3 * x[:, 2])
@@ -105,24 +105,32 @@ def _draw(
     return xs, ds
 
 
-def true_bound_value(x: FloatArray, d: FloatArray) -> FloatArray:
+def true_bound_value(x: FloatArray, d: FloatArray, split: float = 0.0) -> FloatArray:
     """``min_k (b_k(x) - a_k(x) . d)``: >= 0 inside the true polytope."""
-    a, b = _faces(x)
-    return np.min(b - np.einsum("nkm,nm->nk", a, d), axis=1)
+    a, b = _faces(x, split)
+    return np.asarray(np.min(b - np.einsum("nkm,nm->nk", a, d), axis=1))
 
 
 def make_synthetic_problem(
-    n_pos: int, n_neg: int, rng: np.random.Generator, *, degree: int = 2
+    n_pos: int,
+    n_neg: int,
+    rng: np.random.Generator,
+    *,
+    degree: int = 2,
+    split: float = 0.0,
 ) -> SyntheticProblem:
-    """Draw ``n_pos`` positives and ``n_neg`` negatives of the robots-like problem (see module)."""
+    """Draw ``n_pos`` positives and ``n_neg`` negatives of the robots-like problem (see module).
+
+    ``split`` moves the switch of face 1 from ``x0 = 0`` to ``x0 = split``.
+    """
 
     def inside(x: FloatArray, d: FloatArray) -> BoolArray:
-        return true_bound_value(x, d) >= 0.0
+        return true_bound_value(x, d, split) >= 0.0
 
     def beyond_face_1(x: FloatArray, d: FloatArray) -> BoolArray:
-        a, b = _faces(x)
+        a, b = _faces(x, split)
         excess = np.einsum("nm,nm->n", a[:, 0], d) - b[:, 0]
-        return excess >= 0.05 * np.linalg.norm(a[:, 0], axis=1)
+        return np.asarray(excess >= 0.05 * np.linalg.norm(a[:, 0], axis=1))
 
     x_pos, d_pos = _draw(n_pos, rng, inside)
     x_neg, d_neg = _draw(n_neg, rng, beyond_face_1)

@@ -1,0 +1,128 @@
+"""Feature maps ``phi(x, d)`` of a check's ``bound`` block, compiled to batched functions.
+
+The ``features`` expression of ``bound d { ... }`` (e.g. ``monomials(p2 / 5, p1 / 5, degree = 2)
+* [1, v2 / vmax]``) is compiled like any other expression; ``split g`` gives the region gate.
+The learner needs the features of samples; the falsifier needs, for a state ``x``, the affine
+form ``phi(x, d) = phi0(x) + J(x) d`` so that every hyperplane is affine in the input and the
+reactive bound ``{d : h(x, d) >= 0}`` is a polytope. :meth:`FeatureMap.affine` computes
+``phi0`` and the columns of ``J`` exactly by evaluating at ``d = 0`` and ``d = e_i``;
+:meth:`FeatureMap.check_affine` verifies on data that the features really are affine in ``d``
+(and the gate independent of it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.diagnostics import code, fail
+from stlc.ir import types as T
+from stlc.ir.codegen import compile_exprs, inline
+from stlc.ir.program import BoundConfig, CheckedSystem
+
+Array = NDArray[np.float64]
+
+FEATURES_NOT_AFFINE = code(
+    "features-not-affine", "features that are not affine in the bounded input"
+)
+FEATURES_BAD_SIGNAL = code("features-bad-signal", "features that read a signal data cannot give")
+
+
+class FeatureMap:
+    """``phi`` and the gate ``g`` of one bound, over batches of samples."""
+
+    def __init__(self, system: CheckedSystem, bound: BoundConfig) -> None:
+        self.system = system
+        self.bound = bound
+        self.input = bound.input
+        info = next(i for i in system.inputs if i.name == bound.input)
+        self.input_shape = T.shape(info.type)
+        self.input_dim = T.dim(info.type)
+        self.dim = bound.feature_dim
+        # lets are inlined, so features read only states, inputs and control outputs
+        defs = {let.name: let.expr for let in system.lets if let.expr is not None}
+        exprs = {"phi": inline(bound.features, defs)}
+        if bound.split is not None:
+            exprs["g"] = inline(bound.split, defs)
+        from stlc.ir.core import signals_of
+
+        self.signals = sorted(set().union(*(signals_of(e) for e in exprs.values())))
+        self._fn = compile_exprs(exprs)
+
+    def _eval(self, signals: Mapping[str, Array]) -> dict[str, Array]:
+        missing = [s for s in self.signals if s not in signals]
+        if missing:
+            raise fail(
+                FEATURES_BAD_SIGNAL,
+                f"the features read {', '.join(missing)}, which the data does not have",
+                help="features may use the states and inputs the positive data records",
+            )
+        return self._fn(signals)
+
+    def phi(self, signals: Mapping[str, Array]) -> Array:
+        """Features ``[N, p]`` of samples given as signal arrays ``[N(, n)]``."""
+        out = self._eval(signals)
+        n = _rows(signals)
+        return np.broadcast_to(out["phi"], (n, self.dim)).astype(np.float64)
+
+    def gate(self, signals: Mapping[str, Array]) -> Array | None:
+        """The region gate ``g`` per sample (None without ``regions ... split``)."""
+        if self.bound.split is None:
+            return None
+        out = self._eval(signals)
+        return np.broadcast_to(np.asarray(out["g"], dtype=np.float64), (_rows(signals),)).copy()
+
+    def affine(self, signals: Mapping[str, Array]) -> tuple[Array, Array, Array | None]:
+        """``phi0 [N, p]``, ``J [N, p, m]`` and the gate, with ``phi(x, d) = phi0 + J d``;
+        ``signals`` need not contain the input (it is set to 0 and e_i)."""
+        n = _rows(signals)
+        base = dict(signals)
+        zero = np.zeros((n, *self.input_shape))
+        base[self.input] = zero
+        phi0 = self.phi(base)
+        cols = []
+        for i in range(self.input_dim):
+            unit = zero.copy()
+            if self.input_shape:
+                unit[:, i] = 1.0
+            else:
+                unit[:] = 1.0
+            base[self.input] = unit
+            cols.append(self.phi(base) - phi0)
+        base[self.input] = zero
+        return phi0, np.stack(cols, axis=-1), self.gate(base)
+
+    def check_affine(self, signals: Mapping[str, Array], rng: np.random.Generator) -> None:
+        """Raise ``features-not-affine`` unless phi is affine in the input on these samples."""
+        n = min(_rows(signals), 256)
+        sub = {k: np.asarray(v)[:n] for k, v in signals.items()}
+        phi0, jac, g0 = self.affine(sub)
+        d = rng.normal(size=(n, *self.input_shape)) * 3.0
+        sub[self.input] = d
+        direct = self.phi(sub)
+        dd = d if self.input_shape else d[:, None]
+        predicted = phi0 + np.einsum("npm,nm->np", jac, dd)
+        scale = 1.0 + np.abs(direct).max()
+        if not np.allclose(direct, predicted, rtol=1e-9, atol=1e-9 * scale):
+            raise fail(
+                FEATURES_NOT_AFFINE,
+                f"the features are not affine in `{self.input}`, so the bound would not be a"
+                " polytope in it",
+                help=f"let `{self.input}` enter linearly, e.g. `monomials(x, degree = 2) *"
+                f" [1, {self.input}]`",
+            )
+        g1 = self.gate(sub)
+        if g0 is not None and g1 is not None and not np.allclose(g0, g1):
+            raise fail(
+                FEATURES_NOT_AFFINE,
+                f"the region split depends on `{self.input}`",
+                help="split on the state, e.g. `regions 2 split p2.x / 5`",
+            )
+
+
+def _rows(signals: Mapping[str, Array]) -> int:
+    for v in signals.values():
+        return int(np.shape(v)[0])
+    return 0
