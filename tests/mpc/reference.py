@@ -52,3 +52,47 @@ def mpc_problem(
         ]
         cost += 1e6 * s
     return cp.Problem(cp.Minimize(cost), cons), u
+
+
+def initial_states(
+    rng: np.random.Generator, n: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """States from the falsifier's initial set and a2 uniform in [-4, 4]."""
+    x0 = np.stack(
+        [
+            rng.uniform(-2.0, 3.0, n),
+            rng.uniform(3.8, 4.4, n),
+            rng.uniform(28.0, 32.0, n),
+            rng.uniform(-3.0, 3.0, n),
+            rng.uniform(-0.02, 0.02, n),
+        ],
+        axis=1,
+    )
+    return x0, rng.uniform(-4.0, 4.0, n)
+
+
+def closed_loop(
+    controller: object, x0: NDArray[np.float64], a2: NDArray[np.float64], steps: int = 61
+) -> NDArray[np.float64]:
+    """Euler closed loop of the nonlinear plant; ``a2`` is [B, steps]. Returns states
+    [B, steps, 5] (the state at which each control was computed)."""
+    names = ("dX", "Y", "v1", "dv", "psi")
+    x = x0.copy()
+    out = np.empty((x0.shape[0], steps, 5))
+    for k in range(steps):
+        out[:, k] = x
+        sig = {nm: x[:, i] for i, nm in enumerate(names)} | {"a2": a2[:, k]}
+        a1, r1 = controller(k * TS, sig)  # type: ignore[operator]
+        dx = np.stack([x[:, 3], x[:, 2] * np.sin(x[:, 4]), a1, a1 - a2[:, k], r1], axis=1)
+        x = x + TS * dx
+    return out
+
+
+def falsifier_like_a2(rng: np.random.Generator, n: int, steps: int = 61) -> NDArray[np.float64]:
+    """Piecewise-constant human accelerations, 5 control points: half of the runs in [3, 4]
+    (the falsifier's range), half in [-4, 4]."""
+    pts = np.where(
+        (np.arange(n) % 2 == 0)[:, None], rng.uniform(3.0, 4.0, (n, 5)), rng.uniform(-4, 4, (n, 5))
+    )
+    idx = np.minimum(np.arange(steps) * 5 // steps, 4)
+    return pts[:, idx]
