@@ -1,6 +1,7 @@
 """Fixtures for the language-server tests: `stlc lsp` in a subprocess, a real client.
 
-One server per test module and client profile (see lsp_client.py).
+One server per client profile for the whole session (see lsp_client.py): starting one costs
+seconds (lsprotocol's types alone take 2 s to import).
 """
 
 from __future__ import annotations
@@ -17,17 +18,17 @@ import pytest_asyncio
 from lsp_client import PROFILES, StlcClient, start
 
 
-@pytest.fixture(scope="module", params=PROFILES)
+@pytest.fixture(scope="session", params=PROFILES)
 def profile(request: pytest.FixtureRequest) -> str:
     return str(request.param)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return tmp_path_factory.mktemp("lsp")
 
 
-@pytest_asyncio.fixture(scope="module", loop_scope="module")
+@pytest_asyncio.fixture(scope="session", loop_scope="session")
 async def client(profile: str, workdir: Path) -> AsyncIterator[StlcClient]:
     c = await start(profile, workdir)
     yield c

@@ -9,7 +9,7 @@ import pytest
 from lsp_client import StlcClient, contents, uri_of
 from lsprotocol import types as L
 
-pytestmark = pytest.mark.asyncio(loop_scope="module")
+pytestmark = pytest.mark.asyncio(loop_scope="session")
 
 # Non-ASCII before the error on its line: `𝔸` is outside the BMP (2 UTF-16 units, 4 UTF-8
 # bytes), `≤` and `µ` are not (1 UTF-16 unit, 3 and 2 UTF-8 bytes).
