@@ -120,8 +120,9 @@ def test_branch_and_bound_against_enumeration_on_closed_loop_states(
     sw = mpc.switch_patterns()
     member = np.repeat(np.arange(nb), sw.shape[0])
     _, val_sw = m.solve_nodes(member, np.tile(sw, (nb, 1)))
-    assert np.all(J <= val_sw.reshape(nb, -1).min(axis=1) * (1 + 1e-9) + 1e-9)
-    z_re, val_re = m.solve_nodes(np.arange(nb), pattern)
+    best_switch = val_sw.reshape(nb, -1).min(axis=1)
+    assert np.all(best_switch * (1 + 1e-9) + 1e-9 >= J)
+    _, val_re = m.solve_nodes(np.arange(nb), pattern)
     np.testing.assert_allclose(val_re, J, rtol=1e-7)
     assert not m.violated(np.arange(nb), pattern, z).any()
     assert qps.mean() < 8
