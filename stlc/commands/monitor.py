@@ -54,9 +54,11 @@ def run(args: argparse.Namespace) -> int:
     from stlc.traces import check_length, read_csv, write_csv
 
     program: Any = load_checked(args.spec_file, args.format)
-    specs = program.specs
+    specs = {**program.specs, **program.assumes}  # an assumption is monitored like a spec
     if not specs:
-        raise StlcError(diagnostic(NO_SPECS, f"`{args.spec_file}` declares no spec"))
+        raise StlcError(
+            diagnostic(NO_SPECS, f"`{args.spec_file}` declares no spec or assumption")
+        )
     names = args.spec or list(specs)
     for name in names:
         if name not in specs:

@@ -1,0 +1,129 @@
+"""Hand-written assumptions as projections: ``check ... assuming NAME``.
+
+An assumption ``assume NAME on SYSTEM = always (P_1 and ... and P_k)`` constrains the inputs it
+mentions. Each predicate must be affine in those inputs at a fixed state (``u <= (d + w) * v / d``
+is, in ``u``), so that ``{d : P_i(x, d) >= 0}`` is a polytope; the falsifier then projects
+every raw input onto it (intersected with the physical set) at every step, exactly as for a
+learned bound.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.diagnostics import code, fail
+from stlc.ir import core as C
+from stlc.ir import types as T
+from stlc.ir.codegen import compile_exprs, inline
+from stlc.ir.program import CheckedSpec, CheckedSystem
+
+Array = NDArray[np.float64]
+
+ASSUMPTION_NOT_PROJECTABLE = code(
+    "assumption-not-projectable",
+    "an assumption that is not `always` of predicates affine in the inputs",
+)
+
+
+def _predicates(f: C.Formula) -> list[C.Pred] | None:
+    match f:
+        case C.Pred():
+            return [f]
+        case C.And(args=args):
+            out: list[C.Pred] = []
+            for a in args:
+                sub = _predicates(a)
+                if sub is None:
+                    return None
+                out.extend(sub)
+            return out
+        case C.BoolConst(value=True):
+            return []
+    return None
+
+
+class AssumptionProjector:
+    """Projects the inputs an assumption constrains onto the set it admits."""
+
+    def __init__(self, assume: CheckedSpec, system: CheckedSystem) -> None:
+        f = assume.formula
+        if isinstance(f, C.Unary) and f.op in ("always", "historically") and f.window.lo == 0:
+            f = f.arg
+        preds = _predicates(f) if f is not None else None
+        if preds is None:
+            raise fail(
+                ASSUMPTION_NOT_PROJECTABLE,
+                f"assumption `{assume.name}` is not `always` of a conjunction of predicates",
+                help="write it as `assume NAME on SYSTEM = always (p1 and p2 ...)` with each"
+                " predicate affine in the inputs",
+            )
+        defs = {let.name: let.expr for let in system.lets if let.expr is not None}
+        exprs = {f"p{i}": inline(p.expr, defs) for i, p in enumerate(preds)}
+        used = set().union(*(C.signals_of(e) for e in exprs.values())) if exprs else set()
+        inputs = [i for i in system.inputs if i.name in used]
+        if not inputs:
+            raise fail(
+                ASSUMPTION_NOT_PROJECTABLE,
+                f"assumption `{assume.name}` mentions no input of `{system.name}`",
+            )
+        self.name = assume.name
+        self.inputs = inputs
+        self.dims = [T.dim(i.type) for i in inputs]
+        self.count = len(exprs)
+        self._fn = compile_exprs(exprs)
+        from stlc.check.loop import _physical
+
+        lo: list[float] = []
+        hi: list[float] = []
+        for inp, n in zip(inputs, self.dims, strict=True):
+            phys = _physical(inp.set, n)
+            box_lo = getattr(phys, "lo", None)
+            if box_lo is None:  # a ball: its bounding box (the simulator saturates the rest)
+                box_lo, box_hi = (-phys.radius,) * n, (phys.radius,) * n
+            else:
+                box_hi = phys.hi
+            lo.extend(box_lo)
+            hi.extend(box_hi)
+        from stlc.learn.projection import Box
+
+        self.physical = Box(tuple(lo), tuple(hi))
+
+    def _values(self, cur: Mapping[str, Array], d: Array) -> Array:
+        sig = dict(cur)
+        col = 0
+        for inp, n in zip(self.inputs, self.dims, strict=True):
+            part = d[:, col : col + n]
+            sig[inp.name] = part if T.shape(inp.type) else part[:, 0]
+            col += n
+        out = self._fn(sig)
+        rows = d.shape[0]
+        return np.stack([np.broadcast_to(out[f"p{i}"], (rows,)) for i in range(self.count)], axis=1)
+
+    def __call__(self, k: int, cur: Mapping[str, Array]) -> dict[str, Array]:
+        from stlc.learn.projection import project
+
+        parts = []
+        for inp in self.inputs:
+            v = np.asarray(cur[inp.name], dtype=np.float64)
+            parts.append(v if v.ndim == 2 else v[:, None])
+        d = np.concatenate(parts, axis=1)
+        rows, m = d.shape
+        zero = np.zeros_like(d)
+        b = self._values(cur, zero)
+        A = np.empty((rows, self.count, m))
+        for j in range(m):
+            unit = zero.copy()
+            unit[:, j] = 1.0
+            A[:, :, j] = self._values(cur, unit) - b
+        res = project(d, A, b, self.physical)
+        out: dict[str, Any] = {}
+        col = 0
+        for inp, n in zip(self.inputs, self.dims, strict=True):
+            part = res.d[:, col : col + n]
+            out[inp.name] = part if T.shape(inp.type) else part[:, 0]
+            col += n
+        return out

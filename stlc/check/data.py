@@ -1,0 +1,113 @@
+"""Positive data of a system: from a data generator (``data extern``) or a file (``data "f.csv"``).
+
+Columns are named after the system's signals; vectors may come as ``NAME`` with shape
+``[N, n]`` or as components ``NAME[0]``, ``NAME[1]``. The result maps each signal that is present
+to an array ``[N]`` or ``[N, n]``; every value must be finite.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.diagnostics import code, fail
+from stlc.ir import types as T
+from stlc.ir.program import CheckedSystem
+from stlc.system.externs import EXTERN_FAILED, load_callable
+
+Array = NDArray[np.float64]
+
+NO_DATA = code("no-data", "a check of a system that declares no positive data")
+BAD_DATA = code("bad-data", "positive data with missing, malformed or non-finite columns")
+
+_COMPONENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")
+
+
+def load_positives(
+    system: CheckedSystem, rng: np.random.Generator, announce: Callable[[str], None] | None = None
+) -> dict[str, Array]:
+    """The system's positive samples (runs its data generator if it has one)."""
+    src = system.data
+    if src is None:
+        raise fail(
+            NO_DATA,
+            f"system `{system.name}` declares no positive data",
+            help='add `data "file.csv"` or `data extern "module:function"` to the system',
+        )
+    options = dict(src.options)
+    if src.extern is not None:
+        module, _, function = src.extern.partition(":")
+        fn = load_callable(module, function, src.module_path, announce=announce)
+        try:
+            raw: Mapping[str, Any] = fn(rng, **options)
+        except Exception as exc:  # user code: any failure becomes a diagnostic
+            raise fail(
+                EXTERN_FAILED,
+                f"data generator `{src.extern}` raised {type(exc).__name__}: {exc}",
+                help="a generator is called as f(rng, **options) and returns columns by name",
+            ) from None
+        where = f"data generator `{src.extern}`"
+    else:
+        assert src.path is not None
+        raw = _read_file(src.path)
+        where = f"data file `{src.path}`"
+    return normalise_columns(system, raw, where)
+
+
+def _read_file(path: str) -> dict[str, Array]:
+    if path.endswith(".npz"):
+        with np.load(path) as npz:
+            return {k: np.asarray(npz[k], dtype=np.float64) for k in npz.files}
+    from stlc.traces import read_csv
+
+    with open(path, encoding="utf-8") as fh:
+        header = fh.readline().strip().split(",")
+    expected = {h.split("[")[0]: () for h in header}
+    comps: dict[str, int] = {}
+    for h in header:
+        m = _COMPONENT.match(h)
+        if m:
+            comps[m.group(1)] = max(comps.get(m.group(1), 0), int(m.group(2)) + 1)
+    expected.update({k: (n,) for k, n in comps.items()})
+    if header[0] == "time":
+        trace = read_csv(path, {k: v for k, v in expected.items() if k != "time"}, [])
+        return dict(trace.signals)
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {h: data[:, i] for i, h in enumerate(header)}
+
+
+def normalise_columns(system: CheckedSystem, raw: Mapping[str, Any], where: str) -> dict[str, Array]:
+    """Gather components into vectors, check shapes and finiteness."""
+    shapes = {s.name: T.shape(s.type) for s in system.signals}
+    out: dict[str, Array] = {}
+    parts: dict[str, dict[int, Array]] = {}
+    for key, value in raw.items():
+        arr = np.asarray(value, dtype=np.float64)
+        m = _COMPONENT.match(key)
+        if m:
+            parts.setdefault(m.group(1), {})[int(m.group(2))] = arr
+        else:
+            out[key] = arr
+    for name, comps in parts.items():
+        out[name] = np.stack([comps[i] for i in sorted(comps)], axis=-1)
+    rows = None
+    for name, arr in list(out.items()):
+        if name not in shapes:
+            del out[name]  # columns the system does not declare are ignored
+            continue
+        want = shapes[name]
+        if arr.shape[1:] != want:
+            raise fail(BAD_DATA, f"{where}: column `{name}` has shape {arr.shape}, expected [N, *{want}]")
+        if rows is None:
+            rows = arr.shape[0]
+        elif arr.shape[0] != rows:
+            raise fail(BAD_DATA, f"{where}: columns have different lengths ({rows} and {arr.shape[0]})")
+        if not np.isfinite(arr).all():
+            raise fail(BAD_DATA, f"{where}: column `{name}` has NaN or infinite values")
+    if not out or not rows:
+        raise fail(BAD_DATA, f"{where} gave no samples of the system's signals")
+    return out

@@ -1,0 +1,181 @@
+"""What a check writes: the learned bound as an ``assume`` in stlc text, its certificates, the
+positives, counterexamples, plots and ``report.json``.
+
+The ``assume`` text is printed from the check's own ``features`` and ``split`` expressions with
+the learned weights as exact literals, so that it parses, checks and evaluates to the learned
+``h`` (``h = min_n sum_r s_r (w_{n,r} . phi)``, ``s_1 = sigmoid(gamma (kappa - g))``,
+``s_2 = sigmoid(gamma (g - kappa))``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any
+
+import numpy as np
+
+from stlc import __version__
+from stlc.ir import surface as S
+from stlc.ir.printer import P_PRODUCT, print_expr
+from stlc.ir.program import CheckedCheck, Program
+
+
+def _surface_bound(program: Program, check: CheckedCheck) -> tuple[S.Expr, S.Expr | None]:
+    """The check's ``features`` and ``split`` expressions as written."""
+    assert check.file is not None
+    module = program.modules[check.file]
+    for item in module.items:
+        if isinstance(item, S.Check) and item.name == check.name:
+            for b in item.items or ():
+                if isinstance(b, S.Bound):
+                    features = next(o.value for o in b.items if isinstance(o, S.Option) and o.name == "features")
+                    split = next((o.split for o in b.items if isinstance(o, S.Regions)), None)
+                    return features, split
+    raise AssertionError("the check has no bound block")  # pragma: no cover
+
+
+def _num(x: float) -> str:
+    text = repr(float(x))
+    return text if not text.startswith("-") else f"({text})"
+
+
+def _vector(w: np.ndarray) -> str:
+    return "[" + ", ".join(repr(float(v)) for v in w) + "]"
+
+
+def assume_text(
+    program: Program,
+    check: CheckedCheck,
+    bound: Any,
+    name: str,
+    out_dir: str,
+    header: list[str],
+) -> str:
+    """The ``assume`` declaration (with an import of its system) for a learned bound."""
+    features, split = _surface_bound(program, check)
+    feats = print_expr(features)
+    system = program.systems[check.system]
+    assert system.file is not None
+    rel = os.path.relpath(os.path.abspath(system.file), os.path.abspath(out_dir))
+    weights = np.asarray(bound.weights)
+    planes = []
+    for n in range(weights.shape[0]):
+        terms = []
+        for r in range(weights.shape[1]):
+            dot = f"dot({_vector(weights[n, r])}, {feats})"
+            if weights.shape[1] == 1:
+                terms.append(dot)
+                continue
+            assert split is not None
+            g = print_expr(split, P_PRODUCT + 1)
+            k = _num(bound.kappa)
+            gamma = _num(bound.gamma)
+            arg = f"{gamma} * ({k} - {g})" if r == 0 else f"{gamma} * ({g} - {k})"
+            terms.append(f"sigmoid({arg}) * {dot}")
+        planes.append(" + ".join(terms))
+    body = planes[0] if len(planes) == 1 else "min(" + ", ".join(planes) + ")"
+    lines = [f"// {h}" if h else "//" for h in header]
+    lines.append(f'import {check.system} from "{rel}"')
+    lines.append("")
+    lines.append(f"assume {name} on {check.system} = always ({body} >= 0)")
+    return "\n".join(lines) + "\n"
+
+
+def certificates(result: Any, support: int | None, beta: float) -> dict[str, Any]:
+    """The four certificates (paper, a priori, wait-and-judge, hold-out) as JSON objects."""
+    from stlc.certify import certify_all
+    from stlc.learn.svm import helly_dimension
+
+    fm = result.feature_map
+    options = result.learner_options
+    n = int(next(iter(result.positives.values())).shape[0])
+    bound = result.state.bound
+    p = fm.dim * (options.regions if options is not None else 1)
+    helly = helly_dimension(options, fm.dim)
+    hold_n = int(next(iter(result.holdout.values())).shape[0]) if result.holdout else 0
+    violations = 0
+    if hold_n:
+        h = bound.evaluate(fm.phi(result.holdout), fm.gate(result.holdout))
+        violations = int(np.count_nonzero(h < 0))
+    certs = certify_all(
+        samples=n,
+        feature_dim=p,
+        helly_dim=min(helly, n),
+        support=support if support is not None else min(helly, n),
+        holdout_samples=max(hold_n, 1),
+        holdout_violations=min(violations, max(hold_n, 1)),
+        beta=beta,
+    )
+    out = {k: v.to_json() for k, v in certs.items()}
+    if support is None:
+        out["wait_and_judge"]["note"] = "support constraints not counted; bounded by the Helly dimension"
+    if not hold_n:
+        out["holdout"]["note"] = "no positives were held out"
+    out["holdout"]["violations"] = violations
+    return out
+
+
+def write_json(path: str, obj: Any) -> None:
+    from stlc.commands._common import write_atomic
+
+    write_atomic(path, json.dumps(obj, indent=2, default=_default) + "\n")
+
+
+def _default(x: Any) -> Any:
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    raise TypeError(f"not JSON-serialisable: {type(x).__name__}")
+
+
+def plot_bound_slices(result: Any, path: str) -> bool:
+    """Slices of a 2-D input's bound at two states of the positives (one per region side), in
+    the manner of the paper's Fig. 2: the admitted set ``{d : h(x, d) >= 0}``, the physical
+    set, and the positives' inputs near each state."""
+    fm = result.feature_map
+    if fm is None or fm.input_dim != 2:
+        return False
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from stlc.commands._common import write_atomic
+
+    bound = result.state.bound
+    pos = result.positives
+    g = fm.gate(pos)
+    n = next(iter(pos.values())).shape[0]
+    picks = [0, n // 2] if g is None else [int(np.argmin(g)), int(np.argmax(g))]
+    fig, axes = plt.subplots(1, len(picks), figsize=(5 * len(picks), 4.5), squeeze=False)
+    grid = np.linspace(-2.5, 2.5, 201)
+    gx, gy = np.meshgrid(grid, grid)
+    d = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    for ax, i in zip(axes[0], picks, strict=True):
+        sample = {k: np.repeat(v[i : i + 1], d.shape[0], axis=0) for k, v in pos.items()}
+        sample[fm.input] = d
+        h = bound.evaluate(fm.phi(sample), fm.gate(sample)).reshape(gx.shape)
+        ax.contourf(gx, gy, h >= 0, levels=[0.5, 1.5], colors=["tab:green"], alpha=0.35)
+        ax.contour(gx, gy, h, levels=[0], colors=["tab:green"])
+        ax.add_patch(plt.Circle((0, 0), 2.0, fill=False, linestyle="--", color="black"))
+        d_pos = pos[fm.input][i]
+        ax.plot([d_pos[0]], [d_pos[1]], "k.", markersize=8)
+        gate = "" if g is None else f", g = {g[i]:.2f}"
+        ax.set_title(f"bound on {fm.input} at positive #{i}{gate}", fontsize=9)
+        ax.set_aspect("equal")
+        ax.set_xlabel(f"{fm.input}[0]")
+        ax.set_ylabel(f"{fm.input}[1]")
+    fig.suptitle(f"learned bound (kappa = {bound.kappa:.4g})")
+    fig.tight_layout()
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    write_atomic(path, buf.getvalue())
+    return True
+
+
+__all__ = ["assume_text", "certificates", "plot_bound_slices", "write_json", "__version__"]

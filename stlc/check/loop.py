@@ -1,0 +1,417 @@
+"""The counter-example guided loop: falsify, learn a reactive bound, repeat, certify.
+
+Each iteration falsifies the spec with the environment input projected onto the current bound
+at every step (no bound in the first iteration). Falsifying runs become negative data: the
+snapshots ``(x_t, d_t)`` (state and the input actually applied) of up to ``window`` samples on
+each side of the first violation. The L1 SVM then learns a new bound from the positives (hard
+constraints) and all negatives so far. The loop ends
+
+* ``verified`` when the falsifier spends its whole budget without finding a violation;
+* ``unsafe`` when a counterexample survives the bound learned from it: the positives
+  themselves force the bound to admit the behaviour that breaks the spec, so the controller is
+  at fault (the trace is kept);
+* ``inconclusive`` when the iteration limit passes.
+
+A check ``assuming NAME`` falsifies once under the hand-written assumption and learns nothing.
+Every random draw comes from generators seeded by ``(seed, purpose, iteration)``, and each
+finished iteration is checkpointed, so a resumed run ends exactly as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import pickle
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.diagnostics import code, fail
+from stlc.ir import core as C
+from stlc.ir import types as T
+from stlc.ir.program import CheckedCheck, CheckedSpec, CheckedSystem, Program, SetSpec
+from stlc.falsify.problem import FalsificationProblem, Settings, witness
+
+Array = NDArray[np.float64]
+
+CHECK_NOT_FOUND = code("unknown-check", "a check name the file does not declare")
+NOTHING_TO_LEARN = code("nothing-to-learn", "a check without `bound` or `assuming`")
+BAD_CHECKPOINT = code("bad-checkpoint", "a checkpoint that belongs to another run")
+
+PURPOSE_DATA, PURPOSE_FALSIFY, PURPOSE_LEARN, PURPOSE_SUPPORT = 1, 2, 3, 4
+
+
+def rng_for(seed: int, purpose: int, iteration: int = 0) -> np.random.Generator:
+    return np.random.default_rng([seed, purpose, iteration])
+
+
+@dataclass
+class IterationRecord:
+    iteration: int
+    negatives: int
+    falsified: bool
+    simulations: int
+    robustness: float
+    kappa: float | None
+    planes: int
+    seconds: float
+    learn_seconds: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        from stlc.commands.monitor import json_number
+
+        d = dict(self.__dict__)
+        d["robustness"] = json_number(self.robustness)
+        return d
+
+
+@dataclass
+class LoopState:
+    """What a checkpoint holds: enough to continue exactly where a run stopped."""
+
+    iteration: int = 0
+    negatives: dict[str, Array] = field(default_factory=dict)
+    bound: Any = None
+    records: list[IterationRecord] = field(default_factory=list)
+    verdict: str | None = None
+    counterexample: Array | None = None  # parameters of the deciding counterexample
+    last_counterexamples: Array | None = None
+    learn: Any = None
+    history: list[Array] = field(default_factory=list)  # each iteration's best counterexample
+    bounds: list[Any] = field(default_factory=list)  # the bound in force at each iteration
+
+
+@dataclass
+class CheckResult:
+    verdict: str
+    state: LoopState
+    positives: dict[str, Array]
+    holdout: dict[str, Array]
+    problem: FalsificationProblem
+    feature_map: Any
+    learner_options: Any
+    seconds: float
+    final_budget: int
+    final_simulations: int
+    iteration_problems: Callable[[int], FalsificationProblem] | None = None
+
+
+def _concat(a: dict[str, Array], b: Mapping[str, Array]) -> dict[str, Array]:
+    if not a:
+        return {k: np.asarray(v) for k, v in b.items()}
+    return {k: np.concatenate([a[k], np.asarray(b[k])]) for k in a}
+
+
+def _physical(spec: SetSpec | None, dim: int) -> Any:
+    from stlc.learn.projection import Ball, Box
+
+    if spec is None:
+        return Box((-1e9,) * dim, (1e9,) * dim)
+    if spec.kind == "ball" and not any(spec.centre):
+        return Ball(spec.radius)
+    if spec.kind == "ball":
+        c = spec.centre
+        return Box(tuple(x - spec.radius for x in c), tuple(x + spec.radius for x in c))
+    return Box(tuple(spec.lo), tuple(spec.hi))
+
+
+class Projector:
+    """Projects the bounded input onto ``{d : h(x, d) >= 0}`` (and its physical set) at every
+    simulation step."""
+
+    def __init__(self, bound: Any, feature_map: Any, system: CheckedSystem) -> None:
+        self.bound = bound
+        self.fm = feature_map
+        self.name = feature_map.input
+        info = next(i for i in system.inputs if i.name == self.name)
+        self.vector = bool(T.shape(info.type))
+        self.physical = _physical(info.set, T.dim(info.type))
+        self.empty_steps = 0
+
+    def __call__(self, k: int, cur: Mapping[str, Array]) -> dict[str, Array]:
+        from stlc.learn.projection import project
+
+        phi0, jac, g = self.fm.affine(cur)
+        maps = np.concatenate([phi0[:, None, :], np.moveaxis(jac, -1, 1)], axis=1)
+        A, b = self.bound.affine_from_maps(maps, g)
+        d = np.asarray(cur[self.name], dtype=np.float64)
+        d2 = d if self.vector else d[:, None]
+        res = project(d2, A, b, self.physical)
+        self.empty_steps += int(np.count_nonzero(res.empty))
+        return {self.name: res.d if self.vector else res.d[:, 0]}
+
+
+class CheckLoop:
+    """Runs one check (see the module docstring)."""
+
+    def __init__(
+        self,
+        program: Program,
+        check: CheckedCheck,
+        *,
+        seed: int = 0,
+        out_dir: str,
+        announce: Callable[[str], None] | None = None,
+        on_iteration: Callable[[IterationRecord], None] | None = None,
+        on_progress: Callable[[Any], None] | None = None,
+        overrides: Mapping[str, Any] | None = None,
+    ) -> None:
+        self.program = program
+        self.check = check
+        self.seed = seed
+        self.out_dir = out_dir
+        self.announce = announce
+        self.on_iteration = on_iteration
+        self.on_progress = on_progress
+        self.system: CheckedSystem = program.systems[check.system]
+        self.spec: CheckedSpec = program.specs[check.spec]
+        self.settings = Settings.resolve(program, self.spec, overrides)
+        self.iterations = int(check.get("iterations", 10))  # type: ignore[call-overload]
+        self.window = int(check.get("window", 5))  # type: ignore[call-overload]
+        self.per_iteration = int(check.get("counterexamples", 10))  # type: ignore[call-overload]
+        self.beta = float(check.get("confidence", 1e-6))  # type: ignore[arg-type]
+        self.holdout_fraction = float(check.get("holdout", 0.1))  # type: ignore[arg-type]
+        self.positives_limit = check.get("positives")
+        if check.bound is None and check.assuming is None:
+            raise fail(
+                NOTHING_TO_LEARN,
+                f"check `{check.name}` has neither a `bound` block nor `assuming`",
+                help="add `bound INPUT { features ... }` to learn a bound, or `assuming NAME`",
+            )
+
+    # ---------------------------------------------------------------- pieces
+    def fingerprint(self) -> str:
+        """Identifies the inputs of a run, so a checkpoint is only resumed by the same run."""
+        h = hashlib.sha256()
+        for path in sorted(self.program.sources):
+            h.update(path.encode())
+            h.update(self.program.sources[path].encode())
+        h.update(repr((self.check.name, self.seed, self.settings)).encode())
+        return h.hexdigest()
+
+    def learner_options(self) -> Any:
+        from stlc.learn.svm import LearnerOptions
+
+        bound = self.check.bound
+        assert bound is not None
+        opts = dict(bound.options)
+        return LearnerOptions(
+            hyperplanes=bound.hyperplanes,
+            regions=bound.regions if bound.split is not None else 1,
+            reward_weight=float(opts.get("reward", 1.0)),
+            penalty_weight=float(opts.get("penalty", 50.0)),
+            worst_weight=float(opts.get("worst", 300.0)),
+            gamma=float(opts.get("gamma", 100.0)),
+            norm_bound=float(opts.get("norm", 1.0)),
+            bias_bound=float(opts.get("bias", 10.0)),
+        )
+
+    def snapshots(self, signals: Mapping[str, Array], params_rho: Array) -> dict[str, Array]:
+        """Negative snapshots around the first violation of each falsifying run."""
+        formula = self.spec.formula
+        assert formula is not None
+        keep: list[dict[str, Array]] = []
+        for b in range(next(iter(signals.values())).shape[0]):
+            one = {k: v[b] for k, v in signals.items()}
+            found = witness(formula, one)
+            steps = next(iter(one.values())).shape[0]
+            k = found[1] if found is not None else 0
+            lo, hi = max(0, k - self.window), min(steps - 1, k + self.window)
+            keep.append({n: v[lo : hi + 1] for n, v in one.items()})
+        return {n: np.concatenate([s[n] for s in keep]) for n in keep[0]}
+
+    def falsify(
+        self, problem: FalsificationProblem, iteration: int, budget: int
+    ) -> tuple[Any, Array, Array]:
+        """Run the optimiser; return the result and the falsifying parameter rows found
+        (best first, at most ``counterexamples``) with their robustness."""
+        from stlc.commands.falsify import optimizer_options
+        from stlc.falsify.optimizers import make_optimizer
+        from stlc.falsify.optimizers.base import SearchProblem
+
+        found_params: list[Array] = []
+        found_rho: list[Array] = []
+
+        def objective(params: Array) -> Array:
+            rho = problem.evaluate(params)
+            bad = rho < 0
+            if bad.any():
+                found_params.append(params[bad])
+                found_rho.append(rho[bad])
+            return rho
+
+        search = SearchProblem(problem.lo, problem.hi, objective)
+        optimizer = make_optimizer(self.settings.optimizer, **optimizer_options(self.settings))
+        result = optimizer.minimize(
+            search,
+            budget,
+            rng_for(self.seed, PURPOSE_FALSIFY, iteration),
+            stop_at_negative=True,
+            on_progress=self.on_progress,
+        )
+        if not found_params:
+            return result, np.zeros((0, problem.dimension)), np.zeros(0)
+        params = np.concatenate(found_params)
+        rho = np.concatenate(found_rho)
+        order = np.argsort(rho, kind="stable")[: self.per_iteration]
+        return result, params[order], rho[order]
+
+    # ---------------------------------------------------------------- the loop
+    def run(self, resume: bool = False) -> CheckResult:
+        from stlc.check.data import load_positives
+        from stlc.learn.features import FeatureMap
+        from stlc.learn.svm import fit_bound
+
+        started = time.perf_counter()
+        positives = load_positives(self.system, rng_for(self.seed, PURPOSE_DATA), self.announce)
+        n_total = next(iter(positives.values())).shape[0]
+        order = rng_for(self.seed, PURPOSE_DATA, 1).permutation(n_total)
+        if self.positives_limit is not None:
+            order = order[: int(self.positives_limit)]  # type: ignore[call-overload]
+        n_hold = int(round(self.holdout_fraction * order.shape[0]))
+        hold_idx, train_idx = order[:n_hold], order[n_hold:]
+        holdout = {k: v[hold_idx] for k, v in positives.items()}
+        train = {k: v[train_idx] for k, v in positives.items()}
+        fm = None
+        options = None
+        phi_pos = g_pos = None
+        if self.check.bound is not None:
+            fm = FeatureMap(self.system, self.check.bound)
+            fm.check_affine(train, rng_for(self.seed, PURPOSE_DATA, 2))
+            phi_pos = fm.phi(train)
+            g_pos = fm.gate(train)
+            options = self.learner_options()
+        state = self._load_checkpoint() if resume else None
+        if state is None:
+            state = LoopState()
+        budget = self.settings.budget
+        problem = self._problem(state.bound, fm)
+        final_sims = 0
+        while state.verdict is None:
+            it = state.iteration
+            if it >= self.iterations or (self.check.bound is None and it >= 1):
+                state.verdict = "inconclusive" if self.check.bound is not None else "verified"
+                break
+            t0 = time.perf_counter()
+            problem = self._problem(state.bound, fm)
+            state.bounds.append(state.bound)
+            result, cex, rho = self.falsify(problem, it, budget)
+            record = IterationRecord(
+                iteration=it + 1,
+                negatives=0,
+                falsified=bool(cex.shape[0] > 0),
+                simulations=int(result.simulations),
+                robustness=float(result.best_value),
+                kappa=None if state.bound is None else float(state.bound.kappa),
+                planes=0 if state.bound is None else int(state.bound.planes),
+                seconds=0.0,
+            )
+            if cex.shape[0] == 0:
+                state.verdict = "verified"
+                final_sims = int(result.simulations)
+            elif self.check.bound is None:
+                state.verdict = "unsafe"
+                state.counterexample = cex[0]
+                state.history.append(cex[0])
+            else:
+                # a counterexample that survives the bound learned from it: unsafe
+                if state.last_counterexamples is not None and state.bound is not None:
+                    again = problem.evaluate(state.last_counterexamples)
+                    if (again < 0).any():
+                        state.verdict = "unsafe"
+                        state.counterexample = state.last_counterexamples[int(np.argmin(again))]
+                if state.verdict is None:
+                    signals = problem.simulate(cex)
+                    negs = self.snapshots(signals, rho)
+                    state.negatives = _concat(state.negatives, negs)
+                    assert fm is not None and phi_pos is not None and options is not None
+                    t_learn = time.perf_counter()
+                    phi_neg = fm.phi(state.negatives)
+                    g_neg = fm.gate(state.negatives)
+                    learned = fit_bound(
+                        phi_pos, g_pos, phi_neg, g_neg, options, rng_for(self.seed, PURPOSE_LEARN, it)
+                    )
+                    record.learn_seconds = time.perf_counter() - t_learn
+                    state.bound = learned.bound
+                    state.learn = learned
+                    state.last_counterexamples = cex
+                    state.history.append(cex[0])
+                    record.kappa = float(learned.kappa)
+                    record.planes = int(learned.bound.planes)
+            record.negatives = 0 if not state.negatives else int(next(iter(state.negatives.values())).shape[0])
+            record.seconds = time.perf_counter() - t0
+            state.records.append(record)
+            state.iteration += 1
+            if self.on_iteration is not None:
+                self.on_iteration(record)
+            self._save_checkpoint(state)
+        if state.verdict == "verified" and final_sims == 0 and state.records:
+            final_sims = state.records[-1].simulations
+        return CheckResult(
+            verdict=state.verdict,
+            state=state,
+            positives=train,
+            holdout=holdout,
+            problem=self._problem(state.bound, fm),
+            feature_map=fm,
+            learner_options=options,
+            seconds=time.perf_counter() - started,
+            final_budget=budget,
+            final_simulations=final_sims,
+            iteration_problems=lambda i: self._problem(state.bounds[i], fm),
+        )
+
+    def _problem(self, bound: Any, fm: Any) -> FalsificationProblem:
+        project = None
+        if bound is not None and fm is not None:
+            project = Projector(bound, fm, self.system)
+        elif self.check.assuming is not None:
+            project = self._assumption_projector()
+        return FalsificationProblem(
+            self.system, self.spec, self.settings, announce=self.announce, project=project,
+            rng_seed=self.seed,
+        )
+
+    def _assumption_projector(self) -> Any:
+        from stlc.check.assume import AssumptionProjector
+
+        assume = self.program.assumes[self.check.assuming]  # type: ignore[index]
+        return AssumptionProjector(assume, self.system)
+
+    # ---------------------------------------------------------------- checkpoints
+    def checkpoint_path(self) -> str:
+        return os.path.join(self.out_dir, f".{self.check.name}.checkpoint.pkl")
+
+    def _save_checkpoint(self, state: LoopState) -> None:
+        from stlc.commands._common import write_atomic
+
+        payload = {"fingerprint": self.fingerprint(), "state": state}
+        write_atomic(self.checkpoint_path(), pickle.dumps(payload))
+
+    def _load_checkpoint(self) -> LoopState | None:
+        path = self.checkpoint_path()
+        if not os.path.exists(path):
+            return None
+        try:
+            with open(path, "rb") as fh:
+                payload = pickle.load(fh)  # noqa: S301 - our own file, written by _save_checkpoint
+        except (OSError, pickle.UnpicklingError, EOFError, AttributeError) as exc:
+            raise fail(BAD_CHECKPOINT, f"cannot read checkpoint `{path}`: {exc}") from None
+        if payload.get("fingerprint") != self.fingerprint():
+            raise fail(
+                BAD_CHECKPOINT,
+                f"checkpoint `{path}` belongs to a different run (other files, check or seed)",
+                help="run without --resume to start afresh",
+            )
+        state = payload["state"]
+        assert isinstance(state, LoopState)
+        return state
+
+
+def json_dump(obj: Any) -> str:
+    return json.dumps(obj, indent=2, default=float)

@@ -1,0 +1,298 @@
+"""``stlc check SPEC.stl``: learn and certify a bound on the environment under which the
+controller satisfies the spec, or show that it is unsafe.
+
+Exit 0 ``verified``, 1 ``unsafe`` or ``inconclusive``, 2 bad input. This command simulates, so
+it loads the system's ``extern`` modules (and says which).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+from stlc.diagnostics import code
+
+UNKNOWN_CHECK = code("unknown-check", "a check name the file does not declare")
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "check",
+        help="learn, verify and certify a bound on environment behaviour",
+        description="Run the counter-example guided loop of a check: falsify, learn a reactive"
+        " bound on the environment input, repeat until verified or shown unsafe; then certify"
+        " the bound and write it as an `assume` declaration.",
+    )
+    p.add_argument("spec_file", metavar="SPEC.stl")
+    p.add_argument("--check", default=None, metavar="NAME", help="the check (default: the only one)")
+    p.add_argument("--seed", type=int, default=0, metavar="S")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: beside the spec)")
+    p.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
+    p.add_argument("--format", choices=("full", "concise", "json"), default="full")
+    p.add_argument("--budget", type=int, default=None, metavar="N", help="simulations per falsification")
+    p.add_argument("--iterations", type=int, default=None, metavar="N")
+    p.add_argument(
+        "--no-support", action="store_true", help="skip counting support constraints (faster)"
+    )
+    p.set_defaults(run=run)
+
+
+def default_out(spec_file: str) -> str:
+    stem = os.path.splitext(os.path.basename(spec_file))[0]
+    return os.path.join(os.path.dirname(spec_file) or ".", f"{stem}.check")
+
+
+def _choose(program: Any, name: str | None, path: str) -> Any:
+    from stlc.diagnostics import fail
+    from stlc.passes.typecheck import suggest
+
+    checks = program.checks
+    if name is not None:
+        if name not in checks:
+            raise fail(
+                UNKNOWN_CHECK,
+                f"`{path}` has no check `{name}`",
+                help=suggest(name, checks) or ("checks: " + ", ".join(sorted(checks)) if checks else None),
+            )
+        return checks[name]
+    if len(checks) == 1:
+        return next(iter(checks.values()))
+    if not checks:
+        raise fail(UNKNOWN_CHECK, f"`{path}` declares no check", help="add `check SPEC on SYSTEM { ... }`")
+    raise fail(UNKNOWN_CHECK, f"`{path}` declares {len(checks)} checks", help="choose one with --check: " + ", ".join(sorted(checks)))
+
+
+class _Live:
+    """The per-iteration table: live (rich) on a terminal, one line per iteration otherwise."""
+
+    COLUMNS = ("iteration", "negatives", "falsified", "simulations", "robustness", "kappa", "planes", "seconds")
+
+    def __init__(self, enabled: bool, quiet: bool) -> None:
+        self.enabled = enabled
+        self.quiet = quiet
+        self.rows: list[Any] = []
+        self.live: Any = None
+        self.progress: Any = None
+        self.task: Any = None
+
+    def __enter__(self) -> _Live:
+        if self.enabled:
+            from rich.console import Console, Group
+            from rich.live import Live
+            from rich.progress import BarColumn, Progress, TextColumn
+
+            self.progress = Progress(TextColumn("falsifying"), BarColumn(), TextColumn("{task.completed}/{task.total}"))
+            self.task = self.progress.add_task("falsify", total=1)
+            self.group = Group
+            self.live = Live(self._render(), console=Console(stderr=True), refresh_per_second=4, transient=False)
+            self.live.start()
+        elif not self.quiet:
+            sys.stderr.write("  ".join(f"{c:>11}" for c in self.COLUMNS) + "\n")
+        return self
+
+    def _table(self) -> Any:
+        from rich.table import Table
+
+        t = Table(title="stlc check")
+        for c in self.COLUMNS:
+            t.add_column(c, justify="right")
+        for r in self.rows:
+            t.add_row(*self._cells(r))
+        return t
+
+    def _render(self) -> Any:
+        from rich.console import Group
+
+        return Group(self._table(), self.progress)
+
+    @staticmethod
+    def _cells(r: Any) -> list[str]:
+        kappa = "-" if r.kappa is None else f"{r.kappa:.4g}"
+        return [
+            str(r.iteration), str(r.negatives), "yes" if r.falsified else "no", str(r.simulations),
+            f"{r.robustness:+.4g}", kappa, str(r.planes), f"{r.seconds:.1f}",
+        ]
+
+    def iteration(self, r: Any) -> None:
+        self.rows.append(r)
+        if self.live is not None:
+            self.live.update(self._render())
+        elif not self.quiet:
+            sys.stderr.write("  ".join(f"{c:>11}" for c in self._cells(r)) + "\n")
+
+    def on_progress(self, p: Any) -> None:
+        if self.progress is not None:
+            self.progress.update(self.task, completed=p.simulations, total=p.budget)
+
+    def __exit__(self, *exc: object) -> None:
+        if self.live is not None:
+            self.live.stop()
+
+
+def run(args: argparse.Namespace) -> int:
+    from stlc.check.loop import CheckLoop
+    from stlc.commands._common import load_checked
+
+    program: Any = load_checked(args.spec_file, args.format)
+    check = _choose(program, args.check, args.spec_file)
+    out_dir = args.out or default_out(args.spec_file)
+    os.makedirs(out_dir, exist_ok=True)
+    overrides = {"budget": args.budget}
+    live = _Live(enabled=args.format != "json" and sys.stderr.isatty(), quiet=args.format == "json")
+    started = time.perf_counter()
+    with live:
+        loop = CheckLoop(
+            program,
+            check,
+            seed=args.seed,
+            out_dir=out_dir,
+            announce=lambda m: sys.stderr.write(m + "\n"),
+            on_iteration=live.iteration,
+            on_progress=live.on_progress,
+            overrides=overrides,
+        )
+        if args.iterations is not None:
+            loop.iterations = args.iterations
+        result = loop.run(resume=args.resume)
+    report = write_outputs(program, check, result, out_dir, args, started)
+    if args.format == "json":
+        import json
+
+        from stlc.check.emit import _default
+
+        sys.stdout.write(json.dumps(report, indent=2, default=_default) + "\n")
+    else:
+        _summary(report, result)
+    return 0 if result.verdict == "verified" else 1
+
+
+def write_outputs(program: Any, check: Any, result: Any, out_dir: str, args: Any, started: float) -> dict[str, Any]:
+    """Write the assume file, positives, counterexamples, plots and report.json."""
+    from stlc.check.emit import assume_text, certificates, plot_bound_slices, write_json
+    from stlc.commands._common import write_atomic
+    from stlc.commands.falsify import plot_trace
+    from stlc.traces import write_csv
+
+    state = result.state
+    files: dict[str, Any] = {}
+    assume_path = None
+    certs: dict[str, Any] = {}
+    support = None
+    if state.bound is not None and result.feature_map is not None:
+        if not args.no_support and state.learn is not None:
+            support = _support(result, args.seed)
+        certs = certificates(result, support, loop_beta(check))
+        name = f"{check.name}_{result.feature_map.input}"
+        n_pos = int(next(iter(result.positives.values())).shape[0])
+        n_neg = int(next(iter(state.negatives.values())).shape[0]) if state.negatives else 0
+        header = [
+            f"learned by stlc {_version()} for check `{check.name}` (spec {check.spec} on {check.system}), seed {args.seed}",
+            f"from {n_pos} positive and {n_neg} negative samples in {len(state.records)} iterations; verdict {result.verdict}",
+            f"bound h = min over {state.bound.planes} hyperplanes, {state.bound.regions} regions, kappa = {state.bound.kappa!r}, gamma = {state.bound.gamma!r}",
+            f"certificates, each with confidence 1 - {loop_beta(check):g}: P(an unseen environment action falls outside) <= eps",
+        ]
+        for key, label in (("paper", "paper, Theorem 1"), ("a_priori", "a priori scenario"), ("wait_and_judge", "wait-and-judge"), ("holdout", "hold-out Clopper-Pearson")):
+            c = certs.get(key, {})
+            header.append(f"  {label}: eps = {c.get('eps', float('nan')):.6g}  ({c.get('statement', '')})")
+        header.append("kappa was tuned on the training positives; the hold-out certificate holds regardless")
+        text = assume_text(program, check, state.bound, name, out_dir, header)
+        assume_path = os.path.join(out_dir, f"{check.name}.assume.stl")
+        write_atomic(assume_path, text)
+        pos_path = os.path.join(out_dir, "positives.csv")
+        dt = program.systems[check.system].dt or 1.0
+        n = int(next(iter(result.positives.values())).shape[0])
+        write_csv(pos_path, np.arange(n) * dt, result.positives)
+        files["positives"] = pos_path
+        slices = os.path.join(out_dir, f"{check.name}.bound.png")
+        try:
+            if plot_bound_slices(result, slices):
+                files["bound_plot"] = slices
+        except ImportError:
+            pass
+    from stlc.commands.falsify import write_counterexample
+
+    if result.verdict == "unsafe" and state.counterexample is not None:
+        files["counterexample"] = write_counterexample(
+            result.problem, state.counterexample, out_dir, f"{check.name}.unsafe"
+        )
+    # each iteration's deciding counterexample, replayed under the bound it was found with
+    iteration_problems = result.iteration_problems
+    files["iterations"] = []
+    for i, params in enumerate(state.history):
+        problem = iteration_problems(i)
+        files["iterations"].append(
+            write_counterexample(problem, params, out_dir, f"{check.name}.iteration{i + 1}")
+        )
+    del plot_trace
+    report = {
+        "check": check.name,
+        "verdict": result.verdict,
+        "iterations": [r.to_json() for r in state.records],
+        "positives": int(next(iter(result.positives.values())).shape[0]) if result.positives else 0,
+        "negatives": int(next(iter(state.negatives.values())).shape[0]) if state.negatives else 0,
+        "assume": assume_path,
+        "certificates": certs,
+        "seconds": round(time.perf_counter() - started, 3),
+        "kappa": None if state.bound is None else float(state.bound.kappa),
+        "support_constraints": support,
+        "final_falsification": {"budget": result.final_budget, "simulations": result.final_simulations} if result.verdict == "verified" else None,
+        "files": files,
+    }
+    write_json(os.path.join(out_dir, "report.json"), report)
+    return report
+
+
+def loop_beta(check: Any) -> float:
+    return float(check.get("confidence", 1e-6))
+
+
+def _version() -> str:
+    from stlc import __version__
+
+    return __version__
+
+
+def _support(result: Any, seed: int) -> int | None:
+    from stlc.check.loop import PURPOSE_SUPPORT, rng_for
+    from stlc.learn.svm import count_support_constraints
+
+    fm = result.feature_map
+    state = result.state
+    phi_pos = fm.phi(result.positives)
+    g_pos = fm.gate(result.positives)
+    phi_neg = fm.phi(state.negatives)
+    g_neg = fm.gate(state.negatives)
+    res = count_support_constraints(
+        phi_pos, g_pos, phi_neg, g_neg, state.learn, result.learner_options, rng_for(seed, PURPOSE_SUPPORT)
+    )
+    return int(res.k)
+
+
+def _summary(report: dict[str, Any], result: Any) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    verdict = report["verdict"]
+    style = {"verified": "bold green", "unsafe": "bold red"}.get(verdict, "bold yellow")
+    console.print(f"[{style}]{verdict}[/]: check {report['check']} after {len(report['iterations'])} iterations in {report['seconds']:.1f} s")
+    if report.get("final_falsification"):
+        f = report["final_falsification"]
+        console.print(f"  the falsifier's final budget of {f['budget']} simulations found no violation")
+    if report["certificates"]:
+        t = Table(title="certificates", show_lines=False)
+        t.add_column("certificate")
+        t.add_column("eps", justify="right")
+        t.add_column("statement")
+        for k, c in report["certificates"].items():
+            t.add_row(k, f"{c['eps']:.4g}", str(c.get("statement", "")))
+        console.print(t)
+    if report["assume"]:
+        console.print(f"  bound: {report['assume']}")
+    if report["files"].get("counterexample"):
+        console.print(f"  counterexample: {report['files']['counterexample']['csv']}")
