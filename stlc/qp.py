@@ -91,7 +91,7 @@ class QPSolution:
 
     @property
     def solved(self) -> NDArray[np.bool_]:
-        return self.status == QPStatus.SOLVED
+        return np.asarray(self.status == QPStatus.SOLVED, dtype=np.bool_)
 
 
 def _batched(name: str, a: FloatArray | None, batch: int, shape: tuple[int, ...]) -> FloatArray:
@@ -158,7 +158,7 @@ def _factorise(K: FloatArray, definite: bool) -> _Solver:
             return cholesky_solve
 
     def lu_solve(r: FloatArray) -> FloatArray:
-        return np.linalg.solve(K, r[..., None])[..., 0]
+        return np.asarray(np.linalg.solve(K, r[..., None])[..., 0], dtype=np.float64)
 
     return lu_solve
 
@@ -167,7 +167,7 @@ def _max_step(v: FloatArray, dv: FloatArray) -> FloatArray:
     """Largest ``alpha`` in (0, 1] with ``v + alpha dv >= 0`` per member (``v > 0``)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(dv < 0.0, -v / dv, np.inf)
-    return np.minimum(1.0, ratio.min(axis=1, initial=np.inf))
+    return np.asarray(np.minimum(1.0, ratio.min(axis=1, initial=np.inf)), dtype=np.float64)
 
 
 def solve_qp(
@@ -294,7 +294,7 @@ def solve_qp(
         obj = 0.5 * np.einsum("bi,bi->b", x, Px) + np.einsum("bi,bi->b", qa, x)
 
         def inf(a: FloatArray) -> FloatArray:
-            return np.abs(a).max(axis=1, initial=0.0)
+            return np.asarray(np.abs(a).max(axis=1, initial=0.0), dtype=np.float64)
 
         dual_scale = 1.0 + np.maximum.reduce([inf(Px), inf(qa), inf(Gtz), inf(Aty)])
         prim_scale = 1.0 + np.maximum.reduce([inf(Gx), inf(s), inf(ha), inf(Ax), inf(ba)])

@@ -291,7 +291,7 @@ class CondensedMPC:
         y = np.einsum("kni,ki->kn", self.y_lin[member], z) + self.y_off[member]
         dx = np.einsum("kni,ki->kn", self.dx_lin[member], z) + self.dx_off[member]
         ok = (y >= Y_CLEAR - s - FEAS_TOL) | (dx >= DX_AHEAD - s - FEAS_TOL)
-        return (pattern == FREE) & ~ok
+        return np.asarray((pattern == FREE) & ~ok, dtype=np.bool_)
 
 
 def _improves(value: FloatArray, incumbent: FloatArray) -> NDArray[np.bool_]:
@@ -311,7 +311,8 @@ def switch_patterns() -> NDArray[np.int8]:
 def _mode_need(mpc: CondensedMPC, members: NDArray[np.int64]) -> FloatArray:
     """``need[K, 2, N]``: the least slack with which mode (side 0 "ahead", side 1 "clear") can
     hold at step k at all, ``max(thr - reach_k, 0)`` (reach: the box maximum of dX_k or Y_k)."""
-    return np.maximum(mpc.thr_half[None, :, None] - mpc.reach_half[members], 0.0)
+    need = np.maximum(mpc.thr_half[None, :, None] - mpc.reach_half[members], 0.0)
+    return np.asarray(need, dtype=np.float64)
 
 
 def solve_miqp_full(
@@ -349,7 +350,8 @@ def solve_miqp_full(
     )
     nodes += 2
     free_value = val[:nb]
-    root_ok = ~mpc.violated(members, np.zeros((nb, n), dtype=np.int8), z[:nb]).any(axis=1)
+    root_viol = mpc.violated(members, np.zeros((nb, n), dtype=np.int8), z[:nb])
+    root_ok = np.asarray(~root_viol.any(axis=1), dtype=np.bool_)
     cand_val = np.where(root_ok, free_value, val[nb:])
     cand_z = np.where(root_ok[:, None], z[:nb], z[nb:])
     cand_pat = np.where(root_ok[:, None], 0, heur).astype(np.int8)
