@@ -117,6 +117,17 @@ class Evaluator:
         raise AssertionError(e)  # pragma: no cover
 
 
+def sumsq(x: Array) -> Array:
+    """``sum_i x[..., i]**2``: unrolled for short vectors (much cheaper than einsum there)."""
+    n = x.shape[-1]
+    if n <= 4:
+        out = x[..., 0] * x[..., 0]
+        for i in range(1, n):
+            out = out + x[..., i] * x[..., i]
+        return out
+    return np.einsum("...i,...i->...", x, x)
+
+
 def apply_op(
     fn: str,
     vals: list[Array],
@@ -149,14 +160,14 @@ def apply_op(
             x = vals[0]
             if not arg_shapes[0]:
                 return np.abs(x)
-            return np.sqrt(np.einsum("...i,...i->...", x, x))
+            return np.sqrt(sumsq(x))
         case "sat":
+            # x * min(1, r / |x|), written as r / max(|x|, r) (no division by zero)
             x, r = vals
             if not arg_shapes[0]:
-                return np.clip(x, -r, r)
-            n = np.sqrt(np.einsum("...i,...i->...", x, x))
-            scale = np.where(n > r, r / np.where(n > 0, n, 1.0), 1.0)
-            return np.asarray(x * scale[..., None])
+                return np.minimum(np.maximum(x, -r), r)
+            scale = r / np.maximum(np.sqrt(sumsq(x)), r)
+            return np.asarray(x * np.asarray(scale)[..., None])
         case "clip":
             x, lo, hi = vals
             return np.minimum(np.maximum(x, _expand(lo, arg_shapes[1], shape)), _expand(hi, arg_shapes[2], shape))

@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 from stlc.diagnostics import fail
 from stlc.ir import core as C
 from stlc.ir import types as T
+from stlc.ir.evaluate import sumsq
 from stlc.ir.program import CheckedSystem, SetSpec, SignalInfo
 from stlc.system.externs import EXTERN_BAD_OUTPUT, EXTERN_FAILED, load_callable
 
@@ -53,24 +54,39 @@ class SimulationStats:
         return dict(self.__dict__)
 
 
-def saturate(value: Array, spec: SetSpec | None) -> Array:
-    """Project ``value`` (``[B]`` or ``[B, n]``) onto a physical set: a clip for intervals and
-    boxes, a radial scaling for balls."""
+def saturator(spec: SetSpec | None) -> Callable[[Array], Array]:
+    """The projection onto a physical set, with its constants prepared once: a clip for
+    intervals and boxes, a radial scaling for balls."""
     if spec is None:
-        return value
+        return lambda value: value
     if spec.kind == "ball":
-        centre = np.asarray(spec.centre)
+        r = float(spec.radius)
+        centre = np.asarray(spec.centre, dtype=np.float64)
+        zero = not centre.any()
+
+        def ball(value: Array) -> Array:
+            if value.ndim == 1:
+                return np.minimum(np.maximum(value, centre[0] - r), centre[0] + r)
+            d = value if zero else value - centre
+            scale = r / np.sqrt(np.maximum(sumsq(d), r * r))
+            out = d * scale[..., None]
+            return out if zero else out + centre
+
+        return ball
+    lo = np.asarray(spec.lo, dtype=np.float64)
+    hi = np.asarray(spec.hi, dtype=np.float64)
+
+    def box(value: Array) -> Array:
         if value.ndim == 1:
-            return np.clip(value, centre[0] - spec.radius, centre[0] + spec.radius)
-        d = value - centre
-        n = np.sqrt(np.sum(d * d, axis=-1, keepdims=True))
-        scale = np.where(n > spec.radius, spec.radius / np.where(n > 0, n, 1.0), 1.0)
-        return centre + d * scale
-    lo = np.asarray(spec.lo)
-    hi = np.asarray(spec.hi)
-    if value.ndim == 1:
-        return np.clip(value, lo[0], hi[0])
-    return np.clip(value, lo, hi)
+            return np.minimum(np.maximum(value, lo[0]), hi[0])
+        return np.minimum(np.maximum(value, lo), hi)
+
+    return box
+
+
+def saturate(value: Array, spec: SetSpec | None) -> Array:
+    """Project ``value`` (``[B]`` or ``[B, n]``) onto a physical set (see :func:`saturator`)."""
+    return saturator(spec)(value)
 
 
 @dataclass
@@ -132,9 +148,9 @@ class Simulator:
         self._step = compile_exprs(step_exprs)
         all_defs = {**defs, **{n: inline(e, defs) for n, e in post_defs.items()}}
         self._stage = compile_exprs({n: inline(e, all_defs) for n, e in dyn.derivatives})
-        self.input_sets = {i.name: i.set for i in sysm.inputs}
+        self.input_sets = {i.name: saturator(i.set) for i in sysm.inputs}
         # a state's declared set is its physical range: the simulator keeps it inside
-        self.state_sets = {s.name: s.set for s in sysm.states if s.set is not None}
+        self.state_sets = {s.name: saturator(s.set) for s in sysm.states if s.set is not None}
 
     # ---------------------------------------------------------------- externs
     def controls(self) -> list[_Control]:
@@ -230,7 +246,8 @@ class Simulator:
         state = {s.name: _column(init, s, batch) for s in sysm.states}
         out: dict[str, Array] = {}
         for s in sysm.signals:
-            out[s.name] = np.empty((batch, steps, *T.shape(s.type)))
+            # time-major while simulating (contiguous writes), batch-major when returned
+            out[s.name] = np.empty((steps, batch, *T.shape(s.type)))
         controls = self.controls() if sysm.controls else []
         updates = dyn.updates
         derivs = dyn.derivatives
@@ -241,7 +258,7 @@ class Simulator:
             if project is not None:
                 cur.update(project(k, cur))
             for inp in sysm.inputs:
-                cur[inp.name] = saturate(cur[inp.name], self.input_sets[inp.name])
+                cur[inp.name] = self.input_sets[inp.name](cur[inp.name])
             if self._pre is not None:
                 cur.update(self._pre(cur))
             for ctrl in controls:
@@ -249,7 +266,7 @@ class Simulator:
             if self._post is not None:
                 cur.update(self._post(cur))
             for name, buf in out.items():
-                buf[:, k] = cur[name]
+                buf[k] = cur[name]
             if k == steps - 1:
                 break
             step = self._step(cur)
@@ -262,13 +279,13 @@ class Simulator:
                         new_state[name] = state[name] + self.dt * step[f"d:{name}"]
             for name, _ in updates:
                 new_state[name] = _value(step[f"u:{name}"], state[name])
-            for name, spec in self.state_sets.items():
-                new_state[name] = saturate(new_state[name], spec)
+            for name, sat in self.state_sets.items():
+                new_state[name] = sat(new_state[name])
             state = new_state
         self.stats.simulations += batch
         self.stats.steps += batch * steps
         self.stats.seconds += time.perf_counter() - started
-        return out
+        return {name: np.ascontiguousarray(np.moveaxis(buf, 0, 1)) for name, buf in out.items()}
 
     def _rk4(self, cur: dict[str, Array], derivs: tuple[tuple[str, C.CExpr], ...]) -> dict[str, Array]:
         """One classic Runge-Kutta step of the continuous states; inputs, controls and
