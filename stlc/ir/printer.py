@@ -125,6 +125,8 @@ def _expr(e: S.Expr) -> str:
         case S.Call(func=func, args=args):
             return f"{func}({_args(args)})"
         case S.Component(base=base, name=name):
+            if isinstance(base, S.Number):  # `2.x` would lex as the number `2.`
+                return f"({_expr(base)}).{name}"
             return f"{print_expr(base, P_POSTFIX)}.{name}"
         case S.Index(base=base, index=index):
             return f"{print_expr(base, P_POSTFIX)}[{print_expr(index)}]"
@@ -164,9 +166,11 @@ def _expr(e: S.Expr) -> str:
 
 
 def _prefix_operand(e: S.Expr) -> str:
-    """Operands of prefix and temporal operators: bare when atomic, parenthesised otherwise."""
+    """Operands of prefix and temporal operators: bare when atomic, parenthesised otherwise
+    (and when they start with `[`, which right after a temporal operator reads as its interval)."""
     if _is_simple(e):
-        return print_expr(e, P_PREFIX)
+        text = print_expr(e, P_PREFIX)
+        return f"({text})" if text.startswith("[") else text
     return f"({_expr(e)})"
 
 
