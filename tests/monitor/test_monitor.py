@@ -1,0 +1,217 @@
+"""``stlc monitor`` end to end on the CSV fixtures in tests/monitor/data/.
+
+data/specs.stl declares signals x, y and p: vec2 sampled every 0.1 s and four specs (horizons of
+10, 8, 5 and 0 samples). good.csv satisfies them all; violated.csv has x = 1.2 at t = 0.7 s. Each
+other fixture is one bad input, which must give exit status 2 and a coded diagnostic naming the
+row or column, never a traceback. Values are checked against brute-force numpy written here and
+against the Python API (``stlc.load``).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+
+import stlc.api
+from stlc.cli import main
+
+FloatArray = npt.NDArray[np.float64]
+
+DATA = Path(__file__).parent / "data"
+SPECS = str(DATA / "specs.stl")
+ROOT = Path(__file__).resolve().parents[2]
+NAMES = ["Bounded", "Response", "Near", "Past"]
+
+
+def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+    """Run ``stlc monitor SPECS ARGS...`` in-process; return (status, stdout, stderr)."""
+    status = main(["monitor", SPECS, *args])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def trace(name: str) -> str:
+    return str(DATA / name)
+
+
+def read_columns(path: str) -> dict[str, FloatArray]:
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], np.array(rows[1:], dtype=np.float64)
+    return {h: body[:, i] for i, h in enumerate(header)}
+
+
+def brute_always(values: FloatArray, b: int) -> FloatArray:
+    """min over [t, min(t + b, n - 1)], one window at a time."""
+    n = len(values)
+    return np.array([values[t : min(t + b, n - 1) + 1].min() for t in range(n)])
+
+
+# --------------------------------------------------------------------------------- good input
+
+
+def test_all_specs_hold_json(capsys: pytest.CaptureFixture[str]) -> None:
+    status, out, _ = run(capsys, "--trace", trace("good.csv"), "--format", "json")
+    assert status == 0
+    doc = json.loads(out)
+    assert set(doc) == {"trace", "samples", "dt", "results"}
+    assert doc["trace"] == trace("good.csv")
+    assert doc["samples"] == 20
+    assert doc["dt"] == pytest.approx(0.1, rel=1e-12)
+    assert [r["spec"] for r in doc["results"]] == NAMES
+    for r in doc["results"]:
+        assert set(r) == {"spec", "robustness", "satisfied"}
+        assert r["satisfied"] is True
+    by_name = {r["spec"]: r["robustness"] for r in doc["results"]}
+    cols = read_columns(trace("good.csv"))
+    assert by_name["Bounded"] == (1 - cols["x"][:11]).min()
+    p = np.stack([cols["p[0]"], cols["p[1]"]], axis=-1)
+    assert by_name["Near"] == pytest.approx((2 - np.linalg.norm(p[:6], axis=-1)).min(), abs=1e-15)
+    assert by_name["Past"] == "inf"  # historically[0.1 s, ...] at t = 0: empty window
+    # Response = always[0,5]((x >= 0.5) -> eventually[0,3](y <= 0.2)), brute force at t = 0
+    x, y = cols["x"], cols["y"]
+    inner = [max(-(x[t] - 0.5), max(0.2 - y[t : t + 4])) for t in range(6)]
+    assert by_name["Response"] == min(inner)
+
+
+def test_violation_exits_1(capsys: pytest.CaptureFixture[str]) -> None:
+    status, out, _ = run(capsys, "--trace", trace("violated.csv"), "--format", "json")
+    assert status == 1
+    results = {r["spec"]: r for r in json.loads(out)["results"]}
+    assert results["Bounded"]["robustness"] == 1 - 1.2
+    assert results["Bounded"]["satisfied"] is False
+    assert all(results[n]["satisfied"] for n in NAMES if n != "Bounded")
+
+
+@pytest.mark.parametrize("fmt", ["full", "concise"])
+def test_text_formats(capsys: pytest.CaptureFixture[str], fmt: str) -> None:
+    status, out, _ = run(capsys, "--trace", trace("violated.csv"), "--format", fmt)
+    assert status == 1
+    assert "20 samples" in out
+    lines = {line.split()[0]: line for line in out.splitlines()[1:]}
+    assert set(lines) == set(NAMES)
+    assert "VIOLATED" in lines["Bounded"]
+    assert "holds" in lines["Near"]
+
+
+def test_spec_selection_reads_only_the_signals_it_needs(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """only_x.csv has no y and no p: fine for Bounded alone, a missing column for all."""
+    status, out, _ = run(
+        capsys, "--trace", trace("only_x.csv"), "--spec", "Bounded", "--format", "json"
+    )
+    assert status == 0
+    assert [r["spec"] for r in json.loads(out)["results"]] == ["Bounded"]
+    status, _, err = run(capsys, "--trace", trace("only_x.csv"))
+    assert status == 2
+    assert "trace-missing-column" in err
+
+
+def test_signal_out_writes_every_robustness_signal(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    out_csv = tmp_path / "rho.csv"
+    status, out, _ = run(
+        capsys, "--trace", trace("violated.csv"), "--signal-out", str(out_csv), "--format", "json"
+    )
+    assert status == 1
+    rho = read_columns(str(out_csv))
+    assert list(rho) == ["time", *NAMES]
+    cols = read_columns(trace("violated.csv"))
+    np.testing.assert_array_equal(rho["time"], cols["time"])
+    # every sample, end-of-trace truncation included
+    np.testing.assert_array_equal(rho["Bounded"], brute_always(1 - cols["x"], 10))
+    signals = {"x": cols["x"], "y": cols["y"], "p": np.stack([cols["p[0]"], cols["p[1]"]], -1)}
+    specs = stlc.api.load(SPECS)
+    for name in NAMES:
+        np.testing.assert_array_equal(rho[name], specs[name].robustness(signals))
+    results = {r["spec"]: r["robustness"] for r in json.loads(out)["results"]}
+    assert results["Bounded"] == rho["Bounded"][0]
+    assert np.isinf(rho["Past"][0]) and rho["Past"][0] > 0
+
+
+# ---------------------------------------------------------------------------------- bad input
+
+BAD = [
+    ("missing_column.csv", "trace-missing-column", ["`y`"]),
+    ("missing_component.csv", "trace-missing-column", ["`p[1]`"]),
+    ("extra_column.csv", "trace-extra-column", ["`w`"]),
+    ("duplicate_column.csv", "trace-duplicate-column", ["`x`"]),
+    ("non_numeric.csv", "trace-not-numeric", ["row 5", "`y`", "abc"]),
+    ("nan.csv", "trace-nan", ["row 7", "`x`"]),
+    ("non_uniform.csv", "trace-non-uniform", ["row 8"]),
+    ("decreasing.csv", "trace-time-order", ["row 13"]),
+    ("row_length.csv", "trace-row-length", ["row 10"]),
+    ("no_time.csv", "trace-no-time", ["`t`"]),
+    ("empty.csv", "trace-empty", []),
+    ("dt_mismatch.csv", "trace-dt-mismatch", ["0.2", "0.1"]),
+    ("short.csv", "trace-too-short", ["`Bounded`", "5 samples"]),
+    ("does_not_exist.csv", "trace-unreadable", ["does_not_exist.csv"]),
+]
+
+
+@pytest.mark.parametrize(("fixture", "code", "fragments"), BAD, ids=[b[0] for b in BAD])
+def test_bad_input_is_a_coded_diagnostic(
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    fixture: str,
+    code: str,
+    fragments: list[str],
+) -> None:
+    out_csv = tmp_path / "rho.csv"
+    status, out, err = run(capsys, "--trace", trace(fixture), "--signal-out", str(out_csv))
+    assert status == 2
+    assert f"error[{code}]" in err
+    first = err.splitlines()[0]
+    for fragment in fragments:
+        assert fragment in first, (fragment, first)
+    assert "Traceback" not in err and "internal-error" not in err
+    assert not out_csv.exists()
+    status, out, err = run(capsys, "--trace", trace(fixture), "--format", "json")
+    assert status == 2
+    assert [d["code"] for d in json.loads(out)["diagnostics"]] == [code]
+
+
+def test_unknown_spec(capsys: pytest.CaptureFixture[str]) -> None:
+    status, _, err = run(capsys, "--trace", trace("good.csv"), "--spec", "Bounde")
+    assert status == 2
+    assert "error[unknown-spec]" in err
+    assert "Bounded" in err  # the suggestion
+
+
+# ------------------------------------------------------------------------- real processes
+
+
+def _process(*args: str) -> subprocess.CompletedProcess[str]:
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+    }
+    return subprocess.run(
+        [sys.executable, "-m", "stlc", "monitor", SPECS, *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        timeout=60,
+        check=False,
+    )
+
+
+def test_process_good_and_bad() -> None:
+    good = _process("--trace", trace("good.csv"), "--format", "json")
+    assert good.returncode == 0, good.stderr
+    assert json.loads(good.stdout)["samples"] == 20
+    bad = _process("--trace", trace("nan.csv"))
+    assert bad.returncode == 2
+    assert "error[trace-nan]" in bad.stderr and "Traceback" not in bad.stderr
+    assert bad.stdout == ""
