@@ -207,6 +207,12 @@ def solve_qp(
     Ab = _batched("A", A, nb, (p, n))
     bb = _batched("b", b, nb, (p,))
     box = lb is not None or ub is not None
+    if nb == 0:
+        m_out = m + 2 * n if box else m
+        empty = np.zeros(0, dtype=np.int64)
+        return QPSolution(
+            np.zeros((0, n)), np.zeros((0, m_out)), np.zeros((0, p)), np.zeros(0), empty, empty
+        )
     if box:
         if lb is None or ub is None:
             raise fail(QP_BAD_INPUT, "give both lb and ub (use G rows for one-sided bounds)")

@@ -429,6 +429,8 @@ def solve_qp_plain(x0: FloatArray, a2: FloatArray) -> tuple[FloatArray, FloatArr
 def controller(t: float, signals: Mapping[str, FloatArray]) -> tuple[FloatArray, FloatArray]:
     """Batched extern: first input ``(a1, r1)`` [B] of the collision-avoiding MPC per state."""
     x0, a2 = _unpack(signals)
+    if x0.shape[0] == 0:
+        return np.zeros(0), np.zeros(0)
     z, _, _, _ = solve_miqp(x0, a2)
     return z[:, 0].copy(), z[:, HORIZON].copy()
 
@@ -438,6 +440,8 @@ def controller_no_avoidance(
 ) -> tuple[FloatArray, FloatArray]:
     """Batched extern: first input ``(a1, r1)`` [B] of the MPC without collision avoidance."""
     x0, a2 = _unpack(signals)
+    if x0.shape[0] == 0:
+        return np.zeros(0), np.zeros(0)
     z, _ = solve_qp_plain(x0, a2)
     return z[:, 0].copy(), z[:, HORIZON].copy()
 

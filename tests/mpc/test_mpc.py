@@ -159,3 +159,24 @@ def test_extern_protocol() -> None:
         mpc.controller(0.0, {"dX": x[:, 0]})
     with pytest.raises(StlcError, match="mpc-bad-signals"):
         mpc.controller(0.0, signals(x, a2) | {"Y": np.array([np.nan, 1.0, 2.0])})
+
+
+def test_empty_batch() -> None:
+    empty = {n: np.zeros(0) for n in (*mpc.STATE_NAMES, "a2")}
+    for ctrl in (mpc.controller, mpc.controller_no_avoidance):
+        a1, r1 = ctrl(0.0, empty)
+        assert a1.shape == (0,) and r1.shape == (0,)
+
+
+def test_ablation_collides_where_the_mpc_does_not() -> None:
+    """The paper's ablation: with the human at a2 = 4 the plain QP drives into the human."""
+    rng = np.random.default_rng(3)
+    x0, _ = initial_states(rng, 6)
+    a2 = np.full((6, 31), 4.0)
+
+    def collided(traj: F) -> NDArray[np.bool_]:
+        hit = (np.abs(traj[:, :, 0]) <= 3.5) & (np.abs(traj[:, :, 1]) <= 3.0)
+        return np.asarray(hit.any(axis=1))
+
+    assert not collided(closed_loop(mpc.controller, x0, a2, steps=31)).any()
+    assert collided(closed_loop(mpc.controller_no_avoidance, x0, a2, steps=31)).sum() >= 3

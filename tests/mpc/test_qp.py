@@ -110,3 +110,10 @@ def test_bad_input_is_a_diagnostic() -> None:
         solve_qp(np.eye(3), np.zeros((2, 3)), np.ones((2, 4, 2)), np.ones((2, 4)))
     with pytest.raises(StlcError, match="non-finite"):
         solve_qp(np.eye(2), np.array([[np.nan, 0.0]]))
+
+
+def test_empty_batch() -> None:
+    sol = solve_qp(
+        np.eye(2), np.zeros((0, 2)), np.ones((3, 2)), np.ones(3), lb=-np.ones(2), ub=np.ones(2)
+    )
+    assert sol.x.shape == (0, 2) and sol.z.shape == (0, 7) and sol.status.shape == (0,)
