@@ -1,0 +1,69 @@
+"""`stlc compile`, `fmt` and `monitor` stay light: they import neither cvxpy nor matplotlib.
+
+Each command runs in a fresh interpreter (as ``python -m stlc`` would: the same ``main``), which
+then reports which of the heavy packages ended up in ``sys.modules``. Error paths are included,
+since rendering a diagnostic must not pull them in either.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+HEAVY = ("cvxpy", "matplotlib")
+DATA = "tests/monitor/data"
+
+PROBE = """
+import json, sys
+from stlc.cli import main
+status = main(sys.argv[1:])
+loaded = sorted({name.split(".")[0] for name in sys.modules} & set(json.loads(HEAVY)))
+sys.stderr.write("\\nPROBE " + json.dumps({"status": status, "loaded": loaded}) + "\\n")
+"""
+
+COMMANDS = [
+    (["compile", "specs/robots.stl"], 0),
+    (["compile", "specs/lane_change.stl"], 0),
+    (["fmt", "--check", "specs/robots.stl"], None),
+    (["monitor", f"{DATA}/specs.stl", "--trace", f"{DATA}/good.csv"], 0),
+    (["monitor", f"{DATA}/specs.stl", "--trace", f"{DATA}/nan.csv", "--format", "json"], 2),
+]
+
+
+def _probe(argv: list[str], heavy: tuple[str, ...]) -> tuple[dict[str, object], str]:
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p),
+    }
+    code = PROBE.replace("json.loads(HEAVY)", repr(list(heavy)))
+    proc = subprocess.run(
+        [sys.executable, "-c", code, *argv],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=env,
+        timeout=60,
+        check=False,
+    )
+    line = next(ln for ln in proc.stderr.splitlines() if ln.startswith("PROBE "))
+    return json.loads(line.removeprefix("PROBE ")), proc.stderr
+
+
+@pytest.mark.parametrize(("argv", "status"), COMMANDS, ids=[" ".join(c[0][:2]) for c in COMMANDS])
+def test_light_commands_do_not_import_heavy_packages(argv: list[str], status: int | None) -> None:
+    report, stderr = _probe(argv, HEAVY)
+    if status is not None:
+        assert report["status"] == status, stderr
+    assert report["loaded"] == [], f"{' '.join(argv)} imported {report['loaded']}"
+
+
+def test_probe_sees_imported_packages() -> None:
+    """The probe is not blind: the packages the monitor does use (numpy, lark) show up."""
+    report, _ = _probe(COMMANDS[3][0], ("numpy", "lark", "cvxpy"))
+    assert report == {"status": 0, "loaded": ["lark", "numpy"]}
