@@ -17,8 +17,8 @@ or any polytope ``G d <= h``. Methods:
 
 Empty intersection: ``d`` is the point of ``P`` nearest ``d0`` among those maximising
 ``min_n h_n(d)`` (the least-violating input), and ``empty`` flags it. The best level
-``t* = max_{d in P} min_n (A_n d + b_n) < 0`` is found by bisection on ``t`` (60 halvings, so to
-``~1e-18`` of its bracket) with the enumeration as feasibility oracle for ``A d + b >= t``; ``d``
+``t* = max_{d in P} min_n (A_n d + b_n) < 0`` is found by bisection on ``t`` (45 halvings, so to
+``~3e-14`` of its bracket) with the enumeration as feasibility oracle for ``A d + b >= t``; ``d``
 is then the projection onto ``{A d + b >= t_lo} cap P`` with ``t_lo`` the feasible end.
 """
 
@@ -37,6 +37,8 @@ from stlc.diagnostics import code, fail
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+
+BISECTION_STEPS = 45  # halvings of the level bracket: ~3e-14 of it
 
 PROJECTION_FAILED = code(
     "projection-failed", "projecting an input onto the learned bound failed in the QP solver"
@@ -167,19 +169,86 @@ def _candidates(
     return np.concatenate(cands, axis=1), np.concatenate(valids, axis=1)
 
 
+def _candidates_2d(
+    d0: FloatArray, g: FloatArray, h: FloatArray, radius: float | None
+) -> tuple[FloatArray, BoolArray]:
+    """The same candidates as :func:`_candidates` for ``m = 2`` in closed form (unit rows).
+
+    One active line ``c``: ``q = d0 - (g_c . d0 - h_c) g_c``. Two: the lines' intersection by
+    Cramer's rule. Ball active alone: ``r d0 / |d0|``; with line ``c``: the circle point nearest
+    ``q`` on that line, ``h_c g_c + sqrt(r^2 - h_c^2) (q - h_c g_c) / |q - h_c g_c|``.
+    """
+    n_batch, n_con, _ = g.shape
+    gx, gy = g[:, :, 0], g[:, :, 1]
+    resid = gx * d0[:, :1] + gy * d0[:, 1:] - h  # [B, C]
+    qx = d0[:, :1] - resid * gx
+    qy = d0[:, 1:] - resid * gy
+    unit = (gx * gx + gy * gy) > 0.5  # zero rows (constant constraints) have no line
+    xs = [d0[:, :1], qx]
+    ys = [d0[:, 1:], qy]
+    oks = [np.ones((n_batch, 1), dtype=bool), unit]
+    if n_con >= 2:
+        i, j = np.triu_indices(n_con, k=1)
+        det = gx[:, i] * gy[:, j] - gy[:, i] * gx[:, j]
+        ok = np.abs(det) > 1e-10
+        safe = np.where(ok, det, 1.0)
+        xs.append((h[:, i] * gy[:, j] - h[:, j] * gy[:, i]) / safe)
+        ys.append((gx[:, i] * h[:, j] - gx[:, j] * h[:, i]) / safe)
+        oks.append(ok & unit[:, i] & unit[:, j])
+    if radius is not None:
+        norm0 = np.linalg.norm(d0, axis=1, keepdims=True)
+        scale0 = radius / np.maximum(norm0, 1e-300)
+        xs.append(d0[:, :1] * scale0)
+        ys.append(d0[:, 1:] * scale0)
+        oks.append(norm0 > 1e-14)
+        cx, cy = h * gx, h * gy
+        rho2 = radius**2 - h * h
+        dx, dy = qx - cx, qy - cy
+        dn = np.sqrt(dx * dx + dy * dy)
+        sc = np.sqrt(np.maximum(rho2, 0.0)) / np.where(dn > 1e-14, dn, 1.0)
+        xs.append(cx + dx * sc)
+        ys.append(cy + dy * sc)
+        oks.append(unit & (rho2 >= 0.0) & (dn > 1e-14))
+    cand = np.stack([np.concatenate(xs, axis=1), np.concatenate(ys, axis=1)], axis=2)
+    return cand, np.concatenate(oks, axis=1)
+
+
 def _enumerate(
     d0: FloatArray, g: FloatArray, h: FloatArray, radius: float | None, tol: float
 ) -> tuple[FloatArray, BoolArray]:
-    """Nearest feasible candidate ``[B, m]`` and a ``found`` flag (False: the set is empty)."""
-    cand, valid = _candidates(d0, g, h, radius)
-    excess = np.einsum("bcm,bsm->bsc", g, cand) - h[:, None, :]
+    """Nearest feasible candidate ``[B, m]`` and a ``found`` flag (False: the set is empty).
+
+    Rows whose raw input is already feasible are answered first (the projection is ``d0``);
+    only the others pay for the enumeration.
+    """
+    inside = np.all(np.einsum("bcm,bm->bc", g, d0) - h <= tol, axis=1)
+    if radius is not None:
+        inside &= np.linalg.norm(d0, axis=1) <= radius + tol
+    out = d0.copy()
+    found = inside.copy()
+    rows = np.flatnonzero(~inside)
+    if rows.size == 0:
+        return out, found
+    d0r, gr, hr = d0[rows], g[rows], h[rows]
+    if d0.shape[1] == 2:
+        cand, valid = _candidates_2d(d0r, gr, hr, radius)
+        excess = (
+            gr[:, None, :, 0] * cand[:, :, 0, None]
+            + gr[:, None, :, 1] * cand[:, :, 1, None]
+            - hr[:, None, :]
+        )
+    else:
+        cand, valid = _candidates(d0r, gr, hr, radius)
+        excess = np.einsum("bcm,bsm->bsc", gr, cand) - hr[:, None, :]
     feasible = valid & np.all(excess <= tol, axis=2)
     if radius is not None:
         feasible &= np.linalg.norm(cand, axis=2) <= radius + tol
-    dist = np.where(feasible, np.sum((cand - d0[:, None, :]) ** 2, axis=2), np.inf)
+    dist = np.where(feasible, np.sum((cand - d0r[:, None, :]) ** 2, axis=2), np.inf)
     best = np.argmin(dist, axis=1)
-    found = np.isfinite(dist[np.arange(d0.shape[0]), best])
-    return cand[np.arange(d0.shape[0]), best], found
+    pick = np.arange(rows.size)
+    out[rows] = cand[pick, best]
+    found[rows] = np.isfinite(dist[pick, best])
+    return out, found
 
 
 def _qp_one(
@@ -196,6 +265,7 @@ def _qp_one(
         cones.append(clarabel.SecondOrderConeT(m + 1))
     settings = clarabel.DefaultSettings()
     settings.verbose = False
+    settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-11
     solver = clarabel.DefaultSolver(
         sp.csc_matrix(2.0 * np.eye(m)),
         -2.0 * d0,
@@ -228,6 +298,16 @@ def _clip(d0: FloatArray, g: FloatArray, h: FloatArray, tol: float) -> tuple[Flo
     found = constant_ok & (lower <= upper + tol)
     d = np.clip(d0[:, 0], lower, np.maximum(upper, lower))
     return d[:, None], found
+
+
+def _snap(d: FloatArray, physical: PhysicalSet) -> FloatArray:
+    """Remove the solver tolerance's overshoot of a box or ball, so the input is physical."""
+    if isinstance(physical, Box):
+        return np.clip(d, np.asarray(physical.lo), np.asarray(physical.hi))
+    if isinstance(physical, Ball):
+        norm = np.linalg.norm(d, axis=1, keepdims=True)
+        return np.asarray(d * np.minimum(1.0, physical.radius / np.maximum(norm, 1e-300)))
+    return d
 
 
 def _least_violating_qp(
@@ -361,12 +441,13 @@ def project(
             lo = np.min(np.einsum("bhm,bm->bh", A[rows], p_phys) + b[rows], axis=1)
             hi = np.zeros_like(lo)
             best = p_phys
-            for _ in range(60):
+            for _ in range(BISECTION_STEPS):
                 mid = 0.5 * (lo + hi)
                 x, ok = _solve(d0_e, g_e, level_shift(mid, rows), radius, tol, False)
                 lo = np.where(ok, mid, lo)
                 hi = np.where(ok, hi, mid)
                 best = np.where(ok[:, None], x, best)
             d[rows] = best
+    d = _snap(d, physical)
     level = np.min(np.einsum("bhm,bm->bh", A, d) + b, axis=1) if n_planes else np.zeros(n_batch)
     return ProjectionResult(d=d, empty=empty, level=level, method="clip" if m == 1 else method)
