@@ -27,7 +27,7 @@ Each iteration eliminates ``ds`` and ``dz`` from the Newton system and solves th
 
 then ``dz = (z / s) (G dx) + (z r_i - r_c) / s`` and ``ds = -r_i - G dx``. The predictor uses
 ``r_c = s z``; the corrector ``r_c = s z + ds_a dz_a - sigma mu`` with ``sigma = (mu_a / mu)^3``.
-Steps are 0.99 of the largest that keeps ``s, z > 0``.
+Steps are 0.995 of the largest that keeps ``s, z > 0``.
 
 Termination, per member, with ``eps = tol``:
 
@@ -398,7 +398,7 @@ def solve_qp(
         sigma = np.clip(mu_a / np.maximum(gap, 1e-300), 0.0, 1.0) ** 3
         r_c = s * z + ds_a * dz_a - (sigma * mu)[:, None]
         dx, dy, dz, ds = direction(r_c)
-        alpha = np.minimum(1.0, 0.99 * np.minimum(_max_step(s, ds), _max_step(z, dz)))
+        alpha = np.minimum(1.0, 0.995 * np.minimum(_max_step(s, ds), _max_step(z, dz)))
         a = alpha[:, None]
         x = x + a * dx
         y = y + a * dy
