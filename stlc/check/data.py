@@ -28,9 +28,15 @@ _COMPONENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")
 
 
 def load_positives(
-    system: CheckedSystem, rng: np.random.Generator, announce: Callable[[str], None] | None = None
+    system: CheckedSystem,
+    rng: np.random.Generator,
+    announce: Callable[[str], None] | None = None,
+    path: str | None = None,
 ) -> dict[str, Array]:
-    """The system's positive samples (runs its data generator if it has one)."""
+    """The system's positive samples (runs its data generator if it has one), or those of the
+    file ``path`` when a check names one (``data "file.csv"``)."""
+    if path is not None:
+        return normalise_columns(system, _read_file(path), f"data file `{path}`")
     src = system.data
     if src is None:
         raise fail(

@@ -268,7 +268,12 @@ class CheckLoop:
         from stlc.learn.svm import fit_bound
 
         started = time.perf_counter()
-        positives = load_positives(self.system, rng_for(self.seed, PURPOSE_DATA), self.announce)
+        positives = load_positives(
+            self.system,
+            rng_for(self.seed, PURPOSE_DATA),
+            self.announce,
+            path=self.check.get("data"),  # type: ignore[arg-type]
+        )
         n_total = next(iter(positives.values())).shape[0]
         order = rng_for(self.seed, PURPOSE_DATA, 1).permutation(n_total)
         if self.positives_limit is not None:

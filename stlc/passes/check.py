@@ -124,6 +124,7 @@ CHECK_OPTIONS: dict[str, tuple[str, str]] = {
     "positives": ("int+", "how many positives to use (a subsample)"),
     "negatives": ("int0", "a cap on negatives kept from all iterations (0: no cap)"),
     "search": ("search", "`search INPUT in SET`: the falsifier's range for an input (repeatable)"),
+    "data": ("path", "a CSV/NPZ file of positives used instead of the system's data"),
 }
 BOUND_OPTIONS: dict[str, tuple[str, str]] = {
     "features": ("expr", "the feature vector phi(x, d), linear in the bounded input"),
@@ -659,6 +660,21 @@ class Checker:
                 help=suggest(shown, choices) or "choose one of " + ", ".join(choices),
             )
             return None
+        if kind == "path":
+            if not isinstance(value, S.String):
+                self.error(BAD_OPTION_VALUE, f"`{name}` is a file path in quotes", value.span)
+                return None
+            base = os.path.dirname(value.span.file) if value.span and value.span.file else "."
+            path = os.path.normpath(os.path.join(base, value.value))
+            if not os.path.isfile(path):
+                self.error(
+                    DATA_NOT_FOUND,
+                    f"data file `{path}` does not exist",
+                    value.span,
+                    help="paths are relative to the file that names them",
+                )
+                return None
+            return path
         if kind == "bool":
             if isinstance(value, S.Bool):
                 return value.value
