@@ -93,8 +93,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             import json
 
             sys.stdout.write(
-                json.dumps({"diagnostics": [d.to_json() for d in err.diagnostics]}, indent=2)
-                + "\n"
+                json.dumps({"diagnostics": [d.to_json() for d in err.diagnostics]}, indent=2) + "\n"
             )
         return err.exit_code
     except KeyboardInterrupt:

@@ -20,7 +20,9 @@ from collections.abc import Mapping, Sequence
 from stlc.diagnostics import Diagnostic, Label
 
 
-def _line(sources: Mapping[str, str], cache: dict[str, list[str]], file: str | None, n: int) -> str | None:
+def _line(
+    sources: Mapping[str, str], cache: dict[str, list[str]], file: str | None, n: int
+) -> str | None:
     if file is None:
         return None
     if file not in cache:

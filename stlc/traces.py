@@ -173,7 +173,9 @@ def read_csv(
                 help="sort the samples by time and remove duplicates",
             )
         step = float((time[-1] - time[0]) / (len(time) - 1))
-        off = np.abs(steps - step) > DT_TOLERANCE * step + 1e-12 * max(1.0, float(np.abs(time).max()))
+        off = np.abs(steps - step) > DT_TOLERANCE * step + 1e-12 * max(
+            1.0, float(np.abs(time).max())
+        )
         if off.any():
             r = int(np.argmax(off))
             raise fail(
@@ -207,7 +209,9 @@ def column_names(name: str, shape: tuple[int, ...]) -> list[str]:
     return [f"{name}[{i}]" for i in range(shape[0])]
 
 
-def write_csv(path: str, time: NDArray[np.float64], columns: Mapping[str, NDArray[np.float64]]) -> None:
+def write_csv(
+    path: str, time: NDArray[np.float64], columns: Mapping[str, NDArray[np.float64]]
+) -> None:
     """Write ``time`` and named columns (each ``[T]`` or ``[T, n]``) atomically."""
     from stlc.commands._common import write_atomic
 

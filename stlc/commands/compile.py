@@ -105,7 +105,8 @@ def summarise(program: Any) -> dict[str, Any]:
             }
         )
     signals = [
-        {"name": s.name, "type": str(s.type), "dim": T.dim(s.type)} for s in program.signals.values()
+        {"name": s.name, "type": str(s.type), "dim": T.dim(s.type)}
+        for s in program.signals.values()
     ]
     return {"systems": systems, "specs": specs, "checks": checks, "signals": signals}
 
@@ -139,7 +140,9 @@ def _text(path: str, summary: dict[str, Any]) -> str:
             if sp["horizon_samples"] is not None
             else ""
         )
-        lines.append(f"  {sp['kind']} {sp['name']}{on}: horizon {_seconds(sp['horizon_seconds'])}{samples}")
+        lines.append(
+            f"  {sp['kind']} {sp['name']}{on}: horizon {_seconds(sp['horizon_seconds'])}{samples}"
+        )
     for c in summary["checks"]:
         head = f"  check {c['name']} on {c['system']}"
         if c["assuming"]:

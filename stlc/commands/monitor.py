@@ -28,7 +28,11 @@ def register(sub: Any) -> None:
     p.add_argument("spec_file", metavar="SPEC.stl", help="file declaring the specs")
     p.add_argument("--trace", required=True, metavar="TRACE.csv", help="the recorded trace")
     p.add_argument(
-        "--spec", action="append", default=None, metavar="NAME", help="spec to evaluate (repeatable; default all)"
+        "--spec",
+        action="append",
+        default=None,
+        metavar="NAME",
+        help="spec to evaluate (repeatable; default all)",
     )
     p.add_argument("--format", choices=("full", "concise", "json"), default="full")
     p.add_argument(
@@ -56,9 +60,7 @@ def run(args: argparse.Namespace) -> int:
     program: Any = load_checked(args.spec_file, args.format)
     specs = {**program.specs, **program.assumes}  # an assumption is monitored like a spec
     if not specs:
-        raise StlcError(
-            diagnostic(NO_SPECS, f"`{args.spec_file}` declares no spec or assumption")
-        )
+        raise StlcError(diagnostic(NO_SPECS, f"`{args.spec_file}` declares no spec or assumption"))
     names = args.spec or list(specs)
     for name in names:
         if name not in specs:
@@ -113,5 +115,7 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(f"{args.trace}: {trace.samples} samples, dt = {trace.dt:g} s\n")
         for r in results:
             verdict = "holds" if r["satisfied"] else "VIOLATED"
-            sys.stdout.write(f"  {r['spec']:<{width}}  robustness {r['robustness']:+.6g}  {verdict}\n")
+            sys.stdout.write(
+                f"  {r['spec']:<{width}}  robustness {r['robustness']:+.6g}  {verdict}\n"
+            )
     return 0 if all(r["satisfied"] for r in results) else 1

@@ -68,7 +68,12 @@ class _Emitter:
         return val
 
     def _op(
-        self, fn: str, args: tuple[CExpr, ...], vals: list[str], attrs: tuple[object, ...], shape: tuple[int, ...]
+        self,
+        fn: str,
+        args: tuple[CExpr, ...],
+        vals: list[str],
+        attrs: tuple[object, ...],
+        shape: tuple[int, ...],
     ) -> str:
         if fn in _UNARY and fn != "sigmoid":
             return f"_np.{_UFUNC_NAMES[fn]}({vals[0]})"
@@ -87,7 +92,10 @@ def compile_exprs(exprs: Mapping[str, CExpr]) -> Compiled:
     """One function computing every named expression from a mapping of signal arrays."""
     em = _Emitter()
     outs = {name: em.emit(e) for name, e in exprs.items()}
-    body = ["def _f(_S):", "    with _np.errstate(divide='ignore', invalid='ignore', over='ignore'):"]
+    body = [
+        "def _f(_S):",
+        "    with _np.errstate(divide='ignore', invalid='ignore', over='ignore'):",
+    ]
     body += [f"        {line}" for line in em.lines]
     ret = ", ".join(f"{name!r}: {var}" for name, var in outs.items())
     body.append(f"        return {{{ret}}}")
@@ -98,7 +106,7 @@ def compile_exprs(exprs: Mapping[str, CExpr]) -> Compiled:
         return apply_op(fn, vals, shapes, attrs, shape)
 
     namespace: dict[str, Any] = {"_np": np, "_C": em.consts, "_apply_at": _apply_at}
-    exec(compile("\n".join(body), "<stlc-codegen>", "exec"), namespace)  # noqa: S102 - own IR only
+    exec(compile("\n".join(body), "<stlc-codegen>", "exec"), namespace)
     fn: Compiled = namespace["_f"]
     return fn
 

@@ -170,7 +170,9 @@ def apply_op(
             return np.asarray(x * np.asarray(scale)[..., None])
         case "clip":
             x, lo, hi = vals
-            return np.minimum(np.maximum(x, _expand(lo, arg_shapes[1], shape)), _expand(hi, arg_shapes[2], shape))
+            return np.minimum(
+                np.maximum(x, _expand(lo, arg_shapes[1], shape)), _expand(hi, arg_shapes[2], shape)
+            )
         case "dot":
             return np.asarray(np.einsum("...i,...i->...", vals[0], vals[1]))
         case "index":
