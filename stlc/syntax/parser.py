@@ -665,12 +665,13 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
             span,
             help="this character has no meaning in stlc outside strings and comments",
         )
+    where = "at the end of the file" if end >= len(source.text) else "before the next declaration"
     if isinstance(exc, UnexpectedEOF):
-        span = source.span(end, end)
+        stop = base + len(source.text[base:end].rstrip())
         return diagnostic(
             UNEXPECTED_END,
-            "the declaration is not finished at the end of the file",
-            span,
+            f"the declaration is not finished {where}",
+            source.span(stop, stop),
             help="a closing `}` or `)` may be missing",
         )
     if isinstance(exc, UnexpectedToken):
@@ -681,11 +682,12 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
         if literal is not None:
             return literal
         if tok.type == "$END" or tok.start_pos is None:
+            stop = _end_of(stack[-1]) if stack else None
+            stop = base + (stop if stop is not None else len(source.text[base:end].rstrip()))
             return diagnostic(
                 UNEXPECTED_END,
-                "the declaration is not finished at the end of the file"
-                + _describe_expected(expected),
-                source.span(end, end),
+                f"the declaration is not finished {where}" + _describe_expected(expected),
+                source.span(stop, stop),
                 help="a closing `}`, `)` or `]` may be missing",
             )
         start = base + tok.start_pos
@@ -736,6 +738,17 @@ def _value_stack(exc: Any) -> list[Any]:
     parser = getattr(exc, "interactive_parser", None)
     state = getattr(parser, "parser_state", None)
     return list(getattr(state, "value_stack", None) or [])
+
+
+def _end_of(node: Any) -> int | None:
+    """End offset of a token or tree on the value stack (None when unknown)."""
+    from lark import Token, Tree
+
+    if isinstance(node, Token):
+        return node.end_pos
+    if isinstance(node, Tree) and not getattr(node.meta, "empty", True):
+        return int(node.meta.end_pos)
+    return None
 
 
 def _is_tree(items: list[Any], *rules: str) -> bool:
@@ -801,23 +814,27 @@ def _top_level_chunks(text: str) -> list[tuple[int, int]]:
     """Split ``text`` into top-level declarations: lines that start with a top-level keyword
     outside any brace, bracket, string or comment."""
     starts = []
-    depth = 0
+    stack: list[str] = []  # open brackets
     i = 0
     n = len(text)
     line_start = True
     keyword = re.compile(r"[ \t]*(" + "|".join(TOP_LEVEL_KEYWORDS) + r")\b")
+    # at the very start of a line these begin a declaration even inside an unclosed bracket:
+    # they never occur inside one (param, let and type do, in systems; falsifier, in checks)
+    outermost = re.compile(r"(import|system|spec|check|assume|signal)\b")
     while i < n:
-        if line_start and depth <= 0 and keyword.match(text, i):
+        if line_start and (not stack or outermost.match(text, i)) and keyword.match(text, i):
             starts.append(i)
-            depth = 0
+            stack = []
         line_start = False
         ch = text[i]
         if ch == "\n":
             line_start = True
         elif ch in "([{":
-            depth += 1
+            stack.append(ch)
         elif ch in ")]}":
-            depth -= 1
+            if stack:
+                stack.pop()
         elif ch == '"':
             j = text.find('"', i + 1)
             nl = text.find("\n", i + 1)
