@@ -1197,7 +1197,8 @@ class SystemChecker:
             target = by_state.get(eq.target)
             if target is None:
                 sym = self.scope.lookup(eq.target)
-                what = f"a {sym.kind}" if sym is not None else "not declared"
+                article = "an" if sym is not None and sym.kind[0] in "aeiou" else "a"
+                what = f"{article} {sym.kind}" if sym is not None else "not declared"
                 self.error(
                     NOT_A_STATE,
                     f"`{eq.target}` is {what}; equations define states",
