@@ -186,6 +186,7 @@ def solve_qp(
     regularisation: float = 1e-11,
     stall_iters: int = 4,
     stall_accept: float = 100.0,
+    fallback: bool = False,
 ) -> QPSolution:
     """Solve the batch of QPs ``min 1/2 x'Px + q'x  s.t.  G x <= h, A x = b`` (module docstring).
 
@@ -193,6 +194,8 @@ def solve_qp(
     array is ``[B, ...]`` or shared without the batch axis. ``regularisation`` adds ``delta I`` to
     the (1,1) block and ``-delta I`` to the (2,2) block of the reduced system so LPs and redundant
     equalities stay solvable; the residuals are always computed on the exact data.
+    With ``fallback``, members that end with ``MAX_ITER`` (numerical trouble on badly scaled
+    data) are solved again one by one with clarabel, whose status and solution then stand.
     """
     q_arr = np.asarray(q, dtype=np.float64)
     if q_arr.ndim != 2:
@@ -407,5 +410,50 @@ def solve_qp(
     else:
         x_out[act], z_out[act], y_out[act] = x, z, y
 
+    if fallback:
+        for i in np.flatnonzero(status == QPStatus.MAX_ITER):
+            lo = lbb[i] if box else None
+            hi = ubb[i] if box else None
+            x_i, z_i, y_i, st = _clarabel_one(Pb[i], qb[i], Gb[i], hb[i], Ab[i], bb[i], lo, hi)
+            x_out[i], z_out[i], y_out[i], status[i] = x_i, z_i, y_i, st
     objective = 0.5 * np.einsum("bi,bij,bj->b", x_out, Pb, x_out) + np.einsum("bi,bi->b", qb, x_out)
     return QPSolution(x_out, z_out, y_out, objective, status, iters)
+
+
+def _clarabel_one(
+    P: FloatArray,
+    q: FloatArray,
+    G: FloatArray,
+    h: FloatArray,
+    A: FloatArray,
+    b: FloatArray,
+    lb: FloatArray | None,
+    ub: FloatArray | None,
+) -> tuple[FloatArray, FloatArray, FloatArray, int]:
+    """One QP by clarabel (``x, z, y, status``), rows ordered as in :func:`solve_qp`."""
+    import clarabel
+    import scipy.sparse as sp
+
+    n = q.shape[0]
+    rows = [G] if lb is None or ub is None else [G, np.eye(n), -np.eye(n)]
+    rhs = [h] if lb is None or ub is None else [h, ub, -lb]
+    Gf, hf = np.vstack(rows), np.concatenate(rhs)
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    cones = [clarabel.ZeroConeT(A.shape[0]), clarabel.NonnegativeConeT(Gf.shape[0])]
+    solver = clarabel.DefaultSolver(
+        sp.csc_matrix(np.triu(P)), q, sp.csc_matrix(np.vstack([A, Gf])),
+        np.concatenate([b, hf]), cones, settings,
+    )  # fmt: skip
+    res = solver.solve()
+    status_map = {
+        "Solved": QPStatus.SOLVED,
+        "AlmostSolved": QPStatus.SOLVED,
+        "PrimalInfeasible": QPStatus.PRIMAL_INFEASIBLE,
+        "AlmostPrimalInfeasible": QPStatus.PRIMAL_INFEASIBLE,
+        "DualInfeasible": QPStatus.DUAL_INFEASIBLE,
+        "AlmostDualInfeasible": QPStatus.DUAL_INFEASIBLE,
+    }
+    st = int(status_map.get(str(res.status), QPStatus.MAX_ITER))
+    zz = np.array(res.z)
+    return np.array(res.x), zz[A.shape[0] :], zz[: A.shape[0]], st

@@ -272,7 +272,7 @@ class CondensedMPC:
         """Solve the node QPs (member, pattern) together: ``(z [K, 31], J [K])``."""
         G, h = self.collision_rows(member, pattern)
         k = member.shape[0]
-        sol = solve_qp(self.P[member], self.q[member], G, h, lb=self.lb, ub=self.ub)
+        sol = solve_qp(self.P[member], self.q[member], G, h, lb=self.lb, ub=self.ub, fallback=True)
         bad = sol.status != QPStatus.SOLVED
         if np.any(bad):
             raise fail(
@@ -342,33 +342,20 @@ def solve_miqp_full(
     nodes = np.zeros(nb, dtype=np.int64)
     need = _mode_need(mpc, members)  # [K, 2, N]
 
-    # root relaxation and the least-slack pattern, solved together
+    # first incumbent: the least-slack pattern (J >= 0 is the lower bound for the need test)
     heur = np.where(need[:, 1] <= need[:, 0], CLEAR, AHEAD).astype(np.int8)
-    z, val = mpc.solve_nodes(
-        np.concatenate([members, members]),
-        np.concatenate([np.zeros((nb, n), dtype=np.int8), heur]),
-    )
-    nodes += 2
-    free_value = val[:nb]
-    root_viol = mpc.violated(members, np.zeros((nb, n), dtype=np.int8), z[:nb])
-    root_ok = np.asarray(~root_viol.any(axis=1), dtype=np.bool_)
-    cand_val = np.where(root_ok, free_value, val[nb:])
-    cand_z = np.where(root_ok[:, None], z[:nb], z[nb:])
-    cand_pat = np.where(root_ok[:, None], 0, heur).astype(np.int8)
-    better = cand_val < inc
-    inc[better], z_best[better], pat_best[better] = (
-        cand_val[better],
-        cand_z[better],
-        cand_pat[better],
-    )
+    z, val = mpc.solve_nodes(members, heur)
+    nodes += 1
+    better = val < inc
+    inc[better], z_best[better], pat_best[better] = val[better], z[better], heur[better]
 
     def possible(local: NDArray[np.int64]) -> NDArray[np.bool_]:
         """``[K', 2, N]``: modes not excluded by their slack need at the current incumbents."""
-        cap = (inc[local] - free_value[local]) / SLACK_COST
+        cap = inc[local] / SLACK_COST
         return need[local] <= (cap * (1.0 + 1e-9) + 1e-12)[:, None, None]
 
     # root: steps with a single possible mode are fixed to it
-    local = rows[~root_ok]
+    local = rows
     poss = possible(local)
     pattern = np.where(
         poss[:, 1] & ~poss[:, 0], CLEAR, np.where(poss[:, 0] & ~poss[:, 1], AHEAD, FREE)
@@ -419,7 +406,7 @@ def solve_qp_plain(x0: FloatArray, a2: FloatArray) -> tuple[FloatArray, FloatArr
     mpc = CondensedMPC(x0, a2)
     nv = 2 * HORIZON
     G = mpc.G0[: 2 * nv, :nv]
-    sol = solve_qp(mpc.P[:, :nv, :nv], mpc.q[:, :nv], G, mpc.h0[: 2 * nv])
+    sol = solve_qp(mpc.P[:, :nv, :nv], mpc.q[:, :nv], G, mpc.h0[: 2 * nv], fallback=True)
     bad = sol.status != QPStatus.SOLVED
     if np.any(bad):
         raise fail(MPC_SOLVER_FAILED, f"{int(bad.sum())} plain MPC QPs did not converge")

@@ -117,3 +117,20 @@ def test_empty_batch() -> None:
         np.eye(2), np.zeros((0, 2)), np.ones((3, 2)), np.ones(3), lb=-np.ones(2), ub=np.ones(2)
     )
     assert sol.x.shape == (0, 2) and sol.z.shape == (0, 7) and sol.status.shape == (0,)
+
+
+def test_clarabel_fallback_takes_over_unfinished_members() -> None:
+    rng = np.random.default_rng(21)
+    P, q, G, h, A, b = random_batch(rng, 4, 6, 16, 1)
+    lb, ub = -np.full(6, 5.0), np.full(6, 5.0)
+    cut = solve_qp(P, q, G, h, A, b, lb=lb, ub=ub, max_iter=2)
+    assert np.all(cut.status == QPStatus.MAX_ITER)
+    sol = solve_qp(P, q, G, h, A, b, lb=lb, ub=ub, max_iter=2, fallback=True)
+    full = solve_qp(P, q, G, h, A, b, lb=lb, ub=ub)
+    assert np.all(sol.status == QPStatus.SOLVED)
+    np.testing.assert_allclose(sol.objective, full.objective, rtol=1e-6)
+    # multipliers in the same convention: P x + q + G'z_G + z_ub - z_lb + A'y = 0
+    for i in range(4):
+        z = sol.z[i]
+        r = P[i] @ sol.x[i] + q[i] + G[i].T @ z[:16] + z[16:22] - z[22:] + A[i].T @ sol.y[i]
+        assert np.abs(r).max() < 1e-6
