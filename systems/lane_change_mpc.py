@@ -63,19 +63,23 @@ updates the member's incumbent; otherwise it branches on its first violated free
 than ``1e-9 (1 + |incumbent|)``. All open nodes of all members are solved together, one batch of
 QPs per round (:func:`stlc.qp.solve_qp`); the depth is at most N, so at most N + 1 rounds.
 
-Two exact devices keep the tree tiny (about 2.5 QPs per state along closed loops):
+Two exact devices keep the tree tiny (about 2.1 QPs per state along closed loops):
 
 - Reachability. ``dX_k`` is linear in the ``a1`` sequence and the box is symmetric, so its largest
   value is ``reach_k = off_k + 4 sum_j |lin_kj|`` (likewise ``Y_k`` with ``r1``). "Ahead" at step
   k therefore needs slack ``need_k = max(4 - reach_k, 0)`` whatever the other steps do, and every
-  solution using it costs at least ``1e6 need_k + J_free`` (``J_free``: the root relaxation, no
-  collision rows). A mode is excluded (and, if it is the only alternative, the other one fixed at
-  the root) as soon as that exceeds the incumbent.
-- First incumbent: the pattern taking at each step the mode that needs less slack, solved with the
-  root in the first round. In the states where a collision constraint cannot be met without
+  solution using it costs at least ``1e6 need_k`` (the rest of ``J`` is a sum of squares, >= 0).
+  A mode is excluded as soon as that reaches the incumbent, and where only one mode is left the
+  root fixes it.
+- First incumbent: the pattern taking at each step the mode that needs less slack ("clear" on
+  ties), one QP per state. In the states where a collision constraint cannot be met without
   slack (common along closed loops: the plant's Euler step and ``sin`` differ from the model by
-  centimetres, so the plan that kept ``Y_k`` exactly at 3.5 is no longer reachable), this pattern
-  is usually optimal and the need test fixes almost every step.
+  centimetres, so a plan that kept ``Y_k`` exactly at 3.5 is no longer reachable), this pattern
+  is usually optimal, the need test fixes almost every step, and one more QP (the root) proves it.
+
+Node QPs that the batched interior point cannot finish (``MAX_ITER``; seen once in a 6,100-solve
+closed loop, a stalled gap caused by the 1e6 slack cost) are re-solved by clarabel
+(``solve_qp(..., fallback=True)``).
 
 The result is the exact optimum of the MIQP up to the QP tolerance (1e-8) and the 1e-9 relative
 pruning gap: it equals SCIP on the big-M model whenever ``M`` exceeds the constraint range (the
@@ -329,9 +333,9 @@ def solve_miqp_full(
     seed known feasible solutions (``inf`` where none).
 
     Besides the bound, a mode that needs slack ``need`` at a step (:func:`_mode_need`) is
-    excluded once ``1e6 need + J_free >= incumbent`` (``J_free``: the root relaxation's cost, a
-    lower bound on everything but the slack term); the incumbent starts from the pattern that
-    takes at each step the mode needing less slack, so in the slack cases most modes are forced.
+    excluded once ``1e6 need >= incumbent`` (the rest of the cost is nonnegative); the incumbent
+    starts from the pattern that takes at each step the mode needing less slack, so in the slack
+    cases most modes are forced.
     """
     nb = members.shape[0]
     n = HORIZON
