@@ -42,6 +42,7 @@ _UNARY_KERNELS = {
     "historically": K.past_sliding_min,
     "once": K.past_sliding_max,
 }
+_MIN_OPS = ("always", "historically")
 _BINARY_KERNELS = {
     "until": K.until,
     "release": K.release,
@@ -157,9 +158,14 @@ class Robustness:
                     return K.next_(x, strong=op == "next_strong")
                 if op in ("prev", "prev_strong"):
                     return K.prev(x, strong=op == "prev_strong")
-                if self.smooth and op in ("always", "eventually"):
-                    kernel = K.smooth_sliding_min if op == "always" else K.smooth_sliding_max
-                    return kernel(x, w.lo, w.hi, self.temperature)
+                if self.smooth and op in _UNARY_KERNELS:
+                    kernel = K.smooth_sliding_min if op in _MIN_OPS else K.smooth_sliding_max
+                    if op in ("always", "eventually"):
+                        return kernel(x, w.lo, w.hi, self.temperature)
+                    # a past window is the future window of the time-reversed trace
+                    rev = np.ascontiguousarray(x[..., ::-1])
+                    out = kernel(rev, w.lo, w.hi, self.temperature)
+                    return np.ascontiguousarray(out[..., ::-1])
                 return _UNARY_KERNELS[op](x, w.lo, w.hi)
             case C.Binary(op=op, window=w, left=left, right=right):
                 p = np.ascontiguousarray(self._eval(left, ev, memo, lead))

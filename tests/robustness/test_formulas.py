@@ -404,16 +404,25 @@ def test_smooth_stays_within_documented_bound(
 
 def test_smooth_moves_the_value_and_is_one_sided() -> None:
     """The bound test must be able to fail: smoothing really changes the value, on the side
-    the docs give (soft always <= exact, soft eventually >= exact), by up to tau * log(w)."""
-    (f_alw, f_ev) = load_specs(
-        {"A": "always[0, 9] (x <= 1)", "E": "eventually[0, 9] (x <= 1)"}
-    ).values()
-    sig = {"x": np.zeros(30)}  # every window has 10 equal samples: the bound is attained
+    the docs give (soft always/historically <= exact, soft eventually/once >= exact), by
+    tau * log(w) when the w samples of a window are equal."""
+    texts = {
+        "A": "always[0, 9] (x <= 1)",
+        "E": "eventually[0, 9] (x <= 1)",
+        "H": "historically[0, 9] (x <= 1)",
+        "O": "once[0, 9] (x <= 1)",
+    }
+    formulas = load_specs(texts)
+    sig = {"x": np.zeros(30)}
     tau = 0.1
-    for f, sign in ((f_alw, -1.0), (f_ev, 1.0)):
+    full = {"A": slice(0, 21), "E": slice(0, 21), "H": slice(9, 30), "O": slice(9, 30)}
+    for name, f in formulas.items():
         exact = Robustness(f)(sig)
         soft = Robustness(f, smooth=True, temperature=tau)(sig)
-        np.testing.assert_allclose(soft[:21] - exact[:21], sign * tau * math.log(10), rtol=1e-12)
+        sign = -1.0 if name in "AH" else 1.0
+        window = full[name]
+        np.testing.assert_allclose(soft[window] - exact[window], sign * tau * math.log(10))
+        assert (sign * (soft - exact) >= -1e-12).all()
 
 
 @pytest.mark.parametrize(
