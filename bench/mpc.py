@@ -41,7 +41,7 @@ def bench_scip(x: np.ndarray, a2: np.ndarray) -> tuple[float, float]:
     def run() -> None:
         for i in range(x.shape[0]):
             prob, _ = mpc_problem(x[i], float(a2[i]))
-            prob.solve(solver=cp.SCIP)
+            prob.solve(solver=cp.SCIP)  # type: ignore[no-untyped-call]
 
     w, c = timed(run)
     return w / x.shape[0], c / x.shape[0]

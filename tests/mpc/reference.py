@@ -36,12 +36,12 @@ def mpc_problem(
     ref = np.array([1.4 * v2, 0.0, 35.0, 35.0, 0.0])
     x = cp.Variable((N + 1, 5))
     u = cp.Variable((N, 2))
-    cons = [x[0] == x0, cp.abs(u[:, 0]) <= 4.0, cp.abs(u[:, 1]) <= 0.2]
-    cost = 0
+    cons = [x[0] == x0, u[:, 0] <= 4.0, u[:, 0] >= -4.0, u[:, 1] <= 0.2, u[:, 1] >= -0.2]
+    cost: cp.Expression = cp.Constant(0.0)
     for k in range(N):
         w = a2 * np.exp(-k * TS / 2.0)
         cons.append(x[k + 1] == Ad @ x[k] + Bd @ u[k] + Ed * w)
-        cost += cp.quad_form(x[k + 1] - ref, Q) + cp.quad_form(u[k], R)
+        cost += cp.quad_form(x[k + 1] - ref, Q) + cp.quad_form(u[k], R)  # type: ignore[attr-defined]
     if avoidance:
         b = cp.Variable((N, 2), boolean=True)
         s = cp.Variable(nonneg=True)

@@ -68,9 +68,9 @@ def test_condensed_prediction_and_cost_match_stepping() -> None:
 
 def scip_solve(x0: F, a2: float) -> tuple[float, F]:
     prob, u = mpc_problem(x0, a2)
-    prob.solve(solver=cp.SCIP, scip_params={"limits/gap": 1e-10})
+    prob.solve(solver=cp.SCIP, scip_params={"limits/gap": 1e-10})  # type: ignore[no-untyped-call]
     assert prob.status == cp.OPTIMAL
-    return float(prob.value), np.asarray(u.value[0])
+    return float(prob.value), np.asarray(u.value)[0]
 
 
 def test_equals_scip_miqp(loop_states: tuple[F, F]) -> None:
@@ -135,9 +135,9 @@ def test_no_avoidance_equals_plain_qp() -> None:
     _, J = mpc.solve_qp_plain(x, a2)
     for i in range(6):
         prob, u = mpc_problem(x[i], float(a2[i]), avoidance=False)
-        prob.solve(solver=cp.CLARABEL)
+        prob.solve(solver=cp.CLARABEL)  # type: ignore[no-untyped-call]
         assert J[i] == pytest.approx(prob.value, rel=1e-6)
-        np.testing.assert_allclose([a1[i], r1[i]], u.value[0], atol=1e-4)
+        np.testing.assert_allclose([a1[i], r1[i]], np.asarray(u.value)[0], atol=1e-4)
 
 
 def test_extern_protocol() -> None:
