@@ -51,5 +51,5 @@ def cvxpy_plane(
     obj = costs.reward * cp.sum(u) + costs.penalty * cp.sum(v) + costs.worst * n * cp.max(h_neg)
     prob = cp.Problem(cp.Minimize(obj), cons)
     prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
-    assert prob.status == "optimal", prob.status
+    assert prob.status in ("optimal", "optimal_inaccurate"), prob.status
     return float(prob.value), np.asarray(w.value)

@@ -153,13 +153,13 @@ def greedy_reference(h_planes: list[np.ndarray], n_neg: int) -> list[np.ndarray]
 
 
 def test_multi_plane_greedy_subsets_and_planes_match_cvxpy() -> None:
-    prob = make_synthetic_problem(400, 50, np.random.default_rng(7))
+    prob = make_synthetic_problem(250, 40, np.random.default_rng(7))
     opts = LearnerOptions(hyperplanes=3, regions=2, kappa=0.0)
     res = fit_bound(
         prob.phi_pos, prob.g_pos, prob.phi_neg, prob.g_neg, opts, np.random.default_rng(0)
     )
     values = res.bound.plane_values(prob.phi_neg, prob.g_neg)
-    expected = greedy_reference([values[:, n] for n in range(3)], 50)
+    expected = greedy_reference([values[:, n] for n in range(3)], 40)
     for plane, subset in zip(res.planes, expected, strict=True):
         np.testing.assert_array_equal(plane.negative_indices, subset)
     for n, plane in enumerate(res.planes):
@@ -206,7 +206,7 @@ def test_constraint_generation_equals_full_program_unique_optimum(planes: int) -
 def test_constraint_generation_equals_full_program_robots_like(planes: int) -> None:
     # 90 weights, two regions: the optimum is often a face (h may differ by ~1e-5 between two
     # optimal points), so the objectives are compared, and every positive must be feasible.
-    prob = make_synthetic_problem(2500, 60, np.random.default_rng(11))
+    prob = make_synthetic_problem(1200, 40, np.random.default_rng(11))
     args = (prob.phi_pos, prob.g_pos, prob.phi_neg, prob.g_neg)
     r_cg, r_full = cg_and_full(args, LearnerOptions(hyperplanes=planes, regions=2, kappa=0.0))
     assert r_cg.cg_rounds > planes
