@@ -73,7 +73,7 @@ def test_parser_never_raises_on_arbitrary_text(text: str) -> None:
 
 
 _ALPHABET = st.sampled_from(
-    list("()[]{},:=.'\"+-*/<>!&|#\n ") + ["always", "x", "1", "s", "in", "spec a =", "/*", "*/"]
+    [*list("()[]{},:=.'\"+-*/<>!&|#\n "), "always", "x", "1", "s", "in", "spec a =", "/*", "*/"]
 )
 
 

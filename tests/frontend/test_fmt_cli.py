@@ -1,0 +1,149 @@
+"""The formatter's identity corpus, and the CLI end to end (in process and once as a process)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from stlc.cli import main
+from stlc.commands.fmt import format_text
+from stlc.syntax.parser import parse
+
+ROOT = Path(__file__).resolve().parents[2]
+HERE = Path(__file__).resolve().parent
+IDENTITY = sorted((HERE / "fmt_identity").glob("*.stl"))
+EXAMPLES = sorted((ROOT / "specs").rglob("*.stl")) + sorted((ROOT / "systems").rglob("*.stl"))
+GOLDEN = sorted((HERE / "golden").glob("*.stl"))
+
+
+def _id(p: Path) -> str:
+    return str(p.relative_to(ROOT))
+
+
+@pytest.mark.parametrize("path", IDENTITY + EXAMPLES, ids=_id)
+def test_canonical_files_print_back_unchanged(path: Path) -> None:
+    text = path.read_text(encoding="utf-8")
+    out, diags = format_text(text, str(path))
+    assert out == text, diags
+
+
+def test_identity_corpus_is_there() -> None:
+    assert len(IDENTITY) >= 4
+
+
+@pytest.mark.parametrize("path", GOLDEN, ids=_id)
+def test_formatting_is_idempotent_and_keeps_meaning(path: Path) -> None:
+    text = path.read_text(encoding="utf-8")
+    module, _ = parse(text, str(path))
+    if module is None:
+        return
+    once, _ = format_text(text, str(path))
+    assert once is not None
+    assert parse(once)[0] == module
+    assert format_text(once, str(path))[0] == once
+
+
+def test_aliases_print_canonically() -> None:
+    out, _ = format_text("signal x: real\nspec a = G[0, 1] ◇ (x ≥ 0) ∧ !(x ≠ 1) -> F(x > 0)\n")
+    assert out == (
+        "signal x: real\n"
+        "spec a = (always[0, 1] eventually (x >= 0) and not (x != 1)) implies eventually (x > 0)\n"
+    )
+
+
+# ------------------------------------------------------------------ CLI
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=_id)
+def test_every_example_compiles_through_the_cli(
+    path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(ROOT)
+    assert main(["compile", str(path.relative_to(ROOT))]) == 0
+    out = capsys.readouterr()
+    assert ": ok" in out.out
+    assert "error" not in out.err
+
+
+def test_compile_reports_errors_with_exit_2(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(ROOT)
+    status = main(["compile", "--format", "concise", "tests/frontend/golden/unknown_name.stl"])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert "tests/frontend/golden/unknown_name.stl:4:37: error[unknown-name]" in err
+
+
+def test_compile_json(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    monkeypatch.chdir(ROOT)
+    assert main(["compile", "--format", "json", "specs/robots.stl"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    (entry,) = data["files"]
+    assert entry["ok"] and entry["specs"][0]["horizon_samples"] == 100
+
+
+def test_missing_root_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    status = main(["compile", str(tmp_path / "absent.stl")])
+    assert status == 2
+    assert "error[file-not-found]" in capsys.readouterr().err
+
+
+def test_fmt_check(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    canonical = tmp_path / "ok.stl"
+    shutil.copy(IDENTITY[0], canonical)
+    assert main(["fmt", "--check", str(canonical)]) == 0
+    messy = tmp_path / "messy.stl"
+    messy.write_text("spec   a = G[0,1](1>0)\n", encoding="utf-8")
+    assert main(["fmt", "--check", str(messy)]) == 1
+    assert messy.read_text(encoding="utf-8") == "spec   a = G[0,1](1>0)\n"
+    assert main(["fmt", str(messy)]) == 0
+    assert messy.read_text(encoding="utf-8") == "spec a = always[0, 1] (1 > 0)\n"
+    capsys.readouterr()
+
+
+def test_fmt_leaves_a_file_with_a_syntax_error_untouched(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    broken = tmp_path / "broken.stl"
+    text = "spec a =   (1 > 0\nspec   b = true\n"
+    broken.write_text(text, encoding="utf-8")
+    assert main(["fmt", str(broken)]) == 2
+    assert broken.read_text(encoding="utf-8") == text
+    assert "error[unexpected-end]" in capsys.readouterr().err
+
+
+def test_cli_as_a_process(tmp_path: Path) -> None:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    ok = subprocess.run(
+        [sys.executable, "-m", "stlc", "compile", "specs/robots.stl"],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert ok.returncode == 0, ok.stderr
+    assert "spec connected on robots: horizon 10 s" in ok.stdout
+    bad = tmp_path / "bad.stl"
+    bad.write_text("spec a = 0 < 1 < 2\n", encoding="utf-8")
+    failed = subprocess.run(
+        [sys.executable, "-m", "stlc", "compile", str(bad)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert failed.returncode == 2
+    assert "error[chained-comparison]" in failed.stderr
+    assert "Traceback" not in failed.stderr
