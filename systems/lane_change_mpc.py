@@ -364,6 +364,10 @@ def solve_miqp_full(
     pattern = np.where(
         poss[:, 1] & ~poss[:, 0], CLEAR, np.where(poss[:, 0] & ~poss[:, 1], AHEAD, FREE)
     ).astype(np.int8)
+    # every step forced: the only possible pattern is the first incumbent's (its modes need the
+    # least slack, so they are the possible ones), which is therefore optimal
+    open_root = (pattern == FREE).any(axis=1)
+    local, pattern = local[open_root], pattern[open_root]
     for _ in range(n + 1):
         if local.size == 0:
             break
