@@ -49,8 +49,9 @@ class Occurrence:
     """A name in the text: ``role`` is ``def`` (it is declared here) or ``use``.
 
     ``context`` is the system whose members are visible where the name stands (None: only the
-    file's top-level names); ``namespace`` is ``value`` for ordinary names, ``check`` for a
-    check's own name (checks have a namespace of their own) and ``import`` for an imported name.
+    file's top-level names); ``namespace`` is ``value`` for ordinary names, ``import`` for an
+    imported name and ``option`` for a keyword argument's bare value (``integrator = rk4``),
+    which may be a choice word rather than a reference.
     """
 
     name: str
@@ -218,9 +219,14 @@ class _Indexer:
             self.add(t.name, t.span, "use", context)
 
     def expr(self, e: S.Expr | S.Keyword, context: str | None) -> None:
+        options: set[int] = set()
         for node in _walk(e):
+            if isinstance(node, S.Keyword) and isinstance(node.value, S.Name):
+                options.add(id(node.value))
             if isinstance(node, S.Name):
-                self.add(node.id, node.span, "use", context, node=node)
+                # `integrator = rk4`: a keyword argument's bare word may be a choice, not a name
+                ns = "option" if id(node) in options else "value"
+                self.add(node.id, node.span, "use", context, ns, node=node)
 
 
 def _walk(e: object) -> Iterator[object]:

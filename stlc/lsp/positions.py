@@ -6,18 +6,21 @@ the code units of the negotiated encoding: UTF-16 unless client and server agree
 UTF-32. A character outside the Basic Multilingual Plane is 2 UTF-16 units, 4 UTF-8 units; a
 character of U+0080..U+07FF is 2 UTF-8 units, U+0800..U+FFFF 3.
 
-Lines end at ``\\n``; a ``\\r`` before it belongs to the line (LSP also counts ``\\r\\n`` and
-``\\r`` alone as line ends, but the front end's lines end at ``\\n``, so the server follows it).
+Lines end where LSP says they do: at ``\\n``, ``\\r\\n`` or a lone ``\\r`` (the front end's own
+line numbers count ``\\n`` only, which is why the server converts character offsets, never the
+front end's line/column pairs).
 """
 
 from __future__ import annotations
 
 import bisect
+import re
 from dataclasses import dataclass, field
 
 UTF16 = "utf-16"
 UTF8 = "utf-8"
 UTF32 = "utf-32"
+_LINE_END = re.compile(r"\r\n|\r|\n")
 
 
 def units(char: str, encoding: str = UTF16) -> int:
@@ -48,12 +51,7 @@ class LineIndex:
     _starts: list[int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        starts = [0]
-        find = self.text.find
-        i = find("\n")
-        while i >= 0:
-            starts.append(i + 1)
-            i = find("\n", i + 1)
+        starts = [0] + [m.end() for m in _LINE_END.finditer(self.text)]
         object.__setattr__(self, "_starts", starts)
 
     @property
@@ -61,12 +59,12 @@ class LineIndex:
         return len(self._starts)
 
     def line(self, line: int) -> str:
-        """The text of 0-based ``line`` without its ``\\n`` (empty past the end)."""
+        """The text of 0-based ``line`` without its line end (empty past the end)."""
         if line < 0 or line >= len(self._starts):
             return ""
         start = self._starts[line]
-        end = self._starts[line + 1] - 1 if line + 1 < len(self._starts) else len(self.text)
-        return self.text[start:end]
+        end = self._starts[line + 1] if line + 1 < len(self._starts) else len(self.text)
+        return self.text[start:end].rstrip("\r\n")
 
     def position(self, offset: int) -> tuple[int, int]:
         """0-based (line, column in code units) of character ``offset`` (clamped to the text)."""

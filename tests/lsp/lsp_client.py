@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import os
+import re
 import sys
 import time
 from collections.abc import Callable
@@ -91,6 +92,24 @@ class StlcClient(LanguageClient):
         line = text.count("\n", 0, offset)
         prefix = text[text.rfind("\n", 0, offset) + 1 : offset]
         return L.Position(line=line, character=units(prefix, self.encoding))
+
+
+_LINE_END = re.compile(r"\r\n|\r|\n")
+#: characters that Python's str.splitlines (and so pygls's document model) treats as line ends
+#: although LSP does not (LSP: only \n, \r\n and \r): a client and pygls disagree on them
+PYGLS_ONLY_LINE_ENDS = "\v\f\x1c\x1d\x1e\x85\u2028\u2029"
+
+
+def inside_crlf(text: str, offset: int) -> bool:
+    """Whether ``offset`` falls between the \\r and \\n of a CRLF (no LSP position is there)."""
+    return 0 < offset < len(text) and text[offset - 1] == "\r" and text[offset] == "\n"
+
+
+def lsp_position(text: str, offset: int, encoding: str) -> L.Position:
+    """The LSP position of character ``offset``, by LSP's line ends and Python's codecs."""
+    ends = [m.end() for m in _LINE_END.finditer(text, 0, offset) if m.end() <= offset]
+    start = ends[-1] if ends else 0
+    return L.Position(line=len(ends), character=units(text[start:offset], encoding))
 
 
 def units(text: str, encoding: str) -> int:

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from lsp_client import StlcClient, units, uri_of
+from lsp_client import PYGLS_ONLY_LINE_ENDS, StlcClient, inside_crlf, lsp_position, uri_of
 from lsprotocol import types as L
 
 from stlc.lsp.analysis import analyse
@@ -49,14 +49,18 @@ _counter = itertools.count()
 
 
 def _offset(text: str, offset: int, encoding: str) -> L.Position:
-    line = text.count("\n", 0, offset)
-    start = text.rfind("\n", 0, offset) + 1
-    return L.Position(line=line, character=units(text[start:offset], encoding))
+    return lsp_position(text, offset - inside_crlf(text, offset), encoding)
 
 
 edit_text = st.one_of(
     st.sampled_from(SNIPPETS),
-    st.text(st.characters(codec="utf-8", exclude_categories=["Cs"]), max_size=6),
+    st.sampled_from(["\r", "\r\n", "\n\r"]),
+    st.text(
+        st.characters(
+            codec="utf-8", exclude_categories=["Cs"], exclude_characters=PYGLS_ONLY_LINE_ENDS
+        ),
+        max_size=6,
+    ),
 )
 
 
@@ -78,6 +82,7 @@ async def test_edits_never_kill_the_server(
     for _ in range(data.draw(st.integers(1, 8), label="edits")):
         a = data.draw(st.integers(0, len(text)), label="start")
         b = data.draw(st.integers(a, min(len(text), a + 12)), label="end")
+        a, b = a - inside_crlf(text, a), b - inside_crlf(text, b)
         new = data.draw(edit_text, label="text")
         change = L.TextDocumentContentChangePartial(
             range=L.Range(_offset(text, a, client.encoding), _offset(text, b, client.encoding)),

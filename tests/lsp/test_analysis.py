@@ -1,0 +1,131 @@
+"""The server's analysis without a client: positions, name resolution, partial parses, the
+`stlc lsp` command's failure without pygls."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from stlc.lsp.analysis import analyse, blank, partial_module, top_level_chunks
+from stlc.lsp.positions import UTF8, UTF16, UTF32, LineIndex
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = sorted((ROOT / "specs").rglob("*.stl")) + sorted((ROOT / "systems").rglob("*.stl"))
+
+texts = st.text(st.sampled_from([*"ab \n\r\t", "µ", "≤", "𝔸", "😀", "é", "∧"]), max_size=40)
+
+
+def _reference(text: str, offset: int, encoding: str) -> tuple[int, int]:
+    """(line, column) by LSP's line ends (\\n, \\r\\n, \\r) and Python's codecs."""
+    ends = [m.end() for m in re.finditer(r"\r\n|\r|\n", text) if m.end() <= offset]
+    line = len(ends)
+    prefix = text[ends[-1] if ends else 0 : offset]
+    if encoding == UTF8:
+        return line, len(prefix.encode("utf-8"))
+    if encoding == UTF32:
+        return line, len(prefix)
+    return line, len(prefix.encode("utf-16-le")) // 2
+
+
+@settings(max_examples=200, deadline=None)
+@given(text=texts, encoding=st.sampled_from([UTF8, UTF16, UTF32]))
+def test_positions_match_the_codecs_and_round_trip(text: str, encoding: str) -> None:
+    index = LineIndex(text, encoding)
+    for offset in range(len(text) + 1):
+        if 0 < offset < len(text) and text[offset - 1 : offset + 1] == "\r\n":
+            continue  # between the two characters of a CRLF: no LSP position is there
+        pos = index.position(offset)
+        assert pos == _reference(text, offset, encoding)
+        assert index.offset(*pos) == offset
+
+
+def test_positions_inside_a_character_and_past_the_end() -> None:
+    index = LineIndex("a𝔸b\nc", UTF16)
+    assert index.offset(0, 2) == 1  # the middle of the surrogate pair rounds down to 𝔸
+    assert index.offset(0, 99) == 3  # past the line end: the line's end
+    assert index.offset(7, 0) == len("a𝔸b\nc")
+    assert index.offset(-1, 5) == 0
+    assert LineIndex("µx", UTF8).offset(0, 1) == 0
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_name_in_the_examples_resolves(path: Path) -> None:
+    text = path.read_text("utf-8")
+    analysis = analyse(str(path), text)
+    assert analysis.program.ok, analysis.program.diagnostics
+    occurrences = analysis.occurrences[os.path.normpath(str(path))]
+    assert occurrences
+    unresolved = []
+    for occ in occurrences:
+        assert text[occ.span.start : occ.span.end] == occ.name
+        target = analysis.definition_of(occ)
+        if target is None:
+            if occ.namespace != "option":  # `integrator = rk4` names a choice, not a declaration
+                unresolved.append((occ.name, occ.span.line))
+            continue
+        assert target.span is not None
+        decl_text = analysis.text_of(target.span.file)
+        assert decl_text is not None
+        if target.kind == "enum-member":  # members have no spans: their enum's declaration
+            assert target.name in decl_text[target.span.start : target.span.start + 300]
+        else:
+            assert decl_text[target.span.start : target.span.end] == target.name
+        hover = analysis.hover(occ.span.start)
+        assert hover is not None and f"`{occ.name}`" in hover[0]
+    assert unresolved == []
+
+
+def test_hover_reads_the_checked_program() -> None:
+    path = ROOT / "specs" / "robots.stl"
+    text = path.read_text("utf-8")
+    analysis = analyse(str(path), text)
+    hover = analysis.hover(text.index("connected ="))
+    assert hover is not None
+    assert "horizon: 10 s = 100 samples of dt = 0.1 s" in hover[0]
+    assert "reads `p1`, `p2`" in hover[0]
+    v2 = analysis.hover(text.index("bound v2") + 6)
+    assert v2 is not None and "**input** `v2` of system `robots`: vec2" in v2[0]
+    assert "in ball(2)" in v2[0]
+
+
+def test_partial_module_keeps_the_declarations_that_parse() -> None:
+    text = "signal x: real\nspec broken = = 1\nspec ok = always (x >= 0)\n"
+    module = partial_module(text, "t.stl")
+    assert module is not None
+    assert [getattr(d, "name", None) for d in module.items] == ["x", "ok"]
+    ok = module.items[1]
+    assert ok.span is not None and text[ok.span.start :].startswith("spec ok")
+    assert blank("ab\ncd", 1, 4) == "a \n d"
+    assert top_level_chunks("system s {\n  param a = 1\n}\nspec t = true\n") == [(0, 27), (27, 41)]
+
+
+def test_lsp_without_pygls_is_a_clear_error() -> None:
+    code = (
+        "import sys; sys.modules['pygls'] = None; sys.modules['lsprotocol'] = None\n"
+        "from stlc.cli import main; raise SystemExit(main(['lsp']))"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=60
+    )
+    assert run.returncode == 2
+    assert "lsp-missing" in run.stderr
+    assert "pip install 'stlc[lsp]'" in run.stderr
+
+
+def test_other_commands_never_import_pygls() -> None:
+    code = (
+        "import sys; from stlc.cli import build_parser; build_parser()\n"
+        "import stlc.commands.lsp\n"
+        "assert 'pygls' not in sys.modules and 'lsprotocol' not in sys.modules, 'loaded'"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=60
+    )
+    assert run.returncode == 0, run.stderr
