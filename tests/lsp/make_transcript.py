@@ -101,13 +101,19 @@ def main() -> None:
                 "publishDiagnostics": {"relatedInformation": True, "codeDescriptionSupport": True},
             },
         }
-        s.request("initialize", {"processId": None, "rootUri": folder.as_uri(), "capabilities": caps})
+        init = {"processId": None, "rootUri": folder.as_uri(), "capabilities": caps}
+        s.request("initialize", init)
         s.send({"method": "initialized", "params": {}})
         s.send(
             {
                 "method": "textDocument/didOpen",
                 "params": {
-                    "textDocument": {"uri": uri, "languageId": "stl-spec", "version": 1, "text": TEXT}
+                    "textDocument": {
+                        "uri": uri,
+                        "languageId": "stl-spec",
+                        "version": 1,
+                        "text": TEXT,
+                    }
                 },
             }
         )
