@@ -32,10 +32,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.diagnostics import code, fail
+from stlc.falsify.problem import FalsificationProblem, Settings, witness
 from stlc.ir import core as C
 from stlc.ir import types as T
 from stlc.ir.program import CheckedCheck, CheckedSpec, CheckedSystem, Program, SetSpec
-from stlc.falsify.problem import FalsificationProblem, Settings, witness
 
 Array = NDArray[np.float64]
 
@@ -84,6 +84,7 @@ class LoopState:
     learn: Any = None
     history: list[Array] = field(default_factory=list)  # each iteration's best counterexample
     bounds: list[Any] = field(default_factory=list)  # the bound in force at each iteration
+    supported_negatives: int = 0  # snapshots dropped because the positives force them in
 
 
 @dataclass
@@ -105,6 +106,52 @@ def _concat(a: dict[str, Array], b: Mapping[str, Array]) -> dict[str, Array]:
     if not a:
         return {k: np.asarray(v) for k, v in b.items()}
     return {k: np.concatenate([a[k], np.asarray(b[k])]) for k in a}
+
+
+def _formula_signals(f: C.Formula) -> set[str]:
+    """Names of the signals a formula's predicates read."""
+    match f:
+        case C.Pred(expr=e):
+            return C.signals_of(e)
+        case C.And(args=args) | C.Or(args=args):
+            return set().union(*(_formula_signals(a) for a in args))
+        case C.Not(arg=a) | C.Unary(arg=a):
+            return _formula_signals(a)
+        case C.Binary(left=left, right=right):
+            return _formula_signals(left) | _formula_signals(right)
+    return set()
+
+
+def first_violation(formula: C.Formula, signals: Mapping[str, Array]) -> int | None:
+    """The first sample at which a violated formula is seen to fail, for one trace (signals
+    ``[T(, n)]``): for ``always`` the first sample of its window where the argument fails
+    (rather than the worst one :func:`witness` reports), for ``and`` the earliest of its failing
+    arguments; other operators fall back to :func:`witness`. None when the formula holds."""
+    from stlc.robustness.compile import Robustness
+
+    def rho(f: C.Formula) -> Array:
+        return Robustness(f)({k: v[None] for k, v in signals.items()})[0]
+
+    def walk(f: C.Formula, t: int) -> int | None:
+        match f:
+            case C.Pred():
+                return t if rho(f)[t] < 0 else None
+            case C.And(args=args):
+                times = [walk(a, t) for a in args]
+                found = [k for k in times if k is not None]
+                return min(found) if found else None
+            case C.Unary(op="always", window=w, arg=a):
+                r = rho(a)
+                n = r.shape[0]
+                lo, hi = t + w.lo, n - 1 if w.hi is None else min(t + w.hi, n - 1)
+                bad = np.flatnonzero(r[lo : hi + 1] < 0)
+                return None if bad.size == 0 else walk(a, lo + int(bad[0]))
+        if rho(f)[t] >= 0:
+            return None
+        found = witness(f, signals, t)
+        return None if found is None else found[1]
+
+    return walk(formula, 0)
 
 
 def _physical(spec: SetSpec | None, dim: int) -> Any:
@@ -177,6 +224,7 @@ class CheckLoop:
         self.beta = float(check.get("confidence", 1e-6))  # type: ignore[arg-type]
         self.holdout_fraction = float(check.get("holdout", 0.1))  # type: ignore[arg-type]
         self.positives_limit = check.get("positives")
+        self.fm: Any = None
         if check.bound is None and check.assuming is None:
             raise fail(
                 NOTHING_TO_LEARN,
@@ -218,9 +266,9 @@ class CheckLoop:
         keep: list[dict[str, Array]] = []
         for b in range(next(iter(signals.values())).shape[0]):
             one = {k: v[b] for k, v in signals.items()}
-            found = witness(formula, one)
+            found = first_violation(formula, one)
             steps = next(iter(one.values())).shape[0]
-            k = found[1] if found is not None else 0
+            k = found if found is not None else 0
             lo, hi = max(0, k - self.window), min(steps - 1, k + self.window)
             keep.append({n: v[lo : hi + 1] for n, v in one.items()})
         return {n: np.concatenate([s[n] for s in keep]) for n in keep[0]}
@@ -265,7 +313,6 @@ class CheckLoop:
     def run(self, resume: bool = False) -> CheckResult:
         from stlc.check.data import load_positives
         from stlc.learn.features import FeatureMap
-        from stlc.learn.svm import fit_bound
 
         started = time.perf_counter()
         positives = load_positives(
@@ -287,6 +334,7 @@ class CheckLoop:
         phi_pos = g_pos = None
         if self.check.bound is not None:
             fm = FeatureMap(self.system, self.check.bound)
+            self.fm = fm
             fm.check_affine(train, rng_for(self.seed, PURPOSE_DATA, 2))
             phi_pos = fm.phi(train)
             g_pos = fm.gate(train)
@@ -324,31 +372,31 @@ class CheckLoop:
                 state.counterexample = cex[0]
                 state.history.append(cex[0])
             else:
-                # a counterexample that survives the bound learned from it: unsafe
-                if state.last_counterexamples is not None and state.bound is not None:
-                    again = problem.evaluate(state.last_counterexamples)
-                    if (again < 0).any():
-                        state.verdict = "unsafe"
-                        state.counterexample = state.last_counterexamples[int(np.argmin(again))]
-                if state.verdict is None:
-                    signals = problem.simulate(cex)
-                    negs = self.snapshots(signals, rho)
-                    state.negatives = _concat(state.negatives, negs)
-                    assert fm is not None and phi_pos is not None and options is not None
-                    t_learn = time.perf_counter()
-                    phi_neg = fm.phi(state.negatives)
-                    g_neg = fm.gate(state.negatives)
-                    learned = fit_bound(
-                        phi_pos, g_pos, phi_neg, g_neg, options, rng_for(self.seed, PURPOSE_LEARN, it)
-                    )
-                    record.learn_seconds = time.perf_counter() - t_learn
+                assert fm is not None and phi_pos is not None and options is not None
+                signals = problem.simulate(cex)
+                negs = self.snapshots(signals, rho)
+                t_learn = time.perf_counter()
+                candidate = _concat(state.negatives, negs)
+                learned, candidate, dropped = self._learn(phi_pos, g_pos, candidate, options, it)
+                record.learn_seconds = time.perf_counter() - t_learn
+                state.supported_negatives += dropped
+                run = self._supported_run(signals, learned, phi_pos, g_pos, options)
+                if run is not None:
+                    # every bound consistent with the positives admits this run: unsafe
+                    state.verdict = "unsafe"
+                    state.counterexample = cex[run]
+                    state.history.append(cex[run])
+                else:
+                    state.negatives = candidate
                     state.bound = learned.bound
                     state.learn = learned
                     state.last_counterexamples = cex
                     state.history.append(cex[0])
                     record.kappa = float(learned.kappa)
                     record.planes = int(learned.bound.planes)
-            record.negatives = 0 if not state.negatives else int(next(iter(state.negatives.values())).shape[0])
+            record.negatives = (
+                0 if not state.negatives else int(next(iter(state.negatives.values())).shape[0])
+            )
             record.seconds = time.perf_counter() - t0
             state.records.append(record)
             state.iteration += 1
@@ -371,6 +419,123 @@ class CheckLoop:
             iteration_problems=lambda i: self._problem(state.bounds[i], fm),
         )
 
+    def _support_test(self, phi_pos: Array, g_pos: Array | None, options: Any, kappa: float) -> Any:
+        from stlc.check.support import SupportSettings, SupportTest
+
+        settings = SupportSettings(
+            kappa=float(kappa),
+            gamma=options.gamma,
+            regions=options.regions,
+            norm_bound=options.norm_bound,
+            bias_bound=options.bias_bound,
+            tau=-options.cutoff,
+        )
+        return SupportTest(phi_pos, g_pos if options.regions == 2 else None, settings)
+
+    def _learn(
+        self,
+        phi_pos: Array,
+        g_pos: Array | None,
+        negatives: dict[str, Array],
+        options: Any,
+        it: int,
+    ) -> tuple[Any, dict[str, Array], int]:
+        """Fit the bound; then drop the negatives that no consistent bound can cut off (the
+        positives support them, see :mod:`stlc.check.support`) and fit again without them.
+
+        Such negatives carry no information a bound can use, and the learner's worst-negative
+        term ``k_max n max_j h_j`` would otherwise pull every plane towards ``h = 0``. Only the
+        negatives the first fit leaves above the cut-off are tested. Returns the fit, the kept
+        negatives and how many were dropped."""
+        from stlc.learn.svm import fit_bound
+
+        assert self.fm is not None
+        fm = self.fm
+        phi_neg, g_neg = fm.phi(negatives), fm.gate(negatives)
+        learned = fit_bound(
+            phi_pos, g_pos, phi_neg, g_neg, options, rng_for(self.seed, PURPOSE_LEARN, it)
+        )
+        h = learned.bound.evaluate(phi_neg, g_neg)
+        suspects = np.flatnonzero(h > options.cutoff)
+        if suspects.size == 0:
+            return learned, negatives, 0
+        test = self._support_test(phi_pos, g_pos, options, learned.kappa)
+        test.add_witnesses(learned.bound.weights.reshape(learned.bound.planes, -1))
+        from stlc.check.support import gated
+
+        rows = gated(
+            phi_neg[suspects],
+            None if g_neg is None else g_neg[suspects],
+            test.settings.kappa,
+            test.settings.gamma,
+            test.settings.regions,
+        )
+        forced = np.array([test.margin(r)[0] > -test.settings.tau for r in rows], dtype=bool)
+        if not forced.any():
+            return learned, negatives, 0
+        keep = np.ones(h.shape[0], dtype=bool)
+        keep[suspects[forced]] = False
+        if not keep.any():
+            return learned, negatives, 0  # nothing left to learn from; the run decides
+        kept = {k: v[keep] for k, v in negatives.items()}
+        learned = fit_bound(
+            phi_pos,
+            g_pos,
+            phi_neg[keep],
+            None if g_neg is None else g_neg[keep],
+            options,
+            rng_for(self.seed, PURPOSE_LEARN, it),
+        )
+        return learned, kept, int(np.count_nonzero(forced))
+
+    def _deciding_prefix(self, one: Mapping[str, Array]) -> slice:
+        """The samples whose states and inputs decide the run's first violation: ``0 .. k - 1``
+        (the inputs before it determine the state at ``k``), and ``k`` too when the spec reads
+        anything but states."""
+        formula = self.spec.formula
+        assert formula is not None
+        found = first_violation(formula, one)
+        steps = next(iter(one.values())).shape[0]
+        k = found if found is not None else steps - 1
+        states = {s.name for s in self.system.states}
+        reads_other = bool(_formula_signals(formula) - states)
+        return slice(0, max(1, k + 1 if reads_other else k))
+
+    def _supported_run(
+        self,
+        signals: Mapping[str, Array],
+        learned: Any,
+        phi_pos: Array,
+        g_pos: Array | None,
+        options: Any,
+    ) -> int | None:
+        """The first falsifying run (best first) whose deciding snapshots every bound of the
+        check's class consistent with the positives admits, or None.
+
+        A run is cleared cheaply when the fresh bound cuts one of its deciding snapshots by at
+        least ``tau`` (each of its planes is consistent, so it is a witness); otherwise each
+        snapshot's margin is computed (lowest fresh ``h`` first, stopping at the first that
+        some consistent plane cuts off)."""
+        assert self.fm is not None
+        fm = self.fm
+        test = None
+        runs = next(iter(signals.values())).shape[0]
+        for b in range(runs):
+            one = {k: v[b] for k, v in signals.items()}
+            part = {k: v[self._deciding_prefix(one)] for k, v in one.items()}
+            phi, g = fm.phi(part), fm.gate(part)
+            h = learned.bound.evaluate(phi, g)
+            if np.any(h <= options.cutoff):
+                continue
+            if test is None:
+                test = self._support_test(phi_pos, g_pos, options, learned.kappa)
+                test.add_witnesses(learned.bound.weights.reshape(learned.bound.planes, -1))
+            if test.supported(
+                phi, g if options.regions == 2 else None, np.argsort(h, kind="stable")
+            ):
+                return b
+        return None
+
     def _problem(self, bound: Any, fm: Any) -> FalsificationProblem:
         project = None
         if bound is not None and fm is not None:
@@ -378,7 +543,11 @@ class CheckLoop:
         elif self.check.assuming is not None:
             project = self._assumption_projector()
         return FalsificationProblem(
-            self.system, self.spec, self.settings, announce=self.announce, project=project,
+            self.system,
+            self.spec,
+            self.settings,
+            announce=self.announce,
+            project=project,
             rng_seed=self.seed,
         )
 
@@ -404,7 +573,7 @@ class CheckLoop:
             return None
         try:
             with open(path, "rb") as fh:
-                payload = pickle.load(fh)  # noqa: S301 - our own file, written by _save_checkpoint
+                payload = pickle.load(fh)
         except (OSError, pickle.UnpicklingError, EOFError, AttributeError) as exc:
             raise fail(BAD_CHECKPOINT, f"cannot read checkpoint `{path}`: {exc}") from None
         if payload.get("fingerprint") != self.fingerprint():

@@ -29,12 +29,18 @@ def register(sub: Any) -> None:
         " the bound and write it as an `assume` declaration.",
     )
     p.add_argument("spec_file", metavar="SPEC.stl")
-    p.add_argument("--check", default=None, metavar="NAME", help="the check (default: the only one)")
+    p.add_argument(
+        "--check", default=None, metavar="NAME", help="the check (default: the only one)"
+    )
     p.add_argument("--seed", type=int, default=0, metavar="S")
-    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: beside the spec)")
+    p.add_argument(
+        "--out", default=None, metavar="DIR", help="output folder (default: beside the spec)"
+    )
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
     p.add_argument("--format", choices=("full", "concise", "json"), default="full")
-    p.add_argument("--budget", type=int, default=None, metavar="N", help="simulations per falsification")
+    p.add_argument(
+        "--budget", type=int, default=None, metavar="N", help="simulations per falsification"
+    )
     p.add_argument("--iterations", type=int, default=None, metavar="N")
     p.add_argument(
         "--no-support", action="store_true", help="skip counting support constraints (faster)"
@@ -57,20 +63,36 @@ def _choose(program: Any, name: str | None, path: str) -> Any:
             raise fail(
                 UNKNOWN_CHECK,
                 f"`{path}` has no check `{name}`",
-                help=suggest(name, checks) or ("checks: " + ", ".join(sorted(checks)) if checks else None),
+                help=suggest(name, checks)
+                or ("checks: " + ", ".join(sorted(checks)) if checks else None),
             )
         return checks[name]
     if len(checks) == 1:
         return next(iter(checks.values()))
     if not checks:
-        raise fail(UNKNOWN_CHECK, f"`{path}` declares no check", help="add `check SPEC on SYSTEM { ... }`")
-    raise fail(UNKNOWN_CHECK, f"`{path}` declares {len(checks)} checks", help="choose one with --check: " + ", ".join(sorted(checks)))
+        raise fail(
+            UNKNOWN_CHECK, f"`{path}` declares no check", help="add `check SPEC on SYSTEM { ... }`"
+        )
+    raise fail(
+        UNKNOWN_CHECK,
+        f"`{path}` declares {len(checks)} checks",
+        help="choose one with --check: " + ", ".join(sorted(checks)),
+    )
 
 
 class _Live:
     """The per-iteration table: live (rich) on a terminal, one line per iteration otherwise."""
 
-    COLUMNS = ("iteration", "negatives", "falsified", "simulations", "robustness", "kappa", "planes", "seconds")
+    COLUMNS = (
+        "iteration",
+        "negatives",
+        "falsified",
+        "simulations",
+        "robustness",
+        "kappa",
+        "planes",
+        "seconds",
+    )
 
     def __init__(self, enabled: bool, quiet: bool) -> None:
         self.enabled = enabled
@@ -86,10 +108,14 @@ class _Live:
             from rich.live import Live
             from rich.progress import BarColumn, Progress, TextColumn
 
-            self.progress = Progress(TextColumn("falsifying"), BarColumn(), TextColumn("{task.completed}/{task.total}"))
+            self.progress = Progress(
+                TextColumn("falsifying"), BarColumn(), TextColumn("{task.completed}/{task.total}")
+            )
             self.task = self.progress.add_task("falsify", total=1)
             self.group = Group
-            self.live = Live(self._render(), console=Console(stderr=True), refresh_per_second=4, transient=False)
+            self.live = Live(
+                self._render(), console=Console(stderr=True), refresh_per_second=4, transient=False
+            )
             self.live.start()
         elif not self.quiet:
             sys.stderr.write("  ".join(f"{c:>11}" for c in self.COLUMNS) + "\n")
@@ -114,8 +140,14 @@ class _Live:
     def _cells(r: Any) -> list[str]:
         kappa = "-" if r.kappa is None else f"{r.kappa:.4g}"
         return [
-            str(r.iteration), str(r.negatives), "yes" if r.falsified else "no", str(r.simulations),
-            f"{r.robustness:+.4g}", kappa, str(r.planes), f"{r.seconds:.1f}",
+            str(r.iteration),
+            str(r.negatives),
+            "yes" if r.falsified else "no",
+            str(r.simulations),
+            f"{r.robustness:+.4g}",
+            kappa,
+            str(r.planes),
+            f"{r.seconds:.1f}",
         ]
 
     def iteration(self, r: Any) -> None:
@@ -171,7 +203,9 @@ def run(args: argparse.Namespace) -> int:
     return 0 if result.verdict == "verified" else 1
 
 
-def write_outputs(program: Any, check: Any, result: Any, out_dir: str, args: Any, started: float) -> dict[str, Any]:
+def write_outputs(
+    program: Any, check: Any, result: Any, out_dir: str, args: Any, started: float
+) -> dict[str, Any]:
     """Write the assume file, positives, counterexamples, plots and report.json."""
     from stlc.check.emit import assume_text, certificates, plot_bound_slices, write_json
     from stlc.commands._common import write_atomic
@@ -196,10 +230,19 @@ def write_outputs(program: Any, check: Any, result: Any, out_dir: str, args: Any
             f"bound h = min over {state.bound.planes} hyperplanes, {state.bound.regions} regions, kappa = {state.bound.kappa!r}, gamma = {state.bound.gamma!r}",
             f"certificates, each with confidence 1 - {loop_beta(check):g}: P(an unseen environment action falls outside) <= eps",
         ]
-        for key, label in (("paper", "paper, Theorem 1"), ("a_priori", "a priori scenario"), ("wait_and_judge", "wait-and-judge"), ("holdout", "hold-out Clopper-Pearson")):
+        for key, label in (
+            ("paper", "paper, Theorem 1"),
+            ("a_priori", "a priori scenario"),
+            ("wait_and_judge", "wait-and-judge"),
+            ("holdout", "hold-out Clopper-Pearson"),
+        ):
             c = certs.get(key, {})
-            header.append(f"  {label}: eps = {c.get('eps', float('nan')):.6g}  ({c.get('statement', '')})")
-        header.append("kappa was tuned on the training positives; the hold-out certificate holds regardless")
+            header.append(
+                f"  {label}: eps = {c.get('eps', float('nan')):.6g}  ({c.get('statement', '')})"
+            )
+        header.append(
+            "kappa was tuned on the training positives; the hold-out certificate holds regardless"
+        )
         text = assume_text(program, check, state.bound, name, out_dir, header)
         assume_path = os.path.join(out_dir, f"{check.name}.assume.stl")
         write_atomic(assume_path, text)
@@ -240,11 +283,30 @@ def write_outputs(program: Any, check: Any, result: Any, out_dir: str, args: Any
         "seconds": round(time.perf_counter() - started, 3),
         "kappa": None if state.bound is None else float(state.bound.kappa),
         "support_constraints": support,
-        "final_falsification": {"budget": result.final_budget, "simulations": result.final_simulations} if result.verdict == "verified" else None,
+        "supported_negatives": state.supported_negatives,
+        "unsafe_because": _unsafe_because(check, result) if result.verdict == "unsafe" else None,
+        "final_falsification": {
+            "budget": result.final_budget,
+            "simulations": result.final_simulations,
+        }
+        if result.verdict == "verified"
+        else None,
         "files": files,
     }
     write_json(os.path.join(out_dir, "report.json"), report)
     return report
+
+
+def _unsafe_because(check: Any, result: Any) -> str:
+    """Why the verdict is unsafe, in words for the report."""
+    if check.bound is None:
+        return f"the spec fails under the assumption `{check.assuming}`"
+    tau = result.learner_options.cutoff
+    return (
+        "every input of the counterexample up to its first violation is admitted by every bound"
+        f" of the check's form that keeps the training positives (none can cut it to h <= {tau:g}):"
+        " the positives themselves support it, so the controller is at fault"
+    )
 
 
 def loop_beta(check: Any) -> float:
@@ -268,7 +330,13 @@ def _support(result: Any, seed: int) -> int | None:
     phi_neg = fm.phi(state.negatives)
     g_neg = fm.gate(state.negatives)
     res = count_support_constraints(
-        phi_pos, g_pos, phi_neg, g_neg, state.learn, result.learner_options, rng_for(seed, PURPOSE_SUPPORT)
+        phi_pos,
+        g_pos,
+        phi_neg,
+        g_neg,
+        state.learn,
+        result.learner_options,
+        rng_for(seed, PURPOSE_SUPPORT),
     )
     return int(res.k)
 
@@ -280,10 +348,14 @@ def _summary(report: dict[str, Any], result: Any) -> None:
     console = Console()
     verdict = report["verdict"]
     style = {"verified": "bold green", "unsafe": "bold red"}.get(verdict, "bold yellow")
-    console.print(f"[{style}]{verdict}[/]: check {report['check']} after {len(report['iterations'])} iterations in {report['seconds']:.1f} s")
+    console.print(
+        f"[{style}]{verdict}[/]: check {report['check']} after {len(report['iterations'])} iterations in {report['seconds']:.1f} s"
+    )
     if report.get("final_falsification"):
         f = report["final_falsification"]
-        console.print(f"  the falsifier's final budget of {f['budget']} simulations found no violation")
+        console.print(
+            f"  the falsifier's final budget of {f['budget']} simulations found no violation"
+        )
     if report["certificates"]:
         t = Table(title="certificates", show_lines=False)
         t.add_column("certificate")

@@ -1,0 +1,78 @@
+"""The counter-example guided loop on the 1-D toy with known answers (tests/check/toy.stl)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stlc.check.support import SupportSettings, SupportTest
+from tests.check import toy_env
+from tests.check.conftest import HERE, run_cli
+
+
+def features(x: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The toy check's features ``[1, x, d / 3, x d / 3]``."""
+    return np.stack([np.ones_like(x), x, d / 3, x * d / 3], axis=1)
+
+
+def test_margin_matches_the_rectangle() -> None:
+    """With bilinear features, a plane is >= 0 on the positives iff it is >= 0 on the corners
+    of their bounding rectangle (the generator includes the corners), so the snapshots every
+    consistent bound admits are exactly those in the rectangle: an independent reference."""
+    pos = toy_env.sample(np.random.default_rng(3), n=300, dmax=1.0, xmax=1.5)
+
+    def make(tau: float) -> SupportTest:
+        settings = SupportSettings(
+            kappa=0.0, gamma=100.0, regions=1, norm_bound=1.0, bias_bound=10.0, tau=tau
+        )
+        return SupportTest(features(pos["x"], pos["d"]), None, settings)
+
+    rng = np.random.default_rng(4)
+    x = rng.uniform(-2.5, 2.5, 60)
+    d = rng.uniform(-3.0, 3.0, 60)
+    inside = (np.abs(x) <= 1.5) & (np.abs(d) <= 1.0)
+    outside = (np.abs(x) >= 1.6) | (np.abs(d) >= 1.1)
+    rows = features(x, d)
+    coarse = make(0.01)
+    m = np.array([coarse.margin(r)[0] for r in rows])
+    assert np.all(m[inside] > -0.01)
+    assert np.all(m[outside] <= -0.01)
+    # with a tiny tau the margin is solved exactly: 0 inside (up to the solver), < 0 outside
+    fine = make(1e-9)
+    exact = np.array([fine.margin(r)[0] for r in rows])
+    assert np.all(np.abs(exact[inside]) < 1e-7)
+    assert np.all(exact[outside] < -1e-3)
+
+
+def _check(spec: str, out: Path, capsys: pytest.CaptureFixture[str], *extra: str) -> tuple[int, dict]:
+    code, report = run_cli(
+        ["check", str(HERE / spec), "--out", str(out), "--format", "json", *extra], capsys
+    )
+    assert report is not None
+    return code, report
+
+
+def test_safe_controller_is_verified(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, report = _check("safe.stl", tmp_path, capsys)
+    assert (code, report["verdict"]) == (0, "verified")
+    assert report["iterations"][-1]["falsified"] is False
+    assert report["iterations"][0]["falsified"] is True  # the raw environment breaks it
+    # the learned bound admits (about) the positives' pushes and excludes the harder ones
+    assert report["assume"] and Path(report["assume"]).exists()
+
+
+def test_unsafe_controller_is_unsafe(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """With u = +0.5 x the state leaves |x| <= 1 even under pushes the positives show; the
+    deciding part of the counterexample must lie where the positives are (the rectangle)."""
+    code, report = _check("unsafe.stl", tmp_path, capsys)
+    assert (code, report["verdict"]) == (1, "unsafe")
+    cex = report["files"]["counterexample"]["csv"]
+    data = np.genfromtxt(cex, delimiter=",", names=True)
+    x, d = data["x"], data["d"]
+    k = int(np.flatnonzero(np.abs(x) > 1)[0])  # the first violation
+    # every input before it is within tau of the positives' pushes (|d| <= 1)
+    assert np.all(np.abs(d[:k]) <= 1.0 + 0.05)
+    assert np.all(np.abs(x[:k]) <= 1.5)
+    assert report["supported_negatives"] >= 0
