@@ -90,7 +90,9 @@ class InputParameterisation:
         self.dwell = dwell
         if dwell is not None:
             if interpolation != "piecewise_constant":
-                raise fail(BAD_PARAMETERISATION, "a dwell time applies to piecewise-constant inputs")
+                raise fail(
+                    BAD_PARAMETERISATION, "a dwell time applies to piecewise-constant inputs"
+                )
             if points * dwell > self.horizon + 1e-9:
                 raise fail(
                     BAD_PARAMETERISATION,
@@ -111,7 +113,9 @@ class InputParameterisation:
             if dwell is not None:
                 dwell_offset = offset + n_values
             blocks.append(
-                InputBlock(inp.name, dim, isinstance(inp.type, T.VecT), lo, hi, offset, dwell_offset)
+                InputBlock(
+                    inp.name, dim, isinstance(inp.type, T.VecT), lo, hi, offset, dwell_offset
+                )
             )
             lo_parts.append(np.tile(lo, points))
             hi_parts.append(np.tile(hi, points))
@@ -125,25 +129,66 @@ class InputParameterisation:
         self.lo = np.concatenate(lo_parts) if lo_parts else np.zeros(0)
         self.hi = np.concatenate(hi_parts) if hi_parts else np.zeros(0)
         self.times = np.arange(steps) * dt
+        self._w: tuple[NDArray[np.intp], NDArray[np.intp] | None, Array] | None = None
 
     def decode(self, params: Array) -> dict[str, Array]:
-        """Input signals for parameter rows ``params [B, size]`` (box coordinates)."""
+        """Input signals for parameter rows ``params [B, size]`` (box coordinates).
+
+        Each signal is ``[B, T(, n)]``; for the linear interpolations (piecewise constant
+        without dwell, piecewise linear) it is computed as one matrix product
+        ``signal[t] = sum_j W[t, j] v_j`` and returned as a view of a time-major array, which
+        the simulator uses without copying.
+        """
         params = np.asarray(params, dtype=np.float64)
         batch = params.shape[0]
         out: dict[str, Array] = {}
         for blk in self.blocks:
             values = params[:, blk.offset : blk.offset + self.points * blk.dim]
             values = values.reshape(batch, self.points, blk.dim)
-            if self.interpolation == "piecewise_constant":
+            weights = self._weights()
+            if weights is not None and blk.dwell_offset is None:
+                # [T, K] @ [K, B * n] -> [T, B, n], time-major
+                flat = np.ascontiguousarray(np.moveaxis(values, 1, 0)).reshape(self.points, -1)
+                lo_i, hi_i, frac = weights
+                tm = flat[lo_i]
+                if hi_i is not None:
+                    tm = tm + frac[:, None] * (flat[hi_i] - tm)
+                tm = tm.reshape(self.steps, batch, blk.dim)
+                tm = np.minimum(np.maximum(tm, blk.lo), blk.hi)
+                signal = np.moveaxis(tm, 0, 1)
+            elif self.interpolation == "piecewise_constant":
                 idx = self._segments(params, blk, batch)  # [B, T]
                 signal = np.take_along_axis(values, idx[:, :, None], axis=1)
-            elif self.interpolation == "piecewise_linear":
-                signal = self._linear(values)
+                signal = np.minimum(np.maximum(signal, blk.lo), blk.hi)
             else:
-                signal = self._pchip(values)
-            signal = np.clip(signal, blk.lo, blk.hi)
+                signal = np.minimum(np.maximum(self._pchip(values), blk.lo), blk.hi)
             out[blk.name] = signal if blk.vector else signal[:, :, 0]
         return out
+
+    def _weights(self) -> tuple[NDArray[np.intp], NDArray[np.intp] | None, Array] | None:
+        """``(i, j, f)`` with ``signal[t] = v_i[t] + f[t] (v_j[t] - v_i[t])`` when the
+        interpolation is linear in the control points and the same for every row (piecewise
+        constant without dwell: ``j`` None; piecewise linear); None otherwise (pchip, dwell)."""
+        if self._w is not None:
+            return self._w
+        k = self.points
+        if self.interpolation == "pchip" and k >= 3 and self.horizon > 0:
+            return None
+        if self.interpolation == "piecewise_constant":
+            if self.dwell is not None:
+                return None
+            if self.horizon <= 0 or k == 1:
+                seg = np.zeros(self.steps, dtype=np.intp)
+            else:
+                seg = np.floor(self.times / self.horizon * k + 1e-9).astype(np.intp)
+            self._w = (np.minimum(seg, k - 1), None, np.zeros(self.steps))
+        elif k == 1 or self.horizon <= 0:
+            self._w = (np.zeros(self.steps, dtype=np.intp), None, np.zeros(self.steps))
+        else:
+            s = self.times / self.horizon * (k - 1)
+            i = np.minimum(np.floor(s).astype(np.intp), k - 2)
+            self._w = (i, i + 1, s - i)
+        return self._w
 
     def _segments(self, params: Array, blk: InputBlock, batch: int) -> NDArray[np.intp]:
         k = self.points
