@@ -79,8 +79,17 @@ class Settings:
         extra = {
             k: v
             for k, v in merged.items()
-            if k not in ("optimizer", "budget", "population", "control_points", "interpolation",
-                         "dwell", "horizon", "minimize")
+            if k
+            not in (
+                "optimizer",
+                "budget",
+                "population",
+                "control_points",
+                "interpolation",
+                "dwell",
+                "horizon",
+                "minimize",
+            )
         }
         return Settings(
             optimizer=str(merged["optimizer"]),
@@ -106,7 +115,9 @@ def choose_spec(program: Program, name: str | None, path: str) -> CheckedSpec:
             raise fail(
                 UNKNOWN_SPEC,
                 f"`{path}` has no spec `{name}`",
-                help=suggest(name, specs) or "specs: " + ", ".join(sorted(specs)) if specs else None,
+                help=suggest(name, specs) or "specs: " + ", ".join(sorted(specs))
+                if specs
+                else None,
             )
         return specs[name]
     if len(specs) == 1:
@@ -137,7 +148,7 @@ class FalsificationProblem:
 
     def __post_init__(self) -> None:
         spec = self.spec
-        if spec.formula is None or spec.horizon_samples is None and self.settings.horizon is None:
+        if spec.formula is None or (spec.horizon_samples is None and self.settings.horizon is None):
             raise fail(
                 UNBOUNDED_HORIZON,
                 f"spec `{spec.name}` has no finite horizon to simulate",
@@ -167,6 +178,7 @@ class FalsificationProblem:
         self.simulator = Simulator(self.system, announce=self.announce)
         assert spec.formula is not None
         self.robustness = Robustness(spec.formula)
+        self.needed = frozenset(name for name, _ in self.robustness.signals)
         n0 = self.initial.size
         self.lo = np.concatenate([np.zeros(n0), self.inputs.lo])
         self.hi = np.concatenate([np.ones(n0), self.inputs.hi])
@@ -192,7 +204,7 @@ class FalsificationProblem:
     def evaluate(self, params: Array) -> Array:
         """Robustness at t = 0 of each row (``+inf`` where the initial state is infeasible)."""
         x0, inputs, ok = self.decode(params)
-        signals = self.simulator.simulate(x0, inputs, self.steps, self.project)
+        signals = self.simulator.simulate(x0, inputs, self.steps, self.project, signals=self.needed)
         rho = self.robustness.at_zero(signals)
         return np.where(ok, rho, np.inf)
 
@@ -200,7 +212,9 @@ class FalsificationProblem:
         return np.arange(self.steps) * self.dt
 
 
-def witness(formula: C.Formula, signals: Mapping[str, Array], t: int = 0) -> tuple[C.Pred, int] | None:
+def witness(
+    formula: C.Formula, signals: Mapping[str, Array], t: int = 0
+) -> tuple[C.Pred, int] | None:
     """The predicate and sample that decide ``formula``'s robustness at ``t`` for one trace
     (signals ``[T(, n)]``): follow min for and/always, max for or/eventually."""
     from stlc.robustness.compile import Robustness
