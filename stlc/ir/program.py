@@ -80,6 +80,8 @@ class DynamicsInfo:
     updates: tuple[tuple[str, C.CExpr], ...]  # x' = e  (next-sample values)
     derivatives: tuple[tuple[str, C.CExpr], ...]  # der(x) = e
     span: Span | None = None
+    substeps: int = 1  # integration steps per sample period (continuous)
+    events: str = "sampled"  # x' = e at the samples | "located": jumps located inside steps
 
 
 @dataclass(frozen=True)

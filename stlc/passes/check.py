@@ -84,6 +84,7 @@ SPEC_SYSTEM_MISMATCH = code(
 OPTIMIZERS = ("uniform", "cross_entropy", "annealing", "cmaes")
 INTERPOLATIONS = ("piecewise_constant", "piecewise_linear", "pchip")
 INTEGRATORS = ("euler", "rk4")
+EVENT_MODES = ("sampled", "located")
 
 
 def load(
@@ -1168,8 +1169,35 @@ class SystemChecker:
                     positional[0].span,
                 )
                 dt = None
+        substeps = 1
+        events = "sampled"
         for name, kw in keywords.items():
-            if name == "integrator" and block.kind == "continuous":
+            if name == "substeps" and block.kind == "continuous":
+                value = kw.value
+                if isinstance(value, S.Number) and value.unit is None and value.value == int(
+                    value.value
+                ) and 1 <= value.value <= 10_000:
+                    substeps = int(value.value)
+                else:
+                    self.error(
+                        BAD_OPTION_VALUE,
+                        "`substeps` is a whole number of integration steps per sample, 1 to 10000",
+                        kw.value.span,
+                        help="write `continuous(dt, substeps = 10)`",
+                    )
+            elif name == "events" and block.kind == "continuous":
+                if isinstance(kw.value, S.Name) and kw.value.id in EVENT_MODES:
+                    events = kw.value.id
+                else:
+                    shown = kw.value.id if isinstance(kw.value, S.Name) else "this"
+                    self.error(
+                        BAD_OPTION_VALUE,
+                        f"unknown event handling `{shown}`",
+                        kw.value.span,
+                        help="`events = sampled` applies `x' = e` at the samples;"
+                        " `events = located` makes them jumps located inside each step",
+                    )
+            elif name == "integrator" and block.kind == "continuous":
                 if isinstance(kw.value, S.Name) and kw.value.id in INTEGRATORS:
                     integrator = kw.value.id
                 else:
@@ -1185,7 +1213,8 @@ class SystemChecker:
                     UNKNOWN_OPTION,
                     f"`{block.kind}` dynamics take no option `{name}`",
                     kw.span,
-                    help="continuous dynamics take `integrator = euler | rk4`"
+                    help="continuous dynamics take `integrator = euler | rk4`, `substeps = N`"
+                    " and `events = sampled | located`"
                     if block.kind == "continuous"
                     else "discrete dynamics take only the period",
                 )
@@ -1258,7 +1287,16 @@ class SystemChecker:
                 )
         if dt is None:
             return None
-        return DynamicsInfo(block.kind, dt, integrator, tuple(updates), tuple(derivatives), block.span)
+        return DynamicsInfo(
+            block.kind,
+            dt,
+            integrator,
+            tuple(updates),
+            tuple(derivatives),
+            block.span,
+            substeps=substeps,
+            events=events,
+        )
 
     def _fits(self, value: T.Type, target: T.Type) -> bool:
         if isinstance(target, T.EnumT):
