@@ -86,7 +86,9 @@ def _read_file(path: str) -> dict[str, Array]:
     return {h: data[:, i] for i, h in enumerate(header)}
 
 
-def normalise_columns(system: CheckedSystem, raw: Mapping[str, Any], where: str) -> dict[str, Array]:
+def normalise_columns(
+    system: CheckedSystem, raw: Mapping[str, Any], where: str
+) -> dict[str, Array]:
     """Gather components into vectors, check shapes and finiteness."""
     shapes = {s.name: T.shape(s.type) for s in system.signals}
     out: dict[str, Array] = {}
@@ -107,11 +109,15 @@ def normalise_columns(system: CheckedSystem, raw: Mapping[str, Any], where: str)
             continue
         want = shapes[name]
         if arr.shape[1:] != want:
-            raise fail(BAD_DATA, f"{where}: column `{name}` has shape {arr.shape}, expected [N, *{want}]")
+            raise fail(
+                BAD_DATA, f"{where}: column `{name}` has shape {arr.shape}, expected [N, *{want}]"
+            )
         if rows is None:
             rows = arr.shape[0]
         elif arr.shape[0] != rows:
-            raise fail(BAD_DATA, f"{where}: columns have different lengths ({rows} and {arr.shape[0]})")
+            raise fail(
+                BAD_DATA, f"{where}: columns have different lengths ({rows} and {arr.shape[0]})"
+            )
         if not np.isfinite(arr).all():
             raise fail(BAD_DATA, f"{where}: column `{name}` has NaN or infinite values")
     if not out or not rows:

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from stlc import __version__
+from stlc.ir import core as C
 from stlc.ir import surface as S
 from stlc.ir.printer import P_PRODUCT, print_expr
 from stlc.ir.program import CheckedCheck, Program
@@ -29,7 +30,9 @@ def _surface_bound(program: Program, check: CheckedCheck) -> tuple[S.Expr, S.Exp
         if isinstance(item, S.Check) and item.name == check.name:
             for b in item.items or ():
                 if isinstance(b, S.Bound):
-                    features = next(o.value for o in b.items if isinstance(o, S.Option) and o.name == "features")
+                    features = next(
+                        o.value for o in b.items if isinstance(o, S.Option) and o.name == "features"
+                    )
                     split = next((o.split for o in b.items if isinstance(o, S.Regions)), None)
                     return features, split
     raise AssertionError("the check has no bound block")  # pragma: no cover
@@ -82,6 +85,45 @@ def assume_text(
     return "\n".join(lines) + "\n"
 
 
+def evaluate_assume(path: str, name: str, trace_csv: str) -> Any:
+    """The robustness signal of assumption ``name`` of the file ``path`` over ``trace_csv``, the
+    way ``stlc monitor`` computes it (load and check the file, read the CSV with the system's
+    columns, lower at the trace's dt); for an emitted ``always (h >= 0)`` it is ``h`` per sample
+    followed by its running minimum from the end, so element 0 is ``min_i h(z_i)``."""
+    from stlc.commands._common import load_checked
+    from stlc.diagnostics import StlcError, diagnostic
+    from stlc.ir import types as T
+    from stlc.passes.check import lower_spec
+    from stlc.robustness.compile import Robustness
+    from stlc.traces import read_csv
+
+    program: Any = load_checked(path, "concise")
+    spec = program.assumes[name]
+    assert spec.system is not None
+    expected = {sig.name: T.shape(sig.type) for sig in program.systems[spec.system].signals}
+    trace = read_csv(trace_csv, expected, sorted(spec.signals), spec.dt)
+    lowered = spec
+    if spec.formula is None or spec.dt is None or abs(spec.dt - trace.dt) > 1e-12 * trace.dt:
+        lowered, diags = lower_spec(program, name, trace.dt)
+        if lowered is None:
+            raise StlcError(diags or [diagnostic("internal-error", "cannot lower the assumption")])
+    inner = lowered.formula
+    # the predicate under `always`: h itself at every sample
+    if isinstance(inner, C.Unary) and inner.op == "always":
+        inner = inner.arg
+    return np.asarray(Robustness(inner)(trace.signals), dtype=np.float64)
+
+
+def shift_bias(bound: Any, delta: float) -> Any:
+    """``bound`` with ``delta`` added to every plane's and region's bias ``w[n, r, 0]``: as the
+    gates sum to 1, ``h`` grows by ``delta`` everywhere (the constant feature is ``phi[0] = 1``)."""
+    from dataclasses import replace
+
+    weights = np.array(bound.weights, dtype=np.float64, copy=True)
+    weights[:, :, 0] += delta
+    return replace(bound, weights=weights)
+
+
 def certificates(result: Any, support: int | None, beta: float) -> dict[str, Any]:
     """The four certificates (paper, a priori, wait-and-judge, hold-out) as JSON objects."""
     from stlc.certify import certify_all
@@ -109,7 +151,9 @@ def certificates(result: Any, support: int | None, beta: float) -> dict[str, Any
     )
     out = {k: v.to_json() for k, v in certs.items()}
     if support is None:
-        out["wait_and_judge"]["note"] = "support constraints not counted; bounded by the Helly dimension"
+        out["wait_and_judge"]["note"] = (
+            "support constraints not counted; bounded by the Helly dimension"
+        )
     if not hold_n:
         out["holdout"]["note"] = "no positives were held out"
     out["holdout"]["violations"] = violations
@@ -178,4 +222,4 @@ def plot_bound_slices(result: Any, path: str) -> bool:
     return True
 
 
-__all__ = ["assume_text", "certificates", "plot_bound_slices", "write_json", "__version__"]
+__all__ = ["__version__", "assume_text", "certificates", "plot_bound_slices", "write_json"]

@@ -217,19 +217,41 @@ def write_outputs(
     assume_path = None
     certs: dict[str, Any] = {}
     support = None
+    assume_check: dict[str, Any] | None = None
     if state.bound is not None and result.feature_map is not None:
+        name = f"{check.name}_{result.feature_map.input}"
+        assume_path = os.path.join(out_dir, f"{check.name}.assume.stl")
+        pos_path = os.path.join(out_dir, "positives.csv")
+        dt = program.systems[check.system].dt or 1.0
+        n_pos = int(next(iter(result.positives.values())).shape[0])
+        write_csv(pos_path, np.arange(n_pos) * dt, result.positives)
+        files["positives"] = pos_path
+        # the text must keep every training positive as `stlc monitor` evaluates it
+        assume_check = _keep_positives(program, check, result, name, assume_path, pos_path, out_dir)
         if not args.no_support and state.learn is not None:
             support = _support(result, args.seed)
         certs = certificates(result, support, loop_beta(check))
-        name = f"{check.name}_{result.feature_map.input}"
-        n_pos = int(next(iter(result.positives.values())).shape[0])
         n_neg = int(next(iter(state.negatives.values())).shape[0]) if state.negatives else 0
+        bound = state.bound
         header = [
-            f"learned by stlc {_version()} for check `{check.name}` (spec {check.spec} on {check.system}), seed {args.seed}",
-            f"from {n_pos} positive and {n_neg} negative samples in {len(state.records)} iterations; verdict {result.verdict}",
-            f"bound h = min over {state.bound.planes} hyperplanes, {state.bound.regions} regions, kappa = {state.bound.kappa!r}, gamma = {state.bound.gamma!r}",
-            f"certificates, each with confidence 1 - {loop_beta(check):g}: P(an unseen environment action falls outside) <= eps",
+            f"learned by stlc {_version()} for check `{check.name}` (spec {check.spec} on"
+            f" {check.system}), seed {args.seed}",
+            f"from {n_pos} positive and {n_neg} negative samples in {len(state.records)}"
+            f" iterations; verdict {result.verdict}",
+            f"bound h = min over {bound.planes} hyperplanes, {bound.regions} regions,"
+            f" kappa = {bound.kappa!r}, gamma = {bound.gamma!r}",
+            f"over the {n_pos} training positives (positives.csv) this text evaluates to"
+            f" min h = {assume_check['min_h']:.6g} (>= 0: all kept)",
         ]
+        if assume_check["bias_shift"]:
+            header.append(
+                f"biases raised by {assume_check['bias_shift']:.3g} over the learner's so that"
+                " rounding in this text's evaluation leaves no positive below 0"
+            )
+        header.append(
+            f"certificates, each with confidence 1 - {loop_beta(check):g}: P(an unseen"
+            " environment action falls outside) <= eps"
+        )
         for key, label in (
             ("paper", "paper, Theorem 1"),
             ("a_priori", "a priori scenario"),
@@ -244,13 +266,7 @@ def write_outputs(
             "kappa was tuned on the training positives; the hold-out certificate holds regardless"
         )
         text = assume_text(program, check, state.bound, name, out_dir, header)
-        assume_path = os.path.join(out_dir, f"{check.name}.assume.stl")
         write_atomic(assume_path, text)
-        pos_path = os.path.join(out_dir, "positives.csv")
-        dt = program.systems[check.system].dt or 1.0
-        n = int(next(iter(result.positives.values())).shape[0])
-        write_csv(pos_path, np.arange(n) * dt, result.positives)
-        files["positives"] = pos_path
         slices = os.path.join(out_dir, f"{check.name}.bound.png")
         try:
             if plot_bound_slices(result, slices):
@@ -283,6 +299,7 @@ def write_outputs(
         "seconds": round(time.perf_counter() - started, 3),
         "kappa": None if state.bound is None else float(state.bound.kappa),
         "support_constraints": support,
+        "assume_check": assume_check,
         "supported_negatives": state.supported_negatives,
         "unsafe_because": _unsafe_because(check, result) if result.verdict == "unsafe" else None,
         "final_falsification": {
@@ -295,6 +312,48 @@ def write_outputs(
     }
     write_json(os.path.join(out_dir, "report.json"), report)
     return report
+
+
+def _keep_positives(
+    program: Any,
+    check: Any,
+    result: Any,
+    name: str,
+    assume_path: str,
+    pos_path: str,
+    out_dir: str,
+) -> dict[str, Any]:
+    """Write the assume text and evaluate it over positives.csv as `stlc monitor` does; if
+    rounding leaves a positive below 0 (the learner keeps them by ~1e-12), raise every bias by
+    the deficit plus a margin and repeat, so the file provably keeps them. Updates the loop's
+    bound to the shifted one and returns what was found (min h, the shift, and the largest
+    difference between the text's h and the bound's on the positives)."""
+    from stlc.check.emit import assume_text, evaluate_assume, shift_bias
+    from stlc.commands._common import write_atomic
+
+    state = result.state
+    fm = result.feature_map
+    total = 0.0
+    for _ in range(4):
+        write_atomic(assume_path, assume_text(program, check, state.bound, name, out_dir, []))
+        h_text = evaluate_assume(assume_path, name, pos_path)
+        low = float(np.min(h_text))
+        if low >= 0.0:
+            break
+        scale = 1.0 + float(np.max(np.abs(h_text)))
+        delta = -low + 1e-12 * scale
+        state.bound = shift_bias(state.bound, delta)
+        total += delta
+    else:  # pragma: no cover - four shifts of the deficit always suffice
+        raise AssertionError("the emitted bound does not keep the positives")
+    h_bound = state.bound.evaluate(fm.phi(result.positives), fm.gate(result.positives))
+    return {
+        "positives": int(h_text.shape[0]),
+        "min_h": low,
+        "satisfied": True,
+        "bias_shift": total,
+        "max_deviation_from_bound": float(np.max(np.abs(h_text - h_bound))),
+    }
 
 
 def _unsafe_because(check: Any, result: Any) -> str:

@@ -1,0 +1,121 @@
+"""The emitted ``assume``: it compiles, evaluates to the learned ``h``, keeps the positives."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stlc.check.emit import assume_text, evaluate_assume, shift_bias
+from stlc.learn.bound import ReactiveBound
+from stlc.learn.features import FeatureMap
+from stlc.passes.check import load
+from stlc.traces import write_csv
+from tests.check.conftest import HERE, run_cli
+
+ROOT = HERE.parent.parent
+
+
+def _random_states(system, n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    from stlc.ir import types as T
+
+    out = {}
+    for sig in (*system.states, *system.inputs):
+        out[sig.name] = rng.uniform(-4.0, 4.0, (n, *T.shape(sig.type)))
+    return out
+
+
+@pytest.mark.parametrize(
+    ("spec", "planes", "regions"),
+    [(ROOT / "specs" / "robots.stl", 3, 2), (HERE / "safe.stl", 2, 1)],
+)
+def test_text_evaluates_to_the_bound(tmp_path: Path, spec: Path, planes: int, regions: int) -> None:
+    """Random weights (and split) in the check's own features: the text, loaded and evaluated
+    like `stlc monitor` does, equals ReactiveBound.evaluate at random states to 1e-9."""
+    program = load(str(spec))
+    check = next(iter(program.checks.values()))
+    system = program.systems[check.system]
+    fm = FeatureMap(system, check.bound)
+    rng = np.random.default_rng(7)
+    weights = rng.normal(size=(planes, regions, fm.dim))
+    bound = ReactiveBound(weights, float(rng.uniform(-0.5, 0.5)), 100.0)
+    name = f"{check.name}_emitted"
+    path = tmp_path / "bound.assume.stl"
+    path.write_text(assume_text(program, check, bound, name, str(tmp_path), ["a header"]))
+    states = _random_states(system, 500, rng)
+    states[next(s.name for s in system.states)][:20] *= 0.01  # near the split too
+    trace = tmp_path / "states.csv"
+    write_csv(str(trace), np.arange(500) * (system.dt or 1.0), states)
+    h_text = evaluate_assume(str(path), name, str(trace))
+    h_bound = bound.evaluate(fm.phi(states), fm.gate(states))
+    scale = 1.0 + np.abs(h_bound)
+    assert np.max(np.abs(h_text - h_bound) / scale) < 1e-9
+
+
+def test_shift_bias_adds_a_constant() -> None:
+    rng = np.random.default_rng(1)
+    bound = ReactiveBound(rng.normal(size=(3, 2, 5)), 0.1, 100.0)
+    phi = np.concatenate([np.ones((50, 1)), rng.normal(size=(50, 4))], axis=1)
+    g = rng.normal(size=50) * 0.05
+    moved = shift_bias(bound, 0.25)
+    assert np.allclose(moved.evaluate(phi, g) - bound.evaluate(phi, g), 0.25, atol=1e-12)
+
+
+def test_positives_csv_is_satisfied(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """stlc monitor NAME.assume.stl --trace positives.csv reports the assumption satisfied,
+    also when the learner's bound left a positive below 0 by rounding (here forced to -1e-10:
+    the emitter raises the biases and says so)."""
+    from stlc.check.loop import CheckLoop
+    from stlc.commands.check import _keep_positives
+
+    program = load(str(HERE / "safe.stl"))
+    check = program.checks["stay"]
+    result = CheckLoop(program, check, seed=0, out_dir=str(tmp_path)).run()
+    fm = result.feature_map
+    h = result.state.bound.evaluate(fm.phi(result.positives), None)
+    result.state.bound = shift_bias(result.state.bound, -float(np.min(h)) - 1e-10)
+    pos_path = tmp_path / "positives.csv"
+    n = next(iter(result.positives.values())).shape[0]
+    write_csv(str(pos_path), np.arange(n) * 0.1, result.positives)
+    assume = tmp_path / "stay.assume.stl"
+    info = _keep_positives(
+        program, check, result, "stay_d", str(assume), str(pos_path), str(tmp_path)
+    )
+    assert info["bias_shift"] > 0.0 and info["min_h"] >= 0.0
+    assert info["max_deviation_from_bound"] < 1e-12
+    code, out = run_cli(
+        ["monitor", str(assume), "--trace", str(pos_path), "--format", "json"], capsys
+    )
+    assert code == 0 and out is not None
+    assert out["results"][0]["satisfied"] is True and out["samples"] == n
+    json.dumps(info)
+
+
+def test_cli_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A full run writes the assume file, positives, plots and report; monitor agrees."""
+    code, report = run_cli(
+        ["check", str(HERE / "safe.stl"), "--out", str(tmp_path), "--format", "json"], capsys
+    )
+    assert code == 0 and report is not None
+    for key in (
+        "check",
+        "verdict",
+        "iterations",
+        "positives",
+        "negatives",
+        "assume",
+        "certificates",
+        "seconds",
+    ):
+        assert key in report
+    assert set(report["certificates"]) >= {"paper", "a_priori", "wait_and_judge", "holdout"}
+    assert report["assume_check"]["min_h"] >= 0.0
+    assert json.loads((tmp_path / "report.json").read_text())["verdict"] == "verified"
+    assert all(Path(f["csv"]).exists() for f in report["files"]["iterations"])
+    code, out = run_cli(
+        ["monitor", report["assume"], "--trace", report["files"]["positives"], "--format", "json"],
+        capsys,
+    )
+    assert code == 0 and out["results"][0]["satisfied"] is True
