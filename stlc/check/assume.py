@@ -119,6 +119,18 @@ class AssumptionProjector:
             unit = zero.copy()
             unit[:, j] = 1.0
             A[:, :, j] = self._values(cur, unit) - b
+        # affine in the inputs? then the value at the raw input is b + A d exactly
+        direct = self._values(cur, d)
+        predicted = b + np.einsum("rcm,rm->rc", A, d)
+        scale = 1.0 + np.abs(direct) + np.abs(b)
+        if not np.all(np.abs(direct - predicted) <= 1e-9 * scale):
+            raise fail(
+                ASSUMPTION_NOT_PROJECTABLE,
+                f"assumption `{self.name}` is not affine in"
+                f" {', '.join(i.name for i in self.inputs)}, so it is not a polytope to project on",
+                help="write each predicate so that the inputs enter linearly (`d <= 1 - x`, not"
+                " `d * d <= 1`; use `d <= 1 and d >= -1`)",
+            )
         res = project(d, A, b, self.physical)
         out: dict[str, Any] = {}
         col = 0

@@ -315,13 +315,17 @@ class CheckLoop:
         from stlc.learn.features import FeatureMap
 
         started = time.perf_counter()
-        positives = load_positives(
-            self.system,
-            rng_for(self.seed, PURPOSE_DATA),
-            self.announce,
-            path=self.check.get("data"),  # type: ignore[arg-type]
-        )
-        n_total = next(iter(positives.values())).shape[0]
+        data_path = self.check.get("data")
+        if self.check.bound is None and self.system.data is None and data_path is None:
+            positives: dict[str, Array] = {}  # `assuming NAME` learns nothing: data optional
+        else:
+            positives = load_positives(
+                self.system,
+                rng_for(self.seed, PURPOSE_DATA),
+                self.announce,
+                path=data_path,  # type: ignore[arg-type]
+            )
+        n_total = next(iter(positives.values())).shape[0] if positives else 0
         order = rng_for(self.seed, PURPOSE_DATA, 1).permutation(n_total)
         if self.positives_limit is not None:
             order = order[: int(self.positives_limit)]  # type: ignore[call-overload]

@@ -12,7 +12,9 @@ import pytest
 HERE = Path(__file__).parent
 
 
-def run_cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, dict[str, Any] | None]:
+def run_cli(
+    args: list[str], capsys: pytest.CaptureFixture[str]
+) -> tuple[int, dict[str, Any] | None]:
     """Run ``stlc ARGS`` in-process; return the exit code and the JSON report (``--format
     json``) when stdout holds one."""
     from stlc.cli import main

@@ -46,7 +46,9 @@ def test_margin_matches_the_rectangle() -> None:
     assert np.all(exact[outside] < -1e-3)
 
 
-def _check(spec: str, out: Path, capsys: pytest.CaptureFixture[str], *extra: str) -> tuple[int, dict]:
+def _check(
+    spec: str, out: Path, capsys: pytest.CaptureFixture[str], *extra: str
+) -> tuple[int, dict]:
     code, report = run_cli(
         ["check", str(HERE / spec), "--out", str(out), "--format", "json", *extra], capsys
     )

@@ -1,0 +1,80 @@
+"""``check ... assuming NAME``: verify under a hand-written affine assumption, no learning."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.check.conftest import run_cli
+
+HEAD = """import safe_toy, unsafe_toy from "toy.stl"
+import stay, drift from "toy.stl"
+"""
+
+
+def _run(
+    toy_dir: Path, body: str, capsys: pytest.CaptureFixture[str]
+) -> tuple[int, dict | None, Path]:
+    spec = toy_dir / "assuming.stl"
+    spec.write_text(HEAD + body)
+    out = toy_dir / "out"
+    code, report = run_cli(["check", str(spec), "--out", str(out), "--format", "json"], capsys)
+    return code, report, out
+
+
+FALSIFIER = "{\n  falsifier cross_entropy(budget = 200, control_points = 4)\n}\n"
+
+
+def test_verified_under_the_positives_pushes(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    body = "assume pushes on safe_toy = always (d <= 1 and d >= -1)\n"
+    code, report, _ = _run(
+        toy_dir, body + "check stay on safe_toy assuming pushes " + FALSIFIER, capsys
+    )
+    assert report is not None and (code, report["verdict"]) == (0, "verified")
+    assert len(report["iterations"]) == 1 and report["assume"] is None
+    # |d| <= 1 with u = -2 x keeps |x| <= 0.5: the best robustness is about 1 - 0.5
+    assert 0.45 <= report["iterations"][0]["robustness"] <= 0.55
+
+
+def test_unsafe_under_a_state_dependent_assumption(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The destabilising toy under the affine, state-dependent assumption -1 <= d <= 1.2 - x / 2
+    is unsafe, and the counterexample's applied (projected) inputs satisfy the assumption at
+    every step."""
+    body = "assume leaning on unsafe_toy = always (d <= 1.2 - 0.5 * x and d >= -1)\n"
+    code, report, out = _run(
+        toy_dir, body + "check drift on unsafe_toy assuming leaning " + FALSIFIER, capsys
+    )
+    assert report is not None and (code, report["verdict"]) == (1, "unsafe")
+    data = np.genfromtxt(report["files"]["counterexample"]["csv"], delimiter=",", names=True)
+    assert np.all(data["d"] <= 1.2 - 0.5 * data["x"] + 1e-9)
+    assert np.all(data["d"] >= -1 - 1e-9)
+    assert np.any(np.abs(data["x"]) > 1)
+
+
+def test_a_nonlinear_assumption_is_rejected(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    body = "assume squared on safe_toy = always (d * d <= 1)\n"
+    code, report, _ = _run(
+        toy_dir, body + "check stay on safe_toy assuming squared " + FALSIFIER, capsys
+    )
+    assert code == 2 and report is not None
+    assert report["diagnostics"][0]["code"] == "assumption-not-projectable"
+
+
+def test_no_data_needed(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A check `assuming` a hand-written bound learns nothing, so the system needs no data."""
+    toy = (toy_dir / "toy.stl").read_text().replace('  data extern "toy_env:sample"(n = 400)\n', "")
+    (toy_dir / "toy.stl").write_text(toy)
+    body = "assume pushes on safe_toy = always (d <= 1 and d >= -1)\n"
+    code, report, _ = _run(
+        toy_dir, body + "check stay on safe_toy assuming pushes " + FALSIFIER, capsys
+    )
+    assert report is not None and (code, report["verdict"]) == (0, "verified")
+    assert report["positives"] == 0
