@@ -404,9 +404,9 @@ class CheckLoop:
             record.seconds = time.perf_counter() - t0
             state.records.append(record)
             state.iteration += 1
+            self._save_checkpoint(state)  # before the callback: a Ctrl-C there loses nothing
             if self.on_iteration is not None:
                 self.on_iteration(record)
-            self._save_checkpoint(state)
         if state.verdict == "verified" and final_sims == 0 and state.records:
             final_sims = state.records[-1].simulations
         return CheckResult(

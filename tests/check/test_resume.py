@@ -1,0 +1,88 @@
+"""--resume after an interruption ends exactly as an uninterrupted run with the same seed."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.check.conftest import HERE, run_cli, stable
+
+
+def _normalised(report: dict[str, Any], out: Path) -> str:
+    return json.dumps(stable(report), sort_keys=True).replace(str(out), "OUT")
+
+
+def _full(spec: str, out: Path, capsys: pytest.CaptureFixture[str], *extra: str) -> dict:
+    code, report = run_cli(
+        ["check", str(HERE / spec), "--out", str(out), "--format", "json", *extra], capsys
+    )
+    assert report is not None and code in (0, 1)
+    return report
+
+
+@pytest.mark.parametrize("spec", ["safe.stl", "unsafe.stl"])
+def test_resume_after_iteration_limit(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], spec: str
+) -> None:
+    """Stop after one iteration (--iterations 1: inconclusive), then --resume with the
+    default limit: report (minus timings) and assume text equal the uninterrupted run's."""
+    straight = _full(spec, tmp_path / "a", capsys)
+    first = _full(spec, tmp_path / "b", capsys, "--iterations", "1")
+    assert first["verdict"] == "inconclusive" and len(first["iterations"]) == 1
+    resumed = _full(spec, tmp_path / "b", capsys, "--resume")
+    assert straight["verdict"] == resumed["verdict"] != "inconclusive"
+    assert _normalised(straight, tmp_path / "a") == _normalised(resumed, tmp_path / "b")
+    if straight["assume"]:
+        a = Path(straight["assume"]).read_text()
+        b = Path(resumed["assume"]).read_text()
+        assert a == b
+
+
+def test_resume_after_a_crash(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """An interruption (KeyboardInterrupt) right after iteration 1 was checkpointed."""
+    from stlc.check.loop import CheckLoop
+    from stlc.passes.check import load
+
+    straight = _full("unsafe.stl", tmp_path / "a", capsys)
+    program = load(str(HERE / "unsafe.stl"))
+
+    def crash(record: Any) -> None:
+        raise KeyboardInterrupt
+
+    loop = CheckLoop(
+        program, program.checks["drift"], seed=0, out_dir=str(tmp_path / "b"), on_iteration=crash
+    )
+    (tmp_path / "b").mkdir()
+    with pytest.raises(KeyboardInterrupt):
+        loop.run()
+    import pickle
+
+    saved = pickle.loads(Path(loop.checkpoint_path()).read_bytes())["state"]
+    assert saved.iteration == 1 and saved.verdict is None  # iteration 1 was kept
+    resumed = _full("unsafe.stl", tmp_path / "b", capsys, "--resume")
+    assert _normalised(straight, tmp_path / "a") == _normalised(resumed, tmp_path / "b")
+
+
+def test_checkpoint_of_another_seed_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    _full("safe.stl", tmp_path, capsys, "--iterations", "1")
+    code, report = run_cli(
+        [
+            "check",
+            str(HERE / "safe.stl"),
+            "--out",
+            str(tmp_path),
+            "--format",
+            "json",
+            "--resume",
+            "--seed",
+            "5",
+        ],
+        capsys,
+    )
+    assert code == 2 and report is not None
+    assert report["diagnostics"][0]["code"] == "bad-checkpoint"
