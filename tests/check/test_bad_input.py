@@ -1,0 +1,76 @@
+"""Bad input to stlc check: coded diagnostics and exit 2, never a traceback."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from tests.check.conftest import run_cli
+
+HEAD = 'import safe_toy from "toy.stl"\nimport stay from "toy.stl"\n\n'
+BOUND = """check stay on safe_toy {
+  bound d {
+    features FEATURES
+    hyperplanes 1
+  }
+  falsifier cross_entropy(budget = 100, control_points = 4)
+  iterations 2
+}
+"""
+
+
+def _code(toy_dir: Path, text: str, capsys: pytest.CaptureFixture[str], *extra: str) -> str:
+    spec = toy_dir / "bad.stl"
+    spec.write_text(text)
+    code, report = run_cli(
+        ["check", str(spec), "--out", str(toy_dir / "out"), "--format", "json", *extra], capsys
+    )
+    assert code == 2, report
+    assert report is not None
+    return str(report["diagnostics"][0]["code"])
+
+
+def test_unknown_check(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]")
+    assert _code(toy_dir, text, capsys, "--check", "stya") == "unknown-check"
+
+
+def test_no_check_in_file(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert _code(toy_dir, HEAD, capsys) == "unknown-check"
+
+
+def test_check_without_bound_or_assuming(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = HEAD + "check stay on safe_toy {\n  iterations 2\n}\n"
+    assert _code(toy_dir, text, capsys) == "nothing-to-learn"
+
+
+def test_data_generator_that_raises(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    toy = (toy_dir / "toy.stl").read_text().replace("toy_env:sample", "toy_env:broken", 1)
+    (toy_dir / "toy.stl").write_text(toy)
+    text = HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]")
+    assert _code(toy_dir, text, capsys) == "extern-failed"
+
+
+def test_features_without_constant(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Without phi[0] = 1 the L1 SVM may be infeasible (h = bias is its feasible point)."""
+    text = HEAD + BOUND.replace("FEATURES", "[x, d / 3]")
+    assert _code(toy_dir, text, capsys) == "bad-learner-data"
+
+
+def test_features_not_affine_in_the_input(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text = HEAD + BOUND.replace("FEATURES", "[1, x, d * d]")
+    assert _code(toy_dir, text, capsys) == "features-not-affine"
+
+
+def test_missing_data(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    toy = (
+        (toy_dir / "toy.stl")
+        .read_text()
+        .replace('  data extern "toy_env:sample"(n = 400)\n', "", 1)
+    )
+    (toy_dir / "toy.stl").write_text(toy)
+    text = HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]")
+    assert _code(toy_dir, text, capsys) == "no-data"
