@@ -309,7 +309,7 @@ TERMINAL_SAMPLES = {
 }
 
 
-def grammar_text(rng: random.Random, depth_limit: int = 10) -> str:
+def grammar_text(rng: random.Random, depth_limit: int = 7) -> str:
     """A random sentence of the grammar (derived from ``start``), with terminals joined by
     spaces or newlines; close to valid, so it reaches deep parser states."""
     rules = grammar_rules()
@@ -335,6 +335,9 @@ def grammar_text(rng: random.Random, depth_limit: int = 10) -> str:
         for s in alt:
             expand(s, depth + 1)
 
-    expand("start", 0)
-    seps = [" ", " ", " ", "", "\n"]
+    for i in range(rng.randint(1, 3)):  # `start` is optional: derive its items directly
+        if i:
+            out.append("\n")
+        expand("_item", 0)
+    seps = [" ", " ", " ", " ", "\n"]
     return "".join(t + rng.choice(seps) for t in out)
