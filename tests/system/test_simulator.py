@@ -1,0 +1,218 @@
+"""The batched simulator against independent references: hand-written numpy (robots), plain
+Python loops (a discrete hybrid thermostat), closed forms (exp decay, a located switch) and the
+ARCH-COMP chasing-cars reference robustness values (arch_cc.json, within 1 %)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from stlc.commands._common import load_checked
+from stlc.commands.falsify import make_problem
+from stlc.diagnostics import StlcError
+from stlc.falsify.problem import Settings
+from stlc.system.initial import InitialSet
+from stlc.system.inputs import InputParameterisation
+from stlc.system.simulate import Simulator
+
+ROOT = Path(__file__).resolve().parents[2]
+DATA = Path(__file__).parent / "data"
+VECTORS = Path("/work/shared/vectors/arch_cc.json")
+
+
+def _program(path: Path) -> Any:
+    return load_checked(str(path), "concise")
+
+
+def _problem(path: Path, spec: str) -> Any:
+    prog = _program(path)
+    return make_problem(prog, spec, Settings.resolve(prog, prog.specs[spec], {}), 0, None)
+
+
+# ---------------------------------------------------------------- robots vs hand-written numpy
+
+
+def _sat(x: np.ndarray, r: float) -> np.ndarray:
+    n = np.sqrt(np.sum(x * x, axis=-1, keepdims=True))
+    return x * np.minimum(1.0, r / np.maximum(n, 1e-300))
+
+
+def _robots_reference(p1: Any, p2: Any, pT: Any, v2: Any, vT: Any) -> dict[str, np.ndarray]:
+    """systems/robots.stl written out by hand, one member at a time."""
+    steps = v2.shape[1]
+    out = {k: np.zeros((p1.shape[0], steps, 2)) for k in ("p1", "p2", "pT", "v1")}
+    for b in range(p1.shape[0]):
+        a, c, t = p1[b].copy(), p2[b].copy(), pT[b].copy()
+        for k in range(steps):
+            w2, wT = _sat(v2[b, k], 2.0), _sat(vT[b, k], 2.0)
+            v1 = _sat(2.0 * _sat(t - a, 5.0) + 8.0 * _sat(c - a, 5.0), 2.0)
+            out["p1"][b, k], out["p2"][b, k], out["pT"][b, k], out["v1"][b, k] = a, c, t, v1
+            a = np.clip(a + 0.1 * v1, -5, 5)
+            c = np.clip(c + 0.1 * _sat(w2, 2.0), -5, 5)
+            t = np.clip(t + 0.1 * wT, -5, 5)
+    return out
+
+
+def test_robots_matches_hand_written_reference() -> None:
+    prog = _program(ROOT / "specs/robots.stl")
+    sim = Simulator(prog.systems["robots"])
+    rng = np.random.default_rng(3)
+    b, steps = 7, 40
+    init = {k: rng.uniform(-4, 4, (b, 2)) for k in ("p1", "p2", "pT")}
+    inputs = {k: rng.uniform(-3, 3, (b, steps, 2)) for k in ("v2", "vT")}
+    got = sim.simulate(init, inputs, steps)
+    want = _robots_reference(init["p1"], init["p2"], init["pT"], inputs["v2"], inputs["vT"])
+    for k, v in want.items():
+        np.testing.assert_allclose(got[k], v, rtol=0, atol=1e-12)
+    # inputs are reported as applied: saturated into ball(vmax)
+    assert np.all(np.linalg.norm(got["v2"], axis=-1) <= 2.0 + 1e-12)
+    # a subset of the signals is the same subset
+    some = sim.simulate(init, inputs, steps, signals={"p1", "v1"})
+    assert set(some) == {"p1", "v1"}
+    np.testing.assert_array_equal(some["v1"], got["v1"])
+
+
+# ---------------------------------------------------------------- discrete modes
+
+
+def test_discrete_modes_match_python_loop() -> None:
+    prog = _program(DATA / "modes.stl")
+    sim = Simulator(prog.systems["thermostat"])
+    rng = np.random.default_rng(0)
+    b, steps = 5, 60
+    x0 = rng.uniform(0, 4, b)
+    d = rng.uniform(-1, 1, (b, steps))  # outside [-0.5, 0.5]: saturated
+    got = sim.simulate({"x": x0, "m": np.zeros(b)}, {"d": d}, steps)
+    for i in range(b):
+        x, m = x0[i], 0.0
+        for k in range(steps):
+            dk = min(max(d[i, k], -0.5), 0.5)
+            assert got["x"][i, k] == pytest.approx(x, abs=1e-12)
+            assert got["m"][i, k] == m
+            assert got["heat"][i, k] == (2.0 if m == 1.0 else -1.0)
+            heat = 2.0 if m == 1.0 else -1.0
+            m_next = 1.0 if (m == 0.0 and x <= 1) else 0.0 if (m == 1.0 and x >= 3) else m
+            x = min(max(x + 0.1 * (heat + dk), -10.0), 10.0)
+            m = m_next
+
+
+# ---------------------------------------------------------------- continuous
+
+
+def test_rk4_substeps_and_euler_against_exp() -> None:
+    prog = _program(DATA / "decay.stl")
+    t = np.arange(9) * 0.5
+    a = np.array([0.3, 1.0, 2.0])
+    x0 = np.array([1.0, 1.5, 2.0])
+    exact = x0[:, None] * np.exp(-a[:, None] * t[None, :])
+    u = {"a": np.repeat(a[:, None], 9, axis=1)}
+    rk4 = Simulator(prog.systems["decay"]).simulate({"x": x0}, u, 9)["x"]
+    assert np.max(np.abs(rk4 - exact)) < 1e-4  # h = 0.125: RK4 global error ~ (a h)^4
+    euler = Simulator(prog.systems["decay_euler"]).simulate({"x": x0}, u, 9)["x"]
+    err = np.max(np.abs(euler - exact))
+    assert 1e-4 < err < 2e-2  # first order in h = 0.01
+
+
+def test_located_switch_between_samples() -> None:
+    prog = _program(DATA / "decay.stl")
+    x0 = np.array([0.0, 0.05, 0.03])
+    u = {"w": np.zeros((3, 21))}
+    t = np.arange(21) * 0.1
+    exact = np.where(t[None, :] <= 1 - x0[:, None], x0[:, None] + t, 2 - x0[:, None] - t)
+    sim = Simulator(prog.systems["zigzag"])
+    got = sim.simulate({"x": x0, "m": np.zeros(3)}, u, 21)
+    assert np.max(np.abs(got["x"] - exact)) < 2 * 0.1 / 64 + 1e-9  # located to h / 64
+    assert sim.stats.events == 3
+    sampled = Simulator(prog.systems["zigzag_sampled"]).simulate({"x": x0, "m": np.zeros(3)}, u, 21)
+    assert np.max(np.abs(sampled["x"] - exact)) > 0.05  # switches a sample late
+
+
+@pytest.mark.skipif(not VECTORS.exists(), reason="arch_cc.json not available")
+def test_chasing_cars_reproduces_reference_robustness() -> None:
+    prog = _program(ROOT / "specs/arch/chasing_cars.stl")
+    vectors = json.loads(VECTORS.read_text())["vectors"]
+    pb = make_problem(prog, "CC1", Settings.resolve(prog, prog.specs["CC1"], {}), 0, None)
+    t = pb.time()
+    thr = np.zeros((len(vectors), pb.steps))
+    brk = np.zeros_like(thr)
+    for i, v in enumerate(vectors):
+        for start, throttle, brake in v["inputs"]:
+            on = t >= start - 1e-9
+            thr[i, on], brk[i, on] = throttle, brake
+    x0 = pb.initial.decode(np.zeros((len(vectors), pb.initial.size)))
+    signals = pb.simulator.simulate(x0, {"throttle": thr, "brake": brk}, pb.steps)
+    for i, v in enumerate(vectors):
+        other = make_problem(
+            prog,
+            v["requirement"],
+            Settings.resolve(prog, prog.specs[v["requirement"]], {}),
+            0,
+            None,
+        )
+        rho = float(other.robustness.at_zero({k: s[i : i + 1] for k, s in signals.items()})[0])
+        assert rho == pytest.approx(v["robustness"], rel=0.01), v
+
+
+# ---------------------------------------------------------------- initial sets and inputs
+
+
+def test_coupled_initial_set_is_sampled_exactly() -> None:
+    prog = _program(ROOT / "specs/robots.stl")
+    init = InitialSet(prog.systems["robots"])
+    u = np.random.default_rng(1).random((4000, init.size))
+    states = init.decode(u)
+    d = np.linalg.norm(states["p1"] - states["p2"], axis=1)
+    assert d.max() <= 1.2 + 1e-12 and d.max() > 1.15  # the whole ball, nothing outside
+    assert np.abs(states["p2"]).max() <= 3.5
+    ok = init.feasible(states)
+    assert ok.mean() > 0.9  # only the box([-5, 5]) of p1 can cut it
+
+
+def test_empty_initial_set_is_a_diagnostic() -> None:
+    prog = _program(ROOT / "tests/falsify_cli/data/empty_init.stl")
+    with pytest.raises(StlcError) as err:
+        InitialSet(prog.systems["empty"])
+    assert err.value.diagnostics[0].code == "init-empty"
+
+
+def test_piecewise_constant_dwell_and_interpolations() -> None:
+    prog = _program(DATA / "modes.stl")
+    inputs = prog.systems["thermostat"].inputs
+    steps, dt = 101, 0.1
+    rng = np.random.default_rng(2)
+    pc = InputParameterisation(
+        inputs, steps, dt, points=4, interpolation="piecewise_constant", dwell=2.0
+    )
+    params = pc.lo + rng.random((50, pc.size)) * (pc.hi - pc.lo)
+    sig = pc.decode(params)["d"]
+    for row in sig:
+        change = np.flatnonzero(np.diff(row) != 0) + 1
+        bounds = np.concatenate([[0], change, [steps]])
+        assert np.all(np.diff(bounds)[:-1] * dt >= 2.0 - 1e-9)
+    lin = InputParameterisation(inputs, steps, dt, points=5, interpolation="piecewise_linear")
+    p = lin.lo + rng.random((3, lin.size)) * (lin.hi - lin.lo)
+    knots = np.linspace(0, 10, 5)
+    t = np.arange(steps) * dt
+    want = np.stack([np.interp(t, knots, row) for row in p])
+    np.testing.assert_allclose(lin.decode(p)["d"], want, atol=1e-12)
+    from scipy.interpolate import PchipInterpolator
+
+    pch = InputParameterisation(inputs, steps, dt, points=5, interpolation="pchip")
+    want = np.stack([PchipInterpolator(knots, row)(t) for row in p])
+    np.testing.assert_allclose(pch.decode(p)["d"], np.clip(want, -0.5, 0.5), atol=1e-12)
+    with pytest.raises(StlcError) as err:
+        InputParameterisation(
+            inputs, steps, dt, points=6, interpolation="piecewise_constant", dwell=2.0
+        )
+    assert err.value.diagnostics[0].code == "bad-parameterisation"
+
+
+def test_horizon_covers_the_spec() -> None:
+    pb = _problem(ROOT / "specs/arch/chasing_cars.stl", "CC2")
+    assert pb.steps == 1001  # always[0, 70] eventually[0, 30] at dt = 0.1
+    assert math.isclose(pb.time()[-1], 100.0)
