@@ -388,7 +388,10 @@ def _emit(out: _Out, item: object, indent: str) -> None:
             header = f"{indent}init {{"
             out.statement(_head_span(span), [header], indent)
             for c in constraints:
-                out.statement(c.span, [inner + print_expr(c)], inner)
+                text = print_expr(c)
+                if text.startswith("+"):  # a line starting with `+` continues the one before
+                    text = f"({text})"
+                out.statement(c.span, [inner + text], inner)
             _close(out, span, indent)
         case S.Check(name=name, system=system, assuming=assuming, items=items):
             head = f"{indent}check {name} on {system}"
