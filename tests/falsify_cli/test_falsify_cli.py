@@ -1,0 +1,143 @@
+"""``stlc falsify`` end to end: the robots counterexample reproduced by ``stlc monitor``, every
+optimiser on a planted violation with exact simulation counts, determinism, executors that
+agree (in-process, a 2-process pool, a real Dask LocalCluster), and coded diagnostics."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from stlc.cli import main
+from stlc.commands._common import load_checked
+from stlc.commands.falsify import build_objective, make_problem
+from stlc.falsify.executors import CachedFactory, InProcessExecutor, ProcessExecutor
+from stlc.falsify.optimizers import SearchProblem, make_optimizer
+from stlc.falsify.problem import Settings
+
+ROOT = Path(__file__).resolve().parents[2]
+DATA = Path(__file__).parent / "data"
+PLANTED = DATA / "planted.stl"
+
+
+def _json_run(capsys: Any, *argv: str) -> tuple[int, dict[str, Any]]:
+    rc = main(["falsify", *argv, "--format", "json"])
+    out = capsys.readouterr().out
+    return rc, json.loads(out)
+
+
+def test_robots_counterexample_is_reproduced_by_monitor(tmp_path: Path, capsys: Any) -> None:
+    rc, report = _json_run(
+        capsys,
+        str(ROOT / "specs/robots.stl"),
+        "--optimizer", "annealing", "--budget", "300", "--seed", "0", "--out", str(tmp_path),
+    )  # fmt: skip
+    assert rc == 1 and report["falsified"] and report["robustness"] < 0
+    assert set(report) == {
+        "spec", "system", "falsified", "robustness", "simulations", "seconds", "counterexample",
+    }  # fmt: skip
+    assert report["spec"] == "connected" and report["system"] == "robots"
+    assert 0 < report["simulations"] <= 300
+    csv, png = report["counterexample"]["csv"], report["counterexample"]["plot"]
+    assert os.path.exists(csv) and os.path.getsize(png) > 1000
+    header = Path(csv).read_text().splitlines()[0].split(",")
+    assert header[0] == "time" and {"p1[0]", "p2[1]", "v2[0]", "vT[1]"} <= set(header)
+    assert (
+        main(["monitor", str(ROOT / "specs/robots.stl"), "--trace", csv, "--format", "json"]) == 1
+    )
+    monitored = json.loads(capsys.readouterr().out)["results"][0]["robustness"]
+    assert monitored == pytest.approx(report["robustness"], abs=1e-9)
+
+
+def test_not_falsified_exits_0_with_null_counterexample(tmp_path: Path, capsys: Any) -> None:
+    rc, report = _json_run(
+        capsys, str(PLANTED), "--spec", "never", "--budget", "120", "--out", str(tmp_path)
+    )
+    assert rc == 0 and report["falsified"] is False and report["counterexample"] is None
+    assert report["simulations"] == 120  # the whole budget, exactly
+
+
+@pytest.mark.parametrize("optimizer", ["uniform", "cross-entropy", "annealing", "cmaes"])
+def test_each_optimiser_finds_the_planted_violation(optimizer: str) -> None:
+    prog = load_checked(str(PLANTED), "concise")
+    settings = Settings.resolve(prog, prog.specs["low"], {"optimizer": optimizer})
+    pb = make_problem(prog, "low", settings, 0, None)
+
+    def run(seed: int) -> Any:
+        search = SearchProblem(pb.lo, pb.hi, pb.evaluate)
+        opt = make_optimizer(optimizer)
+        return opt.minimize(search, settings.budget, np.random.default_rng(seed))
+
+    result = run(1)
+    assert result.falsified and result.simulations <= settings.budget
+    assert result.simulations == sum(result.batch_sizes)
+    # the counterexample is real: x_k = x0 + dt * sum_{j<k} u_j exceeds 2 for some k <= 20
+    x0, inputs, ok = pb.decode(result.best_params[None])
+    u = np.clip(inputs["u"][0, :20], -1, 1)
+    x = x0["x"][0] + 0.1 * np.concatenate([[0.0], np.cumsum(u)])
+    assert ok[0] and 2.0 - x.max() == pytest.approx(result.best_value, abs=1e-12)
+    assert run(1) == result  # same seed, same result
+
+
+def test_executors_agree(tmp_path: Path) -> None:
+    prog = load_checked(str(PLANTED), "concise")
+    settings = Settings.resolve(prog, prog.specs["low"], {"budget": 150, "minimize": True})
+    pb = make_problem(prog, "low", settings, 0, None)
+    recipe = CachedFactory(build_objective, (str(PLANTED), "low", settings, 0))
+
+    def run(executor: Any, objective: Any) -> Any:
+        search = SearchProblem(pb.lo, pb.hi, objective, executor=executor, chunks=2)
+        opt = make_optimizer("cross-entropy", population=50)
+        return opt.minimize(search, 150, np.random.default_rng(7), stop_at_negative=False)
+
+    local = run(InProcessExecutor(), pb.evaluate)
+    with ProcessExecutor(2) as pool:
+        pooled = run(pool, recipe)
+    assert pooled == local
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+        dashboard_address=None, silence_logs=40,
+    ) as cluster:  # fmt: skip
+        from stlc.falsify.executors import DaskExecutor
+
+        with DaskExecutor(cluster.scheduler_address) as dask:
+            assert run(dask, recipe) == local
+
+
+@pytest.mark.parametrize(
+    ("argv", "code"),
+    [
+        ([str(PLANTED), "--spec", "nope"], "unknown-spec"),
+        ([str(PLANTED), "--spec", "low", "--budget", "0"], "bad-budget"),
+        ([str(DATA / "ext_boom.stl")], "extern-failed"),
+        ([str(DATA / "ext_wrong_shape.stl")], "extern-bad-output"),
+        ([str(DATA / "empty_init.stl")], "init-empty"),
+        ([str(PLANTED), "--spec", "low", "--dwell", "5"], "bad-parameterisation"),
+    ],
+)
+def test_bad_inputs_are_coded_diagnostics(
+    argv: list[str], code: str, tmp_path: Path, capsys: Any
+) -> None:
+    rc = main(["falsify", *argv, "--out", str(tmp_path), "--format", "json"])
+    captured = capsys.readouterr()
+    assert rc == 2
+    text = captured.out + captured.err
+    assert code in text, text
+
+
+def test_per_member_controller_is_counted_and_agrees() -> None:
+    batched = load_checked(str(DATA / "ext_gain.stl"), "concise")
+    single = load_checked(str(DATA / "ext_gain_single.stl"), "concise")
+    s = Settings.resolve(batched, batched.specs["bounded"], {})
+    pa = make_problem(batched, "bounded", s, 0, None)
+    pb = make_problem(single, "bounded", s, 0, None)
+    params = pa.lo + np.random.default_rng(0).random((6, pa.dimension)) * (pa.hi - pa.lo)
+    np.testing.assert_allclose(pa.evaluate(params), pb.evaluate(params), atol=1e-12)
+    assert pa.simulator.stats.per_member_calls == 0
+    assert pa.simulator.stats.extern_calls == pa.steps
+    assert pb.simulator.stats.per_member_calls == 6 * pb.steps
