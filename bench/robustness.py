@@ -250,9 +250,9 @@ def main() -> None:
         for n in sizes:
             sig = signals(rng, (n,))
             t = cpu_best(partial(prog, sig), args.repeats if n < 1e6 else 3)
-            r = rtamt_offline(FORMULAS[name][1], sig, args.rtamt_repeats)
-            r = r if n <= args.rtamt_max_n else None
-            c = rtamt_cpp_online(FORMULAS[name][1], sig) if cpp and n <= args.rtamt_max_n else None
+            use_rtamt = n <= args.rtamt_max_n
+            r = rtamt_offline(FORMULAS[name][1], sig, args.rtamt_repeats) if use_rtamt else None
+            c = rtamt_cpp_online(FORMULAS[name][1], sig) if cpp and use_rtamt else None
             rows.append(Row(name, f"{n:.0e}", t, r, c, samples=n))
             print_progress(rows[-1])
     n4 = 100_000
