@@ -285,8 +285,8 @@ class Checker:
             )
             return Symbol(name, "param", span=decl.name_span)
         if isinstance(typed.expr, C.Const):
-            values = typed.expr.value if isinstance(typed.expr.value, tuple) else (typed.expr.value,)
-            if any(math.isnan(v) for v in values):
+            value = typed.expr.value
+            if any(math.isnan(v) for v in (value if isinstance(value, tuple) else (value,))):
                 self.error(
                     UNDEFINED_VALUE,
                     f"param `{name}` evaluates to NaN",
