@@ -521,6 +521,14 @@ class Simulator:
         out: Array = np.minimum(lo + width, 1.0)
         return out
 
+    def _lets_for(self, names: frozenset[str]) -> Callable[..., dict[str, Array]]:
+        """The compiled lets ``names`` (cached per subset)."""
+        fn = self._let_subsets.get(names)
+        if fn is None:
+            fn = compile_exprs({n: self.defs[n] for n in names})
+            self._let_subsets[names] = fn
+        return fn
+
     # ---------------------------------------------------------------- simulation
     def simulate(
         self,
