@@ -30,7 +30,11 @@ _LOADED: dict[tuple[str | None, str], Any] = {}
 
 
 def load_callable(
-    module: str, function: str, module_path: str | None, *, announce: Callable[[str], None] | None = None
+    module: str,
+    function: str,
+    module_path: str | None,
+    *,
+    announce: Callable[[str], None] | None = None,
 ) -> Callable[..., Any]:
     """Import ``module`` (from ``module_path`` when it lies beside the spec) and return
     ``module.function``; failures become diagnostics."""

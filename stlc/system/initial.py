@@ -170,7 +170,9 @@ class InitialSet:
                     return True
         return False
 
-    def _tighten(self, comp: tuple[str, int], lo: float | None = None, hi: float | None = None) -> None:
+    def _tighten(
+        self, comp: tuple[str, int], lo: float | None = None, hi: float | None = None
+    ) -> None:
         name, i = comp
         i = max(i, 0)
         if lo is not None:
@@ -184,7 +186,9 @@ class InitialSet:
         if not isinstance(f, C.Pred):
             return None
         match f.expr:
-            case C.Op(fn="sub", args=(r_e, C.Op(fn="norm" | "abs", args=(C.Op(fn="sub", args=(a, b)),)))):
+            case C.Op(
+                fn="sub", args=(r_e, C.Op(fn="norm" | "abs", args=(C.Op(fn="sub", args=(a, b)),)))
+            ):
                 r = _const(r_e)
                 if r is None or r < 0 or not (isinstance(a, C.Sig) and isinstance(b, C.Sig)):
                     return None
@@ -227,7 +231,9 @@ class InitialSet:
             lo, hi = self.lo[name][i], self.hi[name][i]
             out[name][:, i] = lo + u[:, j] * (hi - lo)
         for c in self._order:
-            out[c.state] = out[c.anchor] + c.radius * _ball(u[:, c.offset : c.offset + c.dim], c.dim)
+            out[c.state] = out[c.anchor] + c.radius * _ball(
+                u[:, c.offset : c.offset + c.dim], c.dim
+            )
         for s in self.system.states:
             if not T.shape(s.type):
                 out[s.name] = out[s.name][:, 0]
@@ -320,7 +326,11 @@ def _set_constraint(name: str, shape: tuple[int, ...], spec: object) -> C.Formul
     assert isinstance(spec, SetSpec)
     sig = C.Sig(name, shape)
     if spec.kind == "ball":
-        diff = sub(sig, C.Const(tuple(spec.centre), shape)) if shape else sub(sig, C.Const(spec.centre[0]))
+        diff = (
+            sub(sig, C.Const(tuple(spec.centre), shape))
+            if shape
+            else sub(sig, C.Const(spec.centre[0]))
+        )
         norm = C.Op("norm", (diff,)) if shape else C.Op("abs", (diff,))
         return C.Pred(sub(C.Const(spec.radius), norm))
     terms: list[C.Formula] = []
