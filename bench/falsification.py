@@ -125,7 +125,8 @@ def bench_throughput(args: argparse.Namespace) -> None:
         hand = _best(lambda: robots_by_hand(*p, *v), args.repeat) / batch  # noqa: B023
         rows.append(
             f"robots        B={batch:<6} {per * 1e6:8.1f} us/sim {1 / per:9.0f} sims/s"
-            f"   hand-written numpy {hand * 1e6:6.1f} us  stlc overhead {(per - hand) * 1e6:6.1f} us"
+            f"   hand-written numpy {hand * 1e6:6.1f} us"
+            f"  stlc overhead {(per - hand) * 1e6:6.1f} us"
         )
     per, _ = _throughput(ROOT / "specs/arch/chasing_cars.stl", "CC1", 100, max(1, args.repeat // 3))
     rows.append(f"chasing cars  B=100    {per * 1e6:8.1f} us/sim {1 / per:9.0f} sims/s")
