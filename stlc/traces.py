@@ -159,7 +159,7 @@ def read_csv(
         r, c = (int(v) for v in np.argwhere(~finite)[0])
         raise fail(
             TRACE_NAN,
-            f"{path}: row {r + 2}, column `{header[c]}` is {data[r, c]!r}",
+            f"{path}: row {r + 2}, column `{header[c]}` is {float(data[r, c])}",
             help="a trace must be complete: fill or drop the sample",
         )
     time = data[:, 0]
