@@ -179,12 +179,41 @@ class Projector:
         self.vector = bool(T.shape(info.type))
         self.physical = _physical(info.set, T.dim(info.type))
         self.empty_steps = 0
+        self.dim = T.dim(info.type)
+        self.shape = T.shape(info.type)
+
+    def feature_maps(self, cur: Mapping[str, Array]) -> tuple[Array, Array | None]:
+        """``F [B, m + 1, p]`` with ``phi(x, d) = F_0 + sum_i d_i F_i`` and the gate: the
+        features at ``d = 0`` and ``d = e_i`` (exact for features affine in ``d``), evaluated
+        in one call on the batch stacked ``m + 1`` times (one pass of the compiled features
+        instead of ``m + 1``: the per-step cost is the interpreter's, not the arithmetic)."""
+        fm = self.fm
+        n = int(np.shape(cur[self.name])[0])
+        m = self.dim
+        stacked = {
+            s: np.concatenate([np.asarray(cur[s])] * (m + 1)) for s in fm.signals if s in cur
+        }
+        d = np.zeros(((m + 1) * n, *self.shape))
+        for i in range(m):
+            if self.shape:
+                d[(i + 1) * n : (i + 2) * n, i] = 1.0
+            else:
+                d[(i + 1) * n : (i + 2) * n] = 1.0
+        stacked[self.name] = d
+        # one evaluation gives phi and the gate (FeatureMap.phi and .gate would each run both)
+        out = fm._eval(stacked)
+        rows = (m + 1) * n
+        phi = np.broadcast_to(out["phi"], (rows, fm.dim)).reshape(m + 1, n, fm.dim)
+        maps = np.concatenate([phi[:1], phi[1:] - phi[:1]], axis=0).transpose(1, 0, 2)
+        g = None
+        if "g" in out:
+            g = np.broadcast_to(np.asarray(out["g"], dtype=np.float64), (rows,))[:n].copy()
+        return np.ascontiguousarray(maps, dtype=np.float64), g
 
     def __call__(self, k: int, cur: Mapping[str, Array]) -> dict[str, Array]:
         from stlc.learn.projection import project
 
-        phi0, jac, g = self.fm.affine(cur)
-        maps = np.concatenate([phi0[:, None, :], np.moveaxis(jac, -1, 1)], axis=1)
+        maps, g = self.feature_maps(cur)
         A, b = self.bound.affine_from_maps(maps, g)
         d = np.asarray(cur[self.name], dtype=np.float64)
         d2 = d if self.vector else d[:, None]
