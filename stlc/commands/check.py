@@ -43,7 +43,15 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--iterations", type=int, default=None, metavar="N")
     p.add_argument(
-        "--no-support", action="store_true", help="skip counting support constraints (faster)"
+        "--no-support",
+        action="store_true",
+        help="no wait-and-judge count: certify with the Helly dimension in its place",
+    )
+    p.add_argument(
+        "--count-support",
+        action="store_true",
+        help="count the support constraints exactly (re-solve without each active positive);"
+        " default: bound them by the number of active positives, which is free",
     )
     p.set_defaults(run=run)
 
@@ -228,9 +236,12 @@ def write_outputs(
         files["positives"] = pos_path
         # the text must keep every training positive as `stlc monitor` evaluates it
         assume_check = _keep_positives(program, check, result, name, assume_path, pos_path, out_dir)
+        support_how = None
         if not args.no_support and state.learn is not None:
-            support = _support(result, args.seed)
+            support, support_how = _support(result, args.seed, exact=args.count_support)
         certs = certificates(result, support, loop_beta(check))
+        if support_how is not None:
+            certs["wait_and_judge"]["support"] = support_how
         n_neg = int(next(iter(state.negatives.values())).shape[0]) if state.negatives else 0
         bound = state.bound
         header = [
@@ -259,8 +270,9 @@ def write_outputs(
             ("holdout", "hold-out Clopper-Pearson"),
         ):
             c = certs.get(key, {})
+            how = f"; k: {c['support']}" if "support" in c else ""
             header.append(
-                f"  {label}: eps = {c.get('eps', float('nan')):.6g}  ({c.get('statement', '')})"
+                f"  {label}: eps = {c.get('eps', float('nan')):.6g}  ({c.get('statement', '')}{how})"
             )
         header.append(
             "kappa was tuned on the training positives; the hold-out certificate holds regardless"
@@ -378,26 +390,35 @@ def _version() -> str:
     return __version__
 
 
-def _support(result: Any, seed: int) -> int | None:
+def _support(result: Any, seed: int, *, exact: bool) -> tuple[int, str]:
+    """The number of support constraints k for the wait-and-judge certificate, and how it
+    was found.
+
+    Only a positive that is active in some plane (``h_n <= 1e-6 (1 + |Phi| |w|)``, the learner's
+    own test) can be a support constraint: removing an inactive one leaves every plane's
+    optimum, hence the greedy sequence, unchanged. So the number of active positives is an
+    upper bound on k, free to read off the fit, and since eps(k) increases with k the
+    certificate from it is valid (slightly looser). ``exact`` re-solves without each active
+    positive (:func:`stlc.learn.svm.count_support_constraints`), which on the robots costs
+    about a fifth of the whole run."""
+    state = result.state
+    active = np.unique(np.concatenate([p.active_positives for p in state.learn.planes]))
+    if not exact:
+        return int(active.size), "upper bound: positives active in some plane"
     from stlc.check.loop import PURPOSE_SUPPORT, rng_for
     from stlc.learn.svm import count_support_constraints
 
     fm = result.feature_map
-    state = result.state
-    phi_pos = fm.phi(result.positives)
-    g_pos = fm.gate(result.positives)
-    phi_neg = fm.phi(state.negatives)
-    g_neg = fm.gate(state.negatives)
     res = count_support_constraints(
-        phi_pos,
-        g_pos,
-        phi_neg,
-        g_neg,
+        fm.phi(result.positives),
+        fm.gate(result.positives),
+        fm.phi(state.negatives),
+        fm.gate(state.negatives),
         state.learn,
         result.learner_options,
         rng_for(seed, PURPOSE_SUPPORT),
     )
-    return int(res.k)
+    return int(res.k), f"exact: re-solved without each of {active.size} active positives"
 
 
 def _summary(report: dict[str, Any], result: Any) -> None:

@@ -119,3 +119,17 @@ def test_cli_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
         capsys,
     )
     assert code == 0 and out["results"][0]["satisfied"] is True
+
+
+def test_support_upper_bound_covers_the_exact_count(tmp_path: Path) -> None:
+    """The free bound (positives active in some plane) is >= the exact re-solve count."""
+    from stlc.check.loop import CheckLoop
+    from stlc.commands.check import _support
+
+    program = load(str(HERE / "unsafe.stl"))
+    loop = CheckLoop(program, program.checks["drift"], seed=0, out_dir=str(tmp_path))
+    loop.iterations = 1
+    result = loop.run()
+    upper, _ = _support(result, 0, exact=False)
+    exact, _ = _support(result, 0, exact=True)
+    assert 0 <= exact <= upper
