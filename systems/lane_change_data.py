@@ -82,15 +82,30 @@ A2_BRAKE = -4.0
 A2_ACCEL = 4.0
 
 
-def sample(rng: np.random.Generator, n: int) -> dict[str, FloatArray]:
+def sample(rng: np.random.Generator, n: float = 3500, anchors: float = 0) -> dict[str, FloatArray]:
     """``n`` i.i.d. synthetic snapshots: ``u = Phi(L e)``, ``e ~ N(0, I)``, ``L L' =
     COPULA_CORR``, then column ``c`` is ``F_c^-1(u_c)`` with ``F_c^-1`` the piecewise-linear
-    quantile function through ``(QUANTILE_PROBS, QUANTILES[c])``."""
+    quantile function through ``(QUANTILE_PROBS, QUANTILES[c])``.
+
+    With ``anchors = m > 0`` the authors' ``16 + m`` anchors "braking at a2 = -4 is
+    always possible" (:func:`braking_anchors`) follow the ``n`` snapshots (the authors used
+    m = 1000). ``n`` and ``m`` may arrive as floats (stl data options are numbers); they must be
+    whole numbers."""
+    n_i, m_i = _count(n, "n", 1), _count(anchors, "anchors", 0)
     chol = np.linalg.cholesky(COPULA_CORR)
-    u = ndtr(rng.standard_normal((n, len(COLUMNS))) @ chol.T)
-    return {
-        name: np.interp(u[:, i], QUANTILE_PROBS, QUANTILES[i]) for i, name in enumerate(COLUMNS)
-    }
+    u = ndtr(rng.standard_normal((n_i, len(COLUMNS))) @ chol.T)
+    out = {name: np.interp(u[:, i], QUANTILE_PROBS, QUANTILES[i]) for i, name in enumerate(COLUMNS)}
+    if m_i:
+        extra = braking_anchors(rng, m_i)
+        out = {k: np.concatenate([v, extra[k]]) for k, v in out.items()}
+    return out
+
+
+def _count(value: float, name: str, least: int) -> int:
+    """``value`` as a whole number ``>= least`` (a ValueError otherwise)."""
+    if float(value) != int(value) or int(value) < least:
+        raise ValueError(f"{name} must be a whole number >= {least}, got {value!r}")
+    return int(value)
 
 
 def _anchors(rng: np.random.Generator, n: int, a2: float) -> dict[str, FloatArray]:
