@@ -77,14 +77,14 @@ def cpu_best(fn: Callable[[], object], repeats: int) -> float:
     return best
 
 
-def wall_best(fn: Callable[[], object], repeats: int, inner: int) -> float:
-    """Best wall time per call over ``repeats`` rounds of ``inner`` calls (for microseconds)."""
+def cpu_per_call(fn: Callable[[], object], repeats: int, inner: int) -> float:
+    """Best CPU time per call over ``repeats`` rounds of ``inner`` calls (for microseconds)."""
     best = float("inf")
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = time.process_time()
         for _ in range(inner):
             fn()
-        best = min(best, (time.perf_counter() - start) / inner)
+        best = min(best, (time.process_time() - start) / inner)
     return best
 
 
@@ -282,12 +282,12 @@ def main() -> None:
         )
     )
 
-    print("\nRobustness.at_zero (value at t = 0 from the horizon prefix), wall time per call")
+    print("\nRobustness.at_zero (value at t = 0 from the horizon prefix), CPU time per call")
     for name, prog in progs.items():
         cells = []
         for n in sizes:
             sig = signals(rng, (n,))
-            t = wall_best(partial(prog.at_zero, sig), 5, 200)
+            t = cpu_per_call(partial(prog.at_zero, sig), 7, 200)
             cells.append(f"n={n:.0e}: {1e6 * t:7.1f} us")
         print(f"  {name} (horizon {prog.horizon}):  " + "   ".join(cells))
 
