@@ -37,7 +37,10 @@ class CrossEntropy(Optimizer):
     Options: ``population`` (rows per iteration, default 100), ``elite_fraction`` (share of the
     population the next distribution is fitted to, default 0.1), ``smoothing`` (weight of the new
     fit against the old distribution, default 0.7), ``min_std`` (collapse threshold on the
-    largest unit-cube standard deviation that triggers a restart, default 1e-3).
+    largest unit-cube standard deviation that triggers a restart, default 1e-3), ``explore``
+    (share of every batch drawn uniformly from the whole box, default 0.2: the elite's Gaussian
+    alone can settle on a near miss and never sample the violating region again), ``patience``
+    (batches without improvement of the best value after which the search restarts, default 5).
     """
 
     name: ClassVar[str] = "cross-entropy"
@@ -46,8 +49,12 @@ class CrossEntropy(Optimizer):
     elite_fraction: float = 0.1
     smoothing: float = 0.7
     min_std: float = 1e-3
+    explore: float = 0.2
+    patience: int = 5
 
     def __post_init__(self) -> None:
+        check_float("explore", self.explore, 0.0, 1.0)
+        check_int("patience", self.patience, 1)
         check_int("population", self.population, 2)
         check_float("elite_fraction", self.elite_fraction, 0.0, 1.0, low_open=True)
         check_float("smoothing", self.smoothing, 0.0, 1.0, low_open=True)
@@ -66,14 +73,24 @@ class CrossEntropy(Optimizer):
             unit = rng.random((size, dim))
             mu = np.full(dim, 0.5)
             sigma = np.full(dim, _UNIFORM_STD)
+            best = math.inf
+            stale = 0
+            n_explore = int(round(self.explore * size)) if size > 2 else 0
             while True:
                 values = budget.evaluate(unit)
                 elite = unit[np.argsort(values, kind="stable")[:n_elite]]
                 mu = a * elite.mean(axis=0) + (1.0 - a) * mu
                 sigma = a * elite.std(axis=0) + (1.0 - a) * sigma
-                if float(np.max(sigma)) < self.min_std:
+                low = float(np.min(values))
+                if low < best:
+                    best, stale = low, 0
+                else:
+                    stale += 1
+                if float(np.max(sigma)) < self.min_std or stale >= self.patience:
                     break
                 unit = truncated_normal(mu, sigma, rng.random((size, dim)))
+                if n_explore:
+                    unit[size - n_explore :] = rng.random((n_explore, dim))
 
 
 def truncated_normal(mu: FloatArray, sigma: FloatArray, v: FloatArray) -> FloatArray:
