@@ -72,7 +72,7 @@ def _read_file(path: str) -> dict[str, Array]:
 
     with open(path, encoding="utf-8") as fh:
         header = fh.readline().strip().split(",")
-    expected = {h.split("[")[0]: () for h in header}
+    expected: dict[str, tuple[int, ...]] = {h.split("[")[0]: () for h in header}
     comps: dict[str, int] = {}
     for h in header:
         m = _COMPONENT.match(h)

@@ -185,6 +185,7 @@ def plot_bound_slices(result: Any, path: str) -> bool:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
 
     from stlc.commands._common import write_atomic
 
@@ -203,7 +204,7 @@ def plot_bound_slices(result: Any, path: str) -> bool:
         h = bound.evaluate(fm.phi(sample), fm.gate(sample)).reshape(gx.shape)
         ax.contourf(gx, gy, h >= 0, levels=[0.5, 1.5], colors=["tab:green"], alpha=0.35)
         ax.contour(gx, gy, h, levels=[0], colors=["tab:green"])
-        ax.add_patch(plt.Circle((0, 0), 2.0, fill=False, linestyle="--", color="black"))
+        ax.add_patch(Circle((0, 0), 2.0, fill=False, linestyle="--", color="black"))
         d_pos = pos[fm.input][i]
         ax.plot([d_pos[0]], [d_pos[1]], "k.", markersize=8)
         gate = "" if g is None else f", g = {g[i]:.2f}"

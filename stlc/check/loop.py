@@ -3,13 +3,15 @@
 Each iteration falsifies the spec with the environment input projected onto the current bound
 at every step (no bound in the first iteration). Falsifying runs become negative data: the
 snapshots ``(x_t, d_t)`` (state and the input actually applied) of up to ``window`` samples on
-each side of the first violation. The L1 SVM then learns a new bound from the positives (hard
-constraints) and all negatives so far. The loop ends
+each side of the first violation; snapshots the positives force every bound to admit are
+dropped (they only pull the planes to ``h = 0``). The L1 SVM then learns a new bound from the
+positives (hard constraints) and all negatives so far. The loop ends
 
 * ``verified`` when the falsifier spends its whole budget without finding a violation;
-* ``unsafe`` when a counterexample survives the bound learned from it: the positives
-  themselves force the bound to admit the behaviour that breaks the spec, so the controller is
-  at fault (the trace is kept);
+* ``unsafe`` when a falsifying run is supported by the positives: every snapshot that decides
+  its first violation is admitted by every bound of the check's form that keeps the training
+  positives (none can cut it below the learner's cut-off; :mod:`stlc.check.support`), so no
+  learnable bound excludes it and the controller is at fault (the trace is kept);
 * ``inconclusive`` when the iteration limit passes.
 
 A check ``assuming NAME`` falsifies once under the hand-written assumption and learns nothing.
@@ -130,7 +132,7 @@ def first_violation(formula: C.Formula, signals: Mapping[str, Array]) -> int | N
     from stlc.robustness.compile import Robustness
 
     def rho(f: C.Formula) -> Array:
-        return Robustness(f)({k: v[None] for k, v in signals.items()})[0]
+        return np.asarray(Robustness(f)({k: v[None] for k, v in signals.items()})[0])
 
     def walk(f: C.Formula, t: int) -> int | None:
         match f:
@@ -138,8 +140,8 @@ def first_violation(formula: C.Formula, signals: Mapping[str, Array]) -> int | N
                 return t if rho(f)[t] < 0 else None
             case C.And(args=args):
                 times = [walk(a, t) for a in args]
-                found = [k for k in times if k is not None]
-                return min(found) if found else None
+                failing = [k for k in times if k is not None]
+                return min(failing) if failing else None
             case C.Unary(op="always", window=w, arg=a):
                 r = rho(a)
                 n = r.shape[0]
@@ -276,7 +278,7 @@ class CheckLoop:
 
         bound = self.check.bound
         assert bound is not None
-        opts = dict(bound.options)
+        opts: dict[str, Any] = dict(bound.options)
         return LearnerOptions(
             hyperplanes=bound.hyperplanes,
             regions=bound.regions if bound.split is not None else 1,
@@ -358,7 +360,7 @@ class CheckLoop:
         order = rng_for(self.seed, PURPOSE_DATA, 1).permutation(n_total)
         if self.positives_limit is not None:
             order = order[: int(self.positives_limit)]  # type: ignore[call-overload]
-        n_hold = int(round(self.holdout_fraction * order.shape[0]))
+        n_hold = round(self.holdout_fraction * order.shape[0])
         hold_idx, train_idx = order[:n_hold], order[n_hold:]
         holdout = {k: v[hold_idx] for k, v in positives.items()}
         train = {k: v[train_idx] for k, v in positives.items()}

@@ -191,7 +191,7 @@ def run(args: argparse.Namespace) -> int:
             check,
             seed=args.seed,
             out_dir=out_dir,
-            announce=lambda m: sys.stderr.write(m + "\n"),
+            announce=_announce,
             on_iteration=live.iteration,
             on_progress=live.on_progress,
             overrides=overrides,
@@ -209,6 +209,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         _summary(report, result)
     return 0 if result.verdict == "verified" else 1
+
+
+def _announce(message: str) -> None:
+    sys.stderr.write(message + "\n")
 
 
 def write_outputs(
@@ -271,9 +275,8 @@ def write_outputs(
         ):
             c = certs.get(key, {})
             how = f"; k: {c['support']}" if "support" in c else ""
-            header.append(
-                f"  {label}: eps = {c.get('eps', float('nan')):.6g}  ({c.get('statement', '')}{how})"
-            )
+            eps = c.get("eps", float("nan"))
+            header.append(f"  {label}: eps = {eps:.6g}  ({c.get('statement', '')}{how})")
         header.append(
             "kappa was tuned on the training positives; the hold-out certificate holds regardless"
         )
@@ -429,7 +432,8 @@ def _summary(report: dict[str, Any], result: Any) -> None:
     verdict = report["verdict"]
     style = {"verified": "bold green", "unsafe": "bold red"}.get(verdict, "bold yellow")
     console.print(
-        f"[{style}]{verdict}[/]: check {report['check']} after {len(report['iterations'])} iterations in {report['seconds']:.1f} s"
+        f"[{style}]{verdict}[/]: check {report['check']} after {len(report['iterations'])}"
+        f" iterations in {report['seconds']:.1f} s"
     )
     if report.get("final_falsification"):
         f = report["final_falsification"]

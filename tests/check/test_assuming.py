@@ -47,7 +47,7 @@ def test_unsafe_under_a_state_dependent_assumption(
     is unsafe, and the counterexample's applied (projected) inputs satisfy the assumption at
     every step."""
     body = "assume leaning on unsafe_toy = always (d <= 1.2 - 0.5 * x and d >= -1)\n"
-    code, report, out = _run(
+    code, report, _ = _run(
         toy_dir, body + "check drift on unsafe_toy assuming leaning " + FALSIFIER, capsys
     )
     assert report is not None and (code, report["verdict"]) == (1, "unsafe")
