@@ -48,6 +48,11 @@ def register(sub: Any) -> None:
         help="no wait-and-judge count: certify with the Helly dimension in its place",
     )
     p.add_argument(
+        "--plot-all",
+        action="store_true",
+        help="plot every iteration's counterexample (default: the last one and an unsafe one)",
+    )
+    p.add_argument(
         "--count-support",
         action="store_true",
         help="count the support constraints exactly (re-solve without each active positive);"
@@ -211,6 +216,16 @@ def run(args: argparse.Namespace) -> int:
     return 0 if result.verdict == "verified" else 1
 
 
+def _counterexample_csv(problem: Any, params: Any, out_dir: str, stem: str) -> str:
+    """The counterexample's trace as a CSV (`stlc monitor` columns), without a plot."""
+    from stlc.traces import write_csv
+
+    signals = problem.simulate(np.asarray(params)[None])
+    path = os.path.join(out_dir, f"{stem}.counterexample.csv")
+    write_csv(path, problem.time(), {k: v[0] for k, v in signals.items()})
+    return path
+
+
 def _announce(message: str) -> None:
     sys.stderr.write(message + "\n")
 
@@ -297,11 +312,17 @@ def write_outputs(
     # each iteration's deciding counterexample, replayed under the bound it was found with
     iteration_problems = result.iteration_problems
     files["iterations"] = []
+    last = len(state.history) - 1
     for i, params in enumerate(state.history):
         problem = iteration_problems(i)
-        files["iterations"].append(
-            write_counterexample(problem, params, out_dir, f"{check.name}.iteration{i + 1}")
-        )
+        stem = f"{check.name}.iteration{i + 1}"
+        # the last run is plotted, unless it is the unsafe counterexample plotted above
+        if args.plot_all or (i == last and result.verdict != "unsafe"):
+            files["iterations"].append(write_counterexample(problem, params, out_dir, stem))
+        else:  # a plot costs ~1 s of matplotlib: the CSV only (`--plot-all` for every PNG)
+            files["iterations"].append(
+                {"csv": _counterexample_csv(problem, params, out_dir, stem), "plot": None}
+            )
     del plot_trace
     report = {
         "check": check.name,
