@@ -412,6 +412,10 @@ class CheckLoop:
                 negs = self.snapshots(signals, rho)
                 t_learn = time.perf_counter()
                 candidate = _concat(state.negatives, negs)
+                cap = int(self.check.get("negatives", 0) or 0)  # type: ignore[call-overload]
+                rows = next(iter(candidate.values())).shape[0]
+                if cap and rows > cap:  # keep the most recent ones
+                    candidate = {k: v[rows - cap :] for k, v in candidate.items()}
                 learned, candidate, dropped = self._learn(phi_pos, g_pos, candidate, options, it)
                 record.learn_seconds = time.perf_counter() - t_learn
                 state.supported_negatives += dropped

@@ -78,3 +78,21 @@ def test_unsafe_controller_is_unsafe(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert np.all(np.abs(d[:k]) <= 1.0 + 0.05)
     assert np.all(np.abs(x[:k]) <= 1.5)
     assert report["supported_negatives"] >= 0
+
+
+def test_negatives_cap(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """`negatives N` keeps at most N negatives (the most recent) across iterations."""
+    text = (
+        (HERE / "unsafe.stl")
+        .read_text()
+        .replace("  iterations 6\n", "  iterations 6\n  negatives 30\n")
+    )
+    for name in ("toy.stl", "toy_env.py"):
+        (tmp_path / name).write_text((HERE / name).read_text())
+    (tmp_path / "capped.stl").write_text(text)
+    code, report = run_cli(
+        ["check", str(tmp_path / "capped.stl"), "--out", str(tmp_path / "o"), "--format", "json"],
+        capsys,
+    )
+    assert report is not None and code in (0, 1)
+    assert all(it["negatives"] <= 30 for it in report["iterations"])
