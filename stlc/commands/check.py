@@ -462,12 +462,20 @@ def _summary(report: dict[str, Any], result: Any) -> None:
             f"  the falsifier's final budget of {f['budget']} simulations found no violation"
         )
     if report["certificates"]:
-        t = Table(title="certificates", show_lines=False)
+        beta = next(iter(report["certificates"].values())).get("beta")
+        t = Table(title=f"certificates (confidence 1 - {beta:g})", show_lines=False)
         t.add_column("certificate")
         t.add_column("eps", justify="right")
-        t.add_column("statement")
+        t.add_column("from")
+        based = {
+            "paper": "Theorem 1, p = {dim_or_k}, N = {N}",
+            "a_priori": "Helly dimension {dim_or_k}, N = {N}",
+            "wait_and_judge": "{dim_or_k} support constraints, N = {N}",
+            "holdout": "{violations} outside of {N} held out",
+        }
         for k, c in report["certificates"].items():
-            t.add_row(k, f"{c['eps']:.4g}", str(c.get("statement", "")))
+            fields = {"violations": "?", **c}
+            t.add_row(k, f"{c['eps']:.4g}", based.get(k, "").format(**fields))
         console.print(t)
     if report["assume"]:
         console.print(f"  bound: {report['assume']}")
