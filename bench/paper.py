@@ -83,8 +83,8 @@ def spec_path(case: str, tmp: Path) -> Path:
 def run_case(case: str, seed: int, tmp: Path) -> dict[str, Any]:
     """One ``stlc check`` run in process: its report plus CPU and wall seconds and the result."""
     from stlc.check.loop import CheckLoop
-    from stlc.commands.check import write_outputs
     from stlc.commands._common import load_checked
+    from stlc.commands.check import write_outputs
 
     spec = spec_path(case, tmp)
     out = tmp / f"{case}-{seed}"
@@ -237,9 +237,7 @@ def main() -> None:
             ub = ubs[0]
             print("dX \\ Y " + "".join(f"{y:>16g}" for y in REFERENCE_Y))
             for i, dx in enumerate(REFERENCE_DX):
-                cells = "".join(
-                    f"{ub[i, j]:>8.2f} ({REFERENCE_UB[i, j]:>5.2f})" for j in range(3)
-                )
+                cells = "".join(f"{ub[i, j]:>8.2f} ({REFERENCE_UB[i, j]:>5.2f})" for j in range(3))
                 print(f"{dx:>6g} {cells}")
         if args.figures and all(c in runs for c in ("robots", "lane_change", "ablation")):
             figures(runs, Path(args.figures))
