@@ -69,6 +69,7 @@ class CodeInfo:
     code: str
     severity: Severity
     summary: str
+    module: str = ""  # the module that registered it (stlc's own, or an extern's)
 
 
 REGISTRY: dict[str, CodeInfo] = {}
@@ -78,7 +79,10 @@ def code(name: str, summary: str, severity: Severity = Severity.ERROR) -> str:
     """Register diagnostic code ``name`` (kebab-case) and return it, for use as a constant."""
     if name in REGISTRY and REGISTRY[name].summary != summary:
         raise ValueError(f"diagnostic code {name!r} registered twice")
-    REGISTRY[name] = CodeInfo(name, severity, summary)
+    import sys
+
+    module = str(sys._getframe(1).f_globals.get("__name__", ""))
+    REGISTRY[name] = CodeInfo(name, severity, summary, module)
     return name
 
 

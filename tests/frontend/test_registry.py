@@ -41,9 +41,14 @@ def front_end_codes() -> set[str]:
     return {c for f in files for c in re.findall(r'code\(\s*"([a-z0-9-]+)"', f.read_text())}
 
 
+def stlc_codes() -> set[str]:
+    """Codes registered by stlc itself (extern modules and tests may register their own)."""
+    return {c for c, info in REGISTRY.items() if info.module.split(".")[0] == "stlc"}
+
+
 def test_every_registered_code_is_documented() -> None:
     import_everything()
-    missing = sorted(set(REGISTRY) - documented())
+    missing = sorted(stlc_codes() - documented())
     assert not missing, f"document these codes in docs/language.md: {missing}"
 
 
