@@ -3,7 +3,7 @@
 Exit codes (documented in docs/cli.md):
 
 * 0 -- success: the input is well formed and the property holds (or nothing was to be decided);
-* 1 -- the property does not hold (a spec is violated, falsified, or a check is unsafe/inconclusive);
+* 1 -- the property does not hold (a spec is violated or falsified, a check unsafe/inconclusive);
 * 2 -- bad input or usage: every such problem is reported as a coded diagnostic;
 * 3 -- internal error: a bug in stlc, reported with a request to file an issue.
 """
@@ -65,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"stlc {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for name, module in COMMANDS.items():
+    for module in COMMANDS.values():
         try:
             mod = importlib.import_module(f"stlc.commands.{module}")
         except ModuleNotFoundError as exc:

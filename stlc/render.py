@@ -1,4 +1,4 @@
-"""Render diagnostics for people (``full``), for editors and grep (``concise``), for tools (``json``).
+"""Render diagnostics for people (``full``), for editors and grep (``concise``), tools (``json``).
 
 ``full`` prints the source line with carets under the primary span and dashes under secondary
 ones, then the ``help:`` hint, in the manner of ruff and rustc::

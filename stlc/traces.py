@@ -169,7 +169,8 @@ def read_csv(
             r = int(np.argmax(steps <= 0))
             raise fail(
                 TRACE_TIME_ORDER,
-                f"{path}: time does not increase at row {r + 3} ({time[r + 1]:g} after {time[r]:g})",
+                f"{path}: time does not increase at row {r + 3}"
+                f" ({time[r + 1]:g} after {time[r]:g})",
                 help="sort the samples by time and remove duplicates",
             )
         step = float((time[-1] - time[0]) / (len(time) - 1))

@@ -154,7 +154,9 @@ def run(args: argparse.Namespace) -> int:
     if args.format == "json":
         from stlc.commands.monitor import json_number
 
-        sys.stdout.write(json.dumps({**report, "robustness": json_number(report["robustness"])}, indent=2) + "\n")
+        sys.stdout.write(
+            json.dumps({**report, "robustness": json_number(report["robustness"])}, indent=2) + "\n"
+        )
     else:
         _table(report, settings, result)
     return 1 if result.falsified else 0
@@ -267,12 +269,19 @@ def plot_trace(problem: Any, signals: dict[str, Any], path: str, title: str) -> 
             expr, level = th
             values = np.broadcast_to(evaluate(expr, signals), t.shape)
             ax.plot(t, values, color="tab:red", label="deciding quantity")
-            ax.axhline(level, color="black", linestyle="--", linewidth=1, label=f"threshold {level:g}")
+            ax.axhline(
+                level, color="black", linestyle="--", linewidth=1, label=f"threshold {level:g}"
+            )
         else:
             values = np.broadcast_to(evaluate(pred.expr, signals), t.shape)
             ax.plot(t, values, color="tab:red", label="predicate robustness")
             ax.axhline(0, color="black", linestyle="--", linewidth=1)
-        ax.axvline(t[min(k, len(t) - 1)], color="tab:purple", linewidth=1, label=f"violation at {t[min(k, len(t) - 1)]:g} s")
+        ax.axvline(
+            t[min(k, len(t) - 1)],
+            color="tab:purple",
+            linewidth=1,
+            label=f"violation at {t[min(k, len(t) - 1)]:g} s",
+        )
         ax.legend(loc="best", fontsize=7)
         ax.set_ylabel("spec", fontsize=8)
     for info in panels:

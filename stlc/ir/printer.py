@@ -413,7 +413,9 @@ def _head_span(span: object) -> object:
 
     if not isinstance(span, Span):
         return None
-    return Span(span.file, span.start, span.start + 1, span.line, span.column, span.line, span.column)
+    return Span(
+        span.file, span.start, span.start + 1, span.line, span.column, span.line, span.column
+    )
 
 
 def _block(out: _Out, node: object, header: str, items: Sequence[object], indent: str) -> None:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
-from collections.abc import Callable
 
 from stlc.diagnostics import Diagnostic, Severity, Span, code, diagnostic
 from stlc.ir import core as C
@@ -34,7 +33,7 @@ from stlc.ir.program import (
     SignalInfo,
 )
 from stlc.passes.normalise import nnf
-from stlc.passes.resolve import Entry, Loader, LoadedModule, Reader, read_file
+from stlc.passes.resolve import Entry, LoadedModule, Loader, Reader, read_file
 from stlc.passes.typecheck import (
     BAD_ARGUMENT,
     TYPE_MISMATCH,
@@ -60,7 +59,7 @@ DUPLICATE_DYNAMICS = code("duplicate-dynamics", "a system with more than one dyn
 MISSING_DYNAMICS = code("missing-dynamics", "a system without dynamics", Severity.WARNING)
 BAD_PERIOD = code("bad-period", "a sampling period that is not a positive duration")
 CYCLIC_DEFINITION = code("cyclic-definition", "lets or specs defined in terms of themselves")
-BAD_EXTERN = code("bad-extern", "an extern target that is not \"module:function\"")
+BAD_EXTERN = code("bad-extern", 'an extern target that is not "module:function"')
 EXTERN_NOT_FOUND = code("extern-not-found", "an extern module that cannot be found")
 DATA_NOT_FOUND = code("data-not-found", "a data file that does not exist")
 UNKNOWN_OPTION = code("unknown-option", "an option name that the block does not accept")
@@ -180,7 +179,9 @@ class Checker:
                 case S.Spec() | S.Assume():
                     spec = self.spec(entry)
                     if spec is not None:
-                        (program.specs if isinstance(decl, S.Spec) else program.assumes)[name] = spec
+                        (program.specs if isinstance(decl, S.Spec) else program.assumes)[name] = (
+                            spec
+                        )
                 case S.Check():
                     check = self.check(entry)
                     if check is not None:
@@ -243,7 +244,9 @@ class Checker:
                 return Symbol(name, "type", T.EnumT(name, enum.members), span=entry.span)
             case S.Signal(type=t):
                 ty = self.resolve_type(t, scope)
-                return Symbol(name, "signal", ty, C.Sig(name, T.shape(ty)) if ty else None, span=entry.span)
+                return Symbol(
+                    name, "signal", ty, C.Sig(name, T.shape(ty)) if ty else None, span=entry.span
+                )
             case S.Param():
                 return self._lazy_param(entry, scope)
             case S.Let(value=value):
@@ -396,17 +399,23 @@ class Checker:
                 UNKNOWN_SYSTEM,
                 f"`{name}` is not a system" if entry is not None else f"unknown system `{name}`",
                 span,
-                help=suggest(name, systems) or "import the system, e.g."
-                f" `import {name} from \"../systems/{name}.stl\"`",
+                help=suggest(name, systems)
+                or f'import the system, e.g. `import {name} from "../systems/{name}.stl"`',
             )
             return None, None, False
         system = self.system(entry)
         return system, name, system is not None
 
-    def spec_scope(self, decl: S.Spec | S.Assume, path: str) -> tuple[Scope, CheckedSystem | None, str | None, bool]:
+    def spec_scope(
+        self, decl: S.Spec | S.Assume, path: str
+    ) -> tuple[Scope, CheckedSystem | None, str | None, bool]:
         system, name, ok = self._spec_context(decl, path)
         file_scope = self.file_scope(path)
-        scope = self.system_scope(system, file_scope) if system is not None else Scope(parent=file_scope)
+        scope = (
+            self.system_scope(system, file_scope)
+            if system is not None
+            else Scope(parent=file_scope)
+        )
         return scope, system, name, ok
 
     def spec_dt(self, system: CheckedSystem | None, path: str) -> float | None:
@@ -420,7 +429,7 @@ class Checker:
         return None
 
     def spec_formula(
-        self, entry: Entry, dt: float | None | object = ...
+        self, entry: Entry, dt: float | object | None = ...
     ) -> tuple[C.Formula | None, float | None]:
         """The NNF formula of a spec or assumption (windows in samples of ``dt``)."""
         decl = entry.decl
@@ -498,8 +507,8 @@ class Checker:
                 if spec_entry is not None
                 else f"there is no spec `{decl.name}` to check",
                 decl.name_span,
-                help=suggest(decl.name, specs) or "a check is named after the spec it checks:"
-                f" declare `spec {decl.name} = ...`",
+                help=suggest(decl.name, specs)
+                or f"a check is named after the spec it checks: declare `spec {decl.name} = ...`",
             )
         else:
             spec = self.spec(spec_entry)
@@ -702,9 +711,8 @@ class Checker:
         elif kind == "prob":
             if not 0 < number < 1:
                 problem = "a number strictly between 0 and 1"
-        elif kind == "real+":
-            if not number > 0:
-                problem = "a positive number"
+        elif kind == "real+" and not number > 0:
+            problem = "a positive number"
         if problem is not None:
             self.error(
                 BAD_OPTION_VALUE,
@@ -752,7 +760,10 @@ class Checker:
             v = self.option_value(arg.name, arg.value, FALSIFIER_OPTIONS[arg.name][0], scope)
             if v is not None:
                 options["budget" if arg.name == "samples" else arg.name] = v
-        if "dwell" in options and options.get("interpolation", "piecewise_constant") != "piecewise_constant":
+        if (
+            "dwell" in options
+            and options.get("interpolation", "piecewise_constant") != "piecewise_constant"
+        ):
             self.error(
                 BAD_OPTION_VALUE,
                 "a minimum dwell time applies to piecewise-constant inputs only",
@@ -768,7 +779,9 @@ class Checker:
         system = self.system(entry)
         if system is None:
             return None
-        return self.falsifier_config(decl.config, self.system_scope(system, self.file_scope(root.path)))
+        return self.falsifier_config(
+            decl.config, self.system_scope(system, self.file_scope(root.path))
+        )
 
     def bound(self, item: S.Bound, system: CheckedSystem, scope: Scope) -> BoundConfig | None:
         inp = next((i for i in system.inputs if i.name == item.input), None)
@@ -881,8 +894,12 @@ class SystemChecker:
     def error(self, code_name: str, message: str, span: Span | None, **kw: object) -> None:
         self.checker.error(code_name, message, span, **kw)
 
-    def elab(self, where: str, *, allow_units: bool = False, allow_temporal: bool = False) -> Elaborator:
-        return Elaborator(self.scope, allow_units=allow_units, allow_temporal=allow_temporal, where=where)
+    def elab(
+        self, where: str, *, allow_units: bool = False, allow_temporal: bool = False
+    ) -> Elaborator:
+        return Elaborator(
+            self.scope, allow_units=allow_units, allow_temporal=allow_temporal, where=where
+        )
 
     def absorb(self, elab: Elaborator) -> None:
         self.checker.diagnostics.extend(elab.diagnostics)
@@ -920,7 +937,9 @@ class SystemChecker:
                 sym = self.checker._param_symbol(it, typed, self.scope, elab)
                 self.scope.symbols[it.name] = sym
                 if sym.expr is not None and isinstance(sym.expr, C.Const) and sym.type is not None:
-                    self.params[it.name] = ParamInfo(it.name, sym.expr.value, sym.type, sym.unit, it.name_span)
+                    self.params[it.name] = ParamInfo(
+                        it.name, sym.expr.value, sym.type, sym.unit, it.name_span
+                    )
         # signals: states, inputs, control outputs (types known before any expression is checked)
         for it in items:
             match it:
@@ -939,16 +958,23 @@ class SystemChecker:
                             it.type.span,
                         )
                         continue
-                    info = SignalInfo(it.name, "state" if isinstance(it, S.State) else "input", ty, it.name_span)
+                    info = SignalInfo(
+                        it.name, "state" if isinstance(it, S.State) else "input", ty, it.name_span
+                    )
                     (states if isinstance(it, S.State) else inputs).append(info)
-                    self.scope.symbols[it.name] = Symbol(it.name, info.kind, ty, C.Sig(it.name, T.shape(ty)), span=it.name_span)
+                    self.scope.symbols[it.name] = Symbol(
+                        it.name, info.kind, ty, C.Sig(it.name, T.shape(ty)), span=it.name_span
+                    )
                 case S.Control():
                     control = self._control(it)
                     if control is None:
                         continue
                     controls.append(control)
                     for name, t, span in zip(
-                        it.targets, it.types or (None,) * len(it.targets), it.name_spans or (None,) * len(it.targets), strict=False
+                        it.targets,
+                        it.types or (None,) * len(it.targets),
+                        it.name_spans or (None,) * len(it.targets),
+                        strict=False,
                     ):
                         if not self.declare(name, span):
                             continue
@@ -956,10 +982,22 @@ class SystemChecker:
                         if ty is None:
                             continue
                         outputs.append(SignalInfo(name, "control", ty, span))
-                        self.scope.symbols[name] = Symbol(name, "control", ty, C.Sig(name, T.shape(ty)), span=span)
+                        self.scope.symbols[name] = Symbol(
+                            name, "control", ty, C.Sig(name, T.shape(ty)), span=span
+                        )
         # sets of states and inputs (now that params are known)
-        states = [self._with_set(s, it) for s in states for it in items if isinstance(it, S.State) and it.name == s.name]
-        inputs = [self._with_set(s, it) for s in inputs for it in items if isinstance(it, S.Input) and it.name == s.name]
+        states = [
+            self._with_set(s, it)
+            for s in states
+            for it in items
+            if isinstance(it, S.State) and it.name == s.name
+        ]
+        inputs = [
+            self._with_set(s, it)
+            for s in inputs
+            for it in items
+            if isinstance(it, S.Input) and it.name == s.name
+        ]
         for inp in inputs:
             if inp.set is None:
                 self.error(
@@ -991,38 +1029,50 @@ class SystemChecker:
             surface=self.decl,
         )
 
-    def _enum(self, name: str, members: tuple[str, ...], span: Span | None, ty: T.EnumT | None = None) -> None:
+    def _enum(
+        self, name: str, members: tuple[str, ...], span: Span | None, ty: T.EnumT | None = None
+    ) -> None:
         enum_t = ty or T.EnumT(name, members)
         self.enums[enum_t.name] = members
         self.scope.symbols[name] = Symbol(name, "type", enum_t, span=span)
         for i, m in enumerate(members):
             if self.declare(m, span):
-                self.scope.symbols[m] = Symbol(m, "enum-member", enum_t, C.Const(float(i)), span=span)
+                self.scope.symbols[m] = Symbol(
+                    m, "enum-member", enum_t, C.Const(float(i)), span=span
+                )
 
     def _with_set(self, info: SignalInfo, decl: S.State | S.Input) -> SignalInfo:
         if decl.set is None:
             return info
         if isinstance(info.type, T.EnumT | T.BoolT):
-            self.error(TYPE_MISMATCH, f"`{info.name}` is a {info.type}; it takes no set", decl.set.span)
+            self.error(
+                TYPE_MISMATCH, f"`{info.name}` is a {info.type}; it takes no set", decl.set.span
+            )
             return info
         elab = self.elab(f"the set of `{info.name}`")
         spec = elab.set_spec(decl.set, info.type)
         self.absorb(elab)
         if isinstance(spec, SetSpec):
             if spec.kind == "ball" and T.dim(info.type) == 1:
-                spec = SetSpec("interval", (spec.centre[0] - spec.radius,), (spec.centre[0] + spec.radius,))
+                spec = SetSpec(
+                    "interval", (spec.centre[0] - spec.radius,), (spec.centre[0] + spec.radius,)
+                )
             return SignalInfo(info.name, info.kind, info.type, info.span, spec)
         return info
 
     def _control(self, it: S.Control) -> ControlInfo | None:
         target = it.target
         module, sep, func = target.partition(":")
-        if not sep or not module or not func or not func.isidentifier() or not all(
-            part.isidentifier() for part in module.split(".")
+        if (
+            not sep
+            or not module
+            or not func
+            or not func.isidentifier()
+            or not all(part.isidentifier() for part in module.split("."))
         ):
             self.error(
                 BAD_EXTERN,
-                f"`{target}` is not \"module:function\"",
+                f'`{target}` is not "module:function"',
                 it.target_span,
                 help='write `extern "my_controller:control"` for my_controller.py beside this file',
             )
@@ -1067,7 +1117,7 @@ class SystemChecker:
             if state.get(n) == 2:
                 return
             if state.get(n) == 1:
-                cycle = chain[chain.index(n) :] + [n]
+                cycle = [*chain[chain.index(n) :], n]
                 self.error(
                     CYCLIC_DEFINITION,
                     "lets defined in terms of each other: " + " -> ".join(cycle),
@@ -1174,9 +1224,12 @@ class SystemChecker:
         for name, kw in keywords.items():
             if name == "substeps" and block.kind == "continuous":
                 value = kw.value
-                if isinstance(value, S.Number) and value.unit is None and value.value == int(
-                    value.value
-                ) and 1 <= value.value <= 10_000:
+                if (
+                    isinstance(value, S.Number)
+                    and value.unit is None
+                    and value.value == int(value.value)
+                    and 1 <= value.value <= 10_000
+                ):
                     substeps = int(value.value)
                 else:
                     self.error(
@@ -1268,7 +1321,9 @@ class SystemChecker:
                 continue
             if not self._fits(typed.type, target.type):
                 self.error(
-                    TYPE_MISMATCH if T.dim(typed.type) == T.dim(target.type) else "dimension-mismatch",
+                    TYPE_MISMATCH
+                    if T.dim(typed.type) == T.dim(target.type)
+                    else "dimension-mismatch",
                     f"`{eq.target}` is a {target.type} but this is a {typed.type}",
                     eq.value.span,
                 )
@@ -1342,7 +1397,7 @@ class SystemChecker:
             if not sep or not module or not func.isidentifier():
                 self.error(
                     BAD_EXTERN,
-                    f"`{d.source}` is not \"module:function\"",
+                    f'`{d.source}` is not "module:function"',
                     d.source_span,
                     help='write `data extern "my_data:sample"` for my_data.py beside this file',
                 )
@@ -1396,7 +1451,9 @@ def _names_in(e: S.Expr) -> set[str]:
     return out
 
 
-def lower_spec(program: Program, name: str, dt: float) -> tuple[CheckedSpec | None, list[Diagnostic]]:
+def lower_spec(
+    program: Program, name: str, dt: float
+) -> tuple[CheckedSpec | None, list[Diagnostic]]:
     """Re-lower spec (or assumption) ``name`` of ``program`` for sampling period ``dt``."""
     spec = program.specs.get(name) or program.assumes.get(name)
     if spec is None or spec.file is None:
@@ -1407,7 +1464,7 @@ def lower_spec(program: Program, name: str, dt: float) -> tuple[CheckedSpec | No
     entry = loaded.scope.get(name)
     if entry is None:
         return None, list(loader.diagnostics)
-    formula, horizon_s = checker.spec_formula(entry, dt)
+    formula, _ = checker.spec_formula(entry, dt)
     diags = [d for d in checker.diagnostics if d.is_error]
     if formula is None:
         return None, diags
@@ -1428,6 +1485,3 @@ def lower_spec(program: Program, name: str, dt: float) -> tuple[CheckedSpec | No
         ),
         diags,
     )
-
-
-

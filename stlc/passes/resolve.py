@@ -84,9 +84,7 @@ class Loader:
             try:
                 text = self.reader(key)
             except UnicodeDecodeError:
-                self.diagnostics.append(
-                    diagnostic(NOT_STL_FILE, f"`{key}` is not UTF-8 text", at)
-                )
+                self.diagnostics.append(diagnostic(NOT_STL_FILE, f"`{key}` is not UTF-8 text", at))
                 text = None
             except OSError as exc:
                 kind = IMPORT_NOT_FOUND if at is not None else FILE_NOT_FOUND
@@ -127,9 +125,7 @@ class Loader:
         for decl in loaded.module.items:
             if not isinstance(decl, S.Import):
                 continue
-            target_path = os.path.normpath(
-                os.path.join(os.path.dirname(loaded.path), decl.path)
-            )
+            target_path = os.path.normpath(os.path.join(os.path.dirname(loaded.path), decl.path))
             if target_path in self._stack:
                 cycle = " -> ".join([*self._stack[self._stack.index(target_path) :], target_path])
                 self.diagnostics.append(
@@ -144,7 +140,9 @@ class Loader:
             target = self.load(target_path, at=decl.path_span or decl.span)
             if target.module is None:
                 continue
-            for name, span in zip(decl.names, decl.name_spans or (None,) * len(decl.names), strict=False):
+            for name, span in zip(
+                decl.names, decl.name_spans or (None,) * len(decl.names), strict=False
+            ):
                 entry = target.scope.get(name)
                 if entry is None and check_key(name) in target.scope:
                     name = check_key(name)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Callable, Iterable
+from itertools import pairwise
 from dataclasses import dataclass, field
 
 from stlc.diagnostics import Diagnostic, Span, code, diagnostic
@@ -621,7 +622,9 @@ class Elaborator:
                     return self._fold(Typed(T.REAL, C.Op(name, (typed[0].expr,))))
                 dims = {T.dim(a.type) for a in typed if isinstance(a.type, T.VecT)}
                 if len(dims) > 1:
-                    self.error(DIMENSION_MISMATCH, f"`{name}` of vectors of dimensions {dims}", e.span)
+                    self.error(
+                        DIMENSION_MISMATCH, f"`{name}` of vectors of dimensions {dims}", e.span
+                    )
                     return None
                 t = T.VecT(dims.pop()) if dims else T.REAL
                 return self._fold(Typed(t, C.Op(name, tuple(a.expr for a in typed), _shape(t))))
@@ -655,9 +658,7 @@ class Elaborator:
                 if a is None or b is None:
                     return None
                 if T.dim(a.type) != T.dim(b.type):
-                    self.error(
-                        DIMENSION_MISMATCH, f"`dot` of a {a.type} and a {b.type}", e.span
-                    )
+                    self.error(DIMENSION_MISMATCH, f"`dot` of a {a.type} and a {b.type}", e.span)
                     return None
                 if not isinstance(a.type, T.VecT):
                     return Typed(T.REAL, C.Op("mul", (a.expr, b.expr)))
@@ -677,7 +678,9 @@ class Elaborator:
 
     def _fold(self, typed: Typed) -> Typed:
         if not C.signals_of(typed.expr):
-            return Typed(typed.type, C.Const(constant_value(typed.expr), typed.expr.shape), typed.unit)
+            return Typed(
+                typed.type, C.Const(constant_value(typed.expr), typed.expr.shape), typed.unit
+            )
         return typed
 
     def interp1(self, positional: list[S.Expr], e: S.Call) -> Typed | None:
@@ -703,7 +706,7 @@ class Elaborator:
                 help="xs and ys need the same length, at least 2",
             )
             return None
-        if any(b <= a for a, b in zip(xs_t, xs_t[1:], strict=False)):
+        if any(b <= a for a, b in pairwise(xs_t)):
             self.error(BAD_ARGUMENT, "`interp1` needs strictly increasing xs", positional[1].span)
             return None
         return Typed(T.REAL, C.Op("interp1", (x.expr,), (), (xs_t, ys_t)))
@@ -767,7 +770,9 @@ class Elaborator:
             case S.Call(func="box", args=args):
                 pos = [a for a in args if not isinstance(a, S.Keyword)]
                 if len(pos) != len(args) or not pos:
-                    self.error(BAD_SET, "`box` takes one [lo, hi] pair, or one per component", set_.span)
+                    self.error(
+                        BAD_SET, "`box` takes one [lo, hi] pair, or one per component", set_.span
+                    )
                     return None
                 pairs = []
                 for a in pos:

@@ -194,7 +194,9 @@ class _Builder:
             return self.source.span(self.base + meta.start_pos, self.base + meta.end_pos)
         return None
 
-    def error(self, code_name: str, message: str, span: Span | None, help: str | None = None) -> None:
+    def error(
+        self, code_name: str, message: str, span: Span | None, help: str | None = None
+    ) -> None:
         self.diagnostics.append(diagnostic(code_name, message, span, help=help))
 
     # dispatch ---------------------------------------------------------
@@ -330,7 +332,11 @@ class _Builder:
 
     def r_der_eq(self, node: Any, ch: list[Any]) -> S.Equation:
         return S.Equation(
-            str(ch[0]), True, self.expr(ch[1]), span=self.span_of(node), name_span=self.span_of(ch[0])
+            str(ch[0]),
+            True,
+            self.expr(ch[1]),
+            span=self.span_of(node),
+            name_span=self.span_of(ch[0]),
         )
 
     def r_init_decl(self, node: Any, ch: list[Any]) -> S.Init:
@@ -642,7 +648,7 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
                 UNCLOSED_DELIMITER,
                 "unterminated string",
                 span,
-                help="close the string with `\"` on the same line",
+                help='close the string with `"` on the same line',
             )
         if source.text.startswith("/*", pos):
             return diagnostic(
@@ -848,7 +854,7 @@ def _top_level_chunks(text: str) -> list[tuple[int, int]]:
         i += 1
     if not starts or starts[0] != 0:
         starts.insert(0, 0)
-    bounds = starts + [n]
+    bounds = [*starts, n]
     return [(bounds[k], bounds[k + 1]) for k in range(len(starts))]
 
 
