@@ -55,7 +55,8 @@ def _code() -> str:
 USAGE_ERROR = _code()
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser; with ``only`` just that command's module is imported (start-up)."""
     from stlc import __version__
 
     parser = _Parser(
@@ -65,7 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"stlc {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for module in COMMANDS.values():
+    for name, module in COMMANDS.items():
+        if only is not None and name != only:
+            continue
         try:
             mod = importlib.import_module(f"stlc.commands.{module}")
         except ModuleNotFoundError as exc:
@@ -80,7 +83,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI and return its exit status; never lets a traceback reach the user."""
     from stlc.diagnostics import INTERNAL_ERROR, StlcError, diagnostic
 
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    only = argv[0] if argv and argv[0] in COMMANDS else None
+    parser = build_parser(only)
     args = parser.parse_args(argv)
     try:
         return int(args.run(args))

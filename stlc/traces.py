@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,6 +46,13 @@ class Trace:
     time: NDArray[np.float64]
     signals: dict[str, NDArray[np.float64]]
     dt: float
+    rows: list[str] | None = field(default=None, repr=False, compare=False)  # the data lines
+
+    def time_text(self) -> list[str]:
+        """The time column as written in the file (for outputs aligned with it)."""
+        if self.rows is None:
+            return _format_column(self.time)
+        return [r.split(",", 1)[0].strip() for r in self.rows]
 
     @property
     def samples(self) -> int:
@@ -65,6 +72,24 @@ def _cell_error(path: str, fields: list[list[str]], header: list[str]) -> StlcEr
                     help="every cell after the header is a number (use . as decimal point)",
                 )
     return fail(TRACE_NOT_NUMERIC, f"{path}: a cell is not a number")
+
+
+def _parse_numbers(body: str, rows: int, width: int) -> NDArray[np.float64] | None:
+    """Parse ``rows x width`` comma-separated numbers (None if a cell is not a number)."""
+    import warnings
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", DeprecationWarning)
+            flat = np.fromstring(body.replace("\n", ","), dtype=np.float64, sep=",")
+        if flat.size == rows * width:
+            return flat.reshape(rows, width)
+    except (ValueError, DeprecationWarning):
+        pass
+    try:  # the strict pass decides (and locates the bad cell in the caller)
+        return np.array(body.replace("\n", ",").split(","), dtype=np.float64).reshape(rows, width)
+    except ValueError:
+        return None
 
 
 def read_csv(
@@ -150,10 +175,9 @@ def read_csv(
             TRACE_ROW_LENGTH,
             f"{path}: row {bad + 2} has {counts[bad] + 1} cells, the header {width}",
         )
-    try:
-        data = np.array(",".join(rows).split(","), dtype=np.float64).reshape(len(rows), width)
-    except ValueError:
-        raise _cell_error(path, [row.split(",") for row in rows], header) from None
+    data = _parse_numbers("\n".join(rows), len(rows), width)
+    if data is None:
+        raise _cell_error(path, [row.split(",") for row in rows], header)
     finite = np.isfinite(data)
     if not finite.all():
         r, c = (int(v) for v in np.argwhere(~finite)[0])
@@ -200,7 +224,7 @@ def read_csv(
             signals[name] = np.ascontiguousarray(data[:, [comps[k] for k in range(shape[0])]])
         else:
             signals[name] = np.ascontiguousarray(data[:, comps[-1]])
-    return Trace(path, time, signals, float(dt if dt is not None else step))
+    return Trace(path, time, signals, float(dt if dt is not None else step), rows)
 
 
 def column_names(name: str, shape: tuple[int, ...]) -> list[str]:
@@ -210,25 +234,37 @@ def column_names(name: str, shape: tuple[int, ...]) -> list[str]:
     return [f"{name}[{i}]" for i in range(shape[0])]
 
 
+def _format_column(values: NDArray[np.float64]) -> list[str]:
+    """Each value with 17 significant digits (reads back exactly); repeated values, common in
+    robustness signals, are formatted once."""
+    uniq, inverse = np.unique(values, return_inverse=True)
+    text = np.array([format(v, ".17g") for v in uniq.tolist()], dtype=object)
+    out: list[str] = text[inverse.reshape(-1)].tolist()
+    return out
+
+
 def write_csv(
-    path: str, time: NDArray[np.float64], columns: Mapping[str, NDArray[np.float64]]
+    path: str,
+    time: NDArray[np.float64],
+    columns: Mapping[str, NDArray[np.float64]],
+    time_text: list[str] | None = None,
 ) -> None:
-    """Write ``time`` and named columns (each ``[T]`` or ``[T, n]``) atomically."""
+    """Write ``time`` and named columns (each ``[T]`` or ``[T, n]``) atomically, in the
+    monitor convention; ``time_text`` reuses the time column as a trace spelled it."""
     from stlc.commands._common import write_atomic
 
     names = ["time"]
-    arrays = [np.asarray(time, dtype=np.float64)[:, None]]
+    texts = [time_text if time_text is not None else _format_column(np.asarray(time, float))]
     for name, values in columns.items():
         arr = np.asarray(values, dtype=np.float64)
         if arr.ndim == 1:
             names.append(name)
-            arrays.append(arr[:, None])
+            texts.append(_format_column(arr))
         else:
+            flat = arr.reshape(arr.shape[0], -1)
             names.extend(column_names(name, arr.shape[1:]))
-            arrays.append(arr.reshape(arr.shape[0], -1))
-    table = np.hstack(arrays)
-    row = ",".join(["%r"] * table.shape[1])  # repr: the shortest text that reads back exactly
-    body = "\n".join([row % tuple(r) for r in table.tolist()])
+            texts.extend(_format_column(flat[:, i]) for i in range(flat.shape[1]))
+    body = "\n".join(map(",".join, zip(*texts, strict=True)))
     write_atomic(path, ",".join(names) + "\n" + body + "\n")
 
 

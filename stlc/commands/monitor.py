@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
             value = float(prog.at_zero(trace.signals))
         results.append({"spec": sp.name, "robustness": value, "satisfied": bool(value >= 0)})
     if args.signal_out:
-        write_csv(args.signal_out, trace.time, robustness_signals)
+        write_csv(args.signal_out, trace.time, robustness_signals, trace.time_text())
     if args.format == "json":
         out = {
             "trace": args.trace,

@@ -25,7 +25,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.ir import core as C
-from stlc.ir.evaluate import Evaluator
 from stlc.robustness import kernels as K
 
 Array = NDArray[np.float64]
@@ -61,11 +60,27 @@ class Robustness:
     """
 
     def __init__(self, formula: C.Formula, *, smooth: bool = False, temperature: float = 0.1):
-        self.formula = formula
+        # structurally equal subformulas become one node, so the identity-keyed memo of an
+        # evaluation computes each shared subformula once
+        self.formula = _intern(formula, {})
         self.horizon = C.horizon(formula)
         self.smooth = smooth
         self.temperature = float(temperature)
         self.signals = _signals(formula)
+        # every predicate of the formula in one generated numpy function (shared
+        # subexpressions once); predicates are found again by node identity when evaluating
+        from stlc.ir.codegen import compile_exprs
+
+        keys: dict[C.Pred, str] = {}
+        self._pred_key: dict[int, str] = {}
+        stack: list[C.Formula] = [self.formula]
+        while stack:
+            g = stack.pop()
+            if isinstance(g, C.Pred):
+                key = keys.setdefault(g, f"p{len(keys)}")
+                self._pred_key[id(g)] = key
+            stack.extend(C.subformulas(g))
+        self._preds = compile_exprs({k: p.expr for p, k in keys.items()}) if keys else None
 
     # ---------------------------------------------------------------- evaluation
     def __call__(self, signals: Mapping[str, Any]) -> Array:
@@ -74,8 +89,8 @@ class Robustness:
         if arrays is None:
             raise ValueError("robustness needs at least one signal or an explicit length")
         lead = _lead_shape(arrays, self._shapes())
-        ev = Evaluator(arrays)
-        memo: dict[C.Formula, Array] = {}
+        ev = self._predicates(arrays)
+        memo: dict[int, Array] = {}
         return np.broadcast_to(self._eval(self.formula, ev, memo, lead), lead).copy()
 
     def at_zero(self, signals: Mapping[str, Any]) -> Array:
@@ -90,10 +105,50 @@ class Robustness:
                 k: (v[..., :keep, :] if shapes.get(k) else v[..., :keep]) for k, v in arrays.items()
             }
         lead = _lead_shape(arrays, self._shapes())
-        ev = Evaluator(arrays)
-        memo: dict[C.Formula, Array] = {}
-        out = np.broadcast_to(self._eval(self.formula, ev, memo, lead), lead)
-        return np.array(out[..., 0])
+        ev = self._predicates(arrays)
+        memo: dict[int, Array] = {}
+        return np.array(self._at0(self.formula, ev, memo, lead))
+
+    def _predicates(self, arrays: Mapping[str, Array]) -> dict[str, Array]:
+        return {} if self._preds is None else self._preds(arrays)
+
+    def _at0(
+        self, f: C.Formula, ev: dict[str, Array], memo: dict[int, Array], lead: tuple[int, ...]
+    ) -> Array:
+        """``rho(f)(0)`` without computing the robustness signal of ``f`` itself where the
+        top operators allow: ``and``/``or`` reduce their operands' values at 0, and
+        ``always``/``eventually`` reduce their operand's signal over the window directly."""
+        if not self.smooth:
+            match f:
+                case C.And(args=args) | C.Or(args=args):
+                    vals = [self._at0(a, ev, memo, lead) for a in args]
+                    reduce = np.minimum if isinstance(f, C.And) else np.maximum
+                    out = vals[0]
+                    for v in vals[1:]:
+                        out = reduce(out, v)
+                    return out
+                case C.Unary(op="always" | "eventually", window=w, arg=a):
+                    x = self._eval(a, ev, memo, lead)
+                    n = x.shape[-1]
+                    hi = n - 1 if w.hi is None else min(w.hi, n - 1)
+                    if w.lo > hi:
+                        return np.full(lead[:-1], np.inf if f.op == "always" else -np.inf)
+                    seg = x[..., w.lo : hi + 1]
+                    return seg.min(axis=-1) if f.op == "always" else seg.max(axis=-1)
+                case C.Binary(op="until", window=w, left=left, right=right):
+                    # max over t' in the window of min(q(t'), min of p over [0, t'))
+                    p = self._eval(left, ev, memo, lead)
+                    q = self._eval(right, ev, memo, lead)
+                    n = q.shape[-1]
+                    hi = n - 1 if w.hi is None else min(w.hi, n - 1)
+                    if w.lo > hi:
+                        return np.full(lead[:-1], -np.inf)
+                    before = np.empty_like(p[..., : hi + 1])
+                    before[..., 0] = np.inf
+                    np.minimum.accumulate(p[..., :hi], axis=-1, out=before[..., 1:])
+                    both = np.minimum(q[..., w.lo : hi + 1], before[..., w.lo :])
+                    return both.max(axis=-1)
+        return self._eval(f, ev, memo, lead)[..., 0]
 
     def check_length(self, samples: int) -> bool:
         """Warn (and return False) when ``samples`` do not cover the horizon."""
@@ -123,21 +178,22 @@ class Robustness:
         return arrays if arrays else None
 
     def _eval(
-        self, f: C.Formula, ev: Evaluator, memo: dict[C.Formula, Array], lead: tuple[int, ...]
+        self, f: C.Formula, ev: dict[str, Array], memo: dict[int, Array], lead: tuple[int, ...]
     ) -> Array:
-        hit = memo.get(f)
+        hit = memo.get(id(f))
         if hit is not None:
             return hit
         value = self._compute(f, ev, memo, lead)
-        memo[f] = value
+        memo[id(f)] = value
         return value
 
     def _compute(
-        self, f: C.Formula, ev: Evaluator, memo: dict[C.Formula, Array], lead: tuple[int, ...]
+        self, f: C.Formula, ev: dict[str, Array], memo: dict[int, Array], lead: tuple[int, ...]
     ) -> Array:
         match f:
-            case C.Pred(expr=e):
-                return np.broadcast_to(np.asarray(ev(e), dtype=np.float64), lead)
+            case C.Pred():
+                value = np.asarray(ev[self._pred_key[id(f)]], dtype=np.float64)
+                return np.broadcast_to(value, lead)
             case C.BoolConst(value=v):
                 return np.full(lead, np.inf if v else -np.inf)
             case C.And(args=args) | C.Or(args=args):
@@ -174,6 +230,24 @@ class Robustness:
             case C.Not(arg=a):
                 return -self._eval(a, ev, memo, lead)
         raise AssertionError(f)  # pragma: no cover
+
+
+def _intern(f: C.Formula, table: dict[C.Formula, C.Formula]) -> C.Formula:
+    """``f`` rebuilt bottom-up so that equal subtrees are the same object."""
+    match f:
+        case C.Not(arg=a):
+            node: C.Formula = C.Not(_intern(a, table))
+        case C.And(args=args):
+            node = C.And(tuple(_intern(a, table) for a in args))
+        case C.Or(args=args):
+            node = C.Or(tuple(_intern(a, table) for a in args))
+        case C.Unary(op=op, window=w, arg=a):
+            node = C.Unary(op, w, _intern(a, table))
+        case C.Binary(op=op, window=w, left=left, right=right):
+            node = C.Binary(op, w, _intern(left, table), _intern(right, table))
+        case _:
+            node = f
+    return table.setdefault(node, node)
 
 
 def _signals(f: C.Formula) -> tuple[tuple[str, tuple[int, ...]], ...]:
