@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.ir.core import CExpr, Const, Op, Sig
+from stlc.ir.core import CExpr, Const, Op, Sig, signals_of
 from stlc.ir.evaluate import _BINARY, _UNARY, apply_op
 
 Array = NDArray[Any]
@@ -32,29 +32,45 @@ _UFUNC_NAMES = {
 }  # fmt: skip
 
 
-class _Emitter:
-    def __init__(self) -> None:
+class LocalEmitter:
+    """Emits assignments computing core expressions from bound local variables."""
+
+    def __init__(self, consts: list[Any], fallbacks: list[Any], prefix: str = "t") -> None:
         self.lines: list[str] = []
+        self.bind: dict[str, str] = {}
         self.names: dict[CExpr, str] = {}
-        self.consts: list[Any] = []
-        self.attrs: list[Any] = []
+        self.consts = consts
+        self.fallbacks = fallbacks
+        self.prefix = prefix
         self.counter = 0
+
+    def reset(self) -> None:
+        """Forget computed subexpressions (call when a bound variable changes value)."""
+        self.names = {}
 
     def fresh(self) -> str:
         self.counter += 1
-        return f"t{self.counter}"
+        return f"{self.prefix}{self.counter}"
+
+    def line(self, text: str) -> None:
+        self.lines.append(text)
 
     def emit(self, e: CExpr) -> str:
+        """The variable (or constant literal) holding ``e``, emitting lines as needed."""
         hit = self.names.get(e)
         if hit is not None:
             return hit
         match e:
             case Const(value=value):
-                self.consts.append(np.asarray(value, dtype=np.float64))
-                name = f"_C[{len(self.consts) - 1}]"
+                if isinstance(value, tuple):
+                    self.consts.append(np.asarray(value, dtype=np.float64))
+                    name = f"_C[{len(self.consts) - 1}]"
+                else:
+                    name = repr(float(value))
+                    if name in ("inf", "-inf", "nan"):
+                        name = f"float({name!r})"
             case Sig(name=sig):
-                name = self.fresh()
-                self.lines.append(f"{name} = _S[{sig!r}]")
+                name = self.bind[sig]
             case Op(fn=fn, args=args, attrs=attrs):
                 vals = [self.emit(a) for a in args]
                 name = self.fresh()
@@ -62,10 +78,17 @@ class _Emitter:
         self.names[e] = name
         return name
 
-    def _expanded(self, val: str, arg: CExpr, other: tuple[int, ...]) -> str:
-        if not arg.shape and other and not isinstance(arg, Const):
+    @staticmethod
+    def _x(val: str, arg: CExpr, shape: tuple[int, ...]) -> str:
+        """``val`` with a trailing axis when it is a scalar signal used against a vector."""
+        if not arg.shape and shape and not isinstance(arg, Const):
             return f"{val}[..., None]"
         return val
+
+    def _sumsq(self, val: str, n: int) -> str:
+        if n <= 4:
+            return " + ".join(f"{val}[..., {i}] * {val}[..., {i}]" for i in range(n))
+        return f"_np.einsum('...i,...i->...', {val}, {val})"
 
     def _op(
         self,
@@ -79,18 +102,69 @@ class _Emitter:
             return f"_np.{_UFUNC_NAMES[fn]}({vals[0]})"
         if fn in _BINARY:
             a, b = args
-            va = self._expanded(vals[0], a, b.shape)
-            vb = self._expanded(vals[1], b, a.shape)
+            va, vb = self._x(vals[0], a, b.shape), self._x(vals[1], b, a.shape)
             return f"_np.{_UFUNC_NAMES[fn]}({va}, {vb})"
         if fn == "index":
             return f"{vals[0]}[..., {int(attrs[0])}]"  # type: ignore[call-overload]
-        self.attrs.append((fn, tuple(a.shape for a in args), attrs, shape))
-        return f"_apply_at({len(self.attrs) - 1}, [{', '.join(vals)}])"
+        if fn == "norm":
+            if not args[0].shape:
+                return f"_np.abs({vals[0]})"
+            return f"_np.sqrt({self._sumsq(vals[0], args[0].shape[0])})"
+        if fn == "sat":
+            x, r = vals
+            if not args[0].shape:
+                return f"_np.minimum(_np.maximum({x}, -{r}), {r})"
+            rr = self.fresh()
+            self.lines.append(f"{rr} = {r} * {r}")
+            ss = self._sumsq(x, args[0].shape[0])
+            return f"{x} * ({r} / _np.sqrt(_np.maximum({ss}, {rr})))[..., None]"
+        if fn == "clip":
+            x, lo, hi = vals
+            lo = self._x(lo, args[1], shape)
+            hi = self._x(hi, args[2], shape)
+            return f"_np.minimum(_np.maximum({x}, {lo}), {hi})"
+        if fn == "ite":
+            c, a, b = vals
+            if shape and args[0].shape == () and not isinstance(args[0], Const):
+                c = f"{c}[..., None]"
+            return f"_np.where({c}, {self._x(a, args[1], shape)}, {self._x(b, args[2], shape)})"
+        if fn in ("min", "max") and len(vals) > 1:
+            ufunc = "minimum" if fn == "min" else "maximum"
+            out = self._x(vals[0], args[0], shape)
+            for v, a in zip(vals[1:], args[1:], strict=True):
+                out = f"_np.{ufunc}({out}, {self._x(v, a, shape)})"
+            return out
+        self.fallbacks.append((fn, tuple(a.shape for a in args), attrs, shape))
+        return f"_apply_at({len(self.fallbacks) - 1}, [{', '.join(vals)}])"
+
+
+def namespace(consts: list[Any], fallbacks: list[Any]) -> dict[str, Any]:
+    """The globals generated code runs in."""
+
+    def _apply_at(i: int, vals: list[Any]) -> Any:
+        fn, shapes, attrs, shape = fallbacks[i]
+        # scalar constants are emitted as float literals; apply_op works on arrays
+        return apply_op(fn, [np.asarray(v) for v in vals], shapes, attrs, shape)
+
+    return {"_np": np, "_C": consts, "_apply_at": _apply_at}
+
+
+def build(source: str, ns: dict[str, Any], name: str) -> Callable[..., Any]:
+    """Compile generated ``source`` in ``ns`` and return its function ``name``."""
+    exec(compile(source, f"<stlc-{name}>", "exec"), ns)
+    fn: Callable[..., Any] = ns[name]
+    return fn
 
 
 def compile_exprs(exprs: Mapping[str, CExpr]) -> Compiled:
     """One function computing every named expression from a mapping of signal arrays."""
-    em = _Emitter()
+    consts: list[Any] = []
+    fallbacks: list[Any] = []
+    em = LocalEmitter(consts, fallbacks)
+    signals = sorted(set().union(*(signals_of(e) for e in exprs.values()))) if exprs else []
+    for i, name in enumerate(signals):
+        em.bind[name] = f"s{i}"
+        em.line(f"s{i} = _S[{name!r}]")
     outs = {name: em.emit(e) for name, e in exprs.items()}
     body = [
         "def _f(_S):",
@@ -99,15 +173,7 @@ def compile_exprs(exprs: Mapping[str, CExpr]) -> Compiled:
     body += [f"        {line}" for line in em.lines]
     ret = ", ".join(f"{name!r}: {var}" for name, var in outs.items())
     body.append(f"        return {{{ret}}}")
-    table = em.attrs
-
-    def _apply_at(i: int, vals: list[Array]) -> Array:
-        fn, shapes, attrs, shape = table[i]
-        return apply_op(fn, vals, shapes, attrs, shape)
-
-    namespace: dict[str, Any] = {"_np": np, "_C": em.consts, "_apply_at": _apply_at}
-    exec(compile("\n".join(body), "<stlc-codegen>", "exec"), namespace)
-    fn: Compiled = namespace["_f"]
+    fn: Compiled = build("\n".join(body), namespace(consts, fallbacks), "_f")
     return fn
 
 
