@@ -139,6 +139,14 @@ def _window_start_reduce(x: FloatArray, w: int, op: np.ufunc, identity: float) -
     ``op(h[s], g[s+w-1])``: three passes whatever ``w`` is. ``op`` must be idempotent
     (min/max), because for ``s`` at a block start both halves are the whole block.
     """
+    if op is np.minimum or op is np.maximum:
+        # the same van Herk / Gil-Werman recurrence, compiled: scipy.ndimage's 1-D min/max
+        # filters pad with ``identity`` (cval) and return exactly the selected samples
+        from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+        filt = minimum_filter1d if op is np.minimum else maximum_filter1d
+        out_nd: FloatArray = filt(x, w, axis=-1, mode="constant", cval=identity, origin=-(w // 2))
+        return out_nd
     n = x.shape[-1]
     nblocks = -(-(n + w - 1) // w)
     blocks = _pad_blocks(x, nblocks * w, identity, w)
