@@ -91,7 +91,11 @@ class Robustness:
         lead = _lead_shape(arrays, self._shapes())
         ev = self._predicates(arrays)
         memo: dict[int, Array] = {}
-        return np.broadcast_to(self._eval(self.formula, ev, memo, lead), lead).copy()
+        out = self._eval(self.formula, ev, memo, lead)
+        fresh = out.shape == lead and out.base is None and out.flags.owndata
+        if fresh and not any(out is a for a in arrays.values()):
+            return out  # computed for this call alone: no copy needed
+        return np.broadcast_to(out, lead).copy()
 
     def at_zero(self, signals: Mapping[str, Any]) -> Array:
         """``rho(f)(0)`` for each batch member, from the horizon prefix of the traces only."""
