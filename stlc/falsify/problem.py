@@ -158,7 +158,7 @@ class FalsificationProblem:
         dt = self.system.dt
         assert dt is not None
         if self.settings.horizon is not None:
-            steps = int(round(self.settings.horizon / dt)) + 1
+            steps = round(self.settings.horizon / dt) + 1
         else:
             assert spec.horizon_samples is not None
             steps = spec.horizon_samples + 1

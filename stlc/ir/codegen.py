@@ -124,10 +124,11 @@ class LocalEmitter:
             hi = self._x(hi, args[2], shape)
             return f"_np.minimum(_np.maximum({x}, {lo}), {hi})"
         if fn == "ite":
-            c, a, b = vals
+            cond, then, orelse = vals
             if shape and args[0].shape == () and not isinstance(args[0], Const):
-                c = f"{c}[..., None]"
-            return f"_np.where({c}, {self._x(a, args[1], shape)}, {self._x(b, args[2], shape)})"
+                cond = f"{cond}[..., None]"
+            then, orelse = self._x(then, args[1], shape), self._x(orelse, args[2], shape)
+            return f"_np.where({cond}, {then}, {orelse})"
         if fn in ("min", "max") and len(vals) > 1:
             ufunc = "minimum" if fn == "min" else "maximum"
             out = self._x(vals[0], args[0], shape)

@@ -22,7 +22,7 @@ def _span() -> Span | None:
 
 @dataclass(frozen=True, slots=True)
 class Number:
-    """A numeric literal; ``unit`` is a time unit (``s``, ``ms``, ``us``, ``min``, ``h``) or None."""
+    """A numeric literal; ``unit`` is a time unit (``s ms us min h``) or None."""
 
     value: float
     unit: str | None = None

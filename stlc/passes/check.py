@@ -145,7 +145,7 @@ class Checker:
         self.loader = loader
         self.diagnostics: list[Diagnostic] = loader.diagnostics
         self.systems: dict[tuple[str, str], CheckedSystem | None] = {}
-        self.specs: dict[tuple[str, str, float | None], tuple[C.Formula | None, float | None]] = {}
+        self.specs: dict[tuple[str, str, object], tuple[C.Formula | None, float | None]] = {}
         self.checked_specs: dict[tuple[str, str], CheckedSpec | None] = {}
         self.module_scopes: dict[str, Scope] = {}
         self.params: dict[tuple[str, str], Symbol | None] = {}

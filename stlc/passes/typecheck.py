@@ -11,8 +11,8 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Callable, Iterable
-from itertools import pairwise
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 from stlc.diagnostics import Diagnostic, Span, code, diagnostic
 from stlc.ir import core as C
@@ -1069,8 +1069,9 @@ class Elaborator:
                 return None, None
             lo_s, hi_s = lo, hi_v
         past = op in C.PAST_OPS
+        h: float | None
         if past or inner_h is None:
-            h: float | None = inner_h
+            h = inner_h
         elif op in ("next",):
             h = inner_h + (self.dt or 0.0)
         else:

@@ -75,7 +75,7 @@ class CrossEntropy(Optimizer):
             sigma = np.full(dim, _UNIFORM_STD)
             best = math.inf
             stale = 0
-            n_explore = int(round(self.explore * size)) if size > 2 else 0
+            n_explore = round(self.explore * size) if size > 2 else 0
             while True:
                 values = budget.evaluate(unit)
                 elite = unit[np.argsort(values, kind="stable")[:n_elite]]
