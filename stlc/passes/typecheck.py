@@ -476,19 +476,7 @@ class Elaborator:
             case S.Compare(op=op, left=left, right=right):
                 a = self.value(left)
                 b = self.value(right)
-                if a is None or b is None:
-                    return None
-                if isinstance(a.type, T.EnumT) or isinstance(b.type, T.EnumT):
-                    if a.type != b.type or op not in ("==", "!="):
-                        self.error(
-                            TYPE_MISMATCH,
-                            f"`{op}` between {a.type} and {b.type}",
-                            e.span,
-                            help="modes compare only with `==` and `!=` against the same enum",
-                        )
-                        return None
-                elif not (T.is_scalar(a.type) and T.is_scalar(b.type)):
-                    self._compare_error(op, a, b, e)
+                if a is None or b is None or not self._comparable(op, a, b, e):
                     return None
                 return Typed(T.BOOL, C.Op(_CMP_FN[op], (a.expr, b.expr)))
             case S.Bool(value=v):
@@ -545,6 +533,23 @@ class Elaborator:
         if op == "iff":
             return C.Op("eq", (a, b))
         return C.Op("ne", (a, b))  # xor
+
+    def _comparable(self, op: str, a: Typed, b: Typed, e: S.Compare) -> bool:
+        """Whether ``a op b`` compares two scalars or two modes of one enum (else report)."""
+        if isinstance(a.type, T.EnumT) or isinstance(b.type, T.EnumT):
+            if a.type != b.type or op not in ("==", "!="):
+                self.error(
+                    TYPE_MISMATCH,
+                    f"`{op}` between {a.type} and {b.type}",
+                    e.span,
+                    help="modes compare only with `==` and `!=` against the same enum",
+                )
+                return False
+            return True
+        if not (T.is_scalar(a.type) and T.is_scalar(b.type)):
+            self._compare_error(op, a, b, e)
+            return False
+        return True
 
     def _compare_error(self, op: str, a: Typed, b: Typed, e: S.Compare) -> None:
         if isinstance(a.type, T.BoolT) or isinstance(b.type, T.BoolT):
@@ -996,22 +1001,11 @@ class Elaborator:
         """``a <= b`` and ``a < b`` score ``b - a``; ``a == b`` scores ``-|a - b|``."""
         a = self.value(left)
         b = self.value(right)
-        if a is None or b is None:
+        if a is None or b is None or not self._comparable(op, a, b, e):
             return None
-        if isinstance(a.type, T.EnumT) or isinstance(b.type, T.EnumT):
-            if a.type != b.type or op not in ("==", "!="):
-                self.error(
-                    TYPE_MISMATCH,
-                    f"`{op}` between {a.type} and {b.type}",
-                    e.span,
-                    help="modes compare only with `==` and `!=` against the same enum",
-                )
-                return None
+        if isinstance(a.type, T.EnumT):
             same = C.Op("ite", (C.Op("eq", (a.expr, b.expr)), C.Const(INF), C.Const(-INF)))
             return C.Pred(same if op == "==" else neg(same), e.span)
-        if not (T.is_scalar(a.type) and T.is_scalar(b.type)):
-            self._compare_error(op, a, b, e)
-            return None
         match op:
             case "<=" | "<":
                 return C.Pred(sub(b.expr, a.expr), e.span)
