@@ -13,6 +13,7 @@ import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from itertools import pairwise
+from typing import Any
 
 from stlc.diagnostics import Diagnostic, Span, code, diagnostic
 from stlc.ir import core as C
@@ -779,31 +780,13 @@ class Elaborator:
                         BAD_SET, "`box` takes one [lo, hi] pair, or one per component", set_.span
                     )
                     return None
-                pairs = []
-                for a in pos:
-                    if not (isinstance(a, S.Vector) and len(a.items) == 2):
-                        self.error(
-                            BAD_SET,
-                            "each argument of `box` is an interval `[lo, hi]`",
-                            a.span,
-                            help="write `box([-5, 5])` or `box([0, 1], [-2, 2])`",
-                        )
-                        return None
-                    lo, hi = self.scalar(a.items[0], "bound"), self.scalar(a.items[1], "bound")
-                    if lo is None or hi is None:
-                        return None
-                    pairs.append((lo.expr, hi.expr))
-                if len(pairs) == 1:
-                    pairs = pairs * n
-                if len(pairs) != n:
-                    self.error(
-                        DIMENSION_MISMATCH,
-                        f"`box` has {len(pairs)} intervals for a {x.type}",
-                        set_.span,
-                        help="give one interval for every component, or a single one for all",
-                    )
-                    return None
-                return self._box_terms(x, pairs)
+
+                def expr_bound(e: S.Expr) -> C.CExpr | None:
+                    typed = self.scalar(e, "bound")
+                    return None if typed is None else typed.expr
+
+                pairs = self._box_pairs(pos, n, x.type, set_.span, expr_bound)
+                return None if pairs is None else self._box_terms(x, pairs)
             case S.Call(func="ball", args=args):
                 pos = [a for a in args if not isinstance(a, S.Keyword)]
                 if len(pos) not in (1, 2) or len(pos) != len(args):
@@ -836,6 +819,42 @@ class Elaborator:
                 )
                 return None
 
+    def _box_pairs(
+        self,
+        args: list[S.Expr | S.Keyword],
+        n: int,
+        of: T.Type,
+        span: Span | None,
+        bound: Callable[[S.Expr], Any],
+    ) -> list[tuple[Any, Any]] | None:
+        """The ``(lo, hi)`` of each component from ``box([lo, hi], ...)`` (one pair for all
+        components, or one per component), each bound read by ``bound``; None when reported."""
+        pairs: list[tuple[Any, Any]] = []
+        for a in args:
+            if not (isinstance(a, S.Vector) and len(a.items) == 2):
+                self.error(
+                    BAD_SET,
+                    "each argument of `box` is an interval `[lo, hi]`",
+                    a.span,
+                    help="write `box([-5, 5])` or `box([0, 1], [-2, 2])`",
+                )
+                return None
+            lo, hi = bound(a.items[0]), bound(a.items[1])
+            if lo is None or hi is None:
+                return None
+            pairs.append((lo, hi))
+        if len(pairs) == 1:
+            pairs = pairs * n
+        if len(pairs) != n:
+            self.error(
+                DIMENSION_MISMATCH,
+                f"`box` has {len(pairs)} intervals for a {of}",
+                span,
+                help="give one interval for every component, or a single one for all",
+            )
+            return None
+        return pairs
+
     def _box_terms(self, x: Typed, pairs: list[tuple[C.CExpr, C.CExpr]]) -> list[C.CExpr]:
         terms: list[C.CExpr] = []
         for i, (lo, hi) in enumerate(pairs):
@@ -857,31 +876,12 @@ class Elaborator:
                     return None
                 return self._check_box(SetSpec("interval", (lo,) * n, (hi,) * n), set_.span)
             case S.Call(func="box", args=args):
-                pairs: list[tuple[float, float]] = []
-                for a in args:
-                    if not (isinstance(a, S.Vector) and len(a.items) == 2):
-                        self.error(
-                            BAD_SET,
-                            "each argument of `box` is an interval `[lo, hi]`",
-                            a.span,
-                            help="write `box([-5, 5])` or `box([0, 1], [-2, 2])`",
-                        )
-                        return None
-                    lo = self.scalar_constant(a.items[0], "bound")
-                    hi = self.scalar_constant(a.items[1], "bound")
-                    if lo is None or hi is None:
-                        return None
-                    pairs.append((lo, hi))
-                if len(pairs) == 1:
-                    pairs = pairs * n
-                if len(pairs) != n:
-                    self.error(
-                        DIMENSION_MISMATCH,
-                        f"`box` has {len(pairs)} intervals for a {t}",
-                        set_.span,
-                        help="give one interval for every component, or a single one for all",
-                    )
+                bounds = self._box_pairs(
+                    list(args), n, t, set_.span, lambda e: self.scalar_constant(e, "bound")
+                )
+                if bounds is None:
                     return None
+                pairs = [(float(lo), float(hi)) for lo, hi in bounds]
                 spec = SetSpec("box", tuple(p[0] for p in pairs), tuple(p[1] for p in pairs))
                 return self._check_box(spec, set_.span)
             case S.Call(func="ball", args=args):
