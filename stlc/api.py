@@ -90,9 +90,11 @@ class Specs(Mapping[str, CompiledSpec]):
         if key not in self._cache:
             use_dt = dt if dt is not None else spec.dt
             if use_dt is None:
+                from stlc.traces import TRACE_DT_MISMATCH
+
                 raise StlcError(
                     diagnostic(
-                        "trace-dt-mismatch",
+                        TRACE_DT_MISMATCH,
                         f"spec `{name}` has no declared sampling period; pass dt=...",
                     )
                 )

@@ -215,3 +215,18 @@ def test_process_good_and_bad() -> None:
     assert bad.returncode == 2
     assert "error[trace-nan]" in bad.stderr and "Traceback" not in bad.stderr
     assert bad.stdout == ""
+
+
+def test_api_spec_without_dt(tmp_path: Path) -> None:
+    """A signal-only file without `dt`: the API asks for one with a coded error, and an
+    explicit dt turns seconds into samples (0.5 s at dt = 0.25 is 2 samples)."""
+    path = tmp_path / "nodt.stl"
+    path.write_text("signal x: real\nspec Low = always[0, 0.5] (x <= 1)\n")
+    specs = stlc.api.load(str(path))
+    with pytest.raises(stlc.api.StlcError) as err:
+        specs["Low"]
+    assert [d.code for d in err.value.diagnostics] == ["trace-dt-mismatch"]
+    x = np.array([0.0, 0.5, 2.0, 0.0, 0.0])
+    np.testing.assert_array_equal(
+        specs.spec("Low", dt=0.25).robustness({"x": x}), brute_always(1 - x, 2)
+    )
