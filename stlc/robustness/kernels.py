@@ -140,13 +140,16 @@ def _window_start_reduce(x: FloatArray, w: int, op: np.ufunc, identity: float) -
     (min/max), because for ``s`` at a block start both halves are the whole block.
     """
     if op is np.minimum or op is np.maximum:
-        # the same van Herk / Gil-Werman recurrence, compiled: scipy.ndimage's 1-D min/max
-        # filters pad with ``identity`` (cval) and return exactly the selected samples
-        from scipy.ndimage import maximum_filter1d, minimum_filter1d
+        # the ascending-minima deque (O(T), amortised O(1) per sample) compiled in bottleneck.
+        # Its trailing window over the reversed trace, ``r[j - w + 1 .. j]`` with
+        # ``r[j] = x[T-1-j]``, is the window ``x[s .. s + w - 1]`` at ``s = T-1-j``, and its
+        # partial windows (``min_count = 1``) at ``j < w - 1`` are exactly the windows cut by
+        # the end of the trace. NaN never reaches it (traces are checked for NaN).
+        import bottleneck
 
-        filt = minimum_filter1d if op is np.minimum else maximum_filter1d
-        out_nd: FloatArray = filt(x, w, axis=-1, mode="constant", cval=identity, origin=-(w // 2))
-        return out_nd
+        move = bottleneck.move_min if op is np.minimum else bottleneck.move_max
+        rev = move(x[..., ::-1], w, min_count=1, axis=-1)
+        return np.ascontiguousarray(rev[..., ::-1])
     n = x.shape[-1]
     nblocks = -(-(n + w - 1) // w)
     blocks = _pad_blocks(x, nblocks * w, identity, w)
