@@ -75,18 +75,11 @@ def _cell_error(path: str, fields: list[list[str]], header: list[str]) -> StlcEr
 
 
 def _parse_numbers(body: str, rows: int, width: int) -> NDArray[np.float64] | None:
-    """Parse ``rows x width`` comma-separated numbers (None if a cell is not a number)."""
-    import warnings
+    """Parse ``rows x width`` comma-separated numbers (None if a cell is not a number).
 
+    numpy's string-to-float cast reads every cell strictly (surrounding blanks allowed) and is
+    about twice as fast as ``np.fromstring`` here."""
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("error", DeprecationWarning)
-            flat = np.fromstring(body.replace("\n", ","), dtype=np.float64, sep=",")
-        if flat.size == rows * width:
-            return flat.reshape(rows, width)
-    except (ValueError, DeprecationWarning):
-        pass
-    try:  # the strict pass decides (and locates the bad cell in the caller)
         return np.array(body.replace("\n", ",").split(","), dtype=np.float64).reshape(rows, width)
     except ValueError:
         return None
