@@ -19,7 +19,7 @@ child process (and its CPU time). Targets (issue 3): >= 200x RTAMT offline on F1
 ``at_zero`` <= 100 us whatever n; F4 within 1.5x from w = 10 to 1e4; >= 1e7 samples/s on the
 batch; ``stlc monitor`` < 1 s. Run from the checkout root:
 
-    PYTHONPATH=. python bench/robustness.py [--rtamt-max-n 100000] [--repeats 7]
+    PYTHONPATH=. python bench/robustness.py [--rtamt-max-n 100000] [--repeats 30]
 """
 
 from __future__ import annotations
@@ -232,7 +232,7 @@ def monitor_process(n: int, repeats: int) -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=7, help="stlc timings: best of this many")
+    ap.add_argument("--repeats", type=int, default=30, help="stlc timings: best of this many")
     ap.add_argument("--rtamt-repeats", type=int, default=1, help="RTAMT timings: best of")
     ap.add_argument(
         "--rtamt-max-n", type=int, default=100_000, help="skip RTAMT above this trace length"

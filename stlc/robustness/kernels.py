@@ -18,7 +18,8 @@ Only ``min``, ``max`` and negation touch the data in the exact kernels, so their
 bit-identical to RTAMT's (each output is one of the input samples, its negation, or ``±inf``).
 
 Costs: ``sliding_min``/``sliding_max`` (and the past and smooth variants) are ``O(T)`` whatever
-the window width, by the van Herk / Gil-Werman block method with ``ufunc.accumulate``. ``until``
+the window width: min/max by the ascending-minima deque (Lemire; bottleneck's compiled moving
+window), the smooth variants by the van Herk / Gil-Werman block method. ``until``
 and ``since`` are ``O(T log min(T, b - a + 1))`` (timed) and ``O(T log T)`` (untimed): a max-min
 linear recurrence solved by parallel prefix doubling; see :func:`until`.
 """
@@ -131,9 +132,10 @@ def _pad_blocks(x: FloatArray, length: int, fill: float, width: int) -> FloatArr
 
 
 def _window_start_reduce(x: FloatArray, w: int, op: np.ufunc, identity: float) -> FloatArray:
-    """van Herk / Gil-Werman: ``out[s] = op over x[s .. min(s+w-1, T-1)]`` in ``O(T)``.
+    """``out[s] = op over x[s .. min(s+w-1, T-1)]`` in ``O(T)``.
 
-    The trace is padded with ``identity`` and cut into blocks of width ``w``; ``g`` is the running
+    min/max run bottleneck's ascending-minima deque (each sample enters and leaves the deque
+    once). Any other associative ``op`` uses van Herk / Gil-Werman: the trace is padded with ``identity`` and cut into blocks of width ``w``; ``g`` is the running
     ``op`` from each block's start, ``h`` the running ``op`` from each block's end. A window
     ``[s, s+w-1]`` covers the tail of ``s``'s block and the head of the next, so its value is
     ``op(h[s], g[s+w-1])``: three passes whatever ``w`` is. ``op`` must be idempotent
@@ -184,7 +186,7 @@ def sliding_min(x: npt.ArrayLike, a: int, b: int | None) -> FloatArray:
 
     ``y[t] = min_{t' in [t+a, min(t+b, T-1)]} x[t']``, ``+inf`` when the window is empty
     (``t + a >= T``); with ``b=None`` the window is ``[t+a, T-1]`` (suffix minimum).
-    ``O(T)`` for any window width (van Herk / Gil-Werman).
+    ``O(T)`` for any window width (ascending-minima deque).
     """
     a, b = _check_window(a, b)
     return _future_reduce(_as_float(x), a, b, np.minimum, _INF)
@@ -195,7 +197,7 @@ def sliding_max(x: npt.ArrayLike, a: int, b: int | None) -> FloatArray:
 
     ``y[t] = max_{t' in [t+a, min(t+b, T-1)]} x[t']``, ``-inf`` when the window is empty
     (``t + a >= T``); with ``b=None`` the window is ``[t+a, T-1]`` (suffix maximum).
-    ``O(T)`` for any window width (van Herk / Gil-Werman).
+    ``O(T)`` for any window width (ascending-minima deque).
     """
     a, b = _check_window(a, b)
     return _future_reduce(_as_float(x), a, b, np.maximum, -_INF)
