@@ -5,7 +5,7 @@
 
 ``cc`` runs each requirement CC1-CC5 and CCx with ``--seeds`` seeds per optimiser and prints
 the falsification rate and the mean/median simulations to falsify, beside the published
-figures of /work/shared/vectors/arch_cc.json. ``throughput`` measures CPU time
+figures of ../shared/vectors/arch_cc.json. ``throughput`` measures CPU time
 (``time.process_time``, best of ``--repeat``; the machine is shared) of decode + simulate +
 robustness per simulation on robots, chasing cars and lane change (with a simple expression
 controller standing in for the MPC), and compares the robots system with a hand-written numpy
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import statistics
 import sys
 import tempfile
@@ -37,7 +38,7 @@ from stlc.falsify.optimizers import SearchProblem, make_optimizer  # noqa: E402
 from stlc.falsify.problem import Settings  # noqa: E402
 
 Array = NDArray[np.float64]
-VECTORS = Path("/work/shared/vectors/arch_cc.json")
+VECTORS = ROOT.parent / "shared" / "vectors" / "arch_cc.json"
 CC_SPECS = ("CC1", "CC2", "CC3", "CC4", "CC5", "CCx")
 
 
@@ -155,16 +156,15 @@ def _lane_change(args: argparse.Namespace) -> float | None:
         )
         sysf = Path(tmp) / "lane_change.stl"
         sysf.write_text(text)
+        # the whole spec file (its checked spec spans several lines) against the stand-in
         spec_src = (ROOT / "specs/lane_change.stl").read_text()
-        specs = [x for x in spec_src.splitlines() if x.startswith("spec ")]
-        imports = [x for x in spec_src.splitlines() if x.startswith("import ")]
-        if not specs or not imports:
+        checked = re.search(r"^check (\w+) on", spec_src, re.M)
+        if checked is None or '"../systems/lane_change.stl"' not in spec_src:
             return None
-        name = imports[0].split()[1]
         specf = Path(tmp) / "spec.stl"
-        specf.write_text(f'import {name} from "lane_change.stl"\n' + specs[0] + "\n")
+        specf.write_text(spec_src.replace('"../systems/lane_change.stl"', '"lane_change.stl"'))
         try:
-            per, _ = _throughput(specf, None, args.batch, args.repeat)
+            per, _ = _throughput(specf, checked.group(1), args.batch, args.repeat)
         except Exception as exc:
             print(f"lane change stand-in failed: {type(exc).__name__}: {exc}")
             return None
