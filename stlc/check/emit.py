@@ -82,7 +82,13 @@ def assume_text(
     lines.append(f'import {check.system} from "{rel}"')
     lines.append("")
     lines.append(f"assume {name} on {check.system} = always ({body} >= 0)")
-    return "\n".join(lines) + "\n"
+    text = "\n".join(lines) + "\n"
+    # in the printer's canonical layout, so `stlc fmt --check` passes on what stlc writes
+    from stlc.ir.printer import print_module
+    from stlc.syntax.parser import parse
+
+    module, _ = parse(text, None)
+    return text if module is None else print_module(module, text)
 
 
 def evaluate_assume(path: str, name: str, trace_csv: str) -> Any:

@@ -43,7 +43,11 @@ def test_text_evaluates_to_the_bound(tmp_path: Path, spec: Path, planes: int, re
     bound = ReactiveBound(weights, float(rng.uniform(-0.5, 0.5)), 100.0)
     name = f"{check.name}_emitted"
     path = tmp_path / "bound.assume.stl"
-    path.write_text(assume_text(program, check, bound, name, str(tmp_path), ["a header"]))
+    text = assume_text(program, check, bound, name, str(tmp_path), ["a header"])
+    path.write_text(text)
+    from stlc.commands.fmt import format_text
+
+    assert format_text(text)[0] == text  # written in the canonical layout (fmt --check clean)
     states = _random_states(system, 500, rng)
     states[next(s.name for s in system.states)][:20] *= 0.01  # near the split too
     trace = tmp_path / "states.csv"
