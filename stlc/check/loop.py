@@ -288,6 +288,7 @@ class CheckLoop:
             gamma=float(opts.get("gamma", 100.0)),
             norm_bound=float(opts.get("norm", 1.0)),
             bias_bound=float(opts.get("bias", 10.0)),
+            kappa_scan=int(opts.get("scan", 0)),
         )
 
     def snapshots(self, signals: Mapping[str, Array], params_rho: Array) -> dict[str, Array]:

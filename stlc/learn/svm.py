@@ -35,6 +35,13 @@ round's solve at the final kappa is among them). Note the nominal step is not sc
 grows with ``n_neg`` and ``k_max``, and on small problems 1e-3 moves kappa by little before the
 "moved < 2e-2" stop (``kappa_step_size`` is an option).
 
+Beyond the paper, ``kappa_scan = n > 0`` first solves at ``n`` split points evenly spaced over the
+1st-99th percentile of the positives' gate values and starts the rounds from the best solved
+point (kappa_init included). The rounds only see samples within ~1/gamma of the split, so from a
+start where the blend is flat over the data (kappa at the edge of the data, as 0 is for a gate
+normalised to [0, 1]) they cannot move; J(kappa) also has several basins (the lane change's
+first learn: J = -21,124 at kappa = 0, -29,288 at 0.36).
+
 Constraint generation: only a working set of positives enters each solve; the solution is then
 checked against every positive with the exact features (violation: ``h_i < -rtol (1 + |Phi_i| .
 |w|)``, rtol = 1e-7), the worst violators are added, and the solve repeats. The working set is a
@@ -113,6 +120,7 @@ class LearnerOptions:
     kappa_bounds: tuple[float, float] = (-1.1, 1.1)
     kappa_restarts: int = 5
     kappa_positive_penalty: float = 50.0
+    kappa_scan: int = 0
     constraint_generation: bool = True
     initial_working_set: int = 500
     max_added_per_round: int = 300
@@ -147,6 +155,8 @@ class LearnerOptions:
         lo, hi = self.kappa_bounds
         if not lo < hi:
             problems.append("kappa_bounds must be (lo, hi) with lo < hi")
+        if self.kappa_scan < 0:
+            problems.append("kappa_scan must be >= 0")
         if self.initial_working_set < 1 or self.max_added_per_round < 1:
             problems.append("working-set sizes must be >= 1")
         if not 0.0 <= self.min_active_fraction <= 1.0:
@@ -493,6 +503,20 @@ def _tune_steps(problem: _Problem, planes: list[_Plane], kappa: float) -> tuple[
     return kappa, value
 
 
+def _scan_points(
+    g: FloatArray, n: int, bounds: tuple[float, float], start: float
+) -> list[float]:
+    """``n`` split points evenly spaced over the 1st-99th percentile of the gate values
+    ``g`` (within ``bounds``), without ``start`` (already solved)."""
+    lo, hi = np.quantile(g, [0.01, 0.99])
+    if n == 1:
+        points = np.array([(lo + hi) / 2])
+    else:
+        points = np.linspace(lo, hi, n)
+    points = np.clip(points, *bounds)
+    return [float(k) for k in points if abs(float(k) - start) > 1e-12]
+
+
 def fit_bound(
     phi_pos: FloatArray,
     g_pos: FloatArray | None,
@@ -532,6 +556,18 @@ def fit_bound(
             value = problem.objective(planes, kappa)
             history.append((kappa, value))
             best = (value, kappa, planes)
+            if tune and options.kappa_scan and restarts == 0:
+                # J(kappa) has local minima that the gradient steps cannot leave (they only
+                # see the few samples within ~1/gamma of the split): solve on a grid over the
+                # positives' gate values first and start the rounds from the best point
+                assert g_pos is not None
+                for k in _scan_points(g_pos, options.kappa_scan, (lo, hi), kappa):
+                    scanned = problem.solve_at(k, rng)
+                    value = problem.objective(scanned, k)
+                    history.append((k, value))
+                    if value < best[0]:
+                        best = (value, k, scanned)
+                _, kappa, planes = best
             if tune:
                 for _ in range(options.kappa_rounds):
                     new_kappa, _ = _tune_steps(problem, planes, kappa)

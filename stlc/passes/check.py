@@ -135,6 +135,7 @@ BOUND_OPTIONS: dict[str, tuple[str, str]] = {
     "worst": ("real", "weight of the worst negative"),
     "norm": ("real+", "bound on the norm of each region's weights (constant excluded)"),
     "bias": ("real+", "bound on each region's bias"),
+    "scan": ("int0", "split points tried over the split's range before tuning it (0: none)"),
 }
 
 

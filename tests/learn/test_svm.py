@@ -138,6 +138,23 @@ def test_kappa_tuning_descends_toward_true_split(step: float) -> None:
     assert np.all(tuned.bound.evaluate(pos, g) >= 0.0)
 
 
+def test_kappa_scan_leaves_the_flat_start() -> None:
+    """From kappa = -0.9, far left of every gate value, the sigmoid blend is flat over the
+    data, so the gradient steps of Algorithm 2 cannot move; a scan over the gate values' range
+    finds the basin of the true split (0.3) and the rounds refine it."""
+    pos, g, neg, gn = split_data()
+    opts = LearnerOptions(hyperplanes=1, regions=2, kappa_init=-0.9, kappa_step_size=1.0)
+    stuck = fit_bound(pos, g, neg, gn, opts, np.random.default_rng(0))
+    scanned = fit_bound(pos, g, neg, gn, replace(opts, kappa_scan=7), np.random.default_rng(0))
+    assert stuck.kappa == pytest.approx(-0.9)
+    assert [k for k, _ in scanned.kappa_history[1:8]] == pytest.approx(
+        list(np.linspace(*np.quantile(g, [0.01, 0.99]), 7))
+    )
+    assert 0.25 < scanned.kappa < 0.45
+    assert scanned.objective < stuck.objective - 100.0
+    assert np.all(scanned.bound.evaluate(pos, g) >= 0.0)
+
+
 def greedy_reference(h_planes: list[np.ndarray], n_neg: int) -> list[np.ndarray]:
     """The greedy negative subsets recomputed from the planes' values on all negatives."""
     subsets = [np.arange(n_neg)]
