@@ -132,32 +132,21 @@ def _pad_blocks(x: FloatArray, length: int, fill: float, width: int) -> FloatArr
 
 
 def _window_start_reduce(x: FloatArray, w: int, op: np.ufunc, identity: float) -> FloatArray:
-    """``out[s] = op over x[s .. min(s+w-1, T-1)]`` in ``O(T)``.
+    """``out[s] = op over x[s .. min(s+w-1, T-1)]`` in ``O(T)``, ``op`` min or max.
 
-    min/max run bottleneck's ascending-minima deque (each sample enters and leaves the deque
-    once). Any other associative ``op`` uses van Herk / Gil-Werman: the trace is padded with ``identity`` and cut into blocks of width ``w``; ``g`` is the running
-    ``op`` from each block's start, ``h`` the running ``op`` from each block's end. A window
-    ``[s, s+w-1]`` covers the tail of ``s``'s block and the head of the next, so its value is
-    ``op(h[s], g[s+w-1])``: three passes whatever ``w`` is. ``op`` must be idempotent
-    (min/max), because for ``s`` at a block start both halves are the whole block.
+    The ascending-minima deque (Lemire; each sample enters and leaves the deque once), compiled
+    in bottleneck. Its trailing window over the reversed trace, ``r[j - w + 1 .. j]`` with
+    ``r[j] = x[T-1-j]``, is the window ``x[s .. s + w - 1]`` at ``s = T-1-j``, and its partial
+    windows (``min_count = 1``) at ``j < w - 1`` are exactly the windows cut by the end of the
+    trace. ``identity`` is unused: no window is empty. NaN never reaches it (traces are checked).
     """
-    if op is np.minimum or op is np.maximum:
-        # the ascending-minima deque (O(T), amortised O(1) per sample) compiled in bottleneck.
-        # Its trailing window over the reversed trace, ``r[j - w + 1 .. j]`` with
-        # ``r[j] = x[T-1-j]``, is the window ``x[s .. s + w - 1]`` at ``s = T-1-j``, and its
-        # partial windows (``min_count = 1``) at ``j < w - 1`` are exactly the windows cut by
-        # the end of the trace. NaN never reaches it (traces are checked for NaN).
-        import bottleneck
+    import bottleneck
 
-        move = bottleneck.move_min if op is np.minimum else bottleneck.move_max
-        rev = move(x[..., ::-1], w, min_count=1, axis=-1)
-        return np.ascontiguousarray(rev[..., ::-1])
-    n = x.shape[-1]
-    nblocks = -(-(n + w - 1) // w)
-    blocks = _pad_blocks(x, nblocks * w, identity, w)
-    g = op.accumulate(blocks, axis=-1).reshape(*x.shape[:-1], nblocks * w)
-    h = op.accumulate(blocks[..., ::-1], axis=-1)[..., ::-1].reshape(*x.shape[:-1], nblocks * w)
-    out: FloatArray = op(h[..., :n], g[..., w - 1 : n + w - 1])
+    if op is not np.minimum and op is not np.maximum:  # pragma: no cover - internal misuse
+        raise ValueError("sliding windows reduce with min or max")
+    move = bottleneck.move_min if op is np.minimum else bottleneck.move_max
+    rev = move(x[..., ::-1], w, min_count=1, axis=-1)
+    out: FloatArray = np.ascontiguousarray(rev[..., ::-1])
     return out
 
 
@@ -407,9 +396,11 @@ def soft_min(x: npt.ArrayLike, axis: int = -1, temperature: float = 1.0) -> Floa
 def _smooth_window_start(x: FloatArray, w: int) -> FloatArray:
     """``out[s] = log sum_{s <= i <= min(s+w-1, T-1)} exp(x[i])`` in ``O(T)``.
 
-    The van Herk split of :func:`_window_start_reduce` with ``logaddexp`` (stable: it shifts
-    out the larger argument at every step), except that log-sum-exp is not idempotent: a
-    window starting a block is that block alone and must not be counted twice.
+    van Herk / Gil-Werman with ``logaddexp`` (stable: it shifts out the larger argument at every
+    step): the trace is padded with ``-inf`` and cut into blocks of width ``w``; ``g`` is the
+    running reduction from each block's start, ``h`` from each block's end, and a window
+    ``[s, s+w-1]`` is ``h[s]`` combined with ``g[s+w-1]``, except that log-sum-exp is not
+    idempotent: a window starting a block is that block alone and must not be counted twice.
     """
     n = x.shape[-1]
     nblocks = -(-(n + w - 1) // w)
