@@ -503,16 +503,11 @@ def _tune_steps(problem: _Problem, planes: list[_Plane], kappa: float) -> tuple[
     return kappa, value
 
 
-def _scan_points(
-    g: FloatArray, n: int, bounds: tuple[float, float], start: float
-) -> list[float]:
+def _scan_points(g: FloatArray, n: int, bounds: tuple[float, float], start: float) -> list[float]:
     """``n`` split points evenly spaced over the 1st-99th percentile of the gate values
     ``g`` (within ``bounds``), without ``start`` (already solved)."""
     lo, hi = np.quantile(g, [0.01, 0.99])
-    if n == 1:
-        points = np.array([(lo + hi) / 2])
-    else:
-        points = np.linspace(lo, hi, n)
+    points = np.array([(lo + hi) / 2]) if n == 1 else np.linspace(lo, hi, n)
     points = np.clip(points, *bounds)
     return [float(k) for k in points if abs(float(k) - start) > 1e-12]
 
