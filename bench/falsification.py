@@ -46,7 +46,16 @@ def bench_cc(args: argparse.Namespace) -> None:
     prog = load_checked(str(ROOT / "specs/arch/chasing_cars.stl"), "concise")
     published = json.loads(VECTORS.read_text())["published_results"] if VECTORS.exists() else ""
     print(f"published: {published}\n")
-    print(f"{'spec':5} {'optimizer':14} {'falsified':>9} {'mean':>8} {'median':>8} {'cpu s':>7}")
+    print(
+        "simulations to falsify: 'first' is the position of the first falsifying simulation in"
+        " evaluation order\n(what a sequential tool drawing the same candidates would count, as"
+        " the published figures do);\n'run' is every simulation of the batches run (each batch"
+        " is simulated together)\n"
+    )
+    print(
+        f"{'spec':5} {'optimizer':14} {'falsified':>9} {'first mean':>10} {'median':>7}"
+        f" {'run mean':>9} {'cpu s':>7}"
+    )
     for name in args.specs.split(","):
         for opt_name in args.optimizers.split(","):
             overrides: dict[str, Any] = {"optimizer": opt_name, "budget": args.budget}
@@ -55,6 +64,7 @@ def bench_cc(args: argparse.Namespace) -> None:
             settings = Settings.resolve(prog, prog.specs[name], overrides)
             pb = make_problem(prog, name, settings, 0, None)
             sims: list[int] = []
+            firsts: list[int] = []
             hits = 0
             started = time.process_time()
             for seed in range(args.seeds):
@@ -64,11 +74,15 @@ def bench_cc(args: argparse.Namespace) -> None:
                 if res.falsified:
                     hits += 1
                     sims.append(res.simulations)
+                    assert res.first_falsifying is not None
+                    firsts.append(res.first_falsifying)
             cpu = time.process_time() - started
-            mean = f"{statistics.mean(sims):.1f}" if sims else "-"
-            median = f"{statistics.median(sims):.1f}" if sims else "-"
+            mean = f"{statistics.mean(firsts):.1f}" if firsts else "-"
+            median = f"{statistics.median(firsts):.1f}" if firsts else "-"
+            run = f"{statistics.mean(sims):.1f}" if sims else "-"
             print(
-                f"{name:5} {opt_name:14} {hits:>4}/{args.seeds:<4} {mean:>8} {median:>8} {cpu:7.1f}"
+                f"{name:5} {opt_name:14} {hits:>4}/{args.seeds:<4} {mean:>10} {median:>7}"
+                f" {run:>9} {cpu:7.1f}"
             )
             sys.stdout.flush()
 

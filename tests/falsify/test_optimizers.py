@@ -29,11 +29,14 @@ class CountingObjective:
         self.fn = fn
         self.rows = 0
         self.calls = 0
+        self.values: list[float] = []  # every value returned, in evaluation order
 
     def __call__(self, x: FloatArray) -> FloatArray:
         self.rows += x.shape[0]
         self.calls += 1
-        return self.fn(x)
+        out = self.fn(x)
+        self.values.extend(np.asarray(out, dtype=np.float64).tolist())
+        return out
 
 
 def box_problem(fn: Callable[[FloatArray], FloatArray]) -> SearchProblem:
@@ -52,6 +55,10 @@ def check_falsifying_run(result: SearchResult, counter: CountingObjective, budge
     # it stopped right after the first batch with a negative value
     assert result.history[-1] < 0 and all(h >= 0 for h in result.history[:-1])
     assert result.best_value == min(result.history)
+    # the first negative value in evaluation order, counted 1-based, lies in the last batch
+    first = next(i for i, v in enumerate(counter.values) if v < 0) + 1
+    assert result.first_falsifying == first
+    assert sum(result.batch_sizes[:-1]) < first <= result.simulations
     # the reported point really is a counterexample, re-evaluated independently
     again = counter.fn(result.best_params[None, :])[0]
     assert again == result.best_value

@@ -137,7 +137,11 @@ class SearchResult:
 
     ``simulations`` is the exact number of rows evaluated (``== sum(batch_sizes)``), ``history``
     the minimum robustness of each batch in order, ``restarts`` how many times the optimiser
-    started afresh. Equality compares every field bit for bit (arrays included).
+    started afresh. ``first_falsifying`` is the 1-based position, in evaluation order, of the
+    first simulation with negative robustness (None when there is none): every candidate of a
+    batch is drawn before any of it is simulated, so a sequential falsifier drawing the same
+    candidates would have stopped after exactly that many simulations (the figure sequential
+    tools publish). Equality compares every field bit for bit (arrays included).
     """
 
     optimizer: str
@@ -148,6 +152,7 @@ class SearchResult:
     history: tuple[float, ...]
     batch_sizes: tuple[int, ...]
     restarts: int
+    first_falsifying: int | None = None
 
     @property
     def falsified(self) -> bool:
@@ -167,6 +172,7 @@ class SearchResult:
             and all(_same_float(a, b) for a, b in zip(self.history, other.history, strict=True))
             and self.batch_sizes == other.batch_sizes
             and self.restarts == other.restarts
+            and self.first_falsifying == other.first_falsifying
         )
 
     __hash__ = None  # type: ignore[assignment]
@@ -206,6 +212,7 @@ class Budget:
         self.best_params: FloatArray | None = None
         self.history: list[float] = []
         self.batch_sizes: list[int] = []
+        self.first_falsifying: int | None = None
 
     @property
     def remaining(self) -> int:
@@ -227,6 +234,8 @@ class Budget:
         x = self.problem.to_box(rows)
         values = self._run(x)
         n = int(rows.shape[0])
+        if self.first_falsifying is None and bool(np.any(values < 0.0)):
+            self.first_falsifying = self.simulations + 1 + int(np.argmax(values < 0.0))
         self.simulations += n
         i = int(np.argmin(values))
         batch_min = float(values[i])
@@ -328,6 +337,7 @@ class Optimizer(abc.ABC):
             history=tuple(state.history),
             batch_sizes=tuple(state.batch_sizes),
             restarts=state.restarts,
+            first_falsifying=state.first_falsifying,
         )
 
     @abc.abstractmethod
