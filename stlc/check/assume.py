@@ -4,7 +4,9 @@ An assumption ``assume NAME on SYSTEM = always (P_1 and ... and P_k)`` constrain
 mentions. Each predicate must be affine in those inputs at a fixed state (``u <= (d + w) * v / d``
 is, in ``u``), so that ``{d : P_i(x, d) >= 0}`` is a polytope; the falsifier then projects
 every raw input onto it (intersected with the physical set) at every step, exactly as for a
-learned bound.
+learned bound. A disjunction of such conjunctions, ``always ((P_1 and P_2) or (Q_1 and Q_2))``
+(what ``stlc check`` emits for a bound with ``admits``), is a union of polytopes: the input goes
+to the nearest of the projections onto those that are not empty at the state.
 """
 
 from __future__ import annotations
@@ -46,6 +48,13 @@ def _predicates(f: C.Formula) -> list[C.Pred] | None:
     return None
 
 
+def _disjuncts(f: C.Formula) -> list[list[C.Pred]] | None:
+    """``f`` as a disjunction of conjunctions of predicates (None when it is not one)."""
+    args = f.args if isinstance(f, C.Or) else (f,)
+    groups = [_predicates(a) for a in args]
+    return None if any(g is None for g in groups) else groups  # type: ignore[return-value]
+
+
 class AssumptionProjector:
     """Projects the inputs an assumption constrains onto the set it admits."""
 
@@ -53,14 +62,19 @@ class AssumptionProjector:
         f = assume.formula
         if isinstance(f, C.Unary) and f.op in ("always", "historically") and f.window.lo == 0:
             f = f.arg
-        preds = _predicates(f) if f is not None else None
-        if preds is None:
+        groups = _disjuncts(f) if f is not None else None
+        if groups is None:
             raise fail(
                 ASSUMPTION_NOT_PROJECTABLE,
                 f"assumption `{assume.name}` is not `always` of a conjunction of predicates",
                 help="write it as `assume NAME on SYSTEM = always (p1 and p2 ...)` with each"
-                " predicate affine in the inputs",
+                " predicate affine in the inputs (or a disjunction of such conjunctions)",
             )
+        preds = [p for g in groups for p in g]
+        self.groups: list[list[int]] = []
+        for g in groups:
+            start = sum(len(x) for x in self.groups)
+            self.groups.append(list(range(start, start + len(g))))
         defs = {let.name: let.expr for let in system.lets if let.expr is not None}
         exprs = {f"p{i}": inline(p.expr, defs) for i, p in enumerate(preds)}
         used = set().union(*(C.signals_of(e) for e in exprs.values())) if exprs else set()
@@ -131,11 +145,25 @@ class AssumptionProjector:
                 help="write each predicate so that the inputs enter linearly (`d <= 1 - x`, not"
                 " `d * d <= 1`; use `d <= 1 and d >= -1`)",
             )
-        res = project(d, A, b, self.physical)
+        best = None
+        best_dist = np.full(rows, np.inf)
+        best_empty = np.ones(rows, dtype=bool)
+        for cols in self.groups:
+            res = project(d, A[:, cols, :], b[:, cols], self.physical)
+            dist = np.linalg.norm(res.d - d, axis=1)
+            # a non-empty polytope beats an empty one; among equals, the nearer projection
+            better = (best_empty & ~res.empty) | ((best_empty == res.empty) & (dist < best_dist))
+            if best is None:
+                best, best_dist, best_empty = res.d.copy(), dist, res.empty.copy()
+                continue
+            best[better] = res.d[better]
+            best_dist = np.where(better, dist, best_dist)
+            best_empty = np.where(better, res.empty, best_empty)
+        assert best is not None
         out: dict[str, Any] = {}
         col = 0
         for inp, n in zip(self.inputs, self.dims, strict=True):
-            part = res.d[:, col : col + n]
+            part = best[:, col : col + n]
             out[inp.name] = part if T.shape(inp.type) else part[:, 0]
             col += n
         return out

@@ -19,7 +19,7 @@ from stlc import __version__
 from stlc.ir import core as C
 from stlc.ir import surface as S
 from stlc.ir.printer import P_PRODUCT, print_expr
-from stlc.ir.program import CheckedCheck, Program
+from stlc.ir.program import CheckedCheck, Program, SetSpec
 
 
 def _surface_bound(program: Program, check: CheckedCheck) -> tuple[S.Expr, S.Expr | None]:
@@ -45,6 +45,17 @@ def _num(x: float) -> str:
 
 def _vector(w: np.ndarray) -> str:
     return "[" + ", ".join(repr(float(v)) for v in w) + "]"
+
+
+def set_text(spec: SetSpec) -> str:
+    """``spec`` in the language's set syntax: ``[lo, hi]``, ``box(...)`` or ``ball(r, c)``."""
+    if spec.kind == "ball":
+        centre = "" if not any(spec.centre) else ", " + _vector(np.asarray(spec.centre))
+        return f"ball({float(spec.radius)!r}{centre})"
+    if spec.kind == "interval":
+        return _vector(np.array([spec.lo[0], spec.hi[0]]))
+    pairs = ", ".join(_vector(np.array(p)) for p in zip(spec.lo, spec.hi, strict=True))
+    return f"box({pairs})"
 
 
 def assume_text(
@@ -78,10 +89,15 @@ def assume_text(
             terms.append(f"sigmoid({arg}) * {dot}")
         planes.append(" + ".join(terms))
     body = planes[0] if len(planes) == 1 else "min(" + ", ".join(planes) + ")"
+    formula = f"{body} >= 0"
+    admits = dict(check.bound.options).get("admits") if check.bound is not None else None
+    if isinstance(admits, SetSpec):
+        # the inputs every bound admits (the bound option `admits`)
+        formula = f"({formula}) or {check.bound.input} in {set_text(admits)}"  # type: ignore[union-attr]
     lines = [f"// {h}" if h else "//" for h in header]
     lines.append(f'import {check.system} from "{rel}"')
     lines.append("")
-    lines.append(f"assume {name} on {check.system} = always ({body} >= 0)")
+    lines.append(f"assume {name} on {check.system} = always ({formula})")
     text = "\n".join(lines) + "\n"
     # in the printer's canonical layout, so `stlc fmt --check` passes on what stlc writes
     from stlc.ir.printer import print_module

@@ -87,6 +87,7 @@ class LoopState:
     history: list[Array] = field(default_factory=list)  # each iteration's best counterexample
     bounds: list[Any] = field(default_factory=list)  # the bound in force at each iteration
     supported_negatives: int = 0  # snapshots dropped because the positives force them in
+    unsafe_reason: str | None = None  # "admitted" (the `admits` set) or "supported" (positives)
 
 
 @dataclass
@@ -169,17 +170,45 @@ def _physical(spec: SetSpec | None, dim: int) -> Any:
     return Box(tuple(spec.lo), tuple(spec.hi))
 
 
+def in_set(values: Array, spec: SetSpec, dim: int) -> NDArray[np.bool_]:
+    """Whether each row of ``values`` (``[N]`` or ``[N, dim]``) lies in ``spec`` (a relative
+    tolerance of 1e-9 absorbs the rounding of a clip or a scaling onto the boundary)."""
+    d = np.asarray(values, dtype=np.float64).reshape(-1, dim)
+    if spec.kind == "ball":
+        c = np.asarray(spec.centre or (0.0,) * dim)
+        return np.asarray(np.linalg.norm(d - c, axis=1) <= spec.radius * (1 + 1e-9) + 1e-12)
+    lo, hi = np.asarray(spec.lo), np.asarray(spec.hi)
+    tol = 1e-9 * np.maximum(1.0, np.maximum(np.abs(lo), np.abs(hi)))
+    return np.asarray(np.all((d >= lo - tol) & (d <= hi + tol), axis=1))
+
+
+def onto_set(values: Array, spec: SetSpec) -> Array:
+    """The nearest point of ``spec`` to each row of ``values [N, dim]`` (Euclidean)."""
+    if spec.kind == "ball":
+        c = np.asarray(spec.centre or (0.0,) * values.shape[1])
+        off = values - c
+        norm = np.linalg.norm(off, axis=1, keepdims=True)
+        scale = np.minimum(1.0, spec.radius / np.maximum(norm, 1e-300))
+        return np.asarray(c + off * scale)
+    return np.asarray(np.clip(values, np.asarray(spec.lo), np.asarray(spec.hi)))
+
+
 class Projector:
     """Projects the bounded input onto ``{d : h(x, d) >= 0}`` (and its physical set) at every
-    simulation step."""
+    simulation step; with an admitted set ``A`` (the bound option ``admits``) onto
+    ``{d : h(x, d) >= 0} cup A``: the nearer of the two projections, ``A``'s when the bound
+    admits nothing there."""
 
-    def __init__(self, bound: Any, feature_map: Any, system: CheckedSystem) -> None:
+    def __init__(
+        self, bound: Any, feature_map: Any, system: CheckedSystem, admits: SetSpec | None = None
+    ) -> None:
         self.bound = bound
         self.fm = feature_map
         self.name = feature_map.input
         info = next(i for i in system.inputs if i.name == self.name)
         self.vector = bool(T.shape(info.type))
         self.physical = _physical(info.set, T.dim(info.type))
+        self.admits = admits
         self.empty_steps = 0
         self.dim = T.dim(info.type)
         self.shape = T.shape(info.type)
@@ -220,8 +249,16 @@ class Projector:
         d = np.asarray(cur[self.name], dtype=np.float64)
         d2 = d if self.vector else d[:, None]
         res = project(d2, A, b, self.physical)
-        self.empty_steps += int(np.count_nonzero(res.empty))
-        return {self.name: res.d if self.vector else res.d[:, 0]}
+        out = res.d
+        if self.admits is not None:
+            alt = onto_set(d2, self.admits)
+            nearer = np.linalg.norm(alt - d2, axis=1) < np.linalg.norm(out - d2, axis=1)
+            use = nearer | res.empty
+            out = np.where(use[:, None], alt, out)
+            self.empty_steps += int(np.count_nonzero(res.empty & ~use))
+        else:
+            self.empty_steps += int(np.count_nonzero(res.empty))
+        return {self.name: out if self.vector else out[:, 0]}
 
 
 class CheckLoop:
@@ -272,6 +309,24 @@ class CheckLoop:
             h.update(self.program.sources[path].encode())
         h.update(repr((self.check.name, self.seed, self.settings)).encode())
         return h.hexdigest()
+
+    def admitted_set(self) -> SetSpec | None:
+        """The bound's ``admits`` set: inputs every bound admits, whatever the state."""
+        if self.check.bound is None:
+            return None
+        found = dict(self.check.bound.options).get("admits")
+        return found if isinstance(found, SetSpec) else None
+
+    def admitted(self, values: Mapping[str, Array]) -> NDArray[np.bool_]:
+        """Which snapshots' bounded input lies in the admitted set (none without one)."""
+        assert self.check.bound is not None
+        name = self.check.bound.input
+        d = np.asarray(values[name])
+        spec = self.admitted_set()
+        if spec is None:
+            return np.zeros(d.shape[0], dtype=bool)
+        info = next(i for i in self.system.inputs if i.name == name)
+        return in_set(d, spec, T.dim(info.type))
 
     def learner_options(self) -> Any:
         from stlc.learn.svm import LearnerOptions
@@ -410,30 +465,49 @@ class CheckLoop:
             else:
                 assert fm is not None and phi_pos is not None and options is not None
                 signals = problem.simulate(cex)
-                negs = self.snapshots(signals, rho)
-                t_learn = time.perf_counter()
-                candidate = _concat(state.negatives, negs)
-                cap = int(self.check.get("negatives", 0) or 0)  # type: ignore[call-overload]
-                rows = next(iter(candidate.values())).shape[0]
-                if cap and rows > cap:  # keep the most recent ones
-                    candidate = {k: v[rows - cap :] for k, v in candidate.items()}
-                learned, candidate, dropped = self._learn(phi_pos, g_pos, candidate, options, it)
-                record.learn_seconds = time.perf_counter() - t_learn
-                state.supported_negatives += dropped
-                run = self._supported_run(signals, learned, phi_pos, g_pos, options)
-                if run is not None:
-                    # every bound consistent with the positives admits this run: unsafe
+                admitted_run = self._admitted_run(signals)
+                if admitted_run is not None:
+                    # the run's deciding inputs lie in the admitted set: every bound admits it
                     state.verdict = "unsafe"
-                    state.counterexample = cex[run]
-                    state.history.append(cex[run])
+                    state.unsafe_reason = "admitted"
+                    state.counterexample = cex[admitted_run]
+                    state.history.append(cex[admitted_run])
                 else:
-                    state.negatives = candidate
-                    state.bound = learned.bound
-                    state.learn = learned
-                    state.last_counterexamples = cex
-                    state.history.append(cex[0])
-                    record.kappa = float(learned.kappa)
-                    record.planes = int(learned.bound.planes)
+                    negs = self.snapshots(signals, rho)
+                    inside = self.admitted(negs)
+                    if inside.any():  # no bound can cut these off: they carry no information
+                        state.supported_negatives += int(np.count_nonzero(inside))
+                        negs = {k: v[~inside] for k, v in negs.items()}
+                        if not (~inside).any():
+                            # the window is all admitted; the runs' other deciding inputs
+                            # (not admitted, or the run would be unsafe) are what to cut
+                            negs = self._deciding_outside(signals)
+                    t_learn = time.perf_counter()
+                    candidate = _concat(state.negatives, negs)
+                    cap = int(self.check.get("negatives", 0) or 0)  # type: ignore[call-overload]
+                    rows = next(iter(candidate.values())).shape[0]
+                    if cap and rows > cap:  # keep the most recent ones
+                        candidate = {k: v[rows - cap :] for k, v in candidate.items()}
+                    learned, candidate, dropped = self._learn(
+                        phi_pos, g_pos, candidate, options, it
+                    )
+                    record.learn_seconds = time.perf_counter() - t_learn
+                    state.supported_negatives += dropped
+                    run = self._supported_run(signals, learned, phi_pos, g_pos, options)
+                    if run is not None:
+                        # every bound consistent with the positives admits this run: unsafe
+                        state.verdict = "unsafe"
+                        state.unsafe_reason = "supported"
+                        state.counterexample = cex[run]
+                        state.history.append(cex[run])
+                    else:
+                        state.negatives = candidate
+                        state.bound = learned.bound
+                        state.learn = learned
+                        state.last_counterexamples = cex
+                        state.history.append(cex[0])
+                        record.kappa = float(learned.kappa)
+                        record.planes = int(learned.bound.planes)
             record.negatives = (
                 0 if not state.negatives else int(next(iter(state.negatives.values())).shape[0])
             )
@@ -541,6 +615,30 @@ class CheckLoop:
         reads_other = bool(_formula_signals(formula) - states)
         return slice(0, max(1, k + 1 if reads_other else k))
 
+    def _deciding_outside(self, signals: Mapping[str, Array]) -> dict[str, Array]:
+        """The deciding snapshots of every run whose bounded input is not admitted."""
+        keep: list[dict[str, Array]] = []
+        runs = next(iter(signals.values())).shape[0]
+        for b in range(runs):
+            one = {k: v[b] for k, v in signals.items()}
+            part = {k: v[self._deciding_prefix(one)] for k, v in one.items()}
+            free = ~self.admitted(part)
+            keep.append({k: v[free] for k, v in part.items()})
+        return {n: np.concatenate([s[n] for s in keep]) for n in keep[0]}
+
+    def _admitted_run(self, signals: Mapping[str, Array]) -> int | None:
+        """The first falsifying run whose deciding snapshots all have their bounded input in
+        the admitted set (so every bound admits the whole run), or None."""
+        if self.admitted_set() is None:
+            return None
+        runs = next(iter(signals.values())).shape[0]
+        for b in range(runs):
+            one = {k: v[b] for k, v in signals.items()}
+            part = {k: v[self._deciding_prefix(one)] for k, v in one.items()}
+            if self.admitted(part).all():
+                return b
+        return None
+
     def _supported_run(
         self,
         signals: Mapping[str, Array],
@@ -563,6 +661,11 @@ class CheckLoop:
         for b in range(runs):
             one = {k: v[b] for k, v in signals.items()}
             part = {k: v[self._deciding_prefix(one)] for k, v in one.items()}
+            # every bound admits the admitted set's inputs: those snapshots decide nothing
+            free = ~self.admitted(part)
+            if not free.any():
+                return b
+            part = {k: v[free] for k, v in part.items()}
             phi, g = fm.phi(part), fm.gate(part)
             h = learned.bound.evaluate(phi, g)
             if np.any(h <= options.cutoff):
@@ -579,7 +682,7 @@ class CheckLoop:
     def _problem(self, bound: Any, fm: Any) -> FalsificationProblem:
         project = None
         if bound is not None and fm is not None:
-            project = Projector(bound, fm, self.system)
+            project = Projector(bound, fm, self.system, self.admitted_set())
         elif self.check.assuming is not None:
             project = self._assumption_projector()
         return FalsificationProblem(

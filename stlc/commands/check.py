@@ -396,6 +396,15 @@ def _unsafe_because(check: Any, result: Any) -> str:
     """Why the verdict is unsafe, in words for the report."""
     if check.bound is None:
         return f"the spec fails under the assumption `{check.assuming}`"
+    if getattr(result.state, "unsafe_reason", None) == "admitted":
+        from stlc.check.emit import set_text
+
+        admits = dict(check.bound.options)["admits"]
+        return (
+            f"every input of the counterexample up to its first violation lies in the bound's"
+            f" `admits` set {check.bound.input} in {set_text(admits)}, which every bound admits:"
+            " the controller is at fault"
+        )
     tau = result.learner_options.cutoff
     return (
         "every input of the counterexample up to its first violation is admitted by every bound"

@@ -136,6 +136,7 @@ BOUND_OPTIONS: dict[str, tuple[str, str]] = {
     "norm": ("real+", "bound on the norm of each region's weights (constant excluded)"),
     "bias": ("real+", "bound on each region's bias"),
     "scan": ("int0", "split points tried over the split's range before tuning it (0: none)"),
+    "admits": ("set", "inputs every bound admits, wherever the state (e.g. braking)"),
 }
 
 
@@ -833,6 +834,13 @@ class Checker:
                 elab = Elaborator(scope, where="features")
                 features = elab.number(opt.value)
                 self.diagnostics.extend(elab.diagnostics)
+                continue
+            if opt.name == "admits":
+                elab = Elaborator(self.system_scope(system, Scope()), where="an admitted set")
+                admitted = elab.set_spec(opt.value, inp.type)
+                self.diagnostics.extend(elab.diagnostics)
+                if admitted is not None:
+                    options["admits"] = admitted
                 continue
             v = self.option_value(opt.name, opt.value, BOUND_OPTIONS[opt.name][0], scope)
             if v is None:

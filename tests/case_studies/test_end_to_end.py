@@ -84,14 +84,24 @@ def test_lane_change_fast_real_data(tmp_path: Path, capsys: pytest.CaptureFixtur
 def test_ablation_is_unsafe_with_a_collision(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    """The learned-bound loop on the MPC without collision avoidance ends unsafe: a collision
+    in which the human never does more than brake at a2 in [-8, -4], the set the bound admits
+    everywhere (`admits`), so no bound can blame the human."""
     spec = variant(
         "lane_change_ablation.stl",
         tmp_path,
         {"falsifier": LANE_FALSIFIER.replace("20", "40")},
+        "  positives 1000",
     )
     code, report = run_cli(["check", str(spec), "--out", str(tmp_path / "out")], capsys)
     assert (code, report["verdict"]) == (1, "unsafe")
+    assert "`admits` set a2 in [-8.0, -4.0]" in report["unsafe_because"]
+    assert report["iterations"][0]["falsified"] is True
     trace = np.genfromtxt(report["files"]["counterexample"]["csv"], delimiter=",", names=True)
-    np.testing.assert_allclose(trace["a2"], -4.0)  # the human brakes as the anchors allow
     collided = (np.abs(trace["dX"]) <= 3.5) & (np.abs(trace["Y"]) <= 3.0)
     assert collided.any()
+    first = int(np.argmax(collided))
+    assert np.all(trace["a2"][: first + 1] <= -4.0)  # only braking, up to the collision
+    assert np.all(trace["a2"] >= -8.0)
+    # the emitted bound keeps the admitted set: monitored on the positives it holds
+    assert monitor_positives(tmp_path / "out", "safe_lane_change", capsys) >= 0.0

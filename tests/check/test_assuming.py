@@ -57,6 +57,36 @@ def test_unsafe_under_a_state_dependent_assumption(
     assert np.any(np.abs(data["x"]) > 1)
 
 
+def test_a_disjunction_is_a_union_of_polytopes(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`always ((d <= 0.5 and d >= -1) or d in [2.5, 3])`: each raw input goes to the nearer
+    piece, so the falsifier reaches the far piece (d >= 2.5 drives x to d / 2 > 1) and every
+    applied input lies in the union."""
+    body = "assume split on safe_toy = always ((d <= 0.5 and d >= -1) or d in [2.5, 3])\n"
+    code, report, _ = _run(
+        toy_dir, body + "check stay on safe_toy assuming split " + FALSIFIER, capsys
+    )
+    assert report is not None and (code, report["verdict"]) == (1, "unsafe")
+    data = np.genfromtxt(report["files"]["counterexample"]["csv"], delimiter=",", names=True)
+    d = data["d"]
+    assert np.all(((d <= 0.5 + 1e-9) & (d >= -1 - 1e-9)) | ((d >= 2.5 - 1e-9) & (d <= 3 + 1e-9)))
+    assert np.any(d >= 2.5 - 1e-9)
+
+
+def test_sets_membership_and_nearest_point() -> None:
+    from stlc.check.loop import in_set, onto_set
+    from stlc.ir.program import SetSpec
+
+    box = SetSpec("box", (-1.0, 0.0), (1.0, 2.0))
+    pts = np.array([[0.5, 1.0], [2.0, -1.0], [-3.0, 5.0]])
+    np.testing.assert_array_equal(in_set(pts, box, 2), [True, False, False])
+    np.testing.assert_allclose(onto_set(pts, box), [[0.5, 1.0], [1.0, 0.0], [-1.0, 2.0]])
+    ball = SetSpec("ball", radius=2.0, centre=(1.0, 0.0))
+    np.testing.assert_allclose(onto_set(np.array([[5.0, 0.0], [1.0, 1.0]]), ball), [[3, 0], [1, 1]])
+    assert in_set(onto_set(pts, ball), ball, 2).all()
+
+
 def test_a_nonlinear_assumption_is_rejected(
     toy_dir: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
