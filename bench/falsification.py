@@ -68,7 +68,7 @@ def bench_cc(args: argparse.Namespace) -> None:
             hits = 0
             started = time.process_time()
             for seed in range(args.seeds):
-                search = SearchProblem(pb.lo, pb.hi, pb.evaluate)
+                search = SearchProblem(pb.lo, pb.hi, pb.evaluate, first=pb.corners())
                 opt = make_optimizer(opt_name, **optimizer_options(settings))
                 res = opt.minimize(search, args.budget, np.random.default_rng(seed))
                 if res.falsified:

@@ -380,7 +380,7 @@ class CheckLoop:
                 found_rho.append(rho[bad])
             return rho
 
-        search = SearchProblem(problem.lo, problem.hi, objective)
+        search = SearchProblem(problem.lo, problem.hi, objective, first=problem.corners())
         optimizer = make_optimizer(self.settings.optimizer, **optimizer_options(self.settings))
         result = optimizer.minimize(
             search,

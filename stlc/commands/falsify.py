@@ -123,7 +123,9 @@ def run(args: argparse.Namespace) -> int:
             )
         else:
             objective = problem.evaluate
-        search = SearchProblem(problem.lo, problem.hi, objective, executor=executor)
+        search = SearchProblem(
+            problem.lo, problem.hi, objective, executor=executor, first=problem.corners()
+        )
         optimizer = make_optimizer(settings.optimizer, **optimizer_options(settings))
         rng = np.random.default_rng(args.seed)
         with _progress(args.format, settings.budget, spec.name) as on_progress:

@@ -187,6 +187,20 @@ class FalsificationProblem:
     def dimension(self) -> int:
         return int(self.lo.shape[0])
 
+    def corners(self) -> Array | None:
+        """The candidates simulated before the optimiser starts, in the unit cube of the
+        search box: the inputs' constant corners (:meth:`InputParameterisation.corners`) with
+        the initial state at the centre of its parameterisation; None when switched off
+        (falsifier option ``corners = false``) or when there are too many."""
+        if not dict(self.settings.options).get("corners", True):
+            return None
+        rows = self.inputs.corners()
+        if rows is None:
+            return None
+        n0 = self.initial.size
+        out: Array = np.concatenate([np.full((rows.shape[0], n0), 0.5), rows], axis=1)
+        return out
+
     def decode(self, params: Array) -> tuple[dict[str, Array], dict[str, Array], NDArray[np.bool_]]:
         """Initial states, input signals and init feasibility of parameter rows."""
         params = np.atleast_2d(np.asarray(params, dtype=np.float64))

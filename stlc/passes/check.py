@@ -113,6 +113,7 @@ FALSIFIER_OPTIONS: dict[str, tuple[str, str]] = {
     "sigma": ("real+", "initial step size (annealing, cmaes), in the unit cube"),
     "minimize": ("bool", "run the whole budget and minimise robustness"),
     "horizon": ("duration", "simulation length (default: the spec's horizon)"),
+    "corners": ("bool", "simulate the inputs' constant extremes first (default true)"),
 }
 CHECK_OPTIONS: dict[str, tuple[str, str]] = {
     "confidence": ("prob", "beta: the probability that a certificate fails"),

@@ -131,6 +131,24 @@ class InputParameterisation:
         self.times = np.arange(steps) * dt
         self._w: tuple[NDArray[np.intp], NDArray[np.intp] | None, Array] | None = None
 
+    def corners(self, max_components: int = 6) -> Array | None:
+        """Unit-cube rows ``[2^n, size]`` holding every input constant at a corner of its box:
+        component ``j`` of the ``n`` input components (inputs in order) at its lower end (0)
+        or upper end (1) by bit ``j`` of the row index; dwell weights equal (0.5), so the
+        segments are equally long. None when ``n > max_components`` (too many) or no input."""
+        n = sum(b.dim for b in self.blocks)
+        if n == 0 or n > max_components:
+            return None
+        rows = np.full((2**n, self.size), 0.5)
+        bits = (np.arange(2**n)[:, None] >> np.arange(n)[None, :]) & 1
+        col = 0
+        for blk in self.blocks:
+            for j in range(blk.dim):
+                idx = blk.offset + np.arange(self.points) * blk.dim + j
+                rows[:, idx] = bits[:, col : col + 1].astype(np.float64)
+                col += 1
+        return rows
+
     def decode(self, params: Array) -> dict[str, Array]:
         """Input signals for parameter rows ``params [B, size]`` (box coordinates).
 

@@ -336,3 +336,21 @@ def test_degenerate_dimension_is_held_fixed() -> None:
     make_optimizer("cmaes").minimize(SearchProblem(lo, hi, record), 60, np.random.default_rng(0))
     allx = np.concatenate(seen)
     assert np.all(allx[:, 1] == 3.0) and np.all((allx[:, 0] >= 0) & (allx[:, 0] <= 1))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_first_candidates_run_before_the_optimiser(name: str) -> None:
+    """`first` rows are one batch simulated before the optimiser draws anything: a violation
+    planted at one of them ends the run there, counted exactly, for every optimiser."""
+    corners = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    counter = CountingObjective(lambda x: np.where(np.all(x >= 0.999, axis=1), -1.0, 1.0))
+    problem = SearchProblem(np.zeros(2), np.ones(2), counter, first=corners)
+    result = make_optimizer(name, **OPTIONS.get(name, {})).minimize(
+        problem, 500, np.random.default_rng(0)
+    )
+    assert result.falsified and result.batch_sizes == (4,) and result.simulations == 4
+    assert result.first_falsifying == 4
+    np.testing.assert_array_equal(result.best_params, [1.0, 1.0])
+    with pytest.raises(StlcError) as err:
+        SearchProblem(np.zeros(2), np.ones(2), counter, first=np.zeros((2, 3)))
+    assert err.value.diagnostics[0].code == "bad-search-space"

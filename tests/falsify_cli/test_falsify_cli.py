@@ -83,6 +83,16 @@ def test_each_optimiser_finds_the_planted_violation(optimizer: str) -> None:
     assert run(1) == result  # same seed, same result
 
 
+def test_corners_are_on_by_default_and_can_be_switched_off() -> None:
+    prog = load_checked(str(PLANTED), "concise")
+    on = make_problem(prog, "low", Settings.resolve(prog, prog.specs["low"], {}), 0, None)
+    corners = on.corners()
+    assert corners is not None and corners.shape[1] == on.dimension
+    assert np.all(corners[:, : on.initial.size] == 0.5)  # the initial set's centre
+    off = Settings.resolve(prog, prog.specs["low"], {"corners": False})
+    assert make_problem(prog, "low", off, 0, None).corners() is None
+
+
 def test_executors_agree(tmp_path: Path) -> None:
     prog = load_checked(str(PLANTED), "concise")
     settings = Settings.resolve(prog, prog.specs["low"], {"budget": 150, "minimize": True})

@@ -212,6 +212,29 @@ def test_piecewise_constant_dwell_and_interpolations() -> None:
     assert err.value.diagnostics[0].code == "bad-parameterisation"
 
 
+def test_corners_hold_each_input_at_an_extreme() -> None:
+    """Row r of `corners` holds component j of the inputs at its upper end iff bit j of r is
+    set, constant over the horizon (dwell weights equal)."""
+    prog = _program(DATA / "modes.stl")
+    inputs = prog.systems["thermostat"].inputs
+    par = InputParameterisation(
+        inputs, 101, 0.1, points=4, interpolation="piecewise_constant", dwell=2.0
+    )
+    rows = par.corners()
+    n = sum(b.dim for b in par.blocks)
+    assert rows is not None and rows.shape == (2**n, par.size)
+    signals = par.decode(par.lo + rows * (par.hi - par.lo))
+    col = 0
+    for blk in par.blocks:
+        sig = signals[blk.name].reshape(2**n, 101, blk.dim)
+        for j in range(blk.dim):
+            up = (np.arange(2**n) >> col) & 1 == 1
+            want = np.where(up, blk.hi[j], blk.lo[j])
+            np.testing.assert_array_equal(sig[:, :, j], np.repeat(want[:, None], 101, axis=1))
+            col += 1
+    assert InputParameterisation(inputs, 101, 0.1).corners(max_components=0) is None
+
+
 def test_horizon_covers_the_spec() -> None:
     pb = _problem(ROOT / "specs/arch/chasing_cars.stl", "CC2")
     assert pb.steps == 1001  # always[0, 70] eventually[0, 30] at dt = 0.1

@@ -59,7 +59,10 @@ class SearchProblem:
     each batch is split into (default: the executor's ``parallelism``). Results are
     bit-identical across executors for equal ``chunks``, and across any ``chunks`` when the
     objective treats rows independently (as the batch simulator does); pin ``chunks`` to make
-    runs on different executors agree for any objective.
+    runs on different executors agree for any objective. ``first`` (unit-cube rows ``[C, P]``)
+    is one batch every run simulates before its optimiser draws anything (stlc's falsifier puts
+    the inputs' constant extremes there); it counts in the budget and the optimiser never sees
+    it, so its own search is unchanged.
     """
 
     lo: FloatArray
@@ -67,6 +70,7 @@ class SearchProblem:
     evaluate: Objective
     executor: Executor | None = None
     chunks: int | None = None
+    first: FloatArray | None = None  # unit-cube rows simulated before the optimiser starts
 
     def __post_init__(self) -> None:
         lo = np.array(self.lo, dtype=np.float64, copy=True)
@@ -93,6 +97,15 @@ class SearchProblem:
             not isinstance(self.chunks, int) or isinstance(self.chunks, bool) or self.chunks < 1
         ):
             raise fail(BAD_SEARCH_SPACE, f"chunks must be a positive integer, got {self.chunks!r}")
+        if self.first is not None:
+            first = np.asarray(self.first, dtype=np.float64)
+            if first.ndim != 2 or first.shape[1] != lo.size or not np.all(np.isfinite(first)):
+                raise fail(
+                    BAD_SEARCH_SPACE,
+                    f"first candidates must be rows of {lo.size} finite unit-cube coordinates,"
+                    f" got shape {first.shape}",
+                )
+            object.__setattr__(self, "first", np.clip(first, 0.0, 1.0))
         lo.setflags(write=False)
         hi.setflags(write=False)
         object.__setattr__(self, "lo", lo)
@@ -322,6 +335,8 @@ class Optimizer(abc.ABC):
                 )
         state = Budget(problem, budget, stop_at_negative, on_progress)
         try:
+            if problem.first is not None and len(problem.first):
+                state.evaluate(np.asarray(problem.first, dtype=np.float64))
             self._search(state, rng, batch_size)
         except _Stop:
             pass
