@@ -68,20 +68,12 @@ def default_out(spec_file: str) -> str:
 
 def _choose(program: Any, name: str | None, path: str) -> Any:
     from stlc.diagnostics import fail
-    from stlc.passes.typecheck import suggest
+    from stlc.passes.typecheck import choose_named
 
     checks = program.checks
-    if name is not None:
-        if name not in checks:
-            raise fail(
-                UNKNOWN_CHECK,
-                f"`{path}` has no check `{name}`",
-                help=suggest(name, checks)
-                or ("checks: " + ", ".join(sorted(checks)) if checks else None),
-            )
-        return checks[name]
-    if len(checks) == 1:
-        return next(iter(checks.values()))
+    found = choose_named(checks, name, what="check", path=path, code_name=UNKNOWN_CHECK)
+    if found is not None:
+        return found
     if not checks:
         raise fail(
             UNKNOWN_CHECK, f"`{path}` declares no check", help="add `check SPEC on SYSTEM { ... }`"

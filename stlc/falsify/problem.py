@@ -107,21 +107,12 @@ class Settings:
 
 def choose_spec(program: Program, name: str | None, path: str) -> CheckedSpec:
     """The spec to falsify: ``name``, else the file's only spec, else the only checked one."""
-    from stlc.passes.typecheck import suggest
+    from stlc.passes.typecheck import choose_named
 
     specs = program.specs
-    if name is not None:
-        if name not in specs:
-            raise fail(
-                UNKNOWN_SPEC,
-                f"`{path}` has no spec `{name}`",
-                help=suggest(name, specs) or "specs: " + ", ".join(sorted(specs))
-                if specs
-                else None,
-            )
-        return specs[name]
-    if len(specs) == 1:
-        return next(iter(specs.values()))
+    found = choose_named(specs, name, what="spec", path=path, code_name=UNKNOWN_SPEC)
+    if found is not None:
+        return found
     checked = [c.spec for c in program.checks.values() if c.spec in specs]
     if len(checked) == 1:
         return specs[checked[0]]

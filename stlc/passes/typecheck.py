@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import difflib
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from itertools import pairwise
-from typing import Any
+from typing import Any, TypeVar
 
-from stlc.diagnostics import Diagnostic, Span, code, diagnostic
+from stlc.diagnostics import Diagnostic, Span, code, diagnostic, fail
 from stlc.ir import core as C
 from stlc.ir import surface as S
 from stlc.ir import types as T
@@ -92,6 +92,27 @@ def suggest(name: str, candidates: Iterable[str]) -> str | None:
     """``did you mean `x`?`` for the closest candidate, if any is close."""
     match = difflib.get_close_matches(name, sorted(candidates), n=1, cutoff=0.6)
     return f"did you mean `{match[0]}`?" if match else None
+
+
+T_ = TypeVar("T_")
+
+
+def choose_named(
+    table: Mapping[str, T_], name: str | None, *, what: str, path: str, code_name: str
+) -> T_ | None:
+    """The declaration ``name`` of ``table`` (a ``code_name`` error with a suggestion when the
+    file has none of that name), or, without a name, the only one (None when there are
+    several or none: the caller decides)."""
+    if name is not None:
+        if name not in table:
+            raise fail(
+                code_name,
+                f"`{path}` has no {what} `{name}`",
+                help=suggest(name, table)
+                or (f"{what}s: " + ", ".join(sorted(table)) if table else None),
+            )
+        return table[name]
+    return next(iter(table.values())) if len(table) == 1 else None
 
 
 _COMPONENTS = {"x": 0, "y": 1, "z": 2, "w": 3}
