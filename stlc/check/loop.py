@@ -231,14 +231,10 @@ class Projector:
             else:
                 d[(i + 1) * n : (i + 2) * n] = 1.0
         stacked[self.name] = d
-        # one evaluation gives phi and the gate (FeatureMap.phi and .gate would each run both)
-        out = fm._eval(stacked)
-        rows = (m + 1) * n
-        phi = np.broadcast_to(out["phi"], (rows, fm.dim)).reshape(m + 1, n, fm.dim)
+        flat, g_all = fm.phi_and_gate(stacked)  # one evaluation of the compiled features
+        phi = flat.reshape(m + 1, n, fm.dim)
         maps = np.concatenate([phi[:1], phi[1:] - phi[:1]], axis=0).transpose(1, 0, 2)
-        g = None
-        if "g" in out:
-            g = np.broadcast_to(np.asarray(out["g"], dtype=np.float64), (rows,))[:n].copy()
+        g = None if g_all is None else g_all[:n].copy()
         return np.ascontiguousarray(maps, dtype=np.float64), g
 
     def __call__(self, k: int, cur: Mapping[str, Array]) -> dict[str, Array]:
@@ -565,7 +561,7 @@ class CheckLoop:
 
         assert self.fm is not None
         fm = self.fm
-        phi_neg, g_neg = fm.phi(negatives), fm.gate(negatives)
+        phi_neg, g_neg = fm.phi_and_gate(negatives)
         learned = fit_bound(
             phi_pos, g_pos, phi_neg, g_neg, options, rng_for(self.seed, PURPOSE_LEARN, it)
         )
@@ -666,7 +662,7 @@ class CheckLoop:
             if not free.any():
                 return b
             part = {k: v[free] for k, v in part.items()}
-            phi, g = fm.phi(part), fm.gate(part)
+            phi, g = fm.phi_and_gate(part)
             h = learned.bound.evaluate(phi, g)
             if np.any(h <= options.cutoff):
                 continue

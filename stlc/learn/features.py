@@ -67,6 +67,15 @@ class FeatureMap:
         n = _rows(signals)
         return np.broadcast_to(out["phi"], (n, self.dim)).astype(np.float64)
 
+    def phi_and_gate(self, signals: Mapping[str, Array]) -> tuple[Array, Array | None]:
+        """:meth:`phi` and :meth:`gate` from one evaluation of the compiled features."""
+        out = self._eval(signals)
+        n = _rows(signals)
+        phi = np.broadcast_to(out["phi"], (n, self.dim)).astype(np.float64)
+        if self.bound.split is None:
+            return phi, None
+        return phi, np.broadcast_to(np.asarray(out["g"], dtype=np.float64), (n,)).copy()
+
     def gate(self, signals: Mapping[str, Array]) -> Array | None:
         """The region gate ``g`` per sample (None without ``regions ... split``)."""
         if self.bound.split is None:
