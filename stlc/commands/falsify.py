@@ -216,7 +216,11 @@ def _table(report: dict[str, Any], settings: Any, result: Any) -> None:
     verdict = "FALSIFIED" if report["falsified"] else "not falsified"
     table.add_row("verdict", verdict)
     table.add_row("robustness", f"{report['robustness']:+.6g}")
-    table.add_row("simulations", f"{report['simulations']} of {settings.budget}")
+    sims = f"{report['simulations']} of {settings.budget}"
+    if result.first_falsifying is not None:
+        # batches run together; a sequential falsifier would have stopped here
+        sims += f" (first violation at simulation {result.first_falsifying})"
+    table.add_row("simulations", sims)
     table.add_row("optimizer", f"{settings.optimizer} (restarts {result.restarts})")
     table.add_row("seconds", f"{report['seconds']:.2f}")
     if report["counterexample"]:
