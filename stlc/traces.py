@@ -148,8 +148,8 @@ def read_csv(
     for name in required if required is not None else expected:
         shape = expected[name]
         have = columns.get(name, {})
-        want = list(range(shape[0])) if shape else [-1]
-        missing = [k for k in want if k not in have]
+        needed = list(range(shape[0])) if shape else [-1]
+        missing = [k for k in needed if k not in have]
         if missing:
             col = f"{name}[{missing[0]}]" if shape else name
             raise fail(

@@ -157,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
         from stlc.commands.monitor import json_number
 
         sys.stdout.write(
-            json.dumps({**report, "robustness": json_number(report["robustness"])}, indent=2) + "\n"
+            json.dumps({**report, "robustness": json_number(result.best_value)}, indent=2) + "\n"
         )
     else:
         _table(report, settings, result)
@@ -239,9 +239,10 @@ def write_counterexample(problem: Any, params: Any, out_dir: str, name: str) -> 
     os.makedirs(out_dir, exist_ok=True)
     csv_path = os.path.join(out_dir, f"{name}.counterexample.csv")
     write_csv(csv_path, problem.time(), one)
-    png_path: str | None = os.path.join(out_dir, f"{name}.counterexample.png")
+    png_file = os.path.join(out_dir, f"{name}.counterexample.png")
+    png_path: str | None = png_file
     try:
-        plot_trace(problem, one, png_path, name)
+        plot_trace(problem, one, png_file, name)
     except ImportError:
         png_path = None
     return {"csv": csv_path, "plot": png_path}

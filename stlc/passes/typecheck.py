@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import difflib
 import math
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from itertools import pairwise
 from typing import Any, TypeVar
@@ -842,7 +842,7 @@ class Elaborator:
 
     def _box_pairs(
         self,
-        args: list[S.Expr | S.Keyword],
+        args: Sequence[S.Expr | S.Keyword],
         n: int,
         of: T.Type,
         span: Span | None,
@@ -1050,8 +1050,8 @@ class Elaborator:
             return None, 0.0
         lowered = [self.formula(x) for x in operands]
         inner_h: float | None = 0.0
-        for _, h in lowered:
-            inner_h = None if inner_h is None or h is None else max(inner_h, h)
+        for _, sub_h in lowered:
+            inner_h = None if inner_h is None or sub_h is None else max(inner_h, sub_h)
         win = C.Window(0, None)
         lo_s, hi_s = 0.0, None
         if op in ("next", "prev"):
