@@ -186,7 +186,7 @@ class _Builder:
         if isinstance(node, Token):
             if node.start_pos is None:
                 return None
-            return self.source.span(self.base + node.start_pos, self.base + node.end_pos)
+            return self.source.span(self.base + _at(node.start_pos), self.base + _at(node.end_pos))
         if isinstance(node, Tree):
             meta = node.meta
             if getattr(meta, "empty", True):
@@ -640,7 +640,7 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
     from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
 
     if isinstance(exc, UnexpectedCharacters):
-        pos = base + exc.pos_in_stream
+        pos = base + _at(exc.pos_in_stream)
         ch = source.text[pos] if pos < len(source.text) else ""
         span = source.span(pos)
         if ch == '"':
@@ -688,8 +688,8 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
         if literal is not None:
             return literal
         if tok.type == "$END" or tok.start_pos is None:
-            stop = _end_of(stack[-1]) if stack else None
-            stop = base + (stop if stop is not None else len(source.text[base:end].rstrip()))
+            last = _end_of(stack[-1]) if stack else None
+            stop = base + (last if last is not None else len(source.text[base:end].rstrip()))
             return diagnostic(
                 UNEXPECTED_END,
                 f"the declaration is not finished {where}" + _describe_expected(expected),
@@ -746,6 +746,12 @@ def _value_stack(exc: Any) -> list[Any]:
     return list(getattr(state, "value_stack", None) or [])
 
 
+def _at(pos: int | None) -> int:
+    """A lark position that the lexer always sets (lark types them optional)."""
+    assert pos is not None
+    return pos
+
+
 def _end_of(node: Any) -> int | None:
     """End offset of a token or tree on the value stack (None when unknown)."""
     from lark import Token, Tree
@@ -777,21 +783,21 @@ def _bad_literal(stack: list[Any], tok: Any, source: Source, base: int) -> Diagn
     text = str(number.children[0])
     if after.type == "NAME" and str(after) not in ALIASES:
         name = str(after)
-        start = base + after.start_pos
+        start = base + _at(after.start_pos)
         if start == num_end and name[0] in "eE" and "e" not in text.lower():
             return diagnostic(
                 BAD_NUMBER,
                 f"`{text}{name}` is not a valid number",
-                source.span(base + number.meta.start_pos, base + after.end_pos),
+                source.span(base + number.meta.start_pos, base + _at(after.end_pos)),
                 help="an exponent needs digits, as in `1e3` or `2.5e-4`",
             )
         return diagnostic(
             UNKNOWN_UNIT,
             f"`{name}` is not a time unit",
-            source.span(start, base + after.end_pos),
+            source.span(start, base + _at(after.end_pos)),
             help="time units are s, ms, us, min and h; other quantities take no unit",
         )
-    if after.type == "DOT" and tok.type == "NUMBER" and base + after.start_pos == num_end:
+    if after.type == "DOT" and tok.type == "NUMBER" and base + _at(after.start_pos) == num_end:
         return diagnostic(
             BAD_NUMBER,
             f"`{text}.{tok}` is not a valid number",
