@@ -72,7 +72,7 @@ class Settings:
             if check.falsifier is not None:
                 merged["optimizer"] = check.falsifier.optimizer
                 merged.update(dict(check.falsifier.options))
-            search.update(dict(check.get("search", ())))  # type: ignore[arg-type]
+            search.update(dict(check.get("search", ())))  # type: ignore[call-overload]
         for key, value in (overrides or {}).items():
             if value is not None:
                 merged[key] = value
@@ -211,10 +211,11 @@ class FalsificationProblem:
         x0, inputs, ok = self.decode(params)
         signals = self.simulator.simulate(x0, inputs, self.steps, self.project, signals=self.needed)
         rho = self.robustness.at_zero(signals)
-        return np.where(ok, rho, np.inf)
+        out: Array = np.where(ok, rho, np.inf)
+        return out
 
     def time(self) -> Array:
-        return np.arange(self.steps) * self.dt
+        return np.arange(self.steps, dtype=np.float64) * self.dt
 
 
 def witness(
@@ -225,7 +226,8 @@ def witness(
     from stlc.robustness.compile import Robustness
 
     def rho(f: C.Formula) -> Array:
-        return Robustness(f)({k: v[None] for k, v in signals.items()})[0]
+        full = Robustness(f)({k: v[None] for k, v in signals.items()})
+        return np.asarray(full[0], dtype=np.float64)
 
     def walk(f: C.Formula, t: int) -> tuple[C.Pred, int] | None:
         match f:

@@ -8,7 +8,7 @@ array whose leading axes are batch/time axes and whose trailing axes are the sig
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from itertools import combinations_with_replacement
 from math import comb
 from typing import Any
@@ -49,7 +49,7 @@ def _sigmoid(x: Array) -> Array:
     return out
 
 
-_UNARY = {
+_UNARY: dict[str, Callable[..., Any]] = {
     "neg": np.negative,
     "abs": np.abs,
     "sqrt": np.sqrt,
@@ -125,7 +125,8 @@ def sumsq(x: Array) -> Array:
         for i in range(1, n):
             out = out + x[..., i] * x[..., i]
         return out
-    return np.einsum("...i,...i->...", x, x)
+    total: Array = np.einsum("...i,...i->...", x, x)
+    return total
 
 
 def apply_op(
@@ -176,7 +177,7 @@ def apply_op(
         case "dot":
             return np.asarray(np.einsum("...i,...i->...", vals[0], vals[1]))
         case "index":
-            return np.asarray(vals[0][..., attrs[0]])
+            return np.asarray(vals[0][..., attrs[0]])  # type: ignore[index]
         case "concat":
             parts = [v[..., None] if not sa else v for v, sa in zip(vals, arg_shapes, strict=True)]
             lead = np.broadcast_shapes(*[p.shape[:-1] for p in parts])

@@ -138,7 +138,8 @@ class Robustness:
                     if w.lo > hi:
                         return np.full(lead[:-1], np.inf if f.op == "always" else -np.inf)
                     seg = x[..., w.lo : hi + 1]
-                    return seg.min(axis=-1) if f.op == "always" else seg.max(axis=-1)
+                    red: Array = seg.min(axis=-1) if f.op == "always" else seg.max(axis=-1)
+                    return red
                 case C.Binary(op="until", window=w, left=left, right=right):
                     # max over t' in the window of min(q(t'), min of p over [0, t'))
                     p = self._eval(left, ev, memo, lead)
@@ -151,7 +152,8 @@ class Robustness:
                     before[..., 0] = np.inf
                     np.minimum.accumulate(p[..., :hi], axis=-1, out=before[..., 1:])
                     both = np.minimum(q[..., w.lo : hi + 1], before[..., w.lo :])
-                    return both.max(axis=-1)
+                    best: Array = both.max(axis=-1)
+                    return best
         return self._eval(f, ev, memo, lead)[..., 0]
 
     def check_length(self, samples: int) -> bool:

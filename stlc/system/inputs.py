@@ -222,7 +222,8 @@ class InputParameterisation:
         lengths = self.dwell + slack * w / w.sum(axis=1, keepdims=True)
         bounds = np.cumsum(lengths, axis=1)[:, :-1]  # [B, K-1] switch times
         idx = np.sum(self.times[None, :, None] >= bounds[:, None, :] - 1e-9, axis=-1)
-        return idx.astype(np.intp)
+        out: NDArray[np.intp] = idx.astype(np.intp)
+        return out
 
     def _linear(self, values: Array) -> Array:
         k = self.points
@@ -231,7 +232,8 @@ class InputParameterisation:
         s = self.times / self.horizon * (k - 1)
         i = np.minimum(np.floor(s).astype(np.intp), k - 2)
         frac = (s - i)[None, :, None]
-        return values[:, i] * (1 - frac) + values[:, i + 1] * frac
+        out: Array = values[:, i] * (1 - frac) + values[:, i + 1] * frac
+        return out
 
     def _pchip(self, values: Array) -> Array:
         k = self.points

@@ -90,7 +90,8 @@ def saturator(spec: SetSpec | None) -> Callable[[Array], Array]:
 
         def ball(value: Array) -> Array:
             if centre.shape[0] == 1:
-                return np.minimum(np.maximum(value, centre[0] - r), centre[0] + r)
+                clipped: Array = np.minimum(np.maximum(value, centre[0] - r), centre[0] + r)
+                return clipped
             d = value if zero else value - centre
             scale = r / np.sqrt(np.maximum(sumsq(d), r * r))
             out = d * scale[..., None]
@@ -117,8 +118,8 @@ def _sat_code(em: K.LocalEmitter, var: str, spec: SetSpec | None, shape: tuple[i
     if spec.kind == "ball":
         r = float(spec.radius)
         if not shape:
-            c = float(spec.centre[0])
-            return f"_np.minimum(_np.maximum({var}, {c - r!r}), {c + r!r})"
+            c0 = float(spec.centre[0])
+            return f"_np.minimum(_np.maximum({var}, {c0 - r!r}), {c0 + r!r})"
         em.consts.append(np.asarray(spec.centre, dtype=np.float64))
         c = f"_C[{len(em.consts) - 1}]"
         zero = not any(spec.centre)
@@ -501,7 +502,11 @@ class Simulator:
         hh = np.broadcast_to(np.asarray(h, dtype=np.float64), (n_rows,))
         reads = [n for n in self._jump_reads if n in sub and n not in x0]
         rep = {k: np.repeat(sub[k], GRID, axis=0) for k in reads}
-        ends = {n: tuple(np.repeat(v[n], GRID, axis=0) for v in (x0, f0, x1, f1)) for n in x0}
+
+        def rep_(v: Array) -> Array:
+            return np.repeat(v, GRID, axis=0)
+
+        ends = {n: (rep_(x0[n]), rep_(f0[n]), rep_(x1[n]), rep_(f1[n])) for n in x0}
         h_rep = np.repeat(hh, GRID)
         for _ in range(ROUNDS):
             t = (lo[:, None] + width * grid[None, :]).reshape(-1)
@@ -513,9 +518,9 @@ class Simulator:
                 old = rep[n] if n in rep else np.repeat(sub[n], GRID, axis=0)
                 diff = _value(jv[n], old) != old
                 hit |= diff.reshape(diff.shape[0], -1).any(axis=1)
-            hit = hit.reshape(n_rows, GRID)
-            hit[:, -1] |= ~hit.any(axis=1)  # the interpolant missed it: take the step's end
-            first = np.argmax(hit, axis=1)
+            grid_hit = hit.reshape(n_rows, GRID)
+            grid_hit[:, -1] |= ~grid_hit.any(axis=1)  # the interpolant missed it: the step's end
+            first = np.argmax(grid_hit, axis=1)
             lo = lo + width * first / GRID
             width /= GRID
         out: Array = np.minimum(lo + width, 1.0)
