@@ -182,6 +182,17 @@ def in_set(values: Array, spec: SetSpec, dim: int) -> NDArray[np.bool_]:
     return np.asarray(np.all((d >= lo - tol) & (d <= hi + tol), axis=1))
 
 
+def set_robustness(values: Array, spec: SetSpec, dim: int) -> Array:
+    """The robustness of ``d in SET`` per row, as the monitor scores it: for a box the least of
+    ``d - lo`` and ``hi - d`` over the components, for a ball ``r - ||d - c||``."""
+    d = np.asarray(values, dtype=np.float64).reshape(-1, dim)
+    if spec.kind == "ball":
+        c = np.asarray(spec.centre or (0.0,) * dim)
+        return np.asarray(spec.radius - np.linalg.norm(d - c, axis=1))
+    lo, hi = np.asarray(spec.lo), np.asarray(spec.hi)
+    return np.asarray(np.minimum(d - lo, hi - d).min(axis=1))
+
+
 def onto_set(values: Array, spec: SetSpec) -> Array:
     """The nearest point of ``spec`` to each row of ``values [N, dim]`` (Euclidean)."""
     if spec.kind == "ball":

@@ -103,5 +103,7 @@ def test_ablation_is_unsafe_with_a_collision(
     first = int(np.argmax(collided))
     assert np.all(trace["a2"][: first + 1] <= -4.0)  # only braking, up to the collision
     assert np.all(trace["a2"] >= -8.0)
-    # the emitted bound keeps the admitted set: monitored on the positives it holds
+    # the emitted bound keeps the admitted set: monitored on the positives it holds, and its
+    # text scores max(h, robustness of `a2 in [-8, -4]`) exactly
+    assert report["assume_check"]["max_deviation_from_bound"] < 1e-9
     assert monitor_positives(tmp_path / "out", "safe_lane_change", capsys) >= 0.0
