@@ -193,17 +193,6 @@ def set_robustness(values: Array, spec: SetSpec, dim: int) -> Array:
     return np.asarray(np.minimum(d - lo, hi - d).min(axis=1))
 
 
-def onto_set(values: Array, spec: SetSpec) -> Array:
-    """The nearest point of ``spec`` to each row of ``values [N, dim]`` (Euclidean)."""
-    if spec.kind == "ball":
-        c = np.asarray(spec.centre or (0.0,) * values.shape[1])
-        off = values - c
-        norm = np.linalg.norm(off, axis=1, keepdims=True)
-        scale = np.minimum(1.0, spec.radius / np.maximum(norm, 1e-300))
-        return np.asarray(c + off * scale)
-    return np.asarray(np.clip(values, np.asarray(spec.lo), np.asarray(spec.hi)))
-
-
 class Projector:
     """Projects the bounded input onto ``{d : h(x, d) >= 0}`` (and its physical set) at every
     simulation step; with an admitted set ``A`` (the bound option ``admits``) onto
@@ -258,7 +247,9 @@ class Projector:
         res = project(d2, A, b, self.physical)
         out = res.d
         if self.admits is not None:
-            alt = onto_set(d2, self.admits)
+            from stlc.system.simulate import saturate
+
+            alt = saturate(d2, self.admits)  # the nearest admitted input
             nearer = np.linalg.norm(alt - d2, axis=1) < np.linalg.norm(out - d2, axis=1)
             use = nearer | res.empty
             out = np.where(use[:, None], alt, out)

@@ -75,8 +75,9 @@ def test_a_disjunction_is_a_union_of_polytopes(
 
 
 def test_sets_membership_and_nearest_point() -> None:
-    from stlc.check.loop import in_set, onto_set
+    from stlc.check.loop import in_set, set_robustness
     from stlc.ir.program import SetSpec
+    from stlc.system.simulate import saturate as onto_set
 
     box = SetSpec("box", (-1.0, 0.0), (1.0, 2.0))
     pts = np.array([[0.5, 1.0], [2.0, -1.0], [-3.0, 5.0]])
@@ -85,6 +86,8 @@ def test_sets_membership_and_nearest_point() -> None:
     ball = SetSpec("ball", radius=2.0, centre=(1.0, 0.0))
     np.testing.assert_allclose(onto_set(np.array([[5.0, 0.0], [1.0, 1.0]]), ball), [[3, 0], [1, 1]])
     assert in_set(onto_set(pts, ball), ball, 2).all()
+    np.testing.assert_allclose(set_robustness(pts, box, 2), [0.5, -1.0, -3.0])
+    np.testing.assert_allclose(set_robustness(np.array([[1.0, 1.0]]), ball, 2), [1.0])
 
 
 def test_a_nonlinear_assumption_is_rejected(
