@@ -6,10 +6,12 @@ over the draw of the data, the probability that one more i.i.d. sample is miscla
 the bound) is at most ``eps``. Which ``eps`` is valid depends on the program and on what was
 observed; the assumptions are stated in each docstring and carried in :class:`Certificate`.
 
-All values are computed exactly: binomial tails are summed in log-space from
-``scipy.stats.binom.logpmf`` and inverted by Brent's method to full double precision, and the
-hold-out bound is the exact beta quantile from ``scipy.stats.beta``. No normal approximation is
-used anywhere. Inputs a user can get wrong raise :class:`stlc.diagnostics.StlcError`.
+All values are computed exactly: binomial tails are summed in log-space from the binomial log
+pmf (``gammaln``, ``xlogy`` and ``xlog1py``, the formula of ``scipy.stats.binom.logpmf``) and
+inverted by bisection to four ulps, and the hold-out bound is the exact beta quantile
+(``betainccinv``, what ``scipy.stats.beta.isf`` calls). No normal approximation is used anywhere.
+Only ``scipy.special`` is imported: ``scipy.stats`` and ``scipy.optimize`` cost ~0.4 s of
+start-up for two calls. Inputs a user can get wrong raise :class:`stlc.diagnostics.StlcError`.
 
 References
 
@@ -35,7 +37,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize, special, stats
+from scipy import special
 
 from stlc.diagnostics import code, fail
 
@@ -66,9 +68,9 @@ TOO_FEW_SAMPLES = code(
     "the dimension, support or violation count is too large for the number of samples",
 )
 
-#: relative tolerance handed to brentq: four ulps, the tightest it accepts
+#: relative width at which the root's bracket counts as closed: four ulps
 _RTOL = 4.0 * float(np.finfo(np.float64).eps)
-#: absolute tolerance: negligible, so that the relative tolerance decides
+#: absolute width: negligible, so that the relative width decides
 _XTOL = 1e-300
 
 
@@ -116,8 +118,9 @@ def _probability(value: object, name: str, code_name: str) -> float:
 def binomial_tail(n: int, m: int, eps: float) -> float:
     """Log of the binomial lower tail ``log P[Bin(n, eps) <= m]``.
 
-    ``log sum_{j=0}^{m} C(n, j) eps^j (1 - eps)^(n - j)``, summed by ``logsumexp`` over
-    ``scipy.stats.binom.logpmf`` so that tails far below the smallest double stay exact.
+    ``log sum_{j=0}^{m} C(n, j) eps^j (1 - eps)^(n - j)``, summed by ``logsumexp`` over the log
+    pmf ``log C(n, j) + xlogy(j, eps) + xlog1py(n - j, -eps)`` so that tails far below the
+    smallest double stay exact.
     Returns 0.0 when ``m >= n`` and ``-inf`` when ``m < 0``.
     """
     if m < 0:
@@ -125,7 +128,8 @@ def binomial_tail(n: int, m: int, eps: float) -> float:
     if m >= n:
         return 0.0
     j = np.arange(m + 1, dtype=np.float64)
-    logpmf = np.asarray(stats.binom.logpmf(j, n, eps), dtype=np.float64)
+    log_comb = special.gammaln(n + 1.0) - (special.gammaln(j + 1.0) + special.gammaln(n - j + 1.0))
+    logpmf = log_comb + special.xlogy(j, eps) + special.xlog1py(n - j, -eps)
     return float(special.logsumexp(logpmf))
 
 
@@ -135,8 +139,8 @@ def _solve_eps(h: Callable[[float], float]) -> float:
     ``h(s)`` must be negative at ``s = 0`` (eps = 0), positive as ``s -> -inf`` (eps -> 1), and
     change sign exactly once. Working in s resolves eps near 0 (``s ~ -eps``) and
     near 1 to full relative precision. The bracket is grown geometrically towards ``-inf``; the
-    root is polished by brentq to four ulps and mapped back as ``eps = -expm1(s)``. Infinite values
-    of ``h`` are clipped to +-1e300 so that brentq sees only finite numbers of the right sign.
+    root is bisected until the bracket is four ulps wide (or its ends are adjacent doubles) and
+    mapped back as ``eps = -expm1(s)``. Infinite values of ``h`` are clipped to +-1e300.
     """
 
     def finite(s: float) -> float:
@@ -150,8 +154,16 @@ def _solve_eps(h: Callable[[float], float]) -> float:
         if hi < -1e6:  # eps = 1 - exp(-1e6): 1 to any precision
             return 1.0
         hi *= 2.0
-    s = optimize.brentq(finite, hi, 0.0, xtol=_XTOL, rtol=_RTOL, maxiter=500)
-    return float(-math.expm1(s))
+    lo_s, hi_s = hi, 0.0  # h(lo_s) >= 0 > h(hi_s)
+    for _ in range(2000):  # ~1,100 halvings reach adjacent doubles from any bracket
+        mid = 0.5 * (lo_s + hi_s)
+        if hi_s - lo_s <= _XTOL + _RTOL * abs(mid) or mid in (lo_s, hi_s):
+            break
+        if finite(mid) < 0.0:
+            hi_s = mid
+        else:
+            lo_s = mid
+    return float(-math.expm1(0.5 * (lo_s + hi_s)))
 
 
 def _tail_eps(n: int, m: int, beta: float) -> float:
@@ -277,8 +289,8 @@ def holdout_eps(n_v: int, k: int, beta: float) -> float:
         )
     if k == n_v:
         return 1.0
-    # isf(beta) = ppf(1 - beta) without forming 1 - beta, which would round for tiny beta
-    return float(stats.beta.isf(beta, k + 1, n_v - k))
+    # the upper beta quantile without forming 1 - beta, which would round for tiny beta
+    return float(special.betainccinv(k + 1, n_v - k, beta))
 
 
 def compression_eps(n: int, k: int, beta: float) -> float:
