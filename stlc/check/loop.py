@@ -85,6 +85,8 @@ class LoopState:
     last_counterexamples: Array | None = None
     learn: Any = None
     history: list[Array] = field(default_factory=list)  # each iteration's best counterexample
+    # the simulated signals of each history entry ([T(, n)] per signal; None if not simulated)
+    traces: list[dict[str, Array] | None] = field(default_factory=list)
     bounds: list[Any] = field(default_factory=list)  # the bound in force at each iteration
     supported_negatives: int = 0  # snapshots dropped because the positives force them in
     unsafe_reason: str | None = None  # "admitted" (the `admits` set) or "supported" (positives)
@@ -168,6 +170,11 @@ def _physical(spec: SetSpec | None, dim: int) -> Any:
         c = spec.centre
         return Box(tuple(x - spec.radius for x in c), tuple(x + spec.radius for x in c))
     return Box(tuple(spec.lo), tuple(spec.hi))
+
+
+def _member(signals: Mapping[str, Array], b: int) -> dict[str, Array]:
+    """Run ``b`` of batched signals, copied (the batch is not kept alive)."""
+    return {k: np.array(v[b]) for k, v in signals.items()}
 
 
 def in_set(values: Array, spec: SetSpec, dim: int) -> NDArray[np.bool_]:
@@ -460,6 +467,7 @@ class CheckLoop:
                 state.verdict = "unsafe"
                 state.counterexample = cex[0]
                 state.history.append(cex[0])
+                state.traces.append(None)
             else:
                 assert fm is not None and phi_pos is not None and options is not None
                 signals = problem.simulate(cex)
@@ -470,6 +478,7 @@ class CheckLoop:
                     state.unsafe_reason = "admitted"
                     state.counterexample = cex[admitted_run]
                     state.history.append(cex[admitted_run])
+                    state.traces.append(_member(signals, admitted_run))
                 else:
                     negs = self.snapshots(signals, rho)
                     inside = self.admitted(negs)
@@ -498,12 +507,14 @@ class CheckLoop:
                         state.unsafe_reason = "supported"
                         state.counterexample = cex[run]
                         state.history.append(cex[run])
+                        state.traces.append(_member(signals, run))
                     else:
                         state.negatives = candidate
                         state.bound = learned.bound
                         state.learn = learned
                         state.last_counterexamples = cex
                         state.history.append(cex[0])
+                        state.traces.append(_member(signals, 0))
                         record.kappa = float(learned.kappa)
                         record.planes = int(learned.bound.planes)
             record.negatives = (

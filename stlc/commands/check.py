@@ -208,13 +208,15 @@ def run(args: argparse.Namespace) -> int:
     return 0 if result.verdict == "verified" else 1
 
 
-def _counterexample_csv(problem: Any, params: Any, out_dir: str, stem: str) -> str:
+def _counterexample_csv(
+    problem: Any, params: Any, out_dir: str, stem: str, trace: dict[str, Any] | None
+) -> str:
     """The counterexample's trace as a CSV (`stlc monitor` columns), without a plot."""
+    from stlc.commands.falsify import replay
     from stlc.traces import write_csv
 
-    signals = problem.simulate(np.asarray(params)[None])
     path = os.path.join(out_dir, f"{stem}.counterexample.csv")
-    write_csv(path, problem.time(), {k: v[0] for k, v in signals.items()})
+    write_csv(path, problem.time(), trace if trace is not None else replay(problem, params))
     return path
 
 
@@ -297,9 +299,13 @@ def write_outputs(
             pass
     from stlc.commands.falsify import write_counterexample
 
+    # the loop's own simulations of the counterexamples (replayed only for old checkpoints)
+    traces = list(getattr(state, "traces", []))
+    traces += [None] * (len(state.history) - len(traces))
     if result.verdict == "unsafe" and state.counterexample is not None:
+        # the unsafe run is the last history entry (traced unless found under an assumption)
         files["counterexample"] = write_counterexample(
-            result.problem, state.counterexample, out_dir, f"{check.name}.unsafe"
+            result.problem, state.counterexample, out_dir, f"{check.name}.unsafe", traces[-1]
         )
     # each iteration's deciding counterexample, replayed under the bound it was found with
     iteration_problems = result.iteration_problems
@@ -310,11 +316,12 @@ def write_outputs(
         stem = f"{check.name}.iteration{i + 1}"
         # the last run is plotted, unless it is the unsafe counterexample plotted above
         if args.plot_all or (i == last and result.verdict != "unsafe"):
-            files["iterations"].append(write_counterexample(problem, params, out_dir, stem))
-        else:  # a plot costs ~1 s of matplotlib: the CSV only (`--plot-all` for every PNG)
             files["iterations"].append(
-                {"csv": _counterexample_csv(problem, params, out_dir, stem), "plot": None}
+                write_counterexample(problem, params, out_dir, stem, traces[i])
             )
+        else:  # a plot costs ~1 s of matplotlib: the CSV only (`--plot-all` for every PNG)
+            csv = _counterexample_csv(problem, params, out_dir, stem, traces[i])
+            files["iterations"].append({"csv": csv, "plot": None})
     del plot_trace
     report = {
         "check": check.name,

@@ -230,12 +230,14 @@ def _table(report: dict[str, Any], settings: Any, result: Any) -> None:
     Console().print(table)
 
 
-def write_counterexample(problem: Any, params: Any, out_dir: str, name: str) -> dict[str, Any]:
-    """Write the counterexample's trace (CSV, `stlc monitor` columns) and a plot (PNG)."""
+def write_counterexample(
+    problem: Any, params: Any, out_dir: str, name: str, trace: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """Write the counterexample's trace (CSV, `stlc monitor` columns) and a plot (PNG);
+    ``trace`` is its already simulated signals (else the run is simulated again)."""
     from stlc.traces import write_csv
 
-    signals = problem.simulate(np.asarray(params)[None])
-    one = {k: v[0] for k, v in signals.items()}
+    one = trace if trace is not None else replay(problem, params)
     os.makedirs(out_dir, exist_ok=True)
     csv_path = os.path.join(out_dir, f"{name}.counterexample.csv")
     write_csv(csv_path, problem.time(), one)
@@ -246,6 +248,12 @@ def write_counterexample(problem: Any, params: Any, out_dir: str, name: str) -> 
     except ImportError:
         png_path = None
     return {"csv": csv_path, "plot": png_path}
+
+
+def replay(problem: Any, params: Any) -> dict[str, Any]:
+    """Every signal ``[T(, n)]`` of the run of ``params``."""
+    signals = problem.simulate(np.asarray(params)[None])
+    return {k: v[0] for k, v in signals.items()}
 
 
 def plot_trace(problem: Any, signals: dict[str, Any], path: str, title: str) -> None:
