@@ -840,7 +840,16 @@ class Checker:
                 elab = Elaborator(self.system_scope(system, Scope()), where="an admitted set")
                 admitted = elab.set_spec(opt.value, inp.type)
                 self.diagnostics.extend(elab.diagnostics)
-                if admitted is not None:
+                if isinstance(admitted, SetSpec) and not _within(admitted, inp.set):
+                    assert inp.set is not None
+                    self.error(
+                        BAD_OPTION_VALUE,
+                        f"the admitted set {admitted.describe()} is not inside the physical set"
+                        f" {inp.set.describe()} of `{inp.name}`",
+                        opt.value.span,
+                        help="admit only inputs the environment can physically apply",
+                    )
+                elif admitted is not None:
                     options["admits"] = admitted
                 continue
             v = self.option_value(opt.name, opt.value, BOUND_OPTIONS[opt.name][0], scope)
@@ -869,6 +878,16 @@ class Checker:
             split=split,
             options=tuple(options.items()),
         )
+
+
+def _within(inner: SetSpec, outer: SetSpec | None) -> bool:
+    """Whether box/interval ``inner`` lies in ``outer`` (balls and unbounded sets: trusted)."""
+    if outer is None or inner.kind == "ball" or outer.kind == "ball":
+        return True
+    return all(
+        lo_o <= lo_i and hi_i <= hi_o
+        for lo_i, hi_i, lo_o, hi_o in zip(inner.lo, inner.hi, outer.lo, outer.hi, strict=True)
+    )
 
 
 def _assignable(value: T.Type, target: T.Type) -> bool:
