@@ -131,9 +131,21 @@ def _extend(children: st.SearchStrategy[S.Expr]) -> st.SearchStrategy[S.Expr]:
         st.builds(S.Vector, st.lists(children, min_size=1, max_size=3).map(tuple)),
         st.builds(S.Call, st.one_of(st.sampled_from(CALLS), names), args),
         st.builds(S.Component, children, names),
-        # an index whose text has a comma or colon, `v[f(a, b)]`, lexes as an interval after
-        # a name: the grammar cannot express it (see the report), so indices stay simple
-        st.builds(S.Index, children, st.one_of(numbers, st.builds(S.Name, names))),
+        # an index is a number, a name or a call (its commas inside parentheses: `v[f(a, b)]`
+        # is an index, not an interval)
+        st.builds(
+            S.Index,
+            children,
+            st.one_of(
+                numbers,
+                st.builds(S.Name, names),
+                st.builds(
+                    S.Call,
+                    st.sampled_from(["min", "max"]),
+                    st.tuples(st.builds(S.Name, names), numbers),
+                ),
+            ),
+        ),
         st.builds(S.Neg, children, st.sampled_from(["-", "+"])),
         st.builds(S.Arith, st.sampled_from(["+", "-", "*", "/", "**"]), children, children),
         st.builds(

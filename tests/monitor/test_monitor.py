@@ -230,3 +230,17 @@ def test_api_spec_without_dt(tmp_path: Path) -> None:
     np.testing.assert_array_equal(
         specs.spec("Low", dt=0.25).robustness({"x": x}), brute_always(1 - x, 2)
     )
+
+
+def test_index_by_a_call_is_not_an_interval(tmp_path: Path) -> None:
+    """`v[min(i, 1)]` indexes v (its comma sits inside parentheses), while `F[0, 2]` right
+    after a name is still the interval of the `eventually` alias."""
+    path = tmp_path / "index.stl"
+    path.write_text(
+        "param dt = 1\nparam i = 0\nsignal v: vec3\n"
+        "spec Low = always[0, 2] (v[min(i, 1)] <= 1)\nspec Some = F[0, 2] (v[2] > 0)\n"
+    )
+    specs = stlc.api.load(str(path))
+    v = np.array([[0.5, 9.0, -1.0], [0.2, 9.0, 1.0], [0.1, 9.0, -1.0], [0.0, 9.0, -1.0]])
+    np.testing.assert_array_equal(specs["Low"].robustness({"v": v}), brute_always(1 - v[:, 0], 2))
+    assert specs["Some"].robustness({"v": v})[0] == 1.0
