@@ -195,8 +195,9 @@ def print_type(t: S.TypeExpr) -> str:
 
 def _formula_lines(head: str, formula: S.Expr, indent: str) -> list[str]:
     """``head formula`` on one line, or broken when it is longer than the line length:
-    before the top-level connectives of an ``and``/``or``/``xor`` chain, before each ``else``
-    of an ``if`` chain, or one item a line for a long vector or call."""
+    before the top-level connectives of an ``and``/``or``/``xor`` chain, before a top-level
+    ``implies``/``iff``, before each ``else`` of an ``if`` chain, or one item a line for a long
+    vector or call."""
     one = f"{indent}{head}{print_expr(formula)}"
     if len(one) <= LINE_LENGTH:
         return [one]
@@ -218,6 +219,13 @@ def _formula_lines(head: str, formula: S.Expr, indent: str) -> list[str]:
             for operand in operands[1:]:
                 lines.append(f"{inner}{op} {_bool_operand(operand, op, prec + 1)}")
             return lines
+        case S.BoolOp(op=op, left=left, right=right) if op in ("implies", "iff"):
+            prec = _BOOL_PREC[op]
+            rhs = _bool_operand(right, op, prec if op == "implies" else prec + 1)
+            return [
+                f"{indent}{head}{_bool_operand(left, op, prec + 1)}",
+                f"{inner}{op} {rhs}",
+            ]
         case S.IfThenElse():
             lines = []
             node: S.Expr = formula
