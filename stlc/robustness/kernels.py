@@ -131,14 +131,14 @@ def _pad_blocks(x: FloatArray, length: int, fill: float, width: int) -> FloatArr
     return padded.reshape(*x.shape[:-1], length // width, width)
 
 
-def _window_start_reduce(x: FloatArray, w: int, op: np.ufunc, identity: float) -> FloatArray:
+def _window_start_reduce(x: FloatArray, w: int, op: np.ufunc) -> FloatArray:
     """``out[s] = op over x[s .. min(s+w-1, T-1)]`` in ``O(T)``, ``op`` min or max.
 
     The ascending-minima deque (Lemire; each sample enters and leaves the deque once), compiled
     in bottleneck. Its trailing window over the reversed trace, ``r[j - w + 1 .. j]`` with
     ``r[j] = x[T-1-j]``, is the window ``x[s .. s + w - 1]`` at ``s = T-1-j``, and its partial
     windows (``min_count = 1``) at ``j < w - 1`` are exactly the windows cut by the end of the
-    trace. ``identity`` is unused: no window is empty. NaN never reaches it (traces are checked).
+    trace, so no window is empty. NaN never reaches it (traces are checked).
     """
     import bottleneck
 
@@ -163,7 +163,7 @@ def _future_reduce(
         return np.ascontiguousarray(_shift_left(suffix, a, identity))
     # [t+a, min(t+b, n-1)] is unchanged when b is lowered to n-1, since t+(n-1) >= n-1.
     w = min(b, n - 1) - a + 1
-    return _shift_left(_window_start_reduce(x, w, op, identity), a, identity)
+    return _shift_left(_window_start_reduce(x, w, op), a, identity)
 
 
 # --------------------------------------------------------------------------------------------
