@@ -90,10 +90,9 @@ def assume_text(
         planes.append(" + ".join(terms))
     body = planes[0] if len(planes) == 1 else "min(" + ", ".join(planes) + ")"
     formula = f"{body} >= 0"
-    admits = dict(check.bound.options).get("admits") if check.bound is not None else None
-    if isinstance(admits, SetSpec):
+    if check.bound is not None and check.bound.admits is not None:
         # the inputs every bound admits (the bound option `admits`)
-        formula = f"({formula}) or {check.bound.input} in {set_text(admits)}"  # type: ignore[union-attr]
+        formula = f"({formula}) or {check.bound.input} in {set_text(check.bound.admits)}"
     lines = [f"// {h}" if h else "//" for h in header]
     lines.append(f'import {check.system} from "{rel}"')
     lines.append("")

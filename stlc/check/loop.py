@@ -317,10 +317,7 @@ class CheckLoop:
 
     def admitted_set(self) -> SetSpec | None:
         """The bound's ``admits`` set: inputs every bound admits, whatever the state."""
-        if self.check.bound is None:
-            return None
-        found = dict(self.check.bound.options).get("admits")
-        return found if isinstance(found, SetSpec) else None
+        return None if self.check.bound is None else self.check.bound.admits
 
     def admitted(self, values: Mapping[str, Array]) -> NDArray[np.bool_]:
         """Which snapshots' bounded input lies in the admitted set (none without one)."""

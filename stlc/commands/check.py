@@ -382,14 +382,12 @@ def _keep_positives(
     else:  # pragma: no cover - four shifts of the deficit always suffice
         raise AssertionError("the emitted bound does not keep the positives")
     h_bound = state.bound.evaluate(fm.phi(result.positives), fm.gate(result.positives))
-    admits = dict(check.bound.options).get("admits") if check.bound is not None else None
+    admits = check.bound.admits if check.bound is not None else None
     if admits is not None:
         from stlc.check.loop import set_robustness
-        from stlc.ir import types as T
 
-        info = next(i for i in program.systems[check.system].inputs if i.name == fm.input)
         d = result.positives[fm.input]
-        h_bound = np.maximum(h_bound, set_robustness(d, admits, T.dim(info.type)))
+        h_bound = np.maximum(h_bound, set_robustness(d, admits, fm.input_dim))
     return {
         "positives": int(h_text.shape[0]),
         "min_h": low,
@@ -406,7 +404,7 @@ def _unsafe_because(check: Any, result: Any) -> str:
     if getattr(result.state, "unsafe_reason", None) == "admitted":
         from stlc.check.emit import set_text
 
-        admits = dict(check.bound.options)["admits"]
+        admits = check.bound.admits
         return (
             f"every input of the counterexample up to its first violation lies in the bound's"
             f" `admits` set {check.bound.input} in {set_text(admits)}, which every bound admits:"

@@ -167,6 +167,12 @@ class BoundConfig:
     split: C.CExpr | None
     options: tuple[tuple[str, object], ...] = ()
 
+    @property
+    def admits(self) -> SetSpec | None:
+        """The ``admits`` set: inputs every bound admits, whatever the state (or None)."""
+        found = dict(self.options).get("admits")
+        return found if isinstance(found, SetSpec) else None
+
 
 @dataclass(frozen=True)
 class CheckedCheck:
