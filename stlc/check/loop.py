@@ -91,6 +91,15 @@ class LoopState:
     supported_negatives: int = 0  # snapshots dropped because the positives force them in
     unsafe_reason: str | None = None  # "admitted" (the `admits` set) or "supported" (positives)
 
+    def unsafe(self, params: Array, trace: dict[str, Array] | None, reason: str | None) -> None:
+        """End with verdict ``unsafe``: ``params`` is the deciding counterexample (also the
+        last history entry), ``trace`` its simulated signals, ``reason`` why no bound helps."""
+        self.verdict = "unsafe"
+        self.unsafe_reason = reason
+        self.counterexample = params
+        self.history.append(params)
+        self.traces.append(trace)
+
 
 @dataclass
 class CheckResult:
@@ -170,6 +179,10 @@ def _physical(spec: SetSpec | None, dim: int) -> Any:
         c = spec.centre
         return Box(tuple(x - spec.radius for x in c), tuple(x + spec.radius for x in c))
     return Box(tuple(spec.lo), tuple(spec.hi))
+
+
+def _rows(part: Mapping[str, Array]) -> int:
+    return int(next(iter(part.values())).shape[0])
 
 
 def _member(signals: Mapping[str, Array], b: int) -> dict[str, Array]:
@@ -321,14 +334,12 @@ class CheckLoop:
 
     def admitted(self, values: Mapping[str, Array]) -> NDArray[np.bool_]:
         """Which snapshots' bounded input lies in the admitted set (none without one)."""
-        assert self.check.bound is not None
-        name = self.check.bound.input
-        d = np.asarray(values[name])
+        assert self.fm is not None
+        d = np.asarray(values[self.fm.input])
         spec = self.admitted_set()
         if spec is None:
             return np.zeros(d.shape[0], dtype=bool)
-        info = next(i for i in self.system.inputs if i.name == name)
-        return in_set(d, spec, T.dim(info.type))
+        return in_set(d, spec, self.fm.input_dim)
 
     def learner_options(self) -> Any:
         from stlc.learn.svm import LearnerOptions
@@ -461,21 +472,15 @@ class CheckLoop:
                 state.verdict = "verified"
                 final_sims = int(result.simulations)
             elif self.check.bound is None:
-                state.verdict = "unsafe"
-                state.counterexample = cex[0]
-                state.history.append(cex[0])
-                state.traces.append(None)
+                state.unsafe(cex[0], None, None)
             else:
                 assert fm is not None and phi_pos is not None and options is not None
                 signals = problem.simulate(cex)
-                admitted_run = self._admitted_run(signals)
+                parts = self._deciding_parts(signals)
+                admitted_run = next((b for b, p in enumerate(parts) if not _rows(p)), None)
                 if admitted_run is not None:
                     # the run's deciding inputs lie in the admitted set: every bound admits it
-                    state.verdict = "unsafe"
-                    state.unsafe_reason = "admitted"
-                    state.counterexample = cex[admitted_run]
-                    state.history.append(cex[admitted_run])
-                    state.traces.append(_member(signals, admitted_run))
+                    state.unsafe(cex[admitted_run], _member(signals, admitted_run), "admitted")
                 else:
                     negs = self.snapshots(signals, rho)
                     inside = self.admitted(negs)
@@ -485,7 +490,7 @@ class CheckLoop:
                         if not (~inside).any():
                             # the window is all admitted; the runs' other deciding inputs
                             # (not admitted, or the run would be unsafe) are what to cut
-                            negs = self._deciding_outside(signals)
+                            negs = {n: np.concatenate([p[n] for p in parts]) for n in parts[0]}
                     t_learn = time.perf_counter()
                     candidate = _concat(state.negatives, negs)
                     cap = int(self.check.get("negatives", 0) or 0)  # type: ignore[call-overload]
@@ -497,14 +502,10 @@ class CheckLoop:
                     )
                     record.learn_seconds = time.perf_counter() - t_learn
                     state.supported_negatives += dropped
-                    run = self._supported_run(signals, learned, phi_pos, g_pos, options)
+                    run = self._supported_run(parts, learned, phi_pos, g_pos, options)
                     if run is not None:
                         # every bound consistent with the positives admits this run: unsafe
-                        state.verdict = "unsafe"
-                        state.unsafe_reason = "supported"
-                        state.counterexample = cex[run]
-                        state.history.append(cex[run])
-                        state.traces.append(_member(signals, run))
+                        state.unsafe(cex[run], _member(signals, run), "supported")
                     else:
                         state.negatives = candidate
                         state.bound = learned.bound
@@ -621,40 +622,30 @@ class CheckLoop:
         reads_other = bool(_formula_signals(formula) - states)
         return slice(0, max(1, k + 1 if reads_other else k))
 
-    def _deciding_outside(self, signals: Mapping[str, Array]) -> dict[str, Array]:
-        """The deciding snapshots of every run whose bounded input is not admitted."""
-        keep: list[dict[str, Array]] = []
+    def _deciding_parts(self, signals: Mapping[str, Array]) -> list[dict[str, Array]]:
+        """Each falsifying run's deciding snapshots (:meth:`_deciding_prefix`), with those
+        whose bounded input lies in the admitted set left out (every bound admits them, so
+        they decide nothing)."""
+        parts = []
         runs = next(iter(signals.values())).shape[0]
         for b in range(runs):
             one = {k: v[b] for k, v in signals.items()}
             part = {k: v[self._deciding_prefix(one)] for k, v in one.items()}
             free = ~self.admitted(part)
-            keep.append({k: v[free] for k, v in part.items()})
-        return {n: np.concatenate([s[n] for s in keep]) for n in keep[0]}
-
-    def _admitted_run(self, signals: Mapping[str, Array]) -> int | None:
-        """The first falsifying run whose deciding snapshots all have their bounded input in
-        the admitted set (so every bound admits the whole run), or None."""
-        if self.admitted_set() is None:
-            return None
-        runs = next(iter(signals.values())).shape[0]
-        for b in range(runs):
-            one = {k: v[b] for k, v in signals.items()}
-            part = {k: v[self._deciding_prefix(one)] for k, v in one.items()}
-            if self.admitted(part).all():
-                return b
-        return None
+            parts.append({k: v[free] for k, v in part.items()})
+        return parts
 
     def _supported_run(
         self,
-        signals: Mapping[str, Array],
+        parts: list[dict[str, Array]],
         learned: Any,
         phi_pos: Array,
         g_pos: Array | None,
         options: Any,
     ) -> int | None:
-        """The first falsifying run (best first) whose deciding snapshots every bound of the
-        check's class consistent with the positives admits, or None.
+        """The first falsifying run (best first) whose deciding snapshots (``parts``, from
+        :meth:`_deciding_parts`) every bound of the check's class consistent with the
+        positives admits, or None.
 
         A run is cleared cheaply when the fresh bound cuts one of its deciding snapshots by at
         least ``tau`` (each of its planes is consistent, so it is a witness); otherwise each
@@ -663,15 +654,7 @@ class CheckLoop:
         assert self.fm is not None
         fm = self.fm
         test = None
-        runs = next(iter(signals.values())).shape[0]
-        for b in range(runs):
-            one = {k: v[b] for k, v in signals.items()}
-            part = {k: v[self._deciding_prefix(one)] for k, v in one.items()}
-            # every bound admits the admitted set's inputs: those snapshots decide nothing
-            free = ~self.admitted(part)
-            if not free.any():
-                return b
-            part = {k: v[free] for k, v in part.items()}
+        for b, part in enumerate(parts):
             phi, g = fm.phi_and_gate(part)
             h = learned.bound.evaluate(phi, g)
             if np.any(h <= options.cutoff):
