@@ -12,6 +12,7 @@ to the nearest of the projections onto those that are not empty at the state.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
@@ -71,10 +72,9 @@ class AssumptionProjector:
                 " predicate affine in the inputs (or a disjunction of such conjunctions)",
             )
         preds = [p for g in groups for p in g]
-        self.groups: list[list[int]] = []
-        for g in groups:
-            start = sum(len(x) for x in self.groups)
-            self.groups.append(list(range(start, start + len(g))))
+        # each disjunct's predicates as columns of the stacked predicate values
+        ends = np.cumsum([0, *(len(g) for g in groups)])
+        self.groups = [list(range(a, z)) for a, z in pairwise(ends)]
         defs = {let.name: let.expr for let in system.lets if let.expr is not None}
         exprs = {f"p{i}": inline(p.expr, defs) for i, p in enumerate(preds)}
         used = set().union(*(C.signals_of(e) for e in exprs.values())) if exprs else set()
@@ -145,21 +145,14 @@ class AssumptionProjector:
                 help="write each predicate so that the inputs enter linearly (`d <= 1 - x`, not"
                 " `d * d <= 1`; use `d <= 1 and d >= -1`)",
             )
-        best = None
-        best_dist = np.full(rows, np.inf)
-        best_empty = np.ones(rows, dtype=bool)
-        for cols in self.groups:
-            res = project(d, A[:, cols, :], b[:, cols], self.physical)
-            dist = np.linalg.norm(res.d - d, axis=1)
-            # a non-empty polytope beats an empty one; among equals, the nearer projection
-            better = (best_empty & ~res.empty) | ((best_empty == res.empty) & (dist < best_dist))
-            if best is None:
-                best, best_dist, best_empty = res.d.copy(), dist, res.empty.copy()
-                continue
-            best[better] = res.d[better]
-            best_dist = np.where(better, dist, best_dist)
-            best_empty = np.where(better, res.empty, best_empty)
-        assert best is not None
+        found = [project(d, A[:, cols, :], b[:, cols], self.physical) for cols in self.groups]
+        points = np.stack([r.d for r in found])  # [G, rows, m]
+        dist = np.linalg.norm(points - d, axis=2)
+        empty = np.stack([r.empty for r in found])
+        # a non-empty polytope beats an empty one; among equals the nearer projection, and the
+        # first disjunct on a tie (lexsort is stable)
+        choice = np.lexsort((dist, empty), axis=0)[0]
+        best = points[choice, np.arange(rows)]
         out: dict[str, Any] = {}
         col = 0
         for inp, n in zip(self.inputs, self.dims, strict=True):
