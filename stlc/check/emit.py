@@ -208,7 +208,7 @@ def plot_bound_slices(result: Any, path: str) -> bool:
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
 
-    from stlc.commands._common import write_atomic
+    from stlc.commands._common import write_figure
 
     bound = result.state.bound
     pos = result.positives
@@ -235,12 +235,7 @@ def plot_bound_slices(result: Any, path: str) -> bool:
         ax.set_ylabel(f"{fm.input}[1]")
     fig.suptitle(f"learned bound (kappa = {bound.kappa:.4g})")
     fig.tight_layout()
-    import io
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
-    write_atomic(path, buf.getvalue())
+    write_figure(fig, path)
     return True
 
 

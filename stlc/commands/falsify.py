@@ -264,7 +264,7 @@ def plot_trace(problem: Any, signals: dict[str, Any], path: str, title: str) -> 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from stlc.commands._common import write_atomic
+    from stlc.commands._common import write_figure
     from stlc.falsify.problem import threshold, witness
     from stlc.ir.evaluate import evaluate
 
@@ -314,9 +314,4 @@ def plot_trace(problem: Any, signals: dict[str, Any], path: str, title: str) -> 
     axes[-1, 0].set_xlabel("time (s)")
     fig.suptitle(f"counterexample to {title}")
     fig.tight_layout()
-    import io
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
-    write_atomic(path, buf.getvalue())
+    write_figure(fig, path)
