@@ -38,6 +38,7 @@ from stlc.falsify.problem import FalsificationProblem, Settings, witness
 from stlc.ir import core as C
 from stlc.ir import types as T
 from stlc.ir.program import CheckedCheck, CheckedSpec, CheckedSystem, Program, SetSpec
+from stlc.system.simulate import saturator
 
 Array = NDArray[np.float64]
 
@@ -229,6 +230,7 @@ class Projector:
         self.vector = bool(T.shape(info.type))
         self.physical = _physical(info.set, T.dim(info.type))
         self.admits = admits
+        self._onto_admits = saturator(admits)  # constants prepared once, not every step
         self.empty_steps = 0
         self.dim = T.dim(info.type)
         self.shape = T.shape(info.type)
@@ -267,9 +269,7 @@ class Projector:
         res = project(d2, A, b, self.physical)
         out = res.d
         if self.admits is not None:
-            from stlc.system.simulate import saturate
-
-            alt = saturate(d2, self.admits)  # the nearest admitted input
+            alt = self._onto_admits(d2)  # the nearest admitted input
             nearer = np.linalg.norm(alt - d2, axis=1) < np.linalg.norm(out - d2, axis=1)
             use = nearer | res.empty
             out = np.where(use[:, None], alt, out)
