@@ -59,14 +59,18 @@ class Settings:
     def resolve(
         program: Program, spec: CheckedSpec, overrides: Mapping[str, Any] | None = None
     ) -> Settings:
-        """Defaults, then the file's ``falsifier for SYSTEM``, then a check of this spec's
-        ``falsifier`` and ``search`` options, then command-line ``overrides``."""
+        """Layers, each over the one before: the defaults, the file's ``falsifier for SYSTEM``,
+        its ``falsifier for SPEC``, a check of this spec's ``falsifier`` and ``search`` options,
+        then command-line ``overrides``. A layer replaces the optimizer and the options it
+        names and keeps the rest (a spec's ``cmaes(control_points = 3)`` keeps its system's
+        budget and dwell)."""
         merged: dict[str, Any] = dict(OPTIMIZER_DEFAULTS)
         search: dict[str, SetSpec] = {}
-        if spec.system is not None and spec.system in program.falsifiers:
-            cfg = program.falsifiers[spec.system]
-            merged["optimizer"] = cfg.optimizer
-            merged.update(dict(cfg.options))
+        for target in (spec.system, spec.name):
+            cfg = program.falsifiers.get(target) if target is not None else None
+            if cfg is not None:
+                merged["optimizer"] = cfg.optimizer
+                merged.update(dict(cfg.options))
         check = program.checks.get(spec.name)
         if check is not None:
             if check.falsifier is not None:

@@ -376,8 +376,8 @@ def _item_lines(item: object, indent: str) -> list[str]:
             return _formula_lines(f"spec {name}{on} = ", formula, indent)
         case S.Assume(name=name, system=system, formula=formula):
             return _formula_lines(f"assume {name} on {system} = ", formula, indent)
-        case S.FalsifierDecl(system=system, config=config):
-            return _formula_lines(f"falsifier for {system} = ", config, indent)
+        case S.FalsifierDecl(target=target, config=config):
+            return _formula_lines(f"falsifier for {target} = ", config, indent)
         case S.Option(name=name, value=value):
             return _formula_lines(f"{name} ", value, indent)
         case S.Regions(count=count, split=split):

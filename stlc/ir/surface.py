@@ -385,12 +385,15 @@ class Assume:
 
 @dataclass(frozen=True, slots=True)
 class FalsifierDecl:
-    """``falsifier for SYSTEM = optimizer(options...)``: defaults for ``stlc falsify``."""
+    """``falsifier for NAME = optimizer(options...)``: defaults for ``stlc falsify``.
 
-    system: str
+    ``NAME`` is a system (defaults for every spec about it) or a spec about a system (defaults
+    for that spec, over its system's)."""
+
+    target: str
     config: Expr
     span: Span | None = _span()
-    system_span: Span | None = _name_span()
+    target_span: Span | None = _name_span()
 
 
 @dataclass(frozen=True, slots=True)

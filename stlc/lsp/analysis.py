@@ -177,8 +177,9 @@ class _Indexer:
             case S.TypeDecl():
                 self.add(item.name, item.name_span, "def", None, node=item)
             case S.FalsifierDecl():
-                self.add(item.system, item.system_span, "use", None)
-                self.expr(item.config, item.system)
+                self.add(item.target, item.target_span, "use", None)
+                spec = _spec_decl(self.module, item.target)
+                self.expr(item.config, item.target if spec is None else self.spec_system(spec))
 
     def member(self, item: S.SystemItem, system: str) -> None:
         match item:
@@ -736,8 +737,15 @@ class Analysis:
                 if system is None and keyword == "spec":
                     systems = [n for n, k in self._file_names().items() if k == "system"]
                     system = systems[0] if len(systems) == 1 else None
-            elif keyword == "falsifier":
+            elif keyword == "falsifier":  # for a system, or for a spec about one
+                names = self._file_names()
                 system = on
+                if names.get(name) == "spec" and self.module is not None:
+                    spec = _spec_decl(self.module, name)
+                    system = spec.system if spec is not None else None
+                    if system is None:
+                        systems = [n for n, k in names.items() if k == "system"]
+                        system = systems[0] if len(systems) == 1 else None
         items: dict[str, CompletionItem] = {}
         for name, kind in self._file_names().items():
             items[name] = CompletionItem(name, _COMPLETION_KIND.get(kind, "variable"), kind)
@@ -762,6 +770,9 @@ class Analysis:
             if "falsifier" in self.text[max(0, offset - 200) : offset]:
                 for opt, (_, what) in FALSIFIER_OPTIONS.items():
                     items.setdefault(opt, CompletionItem(opt, "property", what))
+        elif block == "falsifier":
+            for opt, (_, what) in FALSIFIER_OPTIONS.items():
+                items.setdefault(opt, CompletionItem(opt, "property", what))
         return sorted(items.values(), key=lambda c: (c.kind == "keyword", c.label))
 
     def _file_names(self) -> dict[str, str]:
@@ -951,6 +962,11 @@ def _chunk_header(text: str, offset: int) -> tuple[str, str, str | None] | None:
     return None
 
 
+def _spec_decl(module: S.Module, name: str) -> S.Spec | None:
+    """The module's own ``spec NAME`` declaration, if any."""
+    return next((d for d in module.items if isinstance(d, S.Spec) and d.name == name), None)
+
+
 def _inside_bound(text: str, offset: int) -> bool:
     before = text[:offset]
     at = before.rfind("bound")
@@ -992,9 +1008,9 @@ def _symbol(item: object) -> SymbolNode | None:
             return SymbolNode(", ".join(targets), "control", f'extern "{item.target}"', span, sel)
         case S.Dynamics(kind=kind):
             return SymbolNode(f"dynamics {kind}", "dynamics", "", span, item.kind_span or span)
-        case S.FalsifierDecl(system=system):
-            return SymbolNode(f"falsifier for {system}", "falsifier", "", span,
-                              item.system_span or span)  # fmt: skip
+        case S.FalsifierDecl(target=target):
+            return SymbolNode(f"falsifier for {target}", "falsifier", "", span,
+                              item.target_span or span)  # fmt: skip
     return None
 
 

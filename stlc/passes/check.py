@@ -47,6 +47,10 @@ from stlc.passes.typecheck import (
 
 UNKNOWN_TYPE = code("unknown-type", "a type name that is not real, bool, int, vecN or an enum")
 UNKNOWN_SYSTEM = code("unknown-system", "a name after `on` that is not a system")
+BAD_FALSIFIER_TARGET = code(
+    "bad-falsifier-target", "`falsifier for` a name that is neither a system nor a spec about one"
+)
+DUPLICATE_FALSIFIER = code("duplicate-falsifier", "two `falsifier for` the same name")
 AMBIGUOUS_SYSTEM = code("ambiguous-system", "a spec that could belong to several systems")
 NOT_A_SPEC = code("not-a-spec", "a check of a name that is not a spec")
 NOT_AN_ASSUMPTION = code("not-an-assumption", "`assuming` a name that is not an assumption")
@@ -194,11 +198,21 @@ class Checker:
                     if sym is not None and sym.type is not None:
                         program.signals[name] = SignalInfo(name, "signal", sym.type, entry.span)
         assert root.module is not None
+        targets: set[str] = set()
         for decl in root.module.items:
             if isinstance(decl, S.FalsifierDecl):
-                config = self.falsifier_decl(decl, root)
+                if decl.target in targets:
+                    self.error(
+                        DUPLICATE_FALSIFIER,
+                        f"a second `falsifier for {decl.target}`",
+                        decl.target_span,
+                        help="merge the options into one declaration",
+                    )
+                    continue
+                targets.add(decl.target)
+                config = self.falsifier_decl(decl, root, program)
                 if config is not None:
-                    program.falsifiers[decl.system] = config
+                    program.falsifiers[decl.target] = config
         # systems that imported specs and checks refer to
         for spec in [*program.specs.values(), *program.assumes.values()]:
             if spec.system is not None and spec.system not in program.systems:
@@ -774,12 +788,43 @@ class Checker:
             )
         return FalsifierConfig(value.func.replace("_", "-"), tuple(options.items()))
 
-    def falsifier_decl(self, decl: S.FalsifierDecl, root: LoadedModule) -> FalsifierConfig | None:
-        entry = root.scope.get(decl.system)
-        if entry is None or not isinstance(entry.decl, S.System):
-            self.error(UNKNOWN_SYSTEM, f"unknown system `{decl.system}`", decl.system_span)
+    def falsifier_decl(
+        self, decl: S.FalsifierDecl, root: LoadedModule, program: Program
+    ) -> FalsifierConfig | None:
+        """``falsifier for NAME``: NAME is a system, or a spec about a system (whose scope the
+        options are elaborated in)."""
+        entry = root.scope.get(decl.target)
+        system: CheckedSystem | None
+        if entry is not None and isinstance(entry.decl, S.System):
+            system = self.system(entry)
+        elif entry is not None and isinstance(entry.decl, S.Spec):
+            spec = program.specs.get(decl.target)
+            if spec is None:  # the spec itself has errors, already reported
+                return None
+            if spec.system is None:
+                self.error(
+                    BAD_FALSIFIER_TARGET,
+                    f"spec `{decl.target}` is not about a system, so there is nothing to simulate",
+                    decl.target_span,
+                    help=f"write `spec {decl.target} on SYSTEM = ...`",
+                )
+                return None
+            system = program.systems.get(spec.system) or self._system_for(spec)
+        else:
+            names = [n for n, e in root.scope.items() if isinstance(e.decl, S.System | S.Spec)]
+            message = (
+                f"there is no system or spec `{decl.target}`"
+                if entry is None
+                else f"`{decl.target}` is neither a system nor a spec"
+            )
+            self.error(
+                BAD_FALSIFIER_TARGET,
+                message,
+                decl.target_span,
+                help=suggest(decl.target, names)
+                or "a falsifier is declared for a system or for a spec about one",
+            )
             return None
-        system = self.system(entry)
         if system is None:
             return None
         return self.falsifier_config(

@@ -380,7 +380,7 @@ class _Builder:
 
     def r_falsifier_decl(self, node: Any, ch: list[Any]) -> S.FalsifierDecl:
         return S.FalsifierDecl(
-            str(ch[0]), self.expr(ch[1]), span=self.span_of(node), system_span=self.span_of(ch[0])
+            str(ch[0]), self.expr(ch[1]), span=self.span_of(node), target_span=self.span_of(ch[0])
         )
 
     def r_check_decl(self, node: Any, ch: list[Any]) -> S.Check:

@@ -129,3 +129,22 @@ def test_other_commands_never_import_pygls() -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=60
     )
     assert run.returncode == 0, run.stderr
+
+
+def test_a_spec_falsifier_resolves_in_its_systems_scope() -> None:
+    text = (
+        "system tank {\n  param d = 0.2 s\n  input u: real in [-1, 1]\n  state x: real\n"
+        "  dynamics discrete(0.1 s) {\n    x' = x + 0.1 * u\n  }\n}\n"
+        "spec low = always[0, 2 s] (x <= 2.0)\n"
+        "falsifier for low = cmaes(interpolation = piecewise_constant, dwell = d)\n"
+    )
+    analysis = analyse("tank.stl", text)
+    assert analysis.program.ok, analysis.program.diagnostics
+    use = text.index("dwell = d") + len("dwell = ")
+    target = analysis.definition_at(use)
+    assert target is not None and target.span is not None
+    assert target.span.start == text.index("d = 0.2 s")  # the system's param
+    refs = [s.start for s in analysis.references(text.index("low"))]
+    assert text.index("for low") + 4 in refs
+    labels = {c.label for c in analysis.completions(text.index("dwell = d"))}
+    assert {"control_points", "dwell", "d", "x"} <= labels
