@@ -1,11 +1,12 @@
 """Falsification benchmarks (not tests): ARCH-COMP chasing cars and simulator throughput.
 
-    python bench/falsification.py cc [--seeds 10] [--budget 300] [--optimizers a,b] [--specs CC1,..]
-                                     [--control-points K] [--population N]
+    python bench/falsification.py cc [--seeds 10] [--budget 300] [--optimizers a,b|file]
+                                     [--specs CC1,..] [--control-points K] [--population N]
     python bench/falsification.py throughput [--batch 1000] [--repeat 5]
 
-``cc`` runs each requirement CC1-CC5 and CCx with ``--seeds`` seeds per optimiser and prints
-the falsification rate and the mean/median simulations to falsify, beside the published
+``cc`` runs each requirement CC1-CC5 and CCx with ``--seeds`` seeds per optimiser (``file``:
+the spec file's own falsifier for the requirement, shown as ``file:OPTIMIZER/CONTROL_POINTS``)
+and prints the falsification rate and the mean/median simulations to falsify, beside the published
 figures of ../shared/vectors/arch_cc.json. ``throughput`` measures CPU time
 (``time.process_time``, best of ``--repeat``; the machine is shared) of decode + simulate +
 robustness per simulation on robots, chasing cars and lane change (with a simple expression
@@ -59,7 +60,10 @@ def bench_cc(args: argparse.Namespace) -> None:
     )
     for name in args.specs.split(","):
         for opt_name in args.optimizers.split(","):
-            overrides: dict[str, Any] = {"optimizer": opt_name, "budget": args.budget}
+            # "file": the spec file's own falsifier for this spec (its system's, then its own)
+            overrides: dict[str, Any] = {"budget": args.budget}
+            if opt_name != "file":
+                overrides["optimizer"] = opt_name
             if args.population:
                 overrides["population"] = args.population
             if args.control_points:
@@ -72,7 +76,7 @@ def bench_cc(args: argparse.Namespace) -> None:
             started = time.process_time()
             for seed in range(args.seeds):
                 search = SearchProblem(pb.lo, pb.hi, pb.evaluate, first=pb.corners())
-                opt = make_optimizer(opt_name, **optimizer_options(settings))
+                opt = make_optimizer(settings.optimizer, **optimizer_options(settings))
                 res = opt.minimize(search, args.budget, np.random.default_rng(seed))
                 if res.falsified:
                     hits += 1
@@ -83,8 +87,13 @@ def bench_cc(args: argparse.Namespace) -> None:
             mean = f"{statistics.mean(firsts):.1f}" if firsts else "-"
             median = f"{statistics.median(firsts):.1f}" if firsts else "-"
             run = f"{statistics.mean(sims):.1f}" if sims else "-"
+            label = (
+                f"file:{settings.optimizer}/{settings.control_points}"
+                if opt_name == "file"
+                else opt_name
+            )
             print(
-                f"{name:5} {opt_name:14} {hits:>4}/{args.seeds:<4} {mean:>10} {median:>7}"
+                f"{name:5} {label:14} {hits:>4}/{args.seeds:<4} {mean:>10} {median:>7}"
                 f" {run:>9} {cpu:7.1f}"
             )
             sys.stdout.flush()
