@@ -36,7 +36,7 @@ sys.path.insert(0, str(ROOT))
 
 from stlc.commands._common import load_checked  # noqa: E402
 from stlc.commands.falsify import make_problem, optimizer_options  # noqa: E402
-from stlc.falsify.optimizers import SearchProblem, make_optimizer  # noqa: E402
+from stlc.falsify.optimizers import make_optimizer  # noqa: E402
 from stlc.falsify.problem import Settings  # noqa: E402
 
 Array = NDArray[np.float64]
@@ -75,7 +75,7 @@ def bench_cc(args: argparse.Namespace) -> None:
             hits = 0
             started = time.process_time()
             for seed in range(args.seeds):
-                search = SearchProblem(pb.lo, pb.hi, pb.evaluate, first=pb.corners())
+                search = pb.search()
                 opt = make_optimizer(settings.optimizer, **optimizer_options(settings))
                 res = opt.minimize(search, args.budget, np.random.default_rng(seed))
                 if res.falsified:

@@ -380,7 +380,6 @@ class CheckLoop:
         (best first, at most ``counterexamples``) with their robustness."""
         from stlc.commands.falsify import optimizer_options
         from stlc.falsify.optimizers import make_optimizer
-        from stlc.falsify.optimizers.base import SearchProblem
 
         found_params: list[Array] = []
         found_rho: list[Array] = []
@@ -393,7 +392,7 @@ class CheckLoop:
                 found_rho.append(rho[bad])
             return rho
 
-        search = SearchProblem(problem.lo, problem.hi, objective, first=problem.corners())
+        search = problem.search(objective)
         optimizer = make_optimizer(self.settings.optimizer, **optimizer_options(self.settings))
         result = optimizer.minimize(
             search,

@@ -35,6 +35,13 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--dwell", type=float, default=None, metavar="S", help="minimum dwell (s)")
     p.add_argument(
+        "--snap",
+        type=float,
+        default=None,
+        metavar="F",
+        help="share of each end of a parameter's range that lands on it (0 <= F < 0.5)",
+    )
+    p.add_argument(
         "--minimize", action="store_true", default=None, help="spend the whole budget minimising"
     )
     p.add_argument("--seed", type=int, default=0, metavar="S")
@@ -96,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     from stlc.diagnostics import fail
     from stlc.falsify.executors import CachedFactory, make_executor
     from stlc.falsify.optimizers import make_optimizer
-    from stlc.falsify.optimizers.base import BAD_BUDGET, SearchProblem
+    from stlc.falsify.optimizers.base import BAD_BUDGET
     from stlc.falsify.problem import Settings, choose_spec
 
     if args.budget is not None and args.budget < 1:
@@ -110,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
         "control_points": args.control_points,
         "interpolation": args.interpolation,
         "dwell": args.dwell,
+        "snap": args.snap,
         "minimize": args.minimize,
     }
     settings = Settings.resolve(program, spec, overrides)
@@ -123,9 +131,7 @@ def run(args: argparse.Namespace) -> int:
             )
         else:
             objective = problem.evaluate
-        search = SearchProblem(
-            problem.lo, problem.hi, objective, executor=executor, first=problem.corners()
-        )
+        search = problem.search(objective, executor)
         optimizer = make_optimizer(settings.optimizer, **optimizer_options(settings))
         rng = np.random.default_rng(args.seed)
         with _progress(args.format, settings.budget, spec.name) as on_progress:

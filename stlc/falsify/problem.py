@@ -18,6 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.diagnostics import code, fail
+from stlc.falsify.executors import Executor
+from stlc.falsify.optimizers.base import Objective, SearchProblem
 from stlc.ir import core as C
 from stlc.ir.program import CheckedSpec, CheckedSystem, Program, SetSpec
 from stlc.robustness.compile import Robustness
@@ -195,6 +197,20 @@ class FalsificationProblem:
         n0 = self.initial.size
         out: Array = np.concatenate([np.full((rows.shape[0], n0), 0.5), rows], axis=1)
         return out
+
+    def search(
+        self, objective: Objective | None = None, executor: Executor | None = None
+    ) -> SearchProblem:
+        """The optimisers' view of this problem: its box, ``objective`` (default
+        :meth:`evaluate`), the corners first, and the falsifier's ``snap`` option."""
+        return SearchProblem(
+            self.lo,
+            self.hi,
+            self.evaluate if objective is None else objective,
+            executor=executor,
+            first=self.corners(),
+            snap=float(dict(self.settings.options).get("snap", 0.0)),  # type: ignore[arg-type]
+        )
 
     def decode(self, params: Array) -> tuple[dict[str, Array], dict[str, Array], NDArray[np.bool_]]:
         """Initial states, input signals and init feasibility of parameter rows."""

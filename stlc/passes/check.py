@@ -118,6 +118,7 @@ FALSIFIER_OPTIONS: dict[str, tuple[str, str]] = {
     "minimize": ("bool", "run the whole budget and minimise robustness"),
     "horizon": ("duration", "simulation length (default: the spec's horizon)"),
     "corners": ("bool", "simulate the inputs' constant extremes first (default true)"),
+    "snap": ("prob", "share of each end of a parameter's search range that lands on it"),
 }
 CHECK_OPTIONS: dict[str, tuple[str, str]] = {
     "confidence": ("prob", "beta: the probability that a certificate fails"),
@@ -775,6 +776,14 @@ class Checker:
                 self.error(DUPLICATE_OPTION, f"option `{arg.name}` is given twice", arg.span)
                 continue
             v = self.option_value(arg.name, arg.value, FALSIFIER_OPTIONS[arg.name][0], scope)
+            if arg.name == "snap" and isinstance(v, float) and v >= 0.5:
+                self.error(
+                    BAD_OPTION_VALUE,
+                    f"`snap = {v:g}` leaves nothing between the bounds",
+                    arg.value.span,
+                    help="snap is the share at each end of a parameter's range: below 0.5",
+                )
+                continue
             if v is not None:
                 options["budget" if arg.name == "samples" else arg.name] = v
         if (

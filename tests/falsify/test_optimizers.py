@@ -354,3 +354,41 @@ def test_first_candidates_run_before_the_optimiser(name: str) -> None:
     with pytest.raises(StlcError) as err:
         SearchProblem(np.zeros(2), np.ones(2), counter, first=np.zeros((2, 3)))
     assert err.value.diagnostics[0].code == "bad-search-space"
+
+
+def test_snap_maps_each_end_of_the_unit_range_onto_the_bound() -> None:
+    problem = SearchProblem(np.array([-2.0]), np.array([2.0]), obj.small_box, snap=0.2)
+    u = np.array([[-0.1], [0.0], [0.1], [0.2], [0.35], [0.5], [0.8], [0.9], [1.0], [1.3]])
+    np.testing.assert_allclose(
+        problem.to_box(u)[:, 0], [-2, -2, -2, -2, -1, 0, 2, 2, 2, 2], atol=1e-12
+    )
+    x = np.array([[-2.0], [-0.5], [2.0]])
+    np.testing.assert_allclose(problem.to_box(problem.to_unit(x)), x)
+    plain = SearchProblem(np.array([-2.0]), np.array([2.0]), obj.small_box)
+    np.testing.assert_array_equal(plain.to_box(u), np.clip(-2.0 + 4.0 * u, -2.0, 2.0))
+    for bad in (-0.1, 0.5, float("nan")):
+        with pytest.raises(StlcError) as err:
+            SearchProblem(np.zeros(1), np.ones(1), obj.small_box, snap=bad)
+        assert code_of(err) == "bad-search-space"
+
+
+def _only_at_the_upper_bound(x: FloatArray) -> FloatArray:
+    """Negative only where x0 is exactly its upper bound 1 (x0 < 1 slopes down towards it)."""
+    out: FloatArray = np.where(x[:, 0] >= 1.0, -1.0, 2.0 - x[:, 0])
+    return out
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_snap_lets_every_optimiser_draw_an_exact_bound(name: str) -> None:
+    """A violation that only the exact bound shows is found with snap by every optimiser; a
+    uniform draw without snap never lands on it."""
+    counter = CountingObjective(_only_at_the_upper_bound)
+    problem = SearchProblem(np.zeros(3), np.ones(3), counter, snap=0.1)
+    result = make_optimizer(name, **OPTIONS.get(name, {})).minimize(
+        problem, 400, np.random.default_rng(3)
+    )
+    check_falsifying_run(result, counter, 400)
+    assert result.best_params[0] == 1.0
+    plain = SearchProblem(np.zeros(3), np.ones(3), _only_at_the_upper_bound)
+    missed = make_optimizer("uniform").minimize(plain, 400, np.random.default_rng(3))
+    assert not missed.falsified

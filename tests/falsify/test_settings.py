@@ -76,3 +76,20 @@ def test_without_falsifiers_the_defaults_apply(tmp_path: Path) -> None:
     assert s.optimizer == OPTIMIZER_DEFAULTS["optimizer"]
     assert s.budget == OPTIMIZER_DEFAULTS["budget"]
     assert s.control_points == OPTIMIZER_DEFAULTS["control_points"]
+
+
+def test_snap_reaches_the_search_problem(tmp_path: Path) -> None:
+    from stlc.commands.falsify import make_problem
+
+    prog = _program(tmp_path, "falsifier for low = uniform(snap = 0.25)\n")
+    for spec, snap in (("low", 0.25), ("high", 0.0)):
+        problem = make_problem(prog, spec, _settings(prog, spec), 0, None)
+        assert problem.search().snap == snap
+
+
+def test_snap_of_a_half_or_more_is_a_coded_diagnostic(tmp_path: Path) -> None:
+    from stlc.diagnostics import StlcError
+
+    with pytest.raises(StlcError) as err:
+        _program(tmp_path, "falsifier for tank = uniform(snap = 0.5)\n")
+    assert [d.code for d in err.value.diagnostics] == ["bad-option-value"]

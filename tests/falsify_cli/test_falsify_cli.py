@@ -128,6 +128,7 @@ def test_executors_agree(tmp_path: Path) -> None:
         ([str(DATA / "ext_wrong_shape.stl")], "extern-bad-output"),
         ([str(DATA / "empty_init.stl")], "init-empty"),
         ([str(PLANTED), "--spec", "low", "--dwell", "5"], "bad-parameterisation"),
+        ([str(PLANTED), "--spec", "low", "--snap", "0.5"], "bad-search-space"),
     ],
 )
 def test_bad_inputs_are_coded_diagnostics(

@@ -3,7 +3,12 @@
 An optimiser minimises a robustness objective over a box ``[lo, hi]`` in R^P. It works in the
 unit cube ``[0, 1]^P`` and every candidate is mapped to the box by
 
-    x = clip(lo + u * (hi - lo), lo, hi)
+    x = lo + clip((u - s) / (1 - 2 s), 0, 1) * (hi - lo)
+
+where ``s`` is the problem's ``snap`` (default 0: the plain affine map). With ``s > 0`` the unit
+values within ``s`` of either end land exactly on the bound, so every optimiser draws extreme
+parameters (bang-bang inputs, shortest segments) with positive probability; a continuous search
+distribution would almost never draw them otherwise.
 
 The objective is batch-native, ``evaluate(x[B, P]) -> rho[B]``, and each row is one simulation.
 All optimisers evaluate through :class:`Budget`, which is the single place that
@@ -62,7 +67,9 @@ class SearchProblem:
     runs on different executors agree for any objective. ``first`` (unit-cube rows ``[C, P]``)
     is one batch every run simulates before its optimiser draws anything (stlc's falsifier puts
     the inputs' constant extremes there); it counts in the budget and the optimiser never sees
-    it, so its own search is unchanged.
+    it, so its own search is unchanged. ``snap`` (in ``[0, 0.5)``) is the width of the unit
+    range at each end that maps onto the bound (see the module docstring); 0, 0.5 and 1 map to
+    ``lo``, the centre and ``hi`` whatever its value.
     """
 
     lo: FloatArray
@@ -71,6 +78,7 @@ class SearchProblem:
     executor: Executor | None = None
     chunks: int | None = None
     first: FloatArray | None = None  # unit-cube rows simulated before the optimiser starts
+    snap: float = 0.0
 
     def __post_init__(self) -> None:
         lo = np.array(self.lo, dtype=np.float64, copy=True)
@@ -97,6 +105,12 @@ class SearchProblem:
             not isinstance(self.chunks, int) or isinstance(self.chunks, bool) or self.chunks < 1
         ):
             raise fail(BAD_SEARCH_SPACE, f"chunks must be a positive integer, got {self.chunks!r}")
+        if not (isinstance(self.snap, int | float) and 0.0 <= self.snap < 0.5):
+            raise fail(
+                BAD_SEARCH_SPACE,
+                f"snap must be in [0, 0.5), got {self.snap!r}",
+                help="snap is the share at each end of a parameter's range that lands on it",
+            )
         if self.first is not None:
             first = np.asarray(self.first, dtype=np.float64)
             if first.ndim != 2 or first.shape[1] != lo.size or not np.all(np.isfinite(first)):
@@ -117,15 +131,22 @@ class SearchProblem:
         return int(self.lo.shape[0])
 
     def to_box(self, unit: FloatArray) -> FloatArray:
-        """Map unit-cube points ``u[B, P]`` to the box: ``clip(lo + u (hi - lo), lo, hi)``."""
+        """Map unit-cube points ``u[B, P]`` to the box:
+        ``clip(lo + v (hi - lo), lo, hi)`` with ``v = clip((u - snap) / (1 - 2 snap), 0, 1)``
+        (``v = u`` when ``snap`` is 0)."""
+        if self.snap > 0:
+            unit = np.clip((unit - self.snap) / (1.0 - 2.0 * self.snap), 0.0, 1.0)
         x: FloatArray = np.clip(self.lo + unit * (self.hi - self.lo), self.lo, self.hi)
         return x
 
     def to_unit(self, x: FloatArray) -> FloatArray:
-        """Inverse of :meth:`to_box` on non-degenerate dimensions (degenerate ones map to 0)."""
+        """A right inverse of :meth:`to_box` (``to_box(to_unit(x)) == x`` in the box; degenerate
+        dimensions map to ``snap``)."""
         width = self.hi - self.lo
         safe = np.where(width > 0, width, 1.0)
-        u: FloatArray = np.clip((x - self.lo) / safe, 0.0, 1.0)
+        u: FloatArray = self.snap + (1.0 - 2.0 * self.snap) * np.clip(
+            (x - self.lo) / safe, 0.0, 1.0
+        )
         return u
 
 
