@@ -2,6 +2,7 @@
 
     python bench/falsification.py cc [--seeds 10] [--budget 300] [--optimizers a,b|file]
                                      [--specs CC1,..] [--control-points K] [--population N]
+                                     [--snap F]
     python bench/falsification.py throughput [--batch 1000] [--repeat 5]
 
 ``cc`` runs each requirement CC1-CC5 and CCx with ``--seeds`` seeds per optimiser (``file``:
@@ -55,7 +56,7 @@ def bench_cc(args: argparse.Namespace) -> None:
         " is simulated together)\n"
     )
     print(
-        f"{'spec':5} {'optimizer':14} {'falsified':>9} {'first mean':>10} {'median':>7}"
+        f"{'spec':5} {'optimizer':22} {'falsified':>9} {'first mean':>10} {'median':>7}"
         f" {'run mean':>9} {'cpu s':>7}"
     )
     for name in args.specs.split(","):
@@ -68,6 +69,8 @@ def bench_cc(args: argparse.Namespace) -> None:
                 overrides["population"] = args.population
             if args.control_points:
                 overrides["control_points"] = args.control_points
+            if args.snap is not None:
+                overrides["snap"] = args.snap
             settings = Settings.resolve(prog, prog.specs[name], overrides)
             pb = make_problem(prog, name, settings, 0, None)
             sims: list[int] = []
@@ -92,8 +95,11 @@ def bench_cc(args: argparse.Namespace) -> None:
                 if opt_name == "file"
                 else opt_name
             )
+            snap = dict(settings.options).get("snap")
+            if snap:
+                label += f" snap {snap:g}"
             print(
-                f"{name:5} {label:14} {hits:>4}/{args.seeds:<4} {mean:>10} {median:>7}"
+                f"{name:5} {label:22} {hits:>4}/{args.seeds:<4} {mean:>10} {median:>7}"
                 f" {run:>9} {cpu:7.1f}"
             )
             sys.stdout.flush()
@@ -205,6 +211,7 @@ def main() -> None:
     cc.add_argument("--budget", type=int, default=300)
     cc.add_argument("--population", type=int, default=None)
     cc.add_argument("--control-points", type=int, default=None)
+    cc.add_argument("--snap", type=float, default=None)
     cc.add_argument("--optimizers", default="uniform,cross-entropy,annealing,cmaes")
     cc.add_argument("--specs", default=",".join(CC_SPECS))
     tp = sub.add_parser("throughput")

@@ -209,7 +209,7 @@ class FalsificationProblem:
             self.evaluate if objective is None else objective,
             executor=executor,
             first=self.corners(),
-            snap=float(dict(self.settings.options).get("snap", 0.0)),  # type: ignore[arg-type]
+            snap=float(dict(self.settings.options).get("snap", 0.0)),
         )
 
     def decode(self, params: Array) -> tuple[dict[str, Array], dict[str, Array], NDArray[np.bool_]]:
