@@ -730,6 +730,10 @@ class Analysis:
         if chunk is not None:
             keyword, name, on = chunk
             block = keyword
+            if keyword == "falsifier" and self._file_names().get(name) == "spec":
+                # a falsifier for a spec completes in that spec's system, found as for the spec
+                spec = _spec_decl(self.module, name) if self.module is not None else None
+                keyword, on = "spec", spec.system if spec is not None else None
             if keyword == "system":
                 system = name
             elif keyword in ("spec", "assume", "check"):
@@ -737,15 +741,8 @@ class Analysis:
                 if system is None and keyword == "spec":
                     systems = [n for n, k in self._file_names().items() if k == "system"]
                     system = systems[0] if len(systems) == 1 else None
-            elif keyword == "falsifier":  # for a system, or for a spec about one
-                names = self._file_names()
+            elif keyword == "falsifier":  # for a system: `on` is its name
                 system = on
-                if names.get(name) == "spec" and self.module is not None:
-                    spec = _spec_decl(self.module, name)
-                    system = spec.system if spec is not None else None
-                    if system is None:
-                        systems = [n for n, k in names.items() if k == "system"]
-                        system = systems[0] if len(systems) == 1 else None
         items: dict[str, CompletionItem] = {}
         for name, kind in self._file_names().items():
             items[name] = CompletionItem(name, _COMPLETION_KIND.get(kind, "variable"), kind)
