@@ -12,20 +12,22 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from stlc.diagnostics import code, fail
-from stlc.falsify.executors import Executor
-from stlc.falsify.optimizers.base import Objective, SearchProblem
 from stlc.ir import core as C
 from stlc.ir.program import CheckedSpec, CheckedSystem, Program, SetSpec
 from stlc.robustness.compile import Robustness
 from stlc.system.initial import InitialSet
 from stlc.system.inputs import InputParameterisation
 from stlc.system.simulate import Projector, Simulator
+
+if TYPE_CHECKING:  # the optimisers' package imports scipy: only search() needs it
+    from stlc.falsify.executors import Executor
+    from stlc.falsify.optimizers.base import Objective, SearchProblem
 
 Array = NDArray[np.float64]
 
@@ -203,6 +205,8 @@ class FalsificationProblem:
     ) -> SearchProblem:
         """The optimisers' view of this problem: its box, ``objective`` (default
         :meth:`evaluate`), the corners first, and the falsifier's ``snap`` option."""
+        from stlc.falsify.optimizers.base import SearchProblem
+
         return SearchProblem(
             self.lo,
             self.hi,
