@@ -5,12 +5,15 @@ from __future__ import annotations
 import os
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager, suppress
 from typing import Any
 
-from stlc.diagnostics import Diagnostic, StlcError
+from stlc.diagnostics import Diagnostic, StlcError, code, fail
 
 FORMATS = ("full", "concise", "json")
+
+CANNOT_WRITE = code("cannot-write", "an output folder or file cannot be created or written")
 
 
 def emit_diagnostics(diagnostics: Sequence[Diagnostic], fmt: str, sources: dict[str, str]) -> None:
@@ -34,12 +37,49 @@ def load_checked(path: str, fmt: str) -> object:
     return program
 
 
+def prepare_out_dir(path: str) -> str:
+    """Create the output folder ``path`` (with its parents) and check that a file can be
+    written in it, so that a command fails before its work, not after it; raises
+    ``cannot-write`` (exit 2) otherwise. Returns ``path``."""
+    try:
+        os.makedirs(path, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".stlc-", suffix=".tmp", dir=path)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise fail(
+            CANNOT_WRITE,
+            f"cannot write to the output folder `{path}`: {exc.strerror or exc}",
+            help="choose a folder you can write to with --out",
+        ) from None
+    return path
+
+
+@contextmanager
+def output_folder(path: str) -> Iterator[str]:
+    """:func:`prepare_out_dir` for a command that may write nothing there: a folder it had to
+    create is removed again on leaving if it is still empty."""
+    fresh = not os.path.isdir(path)
+    prepare_out_dir(path)
+    try:
+        yield path
+    finally:
+        if fresh:
+            with suppress(OSError):
+                os.rmdir(path)  # only an empty folder is removed
+
+
 def write_atomic(path: str, data: str | bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file renamed into place, so that an
-    interruption leaves either the old file or the new one, never half of one."""
+    interruption leaves either the old file or the new one, never half of one. An OS error
+    (no such folder, no permission, disk full) raises ``cannot-write`` and leaves ``path``
+    as it was."""
     directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".stlc-", suffix=".tmp", dir=directory)
+    try:
+        os.makedirs(directory, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".stlc-", suffix=".tmp", dir=directory)
+    except OSError as exc:
+        raise fail(CANNOT_WRITE, f"cannot write `{path}`: {exc.strerror or exc}") from None
     try:
         if isinstance(data, bytes):
             with os.fdopen(fd, "wb") as fb:
@@ -52,9 +92,11 @@ def write_atomic(path: str, data: str | bytes) -> None:
         else:
             os.chmod(tmp, 0o644)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise fail(CANNOT_WRITE, f"cannot write `{path}`: {exc.strerror or exc}") from None
         raise
 
 

@@ -173,12 +173,11 @@ class _Live:
 
 def run(args: argparse.Namespace) -> int:
     from stlc.check.loop import CheckLoop
-    from stlc.commands._common import load_checked
+    from stlc.commands._common import load_checked, prepare_out_dir
 
     program: Any = load_checked(args.spec_file, args.format)
     check = _choose(program, args.check, args.spec_file)
-    out_dir = args.out or default_out(args.spec_file)
-    os.makedirs(out_dir, exist_ok=True)
+    out_dir = prepare_out_dir(args.out or default_out(args.spec_file))
     overrides = {"budget": args.budget}
     live = _Live(enabled=args.format != "json" and sys.stderr.isatty(), quiet=args.format == "json")
     started = time.perf_counter()

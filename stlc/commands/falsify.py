@@ -99,7 +99,7 @@ def optimizer_options(settings: Any) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from stlc.commands._common import load_checked
+    from stlc.commands._common import load_checked, output_folder
     from stlc.diagnostics import fail
     from stlc.falsify.executors import CachedFactory, make_executor
     from stlc.falsify.optimizers import make_optimizer
@@ -121,35 +121,35 @@ def run(args: argparse.Namespace) -> int:
         "minimize": args.minimize,
     }
     settings = Settings.resolve(program, spec, overrides)
-    started = time.perf_counter()
-    problem = make_problem(program, spec.name, settings, args.seed, _announce)
-    executor = make_executor(args.workers, args.scheduler)
-    try:
-        if args.workers or args.scheduler:
-            objective: Any = CachedFactory(
-                build_objective, (os.path.abspath(args.spec_file), spec.name, settings, args.seed)
-            )
-        else:
-            objective = problem.evaluate
-        search = problem.search(objective, executor)
-        optimizer = make_optimizer(settings.optimizer, **optimizer_options(settings))
-        rng = np.random.default_rng(args.seed)
-        with _progress(args.format, settings.budget, spec.name) as on_progress:
-            result = optimizer.minimize(
-                search,
-                settings.budget,
-                rng,
-                stop_at_negative=not settings.minimize,
-                on_progress=on_progress,
-            )
-    finally:
-        executor.close()
-    seconds = time.perf_counter() - started
-    counterexample = None
-    if result.falsified:
-        counterexample = write_counterexample(
-            problem, result.best_params, args.out or _default_out(args.spec_file), spec.name
-        )
+    with output_folder(args.out or _default_out(args.spec_file)) as out_dir:
+        started = time.perf_counter()
+        problem = make_problem(program, spec.name, settings, args.seed, _announce)
+        executor = make_executor(args.workers, args.scheduler)
+        try:
+            if args.workers or args.scheduler:
+                objective: Any = CachedFactory(
+                    build_objective,
+                    (os.path.abspath(args.spec_file), spec.name, settings, args.seed),
+                )
+            else:
+                objective = problem.evaluate
+            search = problem.search(objective, executor)
+            optimizer = make_optimizer(settings.optimizer, **optimizer_options(settings))
+            rng = np.random.default_rng(args.seed)
+            with _progress(args.format, settings.budget, spec.name) as on_progress:
+                result = optimizer.minimize(
+                    search,
+                    settings.budget,
+                    rng,
+                    stop_at_negative=not settings.minimize,
+                    on_progress=on_progress,
+                )
+        finally:
+            executor.close()
+        seconds = time.perf_counter() - started
+        counterexample = None
+        if result.falsified:
+            counterexample = write_counterexample(problem, result.best_params, out_dir, spec.name)
     report = {
         "spec": spec.name,
         "system": spec.system,

@@ -54,6 +54,7 @@ def format_text(text: str, file: str | None = None) -> tuple[str | None, list[An
 
 def run(args: argparse.Namespace) -> int:
     from stlc.commands._common import emit_diagnostics, write_atomic
+    from stlc.diagnostics import StlcError
 
     status = 0
     for path in args.files:
@@ -96,6 +97,11 @@ def run(args: argparse.Namespace) -> int:
             sys.stderr.write(f"would reformat {path}\n")
             status = max(status, 1)
         elif not args.diff:
-            write_atomic(path, out)
+            try:
+                write_atomic(path, out)
+            except StlcError as exc:  # cannot-write: the file is left as it was
+                emit_diagnostics(exc.diagnostics, args.format, {})
+                status = max(status, 2)
+                continue
             sys.stderr.write(f"formatted {path}\n")
     return status

@@ -74,3 +74,17 @@ def test_missing_data(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> None
     (toy_dir / "toy.stl").write_text(toy)
     text = HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]")
     assert _code(toy_dir, text, capsys) == "no-data"
+
+
+def test_output_folder_that_cannot_be_made(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (toy_dir / "blocker").write_text("x")
+    text = HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]")
+    spec = toy_dir / "bad.stl"
+    spec.write_text(text)
+    code, report = run_cli(
+        ["check", str(spec), "--out", str(toy_dir / "blocker" / "out"), "--format", "json"], capsys
+    )
+    assert code == 2 and report is not None
+    assert report["diagnostics"][0]["code"] == "cannot-write"

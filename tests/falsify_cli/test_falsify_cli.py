@@ -141,6 +141,24 @@ def test_bad_inputs_are_coded_diagnostics(
     assert code in text, text
 
 
+def test_an_output_folder_that_cannot_be_made_fails_before_the_search(
+    tmp_path: Path, capsys: Any
+) -> None:
+    """`--out` under a regular file cannot be created (even by root): `cannot-write`, exit 2,
+    before any simulation; a folder the command had to create for a run that writes nothing
+    is removed again."""
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    rc = main(["falsify", str(PLANTED), "--spec", "low", "--out", str(blocker / "out")])
+    captured = capsys.readouterr()
+    assert rc == 2 and "error[cannot-write]" in captured.err
+    assert "falsify low" not in captured.out + captured.err  # no result table: nothing ran
+    fresh = tmp_path / "fresh" / "out"
+    rc, report = _json_run(capsys, str(PLANTED), "--spec", "never", "--budget", "20",
+                           "--out", str(fresh))  # fmt: skip
+    assert rc == 0 and report["counterexample"] is None and not fresh.exists()
+
+
 def test_per_member_controller_is_counted_and_agrees() -> None:
     batched = load_checked(str(DATA / "ext_gain.stl"), "concise")
     single = load_checked(str(DATA / "ext_gain_single.stl"), "concise")

@@ -120,6 +120,32 @@ def test_fmt_leaves_a_file_with_a_syntax_error_untouched(
     assert "error[unexpected-end]" in capsys.readouterr().err
 
 
+def test_fmt_that_cannot_write_keeps_every_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A failed write (here: the disk is full when the new text is renamed into place) is a
+    `cannot-write` diagnostic with exit 2; the file keeps its text, no temporary file is left,
+    and the next file is still formatted."""
+    import stlc.commands._common as common
+
+    first, second = tmp_path / "a.stl", tmp_path / "b.stl"
+    first.write_text("spec   a = true\n", encoding="utf-8")
+    second.write_text("spec   b = true\n", encoding="utf-8")
+    real_replace = os.replace
+
+    def replace(src: str, dst: str) -> None:
+        if os.path.basename(dst) == "a.stl":
+            raise OSError(28, "No space left on device")
+        real_replace(src, dst)
+
+    monkeypatch.setattr(common.os, "replace", replace)
+    assert main(["fmt", str(first), str(second)]) == 2
+    assert "error[cannot-write]" in capsys.readouterr().err
+    assert first.read_text(encoding="utf-8") == "spec   a = true\n"
+    assert second.read_text(encoding="utf-8") == "spec b = true\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.stl", "b.stl"]
+
+
 def test_cli_as_a_process(tmp_path: Path) -> None:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     ok = subprocess.run(
