@@ -29,7 +29,7 @@ def _line(
         text = sources.get(file)
         if text is None:
             try:
-                with open(file, encoding="utf-8") as fh:
+                with open(file, encoding="utf-8-sig") as fh:  # as the parser read it
                     text = fh.read()
             except (OSError, UnicodeDecodeError):
                 text = None

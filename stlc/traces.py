@@ -98,7 +98,8 @@ def read_csv(
     ``dt``, when given, is the declared sampling period the trace must have.
     """
     try:
-        with open(path, encoding="utf-8", newline="") as fh:
+        # utf-8-sig: spreadsheets' "CSV UTF-8" export starts with a byte-order mark
+        with open(path, encoding="utf-8-sig", newline="") as fh:
             text = fh.read()
     except (OSError, UnicodeDecodeError) as exc:
         raise fail(TRACE_UNREADABLE, f"cannot read trace `{path}`: {exc}") from None

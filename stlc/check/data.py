@@ -70,7 +70,7 @@ def _read_file(path: str) -> dict[str, Array]:
             return {k: np.asarray(npz[k], dtype=np.float64) for k in npz.files}
     from stlc.traces import read_csv
 
-    with open(path, encoding="utf-8") as fh:
+    with open(path, encoding="utf-8-sig") as fh:
         header = fh.readline().strip().split(",")
     expected: dict[str, tuple[int, ...]] = {h.split("[")[0]: () for h in header}
     comps: dict[str, int] = {}

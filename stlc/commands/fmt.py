@@ -66,13 +66,22 @@ def run(args: argparse.Namespace) -> int:
                     text = fh.read()
             except (OSError, UnicodeDecodeError) as exc:
                 from stlc.diagnostics import diagnostic
-                from stlc.passes.resolve import FILE_NOT_FOUND
+                from stlc.passes.resolve import FILE_NOT_FOUND, NOT_STL_FILE
 
-                emit_diagnostics(
-                    [diagnostic(FILE_NOT_FOUND, f"cannot read `{path}`: {exc}")], args.format, {}
-                )
+                if isinstance(exc, UnicodeDecodeError):
+                    bad = diagnostic(NOT_STL_FILE, f"`{path}` is not UTF-8 text")
+                else:
+                    reason = (exc.strerror or "cannot be read").lower()
+                    bad = diagnostic(
+                        FILE_NOT_FOUND, f"cannot read `{path}`: {reason}", help="check the path"
+                    )
+                emit_diagnostics([bad], args.format, {})
                 status = 2
                 continue
+        # a byte-order mark (some editors write one) is not part of the program: format the
+        # text after it and write it back in front
+        bom = "\ufeff" if text.startswith("\ufeff") else ""
+        text = text[len(bom) :]
         out, diags = format_text(text, path if path != "-" else "<stdin>")
         if out is None:
             emit_diagnostics(diags, args.format, {path: text})
@@ -80,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
             status = max(status, 3 if internal else 2)
             continue
         if path == "-" and not args.check and not args.diff:
-            sys.stdout.write(out)
+            sys.stdout.write(bom + out)
             continue
         if out == text:
             continue
@@ -98,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
             status = max(status, 1)
         elif not args.diff:
             try:
-                write_atomic(path, out)
+                write_atomic(path, bom + out)
             except StlcError as exc:  # cannot-write: the file is left as it was
                 emit_diagnostics(exc.diagnostics, args.format, {})
                 status = max(status, 2)

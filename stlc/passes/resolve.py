@@ -27,8 +27,9 @@ Reader = Callable[[str], str]
 
 
 def read_file(path: str) -> str:
-    """Read a source file as UTF-8 (raises OSError / UnicodeDecodeError)."""
-    with open(path, encoding="utf-8") as fh:
+    """Read a source file as UTF-8, without the byte-order mark some editors write first
+    (raises OSError / UnicodeDecodeError)."""
+    with open(path, encoding="utf-8-sig") as fh:
         return fh.read()
 
 

@@ -146,6 +146,33 @@ def test_fmt_that_cannot_write_keeps_every_file(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.stl", "b.stl"]
 
 
+def test_a_byte_order_mark_is_not_part_of_the_program(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Some editors start UTF-8 files with a byte-order mark: compile ignores it (columns on
+    the first line count from after it, as editors show them) and fmt keeps it."""
+    marked = tmp_path / "marked.stl"
+    marked.write_bytes(b"\xef\xbb\xbfspec   a = G[0,1](1>0)\n")
+    assert main(["compile", str(marked)]) == 0
+    assert main(["fmt", str(marked)]) == 0
+    assert marked.read_bytes() == b"\xef\xbb\xbfspec a = always[0, 1] (1 > 0)\n"
+    assert main(["fmt", "--check", str(marked)]) == 0
+    broken = tmp_path / "broken.stl"
+    broken.write_bytes(b"\xef\xbb\xbfspec a = nope\n")
+    assert main(["compile", str(broken), "--format", "concise"]) == 2
+    err = capsys.readouterr().err
+    assert "broken.stl:1:10: error[unknown-name]" in err, err
+
+
+def test_fmt_read_errors_match_compile(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    binary = tmp_path / "binary.stl"
+    binary.write_bytes(b"spec a = \xff\n")
+    assert main(["fmt", str(tmp_path), str(binary)]) == 2
+    err = capsys.readouterr().err
+    assert f"error[file-not-found]: cannot read `{tmp_path}`: is a directory" in err, err
+    assert "error[not-utf8]" in err
+
+
 def test_cli_as_a_process(tmp_path: Path) -> None:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     ok = subprocess.run(

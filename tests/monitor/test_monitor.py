@@ -91,6 +91,18 @@ def test_violation_exits_1(capsys: pytest.CaptureFixture[str]) -> None:
     assert all(results[n]["satisfied"] for n in NAMES if n != "Bounded")
 
 
+def test_a_trace_with_a_byte_order_mark_reads_like_one_without(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Spreadsheets' "CSV UTF-8" export starts the file with a byte-order mark."""
+    marked = tmp_path / "marked.csv"
+    marked.write_bytes(b"\xef\xbb\xbf" + Path(trace("violated.csv")).read_bytes())
+    plain = run(capsys, "--trace", trace("violated.csv"), "--format", "json")
+    status, out, err = run(capsys, "--trace", str(marked), "--format", "json")
+    assert status == plain[0] == 1, err
+    assert json.loads(out)["results"] == json.loads(plain[1])["results"]
+
+
 @pytest.mark.parametrize("fmt", ["full", "concise"])
 def test_text_formats(capsys: pytest.CaptureFixture[str], fmt: str) -> None:
     status, out, _ = run(capsys, "--trace", trace("violated.csv"), "--format", fmt)
