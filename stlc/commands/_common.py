@@ -16,6 +16,33 @@ FORMATS = ("full", "concise", "json")
 CANNOT_WRITE = code("cannot-write", "an output folder or file cannot be created or written")
 
 
+def seed_arg(text: str) -> int:
+    """argparse type of ``--seed``: an integer >= 0 (numpy's generators take no negative
+    seed); anything else is a usage error (exit 2)."""
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {value}")
+    return value
+
+
+def positive_int_arg(text: str) -> int:
+    """argparse type of a count that must be >= 1 (``--iterations``)."""
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
 def emit_diagnostics(diagnostics: Sequence[Diagnostic], fmt: str, sources: dict[str, str]) -> None:
     """Write diagnostics to stderr (in JSON mode callers put them in their stdout object)."""
     if not diagnostics or fmt == "json":

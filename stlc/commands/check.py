@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from stlc.commands._common import positive_int_arg, seed_arg
 from stlc.diagnostics import code
 
 UNKNOWN_CHECK = code("unknown-check", "a check name the file does not declare")
@@ -32,7 +33,7 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--check", default=None, metavar="NAME", help="the check (default: the only one)"
     )
-    p.add_argument("--seed", type=int, default=0, metavar="S")
+    p.add_argument("--seed", type=seed_arg, default=0, metavar="S")
     p.add_argument(
         "--out", default=None, metavar="DIR", help="output folder (default: beside the spec)"
     )
@@ -41,7 +42,7 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--budget", type=int, default=None, metavar="N", help="simulations per falsification"
     )
-    p.add_argument("--iterations", type=int, default=None, metavar="N")
+    p.add_argument("--iterations", type=positive_int_arg, default=None, metavar="N")
     p.add_argument(
         "--no-support",
         action="store_true",

@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from stlc.commands._common import seed_arg
+
 OPTIMIZER_NAMES = ("uniform", "cross-entropy", "annealing", "cmaes")
 
 
@@ -44,7 +46,7 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--minimize", action="store_true", default=None, help="spend the whole budget minimising"
     )
-    p.add_argument("--seed", type=int, default=0, metavar="S")
+    p.add_argument("--seed", type=seed_arg, default=0, metavar="S")
     p.add_argument("--out", default=None, metavar="DIR", help="where counterexamples are written")
     p.add_argument("--workers", type=int, default=None, metavar="N", help="local processes")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler")

@@ -91,6 +91,12 @@ class InputParameterisation:
         self.horizon = (steps - 1) * dt
         self.dwell = dwell
         if dwell is not None:
+            if not (np.isfinite(dwell) and dwell > 0):
+                raise fail(
+                    BAD_PARAMETERISATION,
+                    f"the minimum dwell must be a positive, finite duration, got {dwell:g} s",
+                    help="as in a falsifier's `dwell = 5 s`",
+                )
             if interpolation != "piecewise_constant":
                 raise fail(
                     BAD_PARAMETERISATION, "a dwell time applies to piecewise-constant inputs"

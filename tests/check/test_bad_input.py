@@ -88,3 +88,23 @@ def test_output_folder_that_cannot_be_made(
     )
     assert code == 2 and report is not None
     assert report["diagnostics"][0]["code"] == "cannot-write"
+
+
+@pytest.mark.parametrize(
+    ("flag", "value", "message"),
+    [
+        ("--seed", "-1", "must be a non-negative integer, got -1"),
+        ("--iterations", "0", "must be at least 1, got 0"),
+        ("--iterations", "-3", "must be at least 1, got -3"),
+    ],
+)
+def test_bad_numbers_on_the_command_line_are_usage_errors(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str], flag: str, value: str, message: str
+) -> None:
+    from stlc.cli import main
+
+    with pytest.raises(SystemExit) as info:  # argparse's exit, as the `stlc` script sees it
+        main(["check", str(toy_dir / "safe.stl"), flag, value])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "error[usage-error]" in err and message in err, err

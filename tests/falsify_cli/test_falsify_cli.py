@@ -129,6 +129,30 @@ def test_executors_agree(tmp_path: Path) -> None:
         ([str(DATA / "empty_init.stl")], "init-empty"),
         ([str(PLANTED), "--spec", "low", "--dwell", "5"], "bad-parameterisation"),
         ([str(PLANTED), "--spec", "low", "--snap", "0.5"], "bad-search-space"),
+        (
+            [
+                str(PLANTED),
+                "--spec",
+                "low",
+                "--interpolation",
+                "piecewise_constant",
+                "--dwell",
+                "-5",
+            ],
+            "bad-parameterisation",
+        ),
+        (
+            [
+                str(PLANTED),
+                "--spec",
+                "low",
+                "--interpolation",
+                "piecewise_constant",
+                "--dwell",
+                "nan",
+            ],
+            "bad-parameterisation",
+        ),
     ],
 )
 def test_bad_inputs_are_coded_diagnostics(
@@ -139,6 +163,14 @@ def test_bad_inputs_are_coded_diagnostics(
     assert rc == 2
     text = captured.out + captured.err
     assert code in text, text
+
+
+def test_a_negative_seed_is_a_usage_error(capsys: Any) -> None:
+    with pytest.raises(SystemExit) as info:  # argparse's exit, as the `stlc` script sees it
+        main(["falsify", str(PLANTED), "--spec", "low", "--seed", "-1"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "error[usage-error]: argument --seed: must be a non-negative integer, got -1" in err
 
 
 def test_an_output_folder_that_cannot_be_made_fails_before_the_search(
