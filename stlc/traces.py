@@ -95,14 +95,25 @@ def read_csv(
 
     Every column must name an expected signal (or a component of one); every signal in
     ``required`` (default: all expected) must be present, each vector with all its components.
-    ``dt``, when given, is the declared sampling period the trace must have.
+    ``dt``, when given, is the declared sampling period the trace must have. ``path`` ``-``
+    reads standard input.
     """
     try:
-        # utf-8-sig: spreadsheets' "CSV UTF-8" export starts with a byte-order mark
-        with open(path, encoding="utf-8-sig", newline="") as fh:
-            text = fh.read()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise fail(TRACE_UNREADABLE, f"cannot read trace `{path}`: {exc}") from None
+        if path == "-":
+            import sys
+
+            text = sys.stdin.read().removeprefix("\ufeff")
+        else:
+            # utf-8-sig: spreadsheets' "CSV UTF-8" export starts with a byte-order mark
+            with open(path, encoding="utf-8-sig", newline="") as fh:
+                text = fh.read()
+    except UnicodeDecodeError:
+        raise fail(TRACE_UNREADABLE, f"trace `{path}` is not UTF-8 text") from None
+    except OSError as exc:
+        reason = (exc.strerror or "cannot be read").lower()
+        raise fail(
+            TRACE_UNREADABLE, f"cannot read trace `{path}`: {reason}", help="check the path"
+        ) from None
     lines = text.splitlines()
     while lines and not lines[-1].strip():
         lines.pop()

@@ -26,7 +26,12 @@ def register(sub: Any) -> None:
         " `time` and whose other columns are named after signals (vectors as NAME[0], NAME[1]).",
     )
     p.add_argument("spec_file", metavar="SPEC.stl", help="file declaring the specs")
-    p.add_argument("--trace", required=True, metavar="TRACE.csv", help="the recorded trace")
+    p.add_argument(
+        "--trace",
+        required=True,
+        metavar="TRACE.csv",
+        help="the recorded trace (- reads standard input)",
+    )
     p.add_argument(
         "--spec",
         action="append",

@@ -103,6 +103,19 @@ def test_a_trace_with_a_byte_order_mark_reads_like_one_without(
     assert json.loads(out)["results"] == json.loads(plain[1])["results"]
 
 
+def test_a_trace_from_standard_input(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import io
+
+    plain = run(capsys, "--trace", trace("violated.csv"), "--format", "json")
+    monkeypatch.setattr("sys.stdin", io.StringIO(Path(trace("violated.csv")).read_text()))
+    status, out, err = run(capsys, "--trace", "-", "--format", "json")
+    assert status == 1, err
+    doc = json.loads(out)
+    assert doc["trace"] == "-" and doc["results"] == json.loads(plain[1])["results"]
+
+
 @pytest.mark.parametrize("fmt", ["full", "concise"])
 def test_text_formats(capsys: pytest.CaptureFixture[str], fmt: str) -> None:
     status, out, _ = run(capsys, "--trace", trace("violated.csv"), "--format", fmt)
