@@ -86,9 +86,7 @@ def optimizer_options(settings: Any) -> dict[str, Any]:
     """Falsifier options of the language -> the optimiser's own option names."""
     opts: dict[str, Any] = {}
     extra = dict(settings.options)
-    if settings.population is not None and settings.optimizer != "cmaes":
-        opts["population"] = settings.population
-    if settings.optimizer == "cmaes" and settings.population is not None:
+    if settings.population is not None:
         opts["population"] = settings.population
     if "elite" in extra and settings.optimizer == "cross-entropy":
         opts["elite_fraction"] = extra["elite"]
@@ -149,6 +147,10 @@ def run(args: argparse.Namespace) -> int:
         finally:
             executor.close()
         seconds = time.perf_counter() - started
+        # the controllers' statistics, before a replay adds to them (in-process runs only:
+        # with --workers or --scheduler the simulations ran elsewhere)
+        in_process = not (args.workers or args.scheduler)
+        calls = _controller_calls(problem) if in_process else []
         counterexample = None
         if result.falsified:
             counterexample = write_counterexample(problem, result.best_params, out_dir, spec.name)
@@ -168,8 +170,28 @@ def run(args: argparse.Namespace) -> int:
             json.dumps({**report, "robustness": json_number(result.best_value)}, indent=2) + "\n"
         )
     else:
-        _table(report, settings, result)
+        _table(report, settings, result, calls)
     return 1 if result.falsified else 0
+
+
+def _controller_calls(problem: Any) -> list[tuple[str, str]]:
+    """Table rows on the extern controllers: batched and per-member calls with their time,
+    and which controllers are not batched (``batched = False``: one state at a time)."""
+    sim = problem.simulator
+    if not sim.system.controls:
+        return []
+    stats = sim.stats
+    rows = [
+        (
+            "controller calls",
+            f"{stats.extern_calls} batched, {stats.per_member_calls} per member,"
+            f" {stats.extern_seconds:.2f} s",
+        )
+    ]
+    single = [c.name for c in sim.controls() if not c.batched]
+    if single:
+        rows.append(("not batched", ", ".join(single)))
+    return rows
 
 
 def _default_out(spec_file: str) -> str:
@@ -214,7 +236,9 @@ class _progress:
             self.bar.stop()
 
 
-def _table(report: dict[str, Any], settings: Any, result: Any) -> None:
+def _table(
+    report: dict[str, Any], settings: Any, result: Any, calls: list[tuple[str, str]]
+) -> None:
     from rich.console import Console
     from rich.table import Table
 
@@ -231,6 +255,8 @@ def _table(report: dict[str, Any], settings: Any, result: Any) -> None:
     table.add_row("simulations", sims)
     table.add_row("optimizer", f"{settings.optimizer} (restarts {result.restarts})")
     table.add_row("seconds", f"{report['seconds']:.2f}")
+    for row in calls:
+        table.add_row(*row)
     if report["counterexample"]:
         table.add_row("trace", report["counterexample"]["csv"])
         if report["counterexample"].get("plot"):

@@ -191,6 +191,19 @@ def test_an_output_folder_that_cannot_be_made_fails_before_the_search(
     assert rc == 0 and report["counterexample"] is None and not fresh.exists()
 
 
+def test_the_table_shows_a_controller_called_per_member(tmp_path: Path, capsys: Any) -> None:
+    """50 simulations of 11 samples: 550 calls of the one-state-at-a-time controller."""
+    argv = ["falsify", str(DATA / "ext_gain_single.stl"), "--budget", "50", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "controller calls" in out and "0 batched, 550 per member" in out, out
+    assert "not batched │ externs:gain_single" in out, out
+    argv[1] = str(DATA / "ext_gain.stl")  # the same controller, batched: one call per sample
+    assert main(argv) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert ", 0 per member, " in out and "not batched" not in out, out
+
+
 def test_per_member_controller_is_counted_and_agrees() -> None:
     batched = load_checked(str(DATA / "ext_gain.stl"), "concise")
     single = load_checked(str(DATA / "ext_gain_single.stl"), "concise")
