@@ -103,6 +103,12 @@ def load(
     return program
 
 
+def _seconds(value: float | None) -> float | None:
+    """A duration without binary noise (``3 * 0.1`` is 0.3, not 0.30000000000000004): sums
+    and products of decimal durations are rounded to 12 significant digits."""
+    return None if value is None else float(f"{value:.12g}")
+
+
 # ------------------------------------------------------------------ option schemas
 
 # name -> (kind, description); kinds: int+, int0, prob, real+, real, duration, bool, name:<choices>
@@ -501,7 +507,7 @@ class Checker:
             formula=formula if dt is not None else None,
             dt=dt,
             horizon_samples=samples,
-            horizon_seconds=horizon_s if dt is None or samples is None else samples * dt,
+            horizon_seconds=_seconds(horizon_s if dt is None or samples is None else samples * dt),
             signals=signals,
             surface=decl,
             span=decl.span,
@@ -1561,7 +1567,7 @@ def lower_spec(
             formula=formula,
             dt=dt,
             horizon_samples=samples,
-            horizon_seconds=None if samples is None else samples * dt,
+            horizon_seconds=None if samples is None else _seconds(samples * dt),
             signals=spec.signals,
             surface=spec.surface,
             span=spec.span,

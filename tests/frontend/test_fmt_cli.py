@@ -90,6 +90,22 @@ def test_compile_json(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFix
     assert entry["ok"] and entry["specs"][0]["horizon_samples"] == 100
 
 
+def test_horizons_are_decimal_seconds(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """0.2 + 0.1 and 3 samples of 0.1 s are reported as 0.3 s, not 0.30000000000000004."""
+    import json
+
+    spec = tmp_path / "h.stl"
+    spec.write_text(
+        "signal x: real\nparam dt = 0.1 s\n"
+        "spec a = eventually[0.1, 0.2] (x > 1) until[0, 0.1] (x < 5)\n",
+        encoding="utf-8",
+    )
+    assert main(["compile", "--format", "json", str(spec)]) == 0
+    (entry,) = json.loads(capsys.readouterr().out)["files"]
+    assert entry["specs"][0]["horizon_seconds"] == 0.3
+    assert entry["specs"][0]["horizon_samples"] == 3
+
+
 def test_missing_root_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     status = main(["compile", str(tmp_path / "absent.stl")])
     assert status == 2
