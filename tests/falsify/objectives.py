@@ -113,3 +113,19 @@ def build_build_counter() -> Callable[[FloatArray], FloatArray]:
         return np.full(x.shape[0], float(len(COUNTER_BUILDS)))
 
     return count
+
+
+NEEDLE_CENTER = np.array([0.7, 0.2, 0.6, 0.35])
+NEEDLE_RADIUS = 0.3
+
+
+def needle(x: FloatArray) -> FloatArray:
+    """A plateau ``1 - 0.001 x_0`` with one narrow basin: within ``0.3`` of the centre
+    ``rho = -0.3 + 1.3 d / 0.3`` (negative for ``d < 0.069``), in the unit 4-cube. About 4 % of
+    the cube lies in the basin and 0.1 % in its negative core, the shape of a requirement only
+    a precise manoeuvre violates."""
+    d = np.linalg.norm(x - NEEDLE_CENTER, axis=1)
+    out: FloatArray = np.where(
+        d < NEEDLE_RADIUS, -0.3 + 1.3 * d / NEEDLE_RADIUS, 1.0 - 0.001 * x[:, 0]
+    )
+    return out

@@ -155,6 +155,58 @@ def test_ipop_grows_the_population() -> None:
     assert sizes[0] == 6 and sizes[1] == 12 and len(sizes) == result.restarts + 1
 
 
+def test_cmaes_refines_an_isolated_find_locally() -> None:
+    """The batch after one whose best beats the best so far by more than 5 interquartile
+    ranges (here: the first candidate in the needle's basin) is drawn by a local CMA-ES with
+    step 0.05 around that candidate; without refinement it is drawn with the global step."""
+
+    def batches(jump: float) -> tuple[list[FloatArray], list[FloatArray]]:
+        seen_x: list[FloatArray] = []
+        seen_v: list[FloatArray] = []
+
+        def recording(x: FloatArray) -> FloatArray:
+            v = obj.needle(x)
+            seen_x.append(x.copy())
+            seen_v.append(v)
+            return v
+
+        problem = SearchProblem(np.zeros(4), np.ones(4), recording)
+        make_optimizer("cmaes", local_jump=jump).minimize(problem, 400, np.random.default_rng(1))
+        return seen_x, seen_v
+
+    xs, vs = batches(5.0)
+    best, found = math.inf, None
+    for k, v in enumerate(vs):
+        q1, q3 = np.percentile(v, [25, 75])
+        if math.isfinite(best) and v.min() < best - 5.0 * max(q3 - q1, 1e-12):
+            found = k
+            break
+        best = min(best, float(v.min()))
+    assert found is not None and vs[found].min() < 1.0  # the find is in the basin
+    centre = xs[found][np.argmin(vs[found])]
+    assert np.max(np.abs(xs[found + 1] - centre)) < 0.25  # local: sigma 0.05
+    xs_global, _ = batches(math.inf)
+    assert np.array_equal(xs_global[found], xs[found])  # the same search up to the find
+    assert np.max(np.abs(xs_global[found + 1] - centre)) > 0.25  # global: sigma ~0.3
+
+
+def test_cmaes_refinement_falsifies_more_needles() -> None:
+    """Over 20 seeds and 400 simulations the needle is falsified in 12 runs with local
+    refinement and in 8 without it (fixed seeds, so the counts are exact)."""
+    problem = SearchProblem(np.zeros(4), np.ones(4), obj.needle)
+
+    def falsified(jump: float) -> int:
+        runs = [
+            make_optimizer("cmaes", local_jump=jump).minimize(
+                problem, 400, np.random.default_rng(seed)
+            )
+            for seed in range(20)
+        ]
+        return sum(r.falsified for r in runs)
+
+    assert falsified(5.0) == 12 and falsified(math.inf) == 8
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_same_seed_same_result_and_other_seed_differs(name: str) -> None:
     problem = sines_problem(obj.sines)
@@ -282,6 +334,9 @@ def code_of(excinfo: pytest.ExceptionInfo[StlcError]) -> str:
         ("annealing", {"min_step": 0.5}, "bad-optimizer-option"),
         ("cmaes", {"sigma0": float("nan")}, "bad-optimizer-option"),
         ("cmaes", {"ipop_factor": 0.5}, "bad-optimizer-option"),
+        ("cmaes", {"local_jump": -1.0}, "bad-optimizer-option"),
+        ("cmaes", {"local_sigma": 0.0}, "bad-optimizer-option"),
+        ("cmaes", {"local_patience": 0}, "bad-optimizer-option"),
     ],
 )
 def test_bad_optimizer_options(name: str, options: dict[str, object], expected: str) -> None:

@@ -14,6 +14,15 @@ population multiplied by ``ipop_factor`` (IPOP-CMA-ES; 1.0 gives plain restarts)
 ``max_population``. Non-finite robustness values are replaced, for cma's ranking only, by a
 finite value beyond the batch's finite range; the budget still records the true values.
 
+Local refinement: robustness landscapes are often plateaus with narrow basins (a requirement
+that only a precise manoeuvre violates). A global population that lands one candidate in such
+a basin moves its mean a third of the way there and keeps its step size, so the next batches
+mostly miss the basin again. So when a batch's best beats the best so far by more than
+``local_jump`` times the batch's interquartile range (an isolated find, not a drift along the
+plateau), a local CMA-ES starts at that point with step ``local_sigma`` and the same
+population, and runs until ``local_patience`` generations in a row bring no new best (or cma
+stops it); then the global search continues where it was. ``local_jump = inf`` turns this off.
+
 ``cma`` takes about two seconds to import, so it is imported when a search starts.
 """
 
@@ -21,7 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -34,7 +43,9 @@ class CMAES(Optimizer):
 
     Options: ``population`` (initial popsize = rows per batch, default None = cma's
     ``4 + floor(3 ln P)``), ``sigma0`` (initial unit-cube step, default 0.3), ``ipop_factor``
-    (population growth per restart, default 2.0), ``max_population`` (default 1000).
+    (population growth per restart, default 2.0), ``max_population`` (default 1000), and the
+    local refinement's ``local_jump`` (default 5.0; ``inf``: off), ``local_sigma`` (default
+    0.05) and ``local_patience`` (generations without a new best, default 2).
     """
 
     name: ClassVar[str] = "cmaes"
@@ -43,12 +54,19 @@ class CMAES(Optimizer):
     sigma0: float = 0.3
     ipop_factor: float = 2.0
     max_population: int = 1000
+    local_jump: float = 5.0
+    local_sigma: float = 0.05
+    local_patience: int = 2
 
     def __post_init__(self) -> None:
         check_int("population", self.population, 2, optional=True)
         check_float("sigma0", self.sigma0, 0.0, 1.0, low_open=True)
         check_float("ipop_factor", self.ipop_factor, 1.0, 100.0)
         check_int("max_population", self.max_population, 2)
+        if self.local_jump != math.inf:  # inf: no local refinement
+            check_float("local_jump", self.local_jump, 0.0, 1e12)
+        check_float("local_sigma", self.local_sigma, 0.0, 1.0, low_open=True)
+        check_int("local_patience", self.local_patience, 1)
 
     def _search(self, budget: Budget, rng: np.random.Generator, batch_size: int | None) -> None:
         import cma  # deferred: slow import
@@ -62,26 +80,57 @@ class CMAES(Optimizer):
             out: FloatArray = normal.standard_normal(shape)
             return out
 
-        first = True
-        while True:
-            if not first:
-                budget.note_restart()
-                size = max(size, min(self.max_population, math.ceil(size * self.ipop_factor)))
-            first = False
-            options = {
+        def options(popsize: int) -> dict[str, object]:
+            return {
                 "bounds": [0.0, 1.0],
-                "popsize": size,
+                "popsize": popsize,
                 "randn": randn,
                 "seed": math.nan,
                 "verbose": -9,
                 "verb_disp": 0,
                 "verb_log": 0,
             }
-            es = cma.CMAEvolutionStrategy(rng.random(dim), self.sigma0, options)
+
+        best = math.inf
+        first = True
+        while True:
+            if not first:
+                budget.note_restart()
+                size = max(size, min(self.max_population, math.ceil(size * self.ipop_factor)))
+            first = False
+            es = cma.CMAEvolutionStrategy(rng.random(dim), self.sigma0, options(size))
             while not es.stop():
-                asked = es.ask()
-                values = budget.evaluate(np.asarray(asked, dtype=np.float64))
-                es.tell(asked, _finite_for_ranking(values).tolist())
+                asked = np.asarray(es.ask(), dtype=np.float64)
+                values = budget.evaluate(asked)
+                es.tell(list(asked), _finite_for_ranking(values).tolist())
+                i = int(np.argmin(values))
+                if self._isolated(values, best):
+                    best = self._refine(cma, budget, asked[i], float(values[i]), options(size))
+                best = min(best, float(values[i]))
+
+    def _isolated(self, values: FloatArray, best: float) -> bool:
+        """Whether this batch's best beats ``best`` by more than ``local_jump`` times the
+        batch's interquartile range (needs a finite best so far and 4 finite values)."""
+        finite = values[np.isfinite(values)]
+        if finite.size < 4 or not math.isfinite(best) or math.isinf(self.local_jump):
+            return False
+        q1, q3 = np.percentile(finite, [25.0, 75.0])
+        return float(finite.min()) < best - self.local_jump * max(float(q3 - q1), 1e-12)
+
+    def _refine(
+        self, cma: Any, budget: Budget, x0: FloatArray, value: float, options: dict[str, object]
+    ) -> float:
+        """A local CMA-ES from ``x0`` (robustness ``value``) with step ``local_sigma``, until
+        ``local_patience`` generations in a row find nothing better; returns its best value."""
+        es = cma.CMAEvolutionStrategy(x0, self.local_sigma, options)
+        best, stale = value, 0
+        while not es.stop() and stale < self.local_patience:
+            asked = np.asarray(es.ask(), dtype=np.float64)
+            values = budget.evaluate(asked)
+            es.tell(list(asked), _finite_for_ranking(values).tolist())
+            low = float(np.min(values))
+            best, stale = (low, 0) if low < best else (best, stale + 1)
+        return best
 
 
 def _finite_for_ranking(values: FloatArray) -> FloatArray:
