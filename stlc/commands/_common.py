@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import sys
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, suppress
 from typing import Any
 
@@ -16,31 +16,25 @@ FORMATS = ("full", "concise", "json")
 CANNOT_WRITE = code("cannot-write", "an output folder or file cannot be created or written")
 
 
-def seed_arg(text: str) -> int:
-    """argparse type of ``--seed``: an integer >= 0 (numpy's generators take no negative
-    seed); anything else is a usage error (exit 2)."""
-    import argparse
+def int_at_least(low: int) -> Callable[[str], int]:
+    """An argparse type: an integer >= ``low``; anything else is a usage error (exit 2)."""
 
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {value}")
-    return value
+    def parse(text: str) -> int:
+        import argparse
+
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be at least {low}, got {value}")
+        return value
+
+    return parse
 
 
-def positive_int_arg(text: str) -> int:
-    """argparse type of a count that must be >= 1 (``--iterations``)."""
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
+seed_arg = int_at_least(0)  # numpy's generators take no negative seed
+positive_int_arg = int_at_least(1)
 
 
 def emit_diagnostics(diagnostics: Sequence[Diagnostic], fmt: str, sources: dict[str, str]) -> None:
@@ -106,7 +100,7 @@ def write_atomic(path: str, data: str | bytes) -> None:
         os.makedirs(directory, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=".stlc-", suffix=".tmp", dir=directory)
     except OSError as exc:
-        raise fail(CANNOT_WRITE, f"cannot write `{path}`: {exc.strerror or exc}") from None
+        raise _cannot_write(path, exc) from None
     try:
         if isinstance(data, bytes):
             with os.fdopen(fd, "wb") as fb:
@@ -123,8 +117,12 @@ def write_atomic(path: str, data: str | bytes) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         if isinstance(exc, OSError):
-            raise fail(CANNOT_WRITE, f"cannot write `{path}`: {exc.strerror or exc}") from None
+            raise _cannot_write(path, exc) from None
         raise
+
+
+def _cannot_write(path: str, exc: OSError) -> StlcError:
+    return fail(CANNOT_WRITE, f"cannot write `{path}`: {exc.strerror or exc}")
 
 
 def write_figure(fig: Any, path: str, dpi: int = 90) -> None:

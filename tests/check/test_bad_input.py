@@ -93,7 +93,7 @@ def test_output_folder_that_cannot_be_made(
 @pytest.mark.parametrize(
     ("flag", "value", "message"),
     [
-        ("--seed", "-1", "must be a non-negative integer, got -1"),
+        ("--seed", "-1", "must be at least 0, got -1"),
         ("--iterations", "0", "must be at least 1, got 0"),
         ("--iterations", "-3", "must be at least 1, got -3"),
     ],

@@ -170,7 +170,7 @@ def test_a_negative_seed_is_a_usage_error(capsys: Any) -> None:
         main(["falsify", str(PLANTED), "--spec", "low", "--seed", "-1"])
     assert info.value.code == 2
     err = capsys.readouterr().err
-    assert "error[usage-error]: argument --seed: must be a non-negative integer, got -1" in err
+    assert "error[usage-error]: argument --seed: must be at least 0, got -1" in err
 
 
 def test_an_output_folder_that_cannot_be_made_fails_before_the_search(
