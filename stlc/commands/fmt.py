@@ -2,7 +2,8 @@
 
 The formatter keeps comments, prints parentheses where they help the reader, and checks before
 writing that the result parses back to the same IR (otherwise it writes nothing and reports an
-internal error). ``-`` reads standard input and writes standard output. Exit 0 when done (or,
+internal error). ``-`` reads standard input and writes standard output; a folder stands for
+every ``.stl`` file under it (hidden folders skipped, in sorted order). Exit 0 when done (or,
 with ``--check``, when every file is already formatted), 1 when ``--check`` finds a file to
 reformat, 2 when a file does not parse.
 """
@@ -21,13 +22,35 @@ def register(sub: Any) -> None:
         help="format .stl files canonically",
         description="Rewrite .stl files in canonical form, keeping comments.",
     )
-    p.add_argument("files", nargs="+", metavar="FILE", help=".stl files (- for stdin)")
+    p.add_argument(
+        "files", nargs="+", metavar="FILE", help=".stl files or folders of them (- for stdin)"
+    )
     p.add_argument("--check", action="store_true", help="only report files that would change")
     p.add_argument("--diff", action="store_true", help="print a diff instead of writing")
     p.add_argument(
         "--format", choices=("full", "concise", "json"), default="full", help="diagnostic format"
     )
     p.set_defaults(run=run)
+
+
+def expand(paths: list[str]) -> list[str]:
+    """``paths`` with each folder replaced by the ``.stl`` files under it, sorted (hidden
+    folders and files skipped); files and ``-`` are kept as given."""
+    import os
+
+    out: list[str] = []
+    for path in paths:
+        if path == "-" or not os.path.isdir(path):
+            out.append(path)
+            continue
+        found = []
+        for root, dirs, files in os.walk(path):
+            dirs[:] = [d for d in dirs if not d.startswith(".")]
+            found += [
+                os.path.join(root, f) for f in files if f.endswith(".stl") and not f.startswith(".")
+            ]
+        out += sorted(found)
+    return out
 
 
 def format_text(text: str, file: str | None = None) -> tuple[str | None, list[Any]]:
@@ -57,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     from stlc.diagnostics import StlcError
 
     status = 0
-    for path in args.files:
+    for path in expand(args.files):
         if path == "-":
             text = sys.stdin.read()
         else:

@@ -183,10 +183,31 @@ def test_a_byte_order_mark_is_not_part_of_the_program(
 def test_fmt_read_errors_match_compile(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     binary = tmp_path / "binary.stl"
     binary.write_bytes(b"spec a = \xff\n")
-    assert main(["fmt", str(tmp_path), str(binary)]) == 2
+    missing = tmp_path / "missing.stl"
+    assert main(["fmt", str(missing), str(binary)]) == 2
     err = capsys.readouterr().err
-    assert f"error[file-not-found]: cannot read `{tmp_path}`: is a directory" in err, err
+    assert f"error[file-not-found]: cannot read `{missing}`: no such file or directory" in err
     assert "error[not-utf8]" in err
+
+
+def test_fmt_of_a_folder_formats_every_stl_file_under_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "sub").mkdir()
+    (tmp_path / ".hidden").mkdir()
+    messy = "spec   a = G[0,1](1>0)\n"
+    for rel in ("top.stl", "sub/deep.stl", ".hidden/skip.stl", "sub/notes.txt"):
+        (tmp_path / rel).write_text(messy, encoding="utf-8")
+    assert main(["fmt", "--check", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("would reformat") == 2, err
+    assert main(["fmt", str(tmp_path)]) == 0
+    assert (tmp_path / "sub/deep.stl").read_text(
+        encoding="utf-8"
+    ) == "spec a = always[0, 1] (1 > 0)\n"
+    assert (tmp_path / ".hidden/skip.stl").read_text(encoding="utf-8") == messy
+    assert (tmp_path / "sub/notes.txt").read_text(encoding="utf-8") == messy
+    assert main(["fmt", "--check", str(ROOT / "specs"), str(ROOT / "systems")]) == 0
 
 
 def test_cli_as_a_process(tmp_path: Path) -> None:
