@@ -14,6 +14,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from typing import ClassVar
 
 EXIT_OK = 0
 EXIT_PROPERTY_FAILS = 1
@@ -33,7 +34,11 @@ COMMANDS: dict[str, str] = {
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with usage errors reported as stlc diagnostics (exit 2)."""
+    """argparse with usage errors reported as stlc diagnostics (exit 2); when the command line
+    asks for ``--format json``, the diagnostic is also printed as ``{"diagnostics": [...]}`` on
+    standard output, like every other error of a JSON run."""
+
+    argv: ClassVar[list[str]] = []  # the command line being parsed (set by main)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         from stlc.diagnostics import diagnostic
@@ -43,7 +48,17 @@ class _Parser(argparse.ArgumentParser):
             USAGE_ERROR, message, help=f"run `{self.prog} --help` for the accepted arguments"
         )
         sys.stderr.write(render([diag], fmt="full", sources={}))
+        if _wants_json(_Parser.argv):
+            import json
+
+            sys.stdout.write(json.dumps({"diagnostics": [diag.to_json()]}, indent=2) + "\n")
         raise SystemExit(EXIT_INPUT_ERROR)
+
+
+def _wants_json(argv: Sequence[str]) -> bool:
+    """Whether ``argv`` holds ``--format json`` (or ``--format=json``)."""
+    pairs = zip(argv, [*argv[1:], ""], strict=True)
+    return any(a == "--format=json" or (a == "--format" and b == "json") for a, b in pairs)
 
 
 def _code() -> str:
@@ -86,6 +101,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     only = argv[0] if argv and argv[0] in COMMANDS else None
     parser = build_parser(only)
+    _Parser.argv = argv
     args = parser.parse_args(argv)
     try:
         return int(args.run(args))

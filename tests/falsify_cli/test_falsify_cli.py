@@ -173,6 +173,14 @@ def test_a_negative_seed_is_a_usage_error(capsys: Any) -> None:
     assert "error[usage-error]: argument --seed: must be at least 0, got -1" in err
 
 
+def test_a_usage_error_in_a_json_run_is_json_on_stdout(capsys: Any) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["falsify", str(PLANTED), "--format", "json", "--budget", "abc"])
+    assert info.value.code == 2
+    (diag,) = json.loads(capsys.readouterr().out)["diagnostics"]
+    assert diag["code"] == "usage-error" and "--budget" in diag["message"]
+
+
 def test_an_output_folder_that_cannot_be_made_fails_before_the_search(
     tmp_path: Path, capsys: Any
 ) -> None:
