@@ -90,6 +90,17 @@ def output_folder(path: str) -> Iterator[str]:
                 os.rmdir(path)  # only an empty folder is removed
 
 
+def same_file(a: str, b: str) -> bool:
+    """Whether paths ``a`` and ``b`` name the same existing file (links resolved); ``-``
+    (standard input or output) is never a file."""
+    if "-" in (a, b):
+        return False
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
 def write_atomic(path: str, data: str | bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file renamed into place, so that an
     interruption leaves either the old file or the new one, never half of one. An OS error

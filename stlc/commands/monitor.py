@@ -54,14 +54,21 @@ def json_number(x: float) -> float | str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from stlc.commands._common import load_checked
-    from stlc.diagnostics import StlcError, diagnostic
+    from stlc.commands._common import CANNOT_WRITE, load_checked, same_file
+    from stlc.diagnostics import StlcError, diagnostic, fail
     from stlc.ir import types as T
     from stlc.passes.check import lower_spec
     from stlc.passes.typecheck import suggest
     from stlc.robustness.compile import Robustness
     from stlc.traces import check_length, read_csv, write_csv
 
+    for source in (args.trace, args.spec_file):
+        if args.signal_out and same_file(args.signal_out, source):
+            raise fail(
+                CANNOT_WRITE,
+                f"--signal-out `{args.signal_out}` is the file `{source}` being read",
+                help="write the robustness signals to another file; the input is kept as it is",
+            )
     program: Any = load_checked(args.spec_file, args.format)
     specs = {**program.specs, **program.assumes}  # an assumption is monitored like a spec
     if not specs:

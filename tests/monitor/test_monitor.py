@@ -116,6 +116,17 @@ def test_a_trace_from_standard_input(
     assert doc["trace"] == "-" and doc["results"] == json.loads(plain[1])["results"]
 
 
+def test_signal_out_never_overwrites_the_trace_or_the_spec(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    copy = tmp_path / "run.csv"
+    copy.write_bytes(Path(trace("good.csv")).read_bytes())
+    for target in (str(copy), SPECS):
+        status, _, err = run(capsys, "--trace", str(copy), "--signal-out", target)
+        assert status == 2 and "error[cannot-write]" in err, err
+    assert copy.read_bytes() == Path(trace("good.csv")).read_bytes()
+
+
 @pytest.mark.parametrize("fmt", ["full", "concise"])
 def test_text_formats(capsys: pytest.CaptureFixture[str], fmt: str) -> None:
     status, out, _ = run(capsys, "--trace", trace("violated.csv"), "--format", fmt)
