@@ -179,6 +179,7 @@ def run(args: argparse.Namespace) -> int:
     program: Any = load_checked(args.spec_file, args.format)
     check = _choose(program, args.check, args.spec_file)
     out_dir = prepare_out_dir(args.out or default_out(args.spec_file))
+    _keep_inputs(program, check, out_dir)
     overrides = {"budget": args.budget}
     live = _Live(enabled=args.format != "json" and sys.stderr.isatty(), quiet=args.format == "json")
     started = time.perf_counter()
@@ -222,6 +223,24 @@ def _counterexample_csv(
 
 def _announce(message: str) -> None:
     sys.stderr.write(message + "\n")
+
+
+def _keep_inputs(program: Any, check: Any, out_dir: str) -> None:
+    """Refuse (``cannot-write``) an output folder where the check's fixed-name outputs would
+    replace one of its inputs: a source file or the ``data`` file."""
+    from stlc.commands._common import CANNOT_WRITE, same_file
+    from stlc.diagnostics import fail
+
+    inputs = [*program.sources, *([check.get("data")] if check.get("data") else [])]
+    for name in ("positives.csv", "report.json", f"{check.name}.assume.stl"):
+        out = os.path.join(out_dir, name)
+        for source in inputs:
+            if os.path.exists(out) and same_file(out, str(source)):
+                raise fail(
+                    CANNOT_WRITE,
+                    f"the check would write `{out}` over its own input `{source}`",
+                    help="choose another folder with --out",
+                )
 
 
 def write_outputs(

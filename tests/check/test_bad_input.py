@@ -108,3 +108,21 @@ def test_bad_numbers_on_the_command_line_are_usage_errors(
     assert info.value.code == 2
     err = capsys.readouterr().err
     assert "error[usage-error]" in err and message in err, err
+
+
+def test_outputs_never_replace_the_checks_own_data(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`data "positives.csv"` beside the spec and `--out` the spec's folder: the check would
+    write its positives.csv over the data it learns from, so it refuses before it starts."""
+    data = toy_dir / "positives.csv"
+    data.write_text("time,x\n0,1\n")
+    text = HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]").replace(
+        "  iterations 2\n", '  iterations 2\n  data "positives.csv"\n'
+    )
+    spec = toy_dir / "bad.stl"
+    spec.write_text(text)
+    code, report = run_cli(["check", str(spec), "--out", str(toy_dir), "--format", "json"], capsys)
+    assert code == 2 and report is not None
+    assert report["diagnostics"][0]["code"] == "cannot-write"
+    assert data.read_text() == "time,x\n0,1\n"
