@@ -7,6 +7,7 @@ declaration at a time so that every declaration's first syntax error is reported
 
 from __future__ import annotations
 
+import math
 import re
 import threading
 from collections.abc import Iterator
@@ -541,7 +542,7 @@ class _Builder:
                 return name
             return S.Arith("*", name, S.Number(1.0, unit, "1", span=span), span=span)
         num = m.group("num").replace(" ", "").replace("\t", "")
-        return S.Number(float(num), unit, num, span=span)
+        return S.Number(self.finite(num, span), unit, num, span=span)
 
     def r_compare(self, node: Any, ch: list[Any]) -> S.Expr:
         op = str(ch[1])
@@ -585,7 +586,22 @@ class _Builder:
     def r_number(self, node: Any, ch: list[Any]) -> S.Expr:
         text = str(ch[0])
         unit = None if ch[1] is None else str(ch[1])
-        return S.Number(float(text), unit, text, span=self.span_of(node))
+        span = self.span_of(node)
+        return S.Number(self.finite(text, span), unit, text, span=span)
+
+    def finite(self, text: str, span: Span | None) -> float:
+        """The value of a numeric literal; one too large for a double (``1e400``) would read
+        as infinity and silently unbound an interval, so it is ``bad-number`` (value 0)."""
+        value = float(text)
+        if math.isinf(value):
+            self.error(
+                BAD_NUMBER,
+                f"`{text}` is too large: it exceeds the largest number, about 1.8e308",
+                span,
+                help="numbers are 64-bit floats; an unbounded interval is written `inf`",
+            )
+            return 0.0
+        return value
 
     def r_name(self, node: Any, ch: list[Any]) -> S.Expr:
         return S.Name(str(ch[0]), span=self.span_of(node))
