@@ -701,6 +701,8 @@ class CheckLoop:
     def _load_checkpoint(self) -> LoopState | None:
         path = self.checkpoint_path()
         if not os.path.exists(path):
+            if self.announce is not None:
+                self.announce(f"stlc: no checkpoint at {path}; starting afresh")
             return None
         try:
             with open(path, "rb") as fh:

@@ -86,3 +86,14 @@ def test_checkpoint_of_another_seed_is_refused(
     )
     assert code == 2 and report is not None
     assert report["diagnostics"][0]["code"] == "bad-checkpoint"
+
+
+def test_resume_without_a_checkpoint_says_it_starts_afresh(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from stlc.cli import main
+
+    argv = ["check", str(HERE / "safe.stl"), "--out", str(tmp_path), "--format", "json"]
+    assert main([*argv, "--resume"]) in (0, 1)
+    err = capsys.readouterr().err
+    assert "no checkpoint at" in err and "starting afresh" in err, err
