@@ -121,10 +121,14 @@ def read_csv(
         raise fail(TRACE_EMPTY, f"trace `{path}` is empty", help="the first line names the columns")
     header = [h.strip() for h in lines[0].split(",")]
     if header[0] != "time":
+        other = next((sep for sep in ";\t|" if sep in lines[0]), None)
         raise fail(
             TRACE_NO_TIME,
             f"{path}: the first column is `{header[0]}`, not `time`",
-            help="write the header as `time,x,y,...`",
+            help=f"the columns look separated by {other!r}; stlc reads comma-separated values"
+            " (`time,x,y,...`, with . as decimal point)"
+            if other is not None and header[0].startswith("time")
+            else "write the header as `time,x,y,...`",
         )
     seen: dict[str, int] = {}
     for i, h in enumerate(header):

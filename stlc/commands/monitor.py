@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     specs = {**program.specs, **program.assumes}  # an assumption is monitored like a spec
     if not specs:
         raise StlcError(diagnostic(NO_SPECS, f"`{args.spec_file}` declares no spec or assumption"))
-    names = args.spec or list(specs)
+    names = list(dict.fromkeys(args.spec)) if args.spec else list(specs)  # each spec once
     for name in names:
         if name not in specs:
             raise StlcError(

@@ -217,6 +217,24 @@ def test_bad_input_is_a_coded_diagnostic(
     assert [d["code"] for d in json.loads(out)["diagnostics"]] == [code]
 
 
+def test_a_semicolon_separated_trace_gets_a_hint(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Spreadsheets set to a decimal comma export `;`-separated files."""
+    semi = tmp_path / "semi.csv"
+    semi.write_text(Path(trace("good.csv")).read_text().replace(",", ";"))
+    status, _, err = run(capsys, "--trace", str(semi))
+    assert status == 2 and "error[trace-no-time]" in err
+    assert "separated by ';'" in err, err
+
+
+def test_a_spec_named_twice_is_evaluated_once(capsys: pytest.CaptureFixture[str]) -> None:
+    status, out, _ = run(
+        capsys, "--trace", trace("good.csv"), "--spec", "Near", "--spec", "Near", "--format", "json"
+    )
+    assert status == 0 and [r["spec"] for r in json.loads(out)["results"]] == ["Near"]
+
+
 def test_unknown_spec(capsys: pytest.CaptureFixture[str]) -> None:
     status, _, err = run(capsys, "--trace", trace("good.csv"), "--spec", "Bounde")
     assert status == 2
