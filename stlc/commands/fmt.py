@@ -88,17 +88,9 @@ def run(args: argparse.Namespace) -> int:
                 with open(path, encoding="utf-8") as fh:
                     text = fh.read()
             except (OSError, UnicodeDecodeError) as exc:
-                from stlc.diagnostics import diagnostic
-                from stlc.passes.resolve import FILE_NOT_FOUND, NOT_STL_FILE
+                from stlc.passes.resolve import read_error
 
-                if isinstance(exc, UnicodeDecodeError):
-                    bad = diagnostic(NOT_STL_FILE, f"`{path}` is not UTF-8 text")
-                else:
-                    reason = (exc.strerror or "cannot be read").lower()
-                    bad = diagnostic(
-                        FILE_NOT_FOUND, f"cannot read `{path}`: {reason}", help="check the path"
-                    )
-                emit_diagnostics([bad], args.format, {})
+                emit_diagnostics([read_error(path, exc)], args.format, {})
                 status = 2
                 continue
         # a byte-order mark (some editors write one) is not part of the program: format the

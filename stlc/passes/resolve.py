@@ -33,6 +33,22 @@ def read_file(path: str) -> str:
         return fh.read()
 
 
+def read_error(path: str, exc: OSError | UnicodeDecodeError, at: Span | None = None) -> Diagnostic:
+    """The diagnostic for a source file that cannot be read: ``not-utf8``, or
+    ``file-not-found`` for the file named on the command line (``at`` None) and
+    ``import-not-found`` for an import at ``at``."""
+    if isinstance(exc, UnicodeDecodeError):
+        return diagnostic(NOT_STL_FILE, f"`{path}` is not UTF-8 text", at)
+    return diagnostic(
+        IMPORT_NOT_FOUND if at is not None else FILE_NOT_FOUND,
+        f"cannot read `{path}`: {(exc.strerror or 'cannot be read').lower()}",
+        at,
+        help="import paths are relative to the importing file"
+        if at is not None
+        else "check the path",
+    )
+
+
 def check_key(name: str) -> str:
     """Checks have a namespace of their own (a check is named after the spec it checks)."""
     return "check:" + name
@@ -84,22 +100,8 @@ class Loader:
         if text is None:
             try:
                 text = self.reader(key)
-            except UnicodeDecodeError:
-                self.diagnostics.append(diagnostic(NOT_STL_FILE, f"`{key}` is not UTF-8 text", at))
-                text = None
-            except OSError as exc:
-                kind = IMPORT_NOT_FOUND if at is not None else FILE_NOT_FOUND
-                reason = exc.strerror or "cannot be read"
-                self.diagnostics.append(
-                    diagnostic(
-                        kind,
-                        f"cannot read `{key}`: {reason.lower()}",
-                        at,
-                        help="import paths are relative to the importing file"
-                        if at is not None
-                        else "check the path",
-                    )
-                )
+            except (OSError, UnicodeDecodeError) as exc:
+                self.diagnostics.append(read_error(key, exc, at))
                 text = None
         if text is None:
             loaded = LoadedModule(key, None, None)
