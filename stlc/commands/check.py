@@ -231,11 +231,12 @@ def _keep_inputs(program: Any, check: Any, out_dir: str) -> None:
     from stlc.commands._common import CANNOT_WRITE, same_file
     from stlc.diagnostics import fail
 
-    inputs = [*program.sources, *([check.get("data")] if check.get("data") else [])]
+    data = check.get("data")
+    inputs = [*program.sources, *([str(data)] if data else [])]
     for name in ("positives.csv", "report.json", f"{check.name}.assume.stl"):
         out = os.path.join(out_dir, name)
         for source in inputs:
-            if os.path.exists(out) and same_file(out, str(source)):
+            if same_file(out, source):
                 raise fail(
                     CANNOT_WRITE,
                     f"the check would write `{out}` over its own input `{source}`",

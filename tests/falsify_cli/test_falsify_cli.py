@@ -22,6 +22,7 @@ from stlc.falsify.problem import Settings
 ROOT = Path(__file__).resolve().parents[2]
 DATA = Path(__file__).parent / "data"
 PLANTED = DATA / "planted.stl"
+PIECEWISE_CONSTANT = [str(PLANTED), "--spec", "low", "--interpolation", "piecewise_constant"]
 
 
 def _json_run(capsys: Any, *argv: str) -> tuple[int, dict[str, Any]]:
@@ -129,30 +130,8 @@ def test_executors_agree(tmp_path: Path) -> None:
         ([str(DATA / "empty_init.stl")], "init-empty"),
         ([str(PLANTED), "--spec", "low", "--dwell", "5"], "bad-parameterisation"),
         ([str(PLANTED), "--spec", "low", "--snap", "0.5"], "bad-search-space"),
-        (
-            [
-                str(PLANTED),
-                "--spec",
-                "low",
-                "--interpolation",
-                "piecewise_constant",
-                "--dwell",
-                "-5",
-            ],
-            "bad-parameterisation",
-        ),
-        (
-            [
-                str(PLANTED),
-                "--spec",
-                "low",
-                "--interpolation",
-                "piecewise_constant",
-                "--dwell",
-                "nan",
-            ],
-            "bad-parameterisation",
-        ),
+        ([*PIECEWISE_CONSTANT, "--dwell", "-5"], "bad-parameterisation"),
+        ([*PIECEWISE_CONSTANT, "--dwell", "nan"], "bad-parameterisation"),
     ],
 )
 def test_bad_inputs_are_coded_diagnostics(
