@@ -73,7 +73,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "--eps", type=float, metavar="E", help="target eps: report the samples it needs"
     )
-    parser.add_argument("--format", choices=("full", "json"), default="full")
+    parser.add_argument("--format", choices=("full", "concise", "json"), default="full")
     parser.set_defaults(run=run)
 
 
@@ -285,7 +285,7 @@ def run(args: argparse.Namespace) -> int:
     result = _compute(args)
     if args.format == "json":
         sys.stdout.write(json.dumps(result, indent=2, allow_nan=False) + "\n")
-    else:
+    else:  # full and concise print the same report (concise shortens only diagnostics)
         sys.stdout.write(_render_full(result))
     return 0
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 
 import pytest
@@ -132,13 +131,7 @@ def test_bad_input_raises(argv: list[str], code: str) -> None:
 
 # ----------------------------------------------------------------- through stlc.cli.main
 
-needs_render = pytest.mark.skipif(
-    importlib.util.find_spec("stlc.render") is None,
-    reason="stlc.render (the lead's diagnostic renderer) does not exist yet",
-)
 
-
-@needs_render
 def test_main_ok(capsys: pytest.CaptureFixture[str]) -> None:
     from stlc.cli import main
 
@@ -147,7 +140,6 @@ def test_main_ok(capsys: pytest.CaptureFixture[str]) -> None:
     assert json.loads(capsys.readouterr().out)["samples_needed"]["a_priori"]["exact"] == 14472
 
 
-@needs_render
 def test_main_bad_input_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
     from stlc.cli import main
 
@@ -155,10 +147,27 @@ def test_main_bad_input_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
     assert certify.TOO_FEW_SAMPLES in capsys.readouterr().err
 
 
-@needs_render
 def test_main_missing_required_option_exits_2() -> None:
     from stlc.cli import main
 
     with pytest.raises(SystemExit) as info:
         main(["certify", "--samples", "10", "--beta", "0.1"])
     assert info.value.code == 2
+
+
+def test_concise_prints_the_report_and_one_line_diagnostics(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from stlc.cli import main
+
+    argv = ["certify", "--samples", "1000", "--dim", "10", "--beta", "1e-6"]
+    assert main(argv) == 0
+    full = capsys.readouterr().out
+    assert main([*argv, "--format", "concise"]) == 0
+    assert capsys.readouterr().out == full
+    assert (
+        main(["certify", "--samples", "10", "--dim", "11", "--beta", "0.1", "--format", "concise"])
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"[{certify.TOO_FEW_SAMPLES}]" in err
