@@ -410,6 +410,7 @@ class Simulator:
             return {**new, **{f"k1:{n}": v for n, v in k1.items()}}
 
         self._jump_reads = sorted(set().union(*(C.signals_of(e) for _, e in self.updates)))
+        self._jump_read_set = frozenset(self._jump_reads)
         self._ev_flow = compiled("_flow", flow)
         self._ev_jump = compiled("_jump", lambda em: {n: em.emit(e) for n, e in self.updates})
         self._ev_deriv = compiled("_deriv", lambda em: {n: em.emit(e) for n, e in self.derivs})
@@ -506,7 +507,12 @@ class Simulator:
         def rep_(v: Array) -> Array:
             return np.repeat(v, GRID, axis=0)
 
-        ends = {n: (rep_(x0[n]), rep_(f0[n]), rep_(x1[n]), rep_(f1[n])) for n in x0}
+        # only the states the jump conditions read need interpolating
+        ends = {
+            n: (rep_(x0[n]), rep_(f0[n]), rep_(x1[n]), rep_(f1[n]))
+            for n in x0
+            if n in self._jump_read_set
+        }
         h_rep = np.repeat(hh, GRID)
         for _ in range(ROUNDS):
             t = (lo[:, None] + width * grid[None, :]).reshape(-1)
