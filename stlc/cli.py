@@ -57,7 +57,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _wants_json(argv: Sequence[str]) -> bool:
     """Whether ``argv`` holds ``--format json`` (or ``--format=json``)."""
-    pairs = zip(argv, [*argv[1:], ""], strict=True)
+    pairs = zip(argv, [*argv[1:], ""][: len(argv)], strict=True)
     return any(a == "--format=json" or (a == "--format" and b == "json") for a, b in pairs)
 
 
@@ -134,6 +134,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             " it (set STLC_TRACEBACK=1 to see the Python traceback)",
         )
         sys.stderr.write(render([diag], fmt="full", sources={}))
+        if getattr(args, "format", None) == "json":
+            import json
+
+            sys.stdout.write(json.dumps({"diagnostics": [diag.to_json()]}, indent=2) + "\n")
         import os
 
         if os.environ.get("STLC_TRACEBACK"):

@@ -50,7 +50,7 @@ def load_positives(
         fn = load_callable(module, function, src.module_path, announce=announce)
         try:
             raw: Mapping[str, Any] = fn(rng, **options)
-        except Exception as exc:  # user code: any failure becomes a diagnostic
+        except (Exception, SystemExit) as exc:  # user code: any failure becomes a diagnostic
             raise fail(
                 EXTERN_FAILED,
                 f"data generator `{src.extern}` raised {type(exc).__name__}: {exc}",

@@ -54,7 +54,7 @@ def load_callable(
                 spec.loader.exec_module(mod)
             else:
                 mod = importlib.import_module(module)
-        except Exception as exc:  # user code: any failure is reported, never a traceback
+        except (Exception, SystemExit) as exc:  # user code (sys.exit too): a diagnostic
             raise fail(
                 EXTERN_IMPORT_FAILED,
                 f"extern module `{where}` failed to import: {type(exc).__name__}: {exc}",

@@ -231,7 +231,7 @@ class Simulator:
                     per.append(_as_tuple(ctrl.fn(t, member)))
                     self.stats.per_member_calls += 1
                 result = _stack_members(per, ctrl)
-        except Exception as exc:  # user code: report, never a traceback
+        except (Exception, SystemExit) as exc:  # user code: report, never a traceback
             if isinstance(exc, StlcErrorType):
                 raise
             raise fail(

@@ -126,6 +126,7 @@ def test_executors_agree(tmp_path: Path) -> None:
         ([str(PLANTED), "--spec", "nope"], "unknown-spec"),
         ([str(PLANTED), "--spec", "low", "--budget", "0"], "bad-budget"),
         ([str(DATA / "ext_boom.stl")], "extern-failed"),
+        ([str(DATA / "ext_exits.stl")], "extern-failed"),
         ([str(DATA / "ext_wrong_shape.stl")], "extern-bad-output"),
         ([str(DATA / "empty_init.stl")], "init-empty"),
         ([str(PLANTED), "--spec", "low", "--dwell", "5"], "bad-parameterisation"),
@@ -140,8 +141,8 @@ def test_bad_inputs_are_coded_diagnostics(
     rc = main(["falsify", *argv, "--out", str(tmp_path), "--format", "json"])
     captured = capsys.readouterr()
     assert rc == 2
-    text = captured.out + captured.err
-    assert code in text, text
+    (diag, *_) = json.loads(captured.out)["diagnostics"]
+    assert diag["code"] == code, captured.out + captured.err
 
 
 def test_a_negative_seed_is_a_usage_error(capsys: Any) -> None:

@@ -30,3 +30,8 @@ def boom(t: float, signals: Mapping[str, Array]) -> tuple[Array]:
 
 def wrong_shape(t: float, signals: Mapping[str, Array]) -> tuple[Array]:
     return (np.zeros(3),)
+
+
+def exits(t: float, signals: Mapping[str, Array]) -> tuple[Array]:
+    """A controller that ends the process: it must still be `extern-failed`, not an exit."""
+    raise SystemExit(7)

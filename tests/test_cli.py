@@ -1,0 +1,36 @@
+"""`stlc.cli.main`: usage errors and internal errors end in documented exit codes, as JSON
+too when the command line asks for `--format json`."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import pytest
+
+from stlc.cli import main
+
+
+def test_no_command_is_a_usage_error(capsys: Any) -> None:
+    with pytest.raises(SystemExit) as info:
+        main([])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "error[usage-error]" in err and "Traceback" not in err
+
+
+def test_an_internal_error_is_exit_3_and_json_in_a_json_run(
+    monkeypatch: pytest.MonkeyPatch, capsys: Any
+) -> None:
+    from stlc.commands import certify
+
+    def broken(args: Any) -> int:
+        raise RuntimeError("planted bug")
+
+    monkeypatch.setattr(certify, "run", broken)
+    argv = ["certify", "--samples", "100", "--dim", "3", "--beta", "0.1", "--format", "json"]
+    assert main(argv) == 3
+    captured = capsys.readouterr()
+    (diag,) = json.loads(captured.out)["diagnostics"]
+    assert diag["code"] == "internal-error" and "planted bug" in diag["message"]
+    assert "error[internal-error]" in captured.err
