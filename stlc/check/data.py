@@ -8,6 +8,7 @@ to an array ``[N]`` or ``[N, n]``; every value must be finite.
 from __future__ import annotations
 
 import re
+import warnings
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -65,6 +66,39 @@ def load_positives(
 
 
 def _read_file(path: str) -> dict[str, Array]:
+    """The columns of a ``.npz`` archive or a CSV file with a header row; anything unreadable
+    or not a table of numbers is ``bad-data`` (never an exception)."""
+    from stlc.diagnostics import StlcError
+
+    where = f"data file `{path}`"
+    try:
+        return _read_columns(path)
+    except StlcError:
+        raise
+    except UnicodeDecodeError:
+        raise fail(
+            BAD_DATA, f"{where} is not UTF-8 text", help='save it as UTF-8 ("CSV UTF-8")'
+        ) from None
+    except OSError as exc:
+        raise fail(BAD_DATA, f"{where} cannot be read: {exc.strerror or exc}") from None
+    except Exception as exc:  # numpy's parse errors (ValueError, zipfile errors, ...)
+        reason = str(exc).split(";")[0].rstrip(".")
+        # numpy's positions, as lines of the file: a bad number's data row counts from 0,
+        # a row with the wrong number of columns from 1 (both after the header)
+        at = re.search(r" at row (\d+), column (\d+)$", reason)
+        short = re.search(r" at row (\d+)$", reason)
+        if at:
+            reason = f"{reason[: at.start()]} (line {int(at[1]) + 2}, column {at[2]})"
+        elif short:
+            reason = f"{reason[: short.start()]} (line {int(short[1]) + 1})"
+        raise fail(
+            BAD_DATA,
+            f"{where} is not a table of numbers: {reason}",
+            help="the first row names the columns; every other row holds one number per column",
+        ) from None
+
+
+def _read_columns(path: str) -> dict[str, Array]:
     if path.endswith(".npz"):
         with np.load(path) as npz:
             return {k: np.asarray(npz[k], dtype=np.float64) for k in npz.files}
@@ -82,7 +116,16 @@ def _read_file(path: str) -> dict[str, Array]:
     if header[0] == "time":
         trace = read_csv(path, {k: v for k, v in expected.items() if k != "time"}, [])
         return dict(trace.signals)
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # loadtxt's "no data" warning: reported below
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, encoding="utf-8-sig")
+    if data.shape[0] == 0:
+        raise fail(BAD_DATA, f"data file `{path}` has no rows of data")
+    if data.shape[1] != len(header):
+        raise fail(
+            BAD_DATA,
+            f"data file `{path}` has {data.shape[1]} columns of numbers under {len(header)} names",
+        )
     return {h: data[:, i] for i, h in enumerate(header)}
 
 

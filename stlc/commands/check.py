@@ -227,12 +227,16 @@ def _announce(message: str) -> None:
 
 def _keep_inputs(program: Any, check: Any, out_dir: str) -> None:
     """Refuse (``cannot-write``) an output folder where the check's fixed-name outputs would
-    replace one of its inputs: a source file or the ``data`` file."""
+    replace one of its inputs: a source file, the check's ``data`` file or the system's."""
     from stlc.commands._common import CANNOT_WRITE, same_file
     from stlc.diagnostics import fail
 
     data = check.get("data")
-    inputs = [*program.sources, *([str(data)] if data else [])]
+    own = program.systems[check.system].data
+    files = [str(data)] if data else []
+    if own is not None and own.path is not None:
+        files.append(own.path)  # the system's `data "file"`
+    inputs = [*program.sources, *files]
     for name in ("positives.csv", "report.json", f"{check.name}.assume.stl"):
         out = os.path.join(out_dir, name)
         for source in inputs:

@@ -126,3 +126,54 @@ def test_outputs_never_replace_the_checks_own_data(
     assert code == 2 and report is not None
     assert report["diagnostics"][0]["code"] == "cannot-write"
     assert data.read_text() == "time,x\n0,1\n"
+
+
+def test_outputs_never_replace_the_systems_own_data(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The same with the system's `data "positives.csv"` (not the check's option)."""
+    data = toy_dir / "positives.csv"
+    data.write_text("x,d\n0,1\n")
+    toy = (toy_dir / "toy.stl").read_text()
+    (toy_dir / "toy.stl").write_text(
+        toy.replace('data extern "toy_env:sample"(n = 400)', 'data "positives.csv"', 1)
+    )
+    spec = toy_dir / "bad.stl"
+    spec.write_text(HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]"))
+    monkeypatch.chdir(toy_dir)
+    code, report = run_cli(["check", str(spec), "--out", ".", "--format", "json"], capsys)
+    assert code == 2 and report is not None, report
+    assert report["diagnostics"][0]["code"] == "cannot-write"
+    assert data.read_text() == "x,d\n0,1\n"
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (b"x,d\n0.1,abc\n", "could not convert string 'abc' to float64 (line 2, column 2)"),
+        (b"x,d\n", "has no rows of data"),
+        (b"", "has no rows of data"),
+        (b"x,d\n0.1,\xff\n", "is not UTF-8 text"),
+        (b"x,d\n0.1,0\n0.2\n", "the number of columns changed from 2 to 1 (line 3)"),
+        (b"x,d\n0.1,0,3\n", "has 3 columns of numbers under 2 names"),
+    ],
+)
+def test_malformed_data_files_are_bad_data(
+    toy_dir: Path,
+    capsys: pytest.CaptureFixture[str],
+    content: bytes,
+    message: str,
+) -> None:
+    (toy_dir / "pos.csv").write_bytes(content)
+    toy = (toy_dir / "toy.stl").read_text()
+    (toy_dir / "toy.stl").write_text(
+        toy.replace('data extern "toy_env:sample"(n = 400)', 'data "pos.csv"', 1)
+    )
+    spec = toy_dir / "bad.stl"
+    spec.write_text(HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]"))
+    code, report = run_cli(
+        ["check", str(spec), "--out", str(toy_dir / "out"), "--format", "json"], capsys
+    )
+    assert code == 2 and report is not None, report
+    (diag,) = report["diagnostics"]
+    assert diag["code"] == "bad-data" and message in diag["message"], diag
