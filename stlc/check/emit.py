@@ -132,7 +132,7 @@ def evaluate_assume(path: str, name: str, trace_csv: str) -> Any:
     # the predicate under `always`: h itself at every sample
     if isinstance(inner, C.Unary) and inner.op == "always":
         inner = inner.arg
-    return np.asarray(Robustness(inner)(trace.signals), dtype=np.float64)
+    return np.asarray(Robustness(inner)(trace.signals, lead=trace.time.shape), dtype=np.float64)
 
 
 def shift_bias(bound: Any, delta: float) -> Any:

@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.diagnostics import code, fail
-from stlc.falsify.problem import FalsificationProblem, Settings, witness
+from stlc.falsify.problem import FalsificationProblem, Settings, trace_length, witness
 from stlc.ir import core as C
 from stlc.ir import types as T
 from stlc.ir.program import CheckedCheck, CheckedSpec, CheckedSystem, Program, SetSpec
@@ -144,8 +144,10 @@ def first_violation(formula: C.Formula, signals: Mapping[str, Array]) -> int | N
     arguments; other operators fall back to :func:`witness`. None when the formula holds."""
     from stlc.robustness.compile import Robustness
 
+    lead = (1, trace_length(signals))
+
     def rho(f: C.Formula) -> Array:
-        return np.asarray(Robustness(f)({k: v[None] for k, v in signals.items()})[0])
+        return np.asarray(Robustness(f)({k: v[None] for k, v in signals.items()}, lead=lead)[0])
 
     def walk(f: C.Formula, t: int) -> int | None:
         match f:

@@ -62,14 +62,14 @@ def run(args: argparse.Namespace) -> int:
     from stlc.robustness.compile import Robustness
     from stlc.traces import check_length, read_csv, write_csv
 
-    for source in (args.trace, args.spec_file):
+    program: Any = load_checked(args.spec_file, args.format)
+    for source in (args.trace, args.spec_file, *program.sources):  # imports are read too
         if args.signal_out and same_file(args.signal_out, source):
             raise fail(
                 CANNOT_WRITE,
                 f"--signal-out `{args.signal_out}` is the file `{source}` being read",
                 help="write the robustness signals to another file; the input is kept as it is",
             )
-    program: Any = load_checked(args.spec_file, args.format)
     specs = {**program.specs, **program.assumes}  # an assumption is monitored like a spec
     if not specs:
         raise StlcError(diagnostic(NO_SPECS, f"`{args.spec_file}` declares no spec or assumption"))
@@ -106,11 +106,11 @@ def run(args: argparse.Namespace) -> int:
         check_length(trace, lowered.horizon_samples, f"spec `{sp.name}`")
         prog = Robustness(lowered.formula)
         if args.signal_out:
-            rho = prog(trace.signals)
+            rho = prog(trace.signals, lead=trace.time.shape)
             robustness_signals[sp.name] = rho
             value = float(rho[0])
         else:
-            value = float(prog.at_zero(trace.signals))
+            value = float(prog.at_zero(trace.signals, lead=trace.time.shape))
         results.append({"spec": sp.name, "robustness": value, "satisfied": bool(value >= 0)})
     if args.signal_out:
         write_csv(args.signal_out, trace.time, robustness_signals, trace.time_text())

@@ -234,7 +234,7 @@ class FalsificationProblem:
         """Robustness at t = 0 of each row (``+inf`` where the initial state is infeasible)."""
         x0, inputs, ok = self.decode(params)
         signals = self.simulator.simulate(x0, inputs, self.steps, self.project, signals=self.needed)
-        rho = self.robustness.at_zero(signals)
+        rho = self.robustness.at_zero(signals, lead=(params.shape[0], self.steps))
         out: Array = np.where(ok, rho, np.inf)
         return out
 
@@ -249,8 +249,10 @@ def witness(
     (signals ``[T(, n)]``): follow min for and/always, max for or/eventually."""
     from stlc.robustness.compile import Robustness
 
+    lead = (1, trace_length(signals))
+
     def rho(f: C.Formula) -> Array:
-        full = Robustness(f)({k: v[None] for k, v in signals.items()})
+        full = Robustness(f)({k: v[None] for k, v in signals.items()}, lead=lead)
         return np.asarray(full[0], dtype=np.float64)
 
     def walk(f: C.Formula, t: int) -> tuple[C.Pred, int] | None:
@@ -283,6 +285,11 @@ def witness(
         return None
 
     return walk(formula, t)
+
+
+def trace_length(signals: Mapping[str, Array]) -> int:
+    """The number of samples of one trace's signals ``[T(, n)]`` (1 when there are none)."""
+    return next((int(np.shape(v)[0]) for v in signals.values()), 1)
 
 
 def threshold(pred: C.Pred) -> tuple[C.CExpr, float] | None:

@@ -83,12 +83,15 @@ class Robustness:
         self._preds = compile_exprs({k: p.expr for p, k in keys.items()}) if keys else None
 
     # ---------------------------------------------------------------- evaluation
-    def __call__(self, signals: Mapping[str, Any]) -> Array:
-        """Robustness signal ``[..., T]`` for signals ``[..., T(, n)]``."""
+    def __call__(self, signals: Mapping[str, Any], lead: tuple[int, ...] | None = None) -> Array:
+        """Robustness signal ``[..., T]`` for signals ``[..., T(, n)]``. A formula that reads
+        no signal (``always true``) takes its shape ``[..., T]`` from ``lead``."""
         arrays = self._arrays(signals)
-        if arrays is None:
-            raise ValueError("robustness needs at least one signal or an explicit length")
-        lead = _lead_shape(arrays, self._shapes())
+        if not arrays:
+            if lead is None:
+                raise ValueError("a formula without signals needs the shape `lead`")
+        else:
+            lead = _lead_shape(arrays, self._shapes())
         ev = self._predicates(arrays)
         memo: dict[int, Array] = {}
         out = self._eval(self.formula, ev, memo, lead)
@@ -97,18 +100,21 @@ class Robustness:
             return out  # computed for this call alone: no copy needed
         return np.broadcast_to(out, lead).copy()
 
-    def at_zero(self, signals: Mapping[str, Any]) -> Array:
-        """``rho(f)(0)`` for each batch member, from the horizon prefix of the traces only."""
+    def at_zero(self, signals: Mapping[str, Any], lead: tuple[int, ...] | None = None) -> Array:
+        """``rho(f)(0)`` for each batch member, from the horizon prefix of the traces only
+        (``lead`` = ``[..., T]`` as in :meth:`__call__`, needed only without signals)."""
         arrays = self._arrays(signals)
-        if arrays is None:
-            raise ValueError("robustness needs at least one signal")
-        if self.horizon is not None:
-            keep = self.horizon + 1
-            shapes = self._shapes()
+        shapes = self._shapes()
+        keep = None if self.horizon is None else self.horizon + 1
+        if arrays:
             arrays = {
                 k: (v[..., :keep, :] if shapes.get(k) else v[..., :keep]) for k, v in arrays.items()
             }
-        lead = _lead_shape(arrays, self._shapes())
+            lead = _lead_shape(arrays, shapes)
+        elif lead is None:
+            raise ValueError("a formula without signals needs the shape `lead`")
+        else:
+            lead = (*lead[:-1], lead[-1] if keep is None else min(lead[-1], keep))
         ev = self._predicates(arrays)
         memo: dict[int, Array] = {}
         return np.array(self._at0(self.formula, ev, memo, lead))
@@ -171,7 +177,7 @@ class Robustness:
     def _shapes(self) -> dict[str, tuple[int, ...]]:
         return dict(self.signals)
 
-    def _arrays(self, signals: Mapping[str, Any]) -> dict[str, Array] | None:
+    def _arrays(self, signals: Mapping[str, Any]) -> dict[str, Array]:
         shapes = self._shapes()
         missing = [name for name in shapes if name not in signals]
         if missing:
@@ -181,7 +187,7 @@ class Robustness:
             shape = shapes[name]
             if shape and arr.shape[-1:] != shape:
                 raise ValueError(f"signal {name} must end in axis {shape}, got {arr.shape}")
-        return arrays if arrays else None
+        return arrays
 
     def _eval(
         self, f: C.Formula, ev: dict[str, Array], memo: dict[int, Array], lead: tuple[int, ...]

@@ -203,3 +203,13 @@ def test_per_member_controller_is_counted_and_agrees() -> None:
     assert pa.simulator.stats.per_member_calls == 0
     assert pa.simulator.stats.extern_calls == pa.steps
     assert pb.simulator.stats.per_member_calls == 6 * pb.steps
+
+
+@pytest.mark.parametrize(("spec", "rc", "rho"), [("konst", 0, "inf"), ("never", 1, "-inf")])
+def test_a_spec_without_signals_is_a_constant(
+    spec: str, rc: int, rho: str, tmp_path: Path, capsys: Any
+) -> None:
+    argv = [str(DATA / "constant.stl"), "--spec", spec, "--budget", "10", "--format", "json"]
+    assert main(["falsify", *argv, "--out", str(tmp_path)]) == rc
+    result = json.loads(capsys.readouterr().out)
+    assert result["robustness"] == rho and result["falsified"] is (rc == 1)

@@ -298,3 +298,47 @@ def test_index_by_a_call_is_not_an_interval(tmp_path: Path) -> None:
     v = np.array([[0.5, 9.0, -1.0], [0.2, 9.0, 1.0], [0.1, 9.0, -1.0], [0.0, 9.0, -1.0]])
     np.testing.assert_array_equal(specs["Low"].robustness({"v": v}), brute_always(1 - v[:, 0], 2))
     assert specs["Some"].robustness({"v": v})[0] == 1.0
+
+
+CONSTANT_SYSTEM = """system plant {
+  param dt = 0.1 s
+  input u: real in [-1, 1]
+  state x: real
+  dynamics discrete(dt) {
+    x' = x + dt * u
+  }
+  init {
+    x in [0, 1]
+  }
+}
+"""
+
+
+def test_a_spec_without_signals_is_a_constant(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`always true` reads no signal: its robustness is +inf at every sample (and `false`'s
+    -inf), with the trace's length."""
+    (tmp_path / "plant.stl").write_text(CONSTANT_SYSTEM)
+    spec = tmp_path / "k.stl"
+    spec.write_text(
+        'import plant from "plant.stl"\n'
+        "spec konst = always[0, 0.2 s] true\nspec never = always[0, 0.2 s] false\n"
+    )
+    data = tmp_path / "t.csv"
+    data.write_text("time,x,u\n0,0,0\n0.1,0,0\n0.2,0,0\n0.3,0,0\n")
+    status = main(["monitor", str(spec), "--trace", str(data), "--format", "json"])
+    results = json.loads(capsys.readouterr().out)["results"]
+    assert status == 1
+    assert [(r["robustness"], r["satisfied"]) for r in results] == [("inf", True), ("-inf", False)]
+    out = tmp_path / "rho.csv"
+    main(["monitor", str(spec), "--trace", str(data), "--signal-out", str(out)])
+    columns = read_columns(str(out))
+    assert np.all(columns["konst"] == np.inf) and np.all(columns["never"] == -np.inf)
+    assert columns["time"].shape == (4,)
+    # --signal-out never replaces a file the spec imports either
+    status = main(
+        ["monitor", str(spec), "--trace", str(data), "--signal-out", str(tmp_path / "plant.stl")]
+    )
+    assert status == 2 and "error[cannot-write]" in capsys.readouterr().err
+    assert (tmp_path / "plant.stl").read_text() == CONSTANT_SYSTEM
