@@ -515,15 +515,17 @@ def certify_all(
     holdout_samples: int,
     holdout_violations: int,
     beta: float,
-) -> Mapping[str, Certificate]:
+) -> Mapping[str, Certificate | None]:
     """The four certificates of a check report: paper, a priori, wait-and-judge and hold-out.
 
     ``samples`` positives trained the bound (feature dimension ``feature_dim`` per plane, Helly
     dimension ``helly_dim`` of the joint program, ``support`` support constraints observed);
-    ``holdout_violations`` of ``holdout_samples`` fresh positives violated it.
+    ``holdout_violations`` of ``holdout_samples`` fresh positives violated it. The paper's
+    certificate is None where its Theorem 1 does not apply (``feature_dim + 2 >= samples``).
     """
+    applies = feature_dim + 2 < samples
     return {
-        "paper": paper_certificate(samples, feature_dim, beta),
+        "paper": paper_certificate(samples, feature_dim, beta) if applies else None,
         "a_priori": a_priori_certificate(samples, helly_dim, beta),
         "wait_and_judge": wait_and_judge_certificate(samples, support, beta),
         "holdout": holdout_certificate(holdout_samples, holdout_violations, beta),

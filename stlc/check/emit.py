@@ -170,7 +170,7 @@ def certificates(result: Any, support: int | None, beta: float) -> dict[str, Any
         holdout_violations=min(violations, max(hold_n, 1)),
         beta=beta,
     )
-    out = {k: v.to_json() for k, v in certs.items()}
+    out: dict[str, Any] = {k: None if v is None else v.to_json() for k, v in certs.items()}
     if support is None:
         out["wait_and_judge"]["note"] = (
             "support constraints not counted; bounded by the Helly dimension"

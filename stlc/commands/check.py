@@ -306,7 +306,10 @@ def write_outputs(
             ("wait_and_judge", "wait-and-judge"),
             ("holdout", "hold-out Clopper-Pearson"),
         ):
-            c = certs.get(key, {})
+            c = certs.get(key)
+            if c is None:
+                header.append(f"  {label}: not applicable (it needs p + 2 < N)")
+                continue
             how = f"; k: {c['support']}" if "support" in c else ""
             eps = c.get("eps", float("nan"))
             header.append(f"  {label}: eps = {eps:.6g}  ({c.get('statement', '')}{how})")
@@ -499,8 +502,9 @@ def _summary(report: dict[str, Any], result: Any) -> None:
         console.print(
             f"  the falsifier's final budget of {f['budget']} simulations found no violation"
         )
-    if report["certificates"]:
-        beta = next(iter(report["certificates"].values())).get("beta")
+    given = {k: c for k, c in (report["certificates"] or {}).items() if c is not None}
+    if given:
+        beta = next(iter(given.values())).get("beta")
         t = Table(title=f"certificates (confidence 1 - {beta:g})", show_lines=False)
         t.add_column("certificate")
         t.add_column("eps", justify="right")
@@ -511,7 +515,7 @@ def _summary(report: dict[str, Any], result: Any) -> None:
             "wait_and_judge": "{dim_or_k} support constraints, N = {N}",
             "holdout": "{violations} outside of {N} held out",
         }
-        for k, c in report["certificates"].items():
+        for k, c in given.items():
             fields = {"violations": "?", **c}
             t.add_row(k, f"{c['eps']:.4g}", based.get(k, "").format(**fields))
         console.print(t)

@@ -137,3 +137,19 @@ def test_support_upper_bound_covers_the_exact_count(tmp_path: Path) -> None:
     upper, _ = _support(result, 0, exact=False)
     exact, _ = _support(result, 0, exact=True)
     assert 0 <= exact <= upper
+
+
+def test_too_few_positives_for_theorem_1(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Six positives (five to train) and p = 4 features: Theorem 1 needs p + 2 < N, so the
+    paper's certificate is null and the assume file says why; the check still finishes."""
+    toy = (toy_dir / "toy.stl").read_text()
+    (toy_dir / "toy.stl").write_text(toy.replace("(n = 400)", "(n = 6)", 1))
+    code, report = run_cli(
+        ["check", str(toy_dir / "safe.stl"), "--out", str(toy_dir / "out"), "--format", "json"],
+        capsys,
+    )
+    assert code in (0, 1) and report is not None and "diagnostics" not in report, report
+    assert report["certificates"]["paper"] is None
+    assert report["certificates"]["a_priori"]["eps"] > 0
+    text = Path(report["assume"]).read_text()
+    assert "paper, Theorem 1: not applicable (it needs p + 2 < N)" in text
