@@ -15,6 +15,10 @@ from typing import Any
 from stlc.diagnostics import code
 
 UNKNOWN_SPEC = code("unknown-spec", "a spec name the file does not declare")
+UNDEFINED_ROBUSTNESS = code(
+    "undefined-robustness",
+    "a spec whose robustness is NaN on the trace (a predicate undefined there)",
+)
 NO_SPECS = code("no-specs", "a file without specs to monitor")
 
 
@@ -111,6 +115,17 @@ def run(args: argparse.Namespace) -> int:
             value = float(rho[0])
         else:
             value = float(prog.at_zero(trace.signals, lead=trace.time.shape))
+        if math.isnan(value):
+            t = prog.first_undefined(trace.signals)
+            where = "" if t is None else f" from t = {trace.time[t]:g} s (sample {t})"
+            raise fail(
+                UNDEFINED_ROBUSTNESS,
+                f"the robustness of spec `{sp.name}` is undefined (NaN) on this trace: a"
+                f" predicate has no value{where}",
+                sp.span,
+                help="a predicate divides 0 by 0 or takes the log or square root of a negative"
+                " there; guard it, e.g. `log(max(x - 5, 1e-9))`",
+            )
         results.append({"spec": sp.name, "robustness": value, "satisfied": bool(value >= 0)})
     if args.signal_out:
         write_csv(args.signal_out, trace.time, robustness_signals, trace.time_text())

@@ -119,6 +119,17 @@ class Robustness:
         memo: dict[int, Array] = {}
         return np.array(self._at0(self.formula, ev, memo, lead))
 
+    def first_undefined(self, signals: Mapping[str, Any]) -> int | None:
+        """The first sample at which some predicate is NaN (undefined there: ``0 / 0``, the log
+        or square root of a negative) in any batch member; None when every value is defined."""
+        first: int | None = None
+        for value in self._predicates(self._arrays(signals)).values():
+            bad = np.isnan(np.asarray(value))
+            if bad.ndim and bad.any():
+                t = int(np.flatnonzero(bad.reshape(-1, bad.shape[-1]).any(axis=0))[0])
+                first = t if first is None else min(first, t)
+        return first
+
     def _predicates(self, arrays: Mapping[str, Array]) -> dict[str, Array]:
         return {} if self._preds is None else self._preds(arrays)
 

@@ -342,3 +342,17 @@ def test_a_spec_without_signals_is_a_constant(
     )
     assert status == 2 and "error[cannot-write]" in capsys.readouterr().err
     assert (tmp_path / "plant.stl").read_text() == CONSTANT_SYSTEM
+
+
+def test_an_undefined_predicate_is_a_diagnostic_not_nan(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`log(x - 5)` below x = 5 is NaN: monitor reports where (exit 2), never `NaN` in JSON."""
+    spec = tmp_path / "nan.stl"
+    spec.write_text("param dt = 0.1 s\nsignal x: real\nspec l = always[0, 0.2 s] log(x - 5) > 0\n")
+    data = tmp_path / "t.csv"
+    data.write_text("time,x\n0,6\n0.1,7\n0.2,4\n")
+    status = main(["monitor", str(spec), "--trace", str(data), "--format", "json"])
+    (diag,) = json.loads(capsys.readouterr().out)["diagnostics"]
+    assert status == 2 and diag["code"] == "undefined-robustness"
+    assert "from t = 0.2 s (sample 2)" in diag["message"] and diag["line"] == 3
