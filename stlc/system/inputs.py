@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.diagnostics import code, fail
+from stlc.diagnostics import Severity, StlcError, code, diagnostic, fail
 from stlc.ir import types as T
 from stlc.ir.program import SetSpec, SignalInfo
 
@@ -39,11 +39,14 @@ INTERPOLATIONS = ("piecewise_constant", "piecewise_linear", "pchip")
 
 def set_box(spec: SetSpec | None, dim: int, name: str) -> tuple[Array, Array]:
     """Per-component search bounds of a set (a ball's bounding box)."""
-    if spec is None:
-        raise fail(
-            "unbounded-input",
-            f"input `{name}` has no set to search",
-            help=f"declare `input {name}: ... in [lo, hi]`, or give `search {name} in [lo, hi]`",
+    if spec is None:  # compile warns; a search cannot go on without a set
+        raise StlcError(
+            diagnostic(
+                "unbounded-input",
+                f"input `{name}` has no set to search",
+                help=f"declare `input {name}: ... in [lo, hi]` or give `search {name} in [lo, hi]`",
+                severity=Severity.ERROR,
+            )
         )
     if spec.kind == "ball":
         c = np.asarray(spec.centre, dtype=np.float64)

@@ -129,6 +129,7 @@ def test_executors_agree(tmp_path: Path) -> None:
         ([str(DATA / "ext_exits.stl")], "extern-failed"),
         ([str(DATA / "ext_wrong_shape.stl")], "extern-bad-output"),
         ([str(DATA / "empty_init.stl")], "init-empty"),
+        ([str(DATA / "unbounded.stl")], "unbounded-input"),  # a warning to compile, fatal here
         ([str(PLANTED), "--spec", "low", "--dwell", "5"], "bad-parameterisation"),
         ([str(PLANTED), "--spec", "low", "--snap", "0.5"], "bad-search-space"),
         ([*PIECEWISE_CONSTANT, "--dwell", "-5"], "bad-parameterisation"),
@@ -142,7 +143,7 @@ def test_bad_inputs_are_coded_diagnostics(
     captured = capsys.readouterr()
     assert rc == 2
     (diag, *_) = json.loads(captured.out)["diagnostics"]
-    assert diag["code"] == code, captured.out + captured.err
+    assert diag["code"] == code and diag["severity"] == "error", captured.out + captured.err
 
 
 def test_a_negative_seed_is_a_usage_error(capsys: Any) -> None:
