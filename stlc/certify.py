@@ -37,6 +37,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy import special
 
 from stlc.diagnostics import code, fail
@@ -128,9 +129,22 @@ def binomial_tail(n: int, m: int, eps: float) -> float:
     if m >= n:
         return 0.0
     j = np.arange(m + 1, dtype=np.float64)
-    log_comb = special.gammaln(n + 1.0) - (special.gammaln(j + 1.0) + special.gammaln(n - j + 1.0))
-    logpmf = log_comb + special.xlogy(j, eps) + special.xlog1py(n - j, -eps)
+    logpmf = log_binomial(n, m) + special.xlogy(j, eps) + special.xlog1py(n - j, -eps)
     return float(special.logsumexp(logpmf))
+
+
+def log_binomial(n: int, m: int) -> NDArray[np.float64]:
+    """``log C(n, j)`` for ``j = 0 .. m`` (``m < n``), accurate for any n.
+
+    ``log C(n, j) = j log n + sum_{i<j} log1p(-i/n) - log j!``: the difference
+    ``gammaln(n + 1) - gammaln(n - j + 1)`` of two numbers near ``n log n`` would lose every digit
+    for n of 1e15 and beyond (and several below), while these terms stay of the result's size.
+    """
+    i = np.arange(m, dtype=np.float64)
+    falling = np.concatenate(([0.0], np.cumsum(np.log1p(-i / n))))
+    j = np.arange(m + 1, dtype=np.float64)
+    out: NDArray[np.float64] = j * math.log(n) + falling - special.gammaln(j + 1.0)
+    return out
 
 
 def _solve_eps(h: Callable[[float], float]) -> float:

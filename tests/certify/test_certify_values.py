@@ -233,3 +233,17 @@ def test_certificate_records() -> None:
         certs["paper"].eps = 0.0  # type: ignore[misc]
     comp = certify.compression_certificate(1000, 5, 1e-6)
     assert comp.kind == "compression" and comp.eps == certify.compression_eps(1000, 5, 1e-6)
+
+
+@pytest.mark.parametrize("n", [10**12, 10**15, 10**16, 10**17, 10**20])
+def test_huge_sample_counts_reach_the_poisson_limit(n: int) -> None:
+    """For N -> inf, N eps tends to the lambda with P[Poisson(lambda) <= m] = beta; the log
+    binomial coefficients must not lose their digits to gammaln of N (they did from 1e15 on,
+    and at 1e16 the a priori eps came out smaller than the true one: unsound)."""
+    from scipy import optimize, stats
+
+    for m, eps in ((2, certify.a_priori_eps(n, 3, 1e-6)), (5, certify.paper_eps(n, 3, 1e-6))):
+        lam = optimize.brentq(
+            lambda x, m=m: stats.poisson.cdf(m, x) - 1e-6, 1e-3, 100.0, xtol=1e-14
+        )
+        assert n * eps == pytest.approx(lam, rel=1e-6)
