@@ -250,8 +250,11 @@ def wait_and_judge_eps(n: int, k: int, beta: float) -> float:
     equals the full solution almost surely), unique optimum, i.i.d. scenarios.
 
     Computation: dividing by ``C(N, k) t^(N-k)`` gives
-    ``log(beta/(N+1)) + logsumexp_m[log C(m,k) - log C(N,k) + (m-N) log t] = 0``, which decreases
-    strictly in t from ``+inf`` at 0 to ``log(beta/(k+1)) < 0`` at 1; it is solved by brentq.
+    ``log(beta/(N+1)) + log S(t) - log C(N,k) - (N-k) log t = 0`` with
+    ``S(t) = sum_{m=k}^{N} C(m,k) t^(m-k)``, which decreases strictly in t from ``+inf`` at 0 to
+    ``log(beta/(k+1)) < 0`` at 1. S has a closed form (the (k+1)-th success of Bernoulli(1-t)
+    trials comes by trial N+1): ``S(t) = (1-t)^-(k+1) P[Bin(N+1, 1-t) >= k+1]``, so each
+    evaluation costs O(k) terms, not O(N) (:func:`_log_upper_tail`).
     """
     n = _count(n, "the number of samples N", minimum=1)
     k = _count(k, "the number of support constraints k", minimum=0)
@@ -264,20 +267,37 @@ def wait_and_judge_eps(n: int, k: int, beta: float) -> float:
         )
     if k == n:
         return 1.0
-    m = np.arange(k, n + 1, dtype=np.float64)
-    log_ratio = (
-        special.gammaln(m + 1.0)
-        - special.gammaln(m - k + 1.0)
-        - (special.gammaln(n + 1.0) - special.gammaln(n - k + 1.0))
-    )
-    power = m - n  # <= 0
-    offset = math.log(beta) - math.log(n + 1.0)
+    offset = math.log(beta) - math.log(n + 1.0) - float(log_binomial(n, k)[-1])
 
     def h(log_t: float) -> float:
         # the left-hand side decreases in t, so it increases in eps = 1 - t
-        return offset + float(special.logsumexp(log_ratio + power * log_t))
+        eps = -math.expm1(log_t)
+        log_s = _log_upper_tail(n + 1, k, eps) - (k + 1) * math.log(eps)
+        return offset + log_s - (n - k) * log_t
 
     return _solve_eps(h)
+
+
+def _log_upper_tail(n: int, k: int, eps: float) -> float:
+    """``log P[Bin(n, eps) >= k + 1]`` (``k < n``, ``0 < eps <= 1``) to full relative precision.
+
+    Where the lower tail ``P[<= k]`` is below 1/2 the complement ``log1p(-P[<= k])`` is well
+    conditioned. Otherwise the median is at most k, so the terms from ``j = k + 1`` on decrease;
+    they are summed (in logs) until the last is below ``e^-80`` of the first, doubling the range.
+    """
+    lower = binomial_tail(n, k, eps)
+    if lower < -math.log(2.0):
+        return math.log1p(-math.exp(lower))
+    width = 64
+    while True:
+        top = min(n, k + 1 + width)
+        j = np.arange(k + 1, top + 1, dtype=np.float64)
+        logpmf = (
+            log_binomial(n, top)[k + 1 :] + special.xlogy(j, eps) + special.xlog1py(n - j, -eps)
+        )
+        if top == n or logpmf[-1] < logpmf[0] - 80.0:
+            return float(special.logsumexp(logpmf))
+        width *= 2
 
 
 def holdout_eps(n_v: int, k: int, beta: float) -> float:

@@ -133,7 +133,8 @@ def test_against_mpmath() -> None:
         eps = certify.paper_eps(n, p, 1e-6)
         assert brackets(lambda e, n=n, p=p: tail(n, p + 2, e) - beta, eps)
 
-    for n, k in [(100, 0), (300, 4), (1000, 50)]:
+    # k near N too: there the closed form sums the upper tail term by term
+    for n, k in [(100, 0), (300, 4), (1000, 50), (400, 390), (60, 59)]:
 
         def poly(e: Any, n: int = n, k: int = k) -> Any:
             """The Campi-Garatti polynomial in t = 1 - e, which increases in e."""
