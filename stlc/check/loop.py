@@ -709,9 +709,13 @@ class CheckLoop:
         try:
             with open(path, "rb") as fh:
                 payload = pickle.load(fh)
-        except (OSError, pickle.UnpicklingError, EOFError, AttributeError) as exc:
-            raise fail(BAD_CHECKPOINT, f"cannot read checkpoint `{path}`: {exc}") from None
-        if payload.get("fingerprint") != self.fingerprint():
+        except Exception as exc:  # a damaged pickle can raise almost anything
+            raise fail(
+                BAD_CHECKPOINT,
+                f"cannot read checkpoint `{path}` ({type(exc).__name__})",
+                help="the file is damaged; run without --resume to start afresh",
+            ) from None
+        if not isinstance(payload, dict) or payload.get("fingerprint") != self.fingerprint():
             raise fail(
                 BAD_CHECKPOINT,
                 f"checkpoint `{path}` belongs to a different run (other files, check or seed)",

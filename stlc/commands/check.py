@@ -44,20 +44,21 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--iterations", type=positive_int_arg, default=None, metavar="N")
     p.add_argument(
-        "--no-support",
-        action="store_true",
-        help="no wait-and-judge count: certify with the Helly dimension in its place",
-    )
-    p.add_argument(
         "--plot-all",
         action="store_true",
         help="plot every iteration's counterexample (default: the last one and an unsafe one)",
     )
-    p.add_argument(
+    support = p.add_mutually_exclusive_group()
+    support.add_argument(
         "--count-support",
         action="store_true",
         help="count the support constraints exactly (re-solve without each active positive);"
         " default: bound them by the number of active positives, which is free",
+    )
+    support.add_argument(
+        "--no-support",
+        action="store_true",
+        help="no wait-and-judge count: certify with the Helly dimension in its place",
     )
     p.set_defaults(run=run)
 

@@ -177,3 +177,14 @@ def test_malformed_data_files_are_bad_data(
     assert code == 2 and report is not None, report
     (diag,) = report["diagnostics"]
     assert diag["code"] == "bad-data" and message in diag["message"], diag
+
+
+def test_count_support_and_no_support_exclude_each_other(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from stlc.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["check", str(toy_dir / "safe.stl"), "--count-support", "--no-support"])
+    assert info.value.code == 2
+    assert "not allowed with argument" in capsys.readouterr().err

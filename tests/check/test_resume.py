@@ -97,3 +97,15 @@ def test_resume_without_a_checkpoint_says_it_starts_afresh(
     assert main([*argv, "--resume"]) in (0, 1)
     err = capsys.readouterr().err
     assert "no checkpoint at" in err and "starting afresh" in err, err
+
+
+@pytest.mark.parametrize("content", [b"garbage\n", b"", b"\x80\x04K\x05.", b"\x80\x04]\x94."])
+def test_a_damaged_checkpoint_is_bad_checkpoint(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], content: bytes
+) -> None:
+    """Text, an empty file, a pickled int and a pickled list: bad-checkpoint, exit 2."""
+    (tmp_path / ".stay.checkpoint.pkl").write_bytes(content)
+    argv = ["check", str(HERE / "safe.stl"), "--out", str(tmp_path), "--format", "json"]
+    code, report = run_cli([*argv, "--resume"], capsys)
+    assert code == 2 and report is not None, report
+    assert report["diagnostics"][0]["code"] == "bad-checkpoint"
