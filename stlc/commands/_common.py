@@ -105,8 +105,9 @@ def write_atomic(path: str, data: str | bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file renamed into place, so that an
     interruption leaves either the old file or the new one, never half of one. An OS error
     (no such folder, no permission, disk full) raises ``cannot-write`` and leaves ``path``
-    as it was."""
-    directory = os.path.dirname(os.path.abspath(path))
+    as it was. A symbolic link is followed: its target is replaced and the link kept."""
+    path = os.path.realpath(path)
+    directory = os.path.dirname(path)
     try:
         os.makedirs(directory, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=".stlc-", suffix=".tmp", dir=directory)

@@ -125,6 +125,16 @@ def test_fmt_check(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     capsys.readouterr()
 
 
+def test_fmt_through_a_symbolic_link_formats_its_target(tmp_path: Path) -> None:
+    target = tmp_path / "real.stl"
+    target.write_text("spec   a = G[0,1](1>0)\n", encoding="utf-8")
+    link = tmp_path / "link.stl"
+    link.symlink_to(target)
+    assert main(["fmt", str(link)]) == 0
+    assert link.is_symlink()
+    assert target.read_text(encoding="utf-8") == "spec a = always[0, 1] (1 > 0)\n"
+
+
 def test_fmt_leaves_a_file_with_a_syntax_error_untouched(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
