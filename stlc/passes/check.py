@@ -181,8 +181,15 @@ class Checker:
         dt_sym = self.file_scope(root.path).lookup("dt")
         if dt_sym is not None and dt_sym.kind == "param" and isinstance(dt_sym.expr, C.Const):
             value = dt_sym.expr.value
-            if isinstance(value, float) and value > 0:
+            if isinstance(value, float) and 0 < value < math.inf:
                 program.dt = value
+            elif isinstance(value, float):  # the file's sampling period, as for `dynamics`
+                self.error(
+                    BAD_PERIOD,
+                    f"the file's sampling period `dt` must be a positive duration, not {value:g} s",
+                    dt_sym.span,
+                    help="write e.g. `param dt = 0.1 s`",
+                )
         for name, entry in root.scope.items():
             decl = entry.decl
             match decl:
