@@ -109,8 +109,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         from stlc.render import render
 
         fmt = getattr(args, "format", "full") or "full"
-        sys.stderr.write(render(err.diagnostics, fmt=fmt if fmt != "json" else "full", sources={}))
-        if fmt == "json":
+        if fmt != "json":  # a JSON run gets its diagnostics on stdout instead
+            sys.stderr.write(render(err.diagnostics, fmt=fmt, sources={}))
+        else:
             import json
 
             sys.stdout.write(

@@ -177,6 +177,11 @@ def run(args: argparse.Namespace) -> int:
             "file": path,
             "ok": program.ok,
             "diagnostics": [d.to_json() for d in program.diagnostics],
+            # a file with errors has the same fields, empty: nothing in it is checked
+            "systems": [],
+            "specs": [],
+            "checks": [],
+            "signals": [],
         }
         if program.ok:
             summary = summarise(program)

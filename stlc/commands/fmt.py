@@ -81,12 +81,15 @@ def run(args: argparse.Namespace) -> int:
 
     status = 0
     for path in expand(args.files):
+        newline = "\n"
         if path == "-":
             text = sys.stdin.read()
         else:
             try:
                 with open(path, encoding="utf-8") as fh:
                     text = fh.read()
+                    # a file's own line endings are kept (CRLF from Windows editors)
+                    newline = fh.newlines if fh.newlines in ("\r\n", "\r") else "\n"
             except (OSError, UnicodeDecodeError) as exc:
                 from stlc.passes.resolve import read_error
 
@@ -122,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
             status = max(status, 1)
         elif not args.diff:
             try:
-                write_atomic(path, bom + out)
+                write_atomic(path, bom + out.replace("\n", newline))
             except StlcError as exc:  # cannot-write: the file is left as it was
                 emit_diagnostics(exc.diagnostics, args.format, {})
                 status = max(status, 2)

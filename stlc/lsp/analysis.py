@@ -28,6 +28,7 @@ from stlc.ir import surface as S
 from stlc.ir.printer import print_expr, print_interval, print_type
 from stlc.ir.program import CheckedSpec, CheckedSystem, Program
 from stlc.lsp import docs
+from stlc.lsp.positions import front_end_text
 from stlc.passes.check import BOUND_OPTIONS, CHECK_OPTIONS, FALSIFIER_OPTIONS, Checker
 from stlc.passes.normalise import nnf
 from stlc.passes.resolve import LoadedModule, Loader, Reader, read_file
@@ -1020,8 +1021,10 @@ def analyse(
     reader: Reader = read_file,
     docs_url: str = docs.DOCS_URL,
 ) -> Analysis:
-    """Check ``path`` with ``text`` as its content (imports read through ``reader``)."""
+    """Check ``path`` with ``text`` as its content (imports read through ``reader``); an
+    editor's byte-order mark or lone ``\r`` reads as the CLI reads them (:func:`front_end_text`)."""
     path = os.path.normpath(path)
+    text = front_end_text(text)
     loader = Loader(reader)
     root: LoadedModule = loader.load(path, text)
     checker = Checker(loader)

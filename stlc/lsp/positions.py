@@ -23,6 +23,18 @@ UTF32 = "utf-32"
 _LINE_END = re.compile(r"\r\n|\r|\n")
 
 
+_LONE_CR = re.compile(r"\r(?!\n)")
+
+
+def front_end_text(text: str) -> str:
+    """An editor buffer as the front end reads files: a leading byte-order mark becomes a space
+    and a lone ``\r`` a ``\n`` (the CLI reads files as utf-8-sig with universal newlines).
+    Each replacement is one character for one, so offsets and LSP positions are the buffer's."""
+    if text.startswith("\ufeff"):
+        text = " " + text[1:]
+    return _LONE_CR.sub("\n", text) if "\r" in text else text
+
+
 def units(char: str, encoding: str = UTF16) -> int:
     """Code units of one character in ``encoding``."""
     cp = ord(char)

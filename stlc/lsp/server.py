@@ -27,6 +27,7 @@ from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
+from urllib.parse import unquote
 
 from lsprotocol import types as L
 from pygls.lsp.server import LanguageServer
@@ -36,7 +37,7 @@ from stlc import __version__
 from stlc.diagnostics import Diagnostic, Severity, Span
 from stlc.lsp import docs
 from stlc.lsp.analysis import Analysis, analyse
-from stlc.lsp.positions import LineIndex
+from stlc.lsp.positions import LineIndex, front_end_text
 from stlc.passes.resolve import read_file
 
 CHECK_COMMAND = "stlc.check"
@@ -106,6 +107,11 @@ class StlcLanguageServer(LanguageServer):
             path = os.path.join(os.getcwd(), uri.rsplit("/", 1)[-1] or "untitled.stl")
         return os.path.normpath(os.path.abspath(path))
 
+    def is_open(self, uri: str) -> bool:
+        """Whether ``uri`` is an open document. pygls keys documents by the unquoted URI, and
+        clients percent-encode (``dir%20name``, ``file:///c%3A/...`` on Windows)."""
+        return unquote(uri) in self.workspace.text_documents
+
     def open_paths(self) -> dict[str, str]:
         """Path -> URI of every open document."""
         return {self.path_of(uri): uri for uri in list(self.workspace.text_documents)}
@@ -114,7 +120,7 @@ class StlcLanguageServer(LanguageServer):
         """Read an import: an open document's unsaved text, else the file on disk."""
         uri = self.open_paths().get(os.path.normpath(path))
         if uri is not None:
-            return self.workspace.get_text_document(uri).source
+            return front_end_text(self.workspace.get_text_document(uri).source)
         return read_file(path)
 
     def _analyse(self, uri: str, text: str) -> Analysis:
@@ -127,7 +133,7 @@ class StlcLanguageServer(LanguageServer):
         if (
             cached is not None
             and cached.version == doc.version
-            and cached.analysis.text == doc.source
+            and cached.analysis.text == front_end_text(doc.source)
         ):
             return cached.analysis
         text = doc.source
@@ -156,12 +162,12 @@ class StlcLanguageServer(LanguageServer):
 
     async def publish(self, uri: str) -> None:
         """Check ``uri`` and publish its diagnostics (unless it changed meanwhile)."""
-        if uri not in self.workspace.text_documents:
+        if not self.is_open(uri):
             return
         doc = self.workspace.get_text_document(uri)
         version = doc.version
         analysis = await self.analysis(uri)
-        if uri not in self.workspace.text_documents:
+        if not self.is_open(uri):
             return
         if self.workspace.get_text_document(uri).version != version:
             return  # a newer check is scheduled
@@ -175,7 +181,7 @@ class StlcLanguageServer(LanguageServer):
         """Re-check every open document whose last analysis read ``path``."""
         path = os.path.normpath(path)
         for uri, deps in list(self.deps.items()):
-            if path in deps and uri in self.workspace.text_documents:
+            if path in deps and self.is_open(uri):
                 self.cache.pop(uri, None)
                 self.schedule(uri)
 
@@ -415,9 +421,19 @@ def create_server() -> StlcLanguageServer:
         text = doc.source
         path = ls.path_of(params.text_document.uri)
         loop = asyncio.get_running_loop()
-        out, _ = await loop.run_in_executor(ls.worker, format_text, text, path)
+        # as `stlc fmt` does: the byte-order mark and the line endings stay the buffer's
+        bom = "\ufeff" if text.startswith("\ufeff") else ""
+        body = text[len(bom) :]
+        ends = {"\r\n": body.count("\r\n")}
+        ends["\r"] = body.count("\r") - ends["\r\n"]
+        ends["\n"] = body.count("\n") - ends["\r\n"]
+        used = [e for e, n in ends.items() if n]
+        newline = used[0] if len(used) == 1 else "\n"  # one style is kept; mixed becomes \n
+        body = front_end_text(body.replace("\r\n", "\n"))
+        out, _ = await loop.run_in_executor(ls.worker, format_text, body, path)
         if out is None:
             return None  # it does not parse: the diagnostics say why
+        out = bom + out.replace("\n", newline)
         if out == text:
             return []
         end = ls.index(text).position(len(text))
@@ -511,7 +527,7 @@ def create_server() -> StlcLanguageServer:
         name: str | None = None
         if len(args) > 1 and isinstance(args[1], str):
             name = args[1]
-        elif uri in ls.workspace.text_documents:
+        elif ls.is_open(uri):
             analysis = await ls.analysis(uri)
             offset = 0
             if len(args) > 1 and isinstance(args[1], dict):

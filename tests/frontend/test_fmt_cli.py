@@ -88,6 +88,11 @@ def test_compile_json(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFix
     data = json.loads(capsys.readouterr().out)
     (entry,) = data["files"]
     assert entry["ok"] and entry["specs"][0]["horizon_samples"] == 100
+    fields = {"file", "ok", "diagnostics", "systems", "specs", "checks", "signals"}
+    assert set(entry) == fields
+    assert main(["compile", "--format", "json", "specs/robots.stl", "no/such.stl"]) == 2
+    _, missing = json.loads(capsys.readouterr().out)["files"]
+    assert set(missing) == fields and not missing["ok"] and missing["specs"] == []
 
 
 def test_horizons_are_decimal_seconds(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -133,6 +138,15 @@ def test_fmt_through_a_symbolic_link_formats_its_target(tmp_path: Path) -> None:
     assert main(["fmt", str(link)]) == 0
     assert link.is_symlink()
     assert target.read_text(encoding="utf-8") == "spec a = always[0, 1] (1 > 0)\n"
+
+
+@pytest.mark.parametrize("newline", ["\r\n", "\r"])
+def test_fmt_keeps_a_files_line_endings(tmp_path: Path, newline: str) -> None:
+    path = tmp_path / "win.stl"
+    path.write_bytes(f"spec   a = G[0,1](1>0){newline}// note{newline}".encode())
+    assert main(["fmt", str(path)]) == 0
+    assert path.read_bytes() == f"spec a = always[0, 1] (1 > 0){newline}// note{newline}".encode()
+    assert main(["fmt", "--check", str(path)]) == 0
 
 
 def test_fmt_leaves_a_file_with_a_syntax_error_untouched(

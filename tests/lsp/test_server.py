@@ -194,6 +194,61 @@ async def test_formatting_uses_the_fmt_printer(client: StlcClient, workdir: Path
     client.close(uri)
 
 
+async def test_percent_encoded_uris_get_diagnostics(client: StlcClient, workdir: Path) -> None:
+    """Clients percent-encode URIs (a space, a non-ASCII name, `c%3A` on Windows); pygls keys
+    its documents by the decoded URI, and the server must still find the document."""
+    folder = workdir / "a dir ü"
+    folder.mkdir(exist_ok=True)
+    uri = await _open(client, folder / "tank.stl", TANK)
+    assert "%20" in uri and "%C3%BC" in uri
+    published = await client.wait_diagnostics(uri, lambda p: p.version == 1)
+    assert {d.code for d in published.diagnostics} == {"unknown-name", "interval-off-grid"}
+    client.replace_all(uri, FIXED, version=2)
+    done = await client.wait_diagnostics(uri, lambda p: p.version == 2)
+    assert done.diagnostics == []
+    client.close(uri)
+
+
+@pytest.mark.parametrize(
+    ("name", "text"),
+    [
+        ("bom", "\ufeff" + TANK),
+        ("cr", TANK.replace("\n", "\r")),
+        ("crlf", TANK.replace("\n", "\r\n")),
+    ],
+)
+async def test_buffers_read_like_files(
+    client: StlcClient, workdir: Path, name: str, text: str
+) -> None:
+    """A byte-order mark, lone CR or CRLF line ends: the diagnostics of the file as the CLI
+    reads it, at the buffer's own positions; formatting keeps the mark and the line ends."""
+    uri = await _open(client, workdir / f"{name}.stl", text)
+    published = await client.wait_diagnostics(uri, lambda p: p.version == 1)
+    by_code = {d.code: d for d in published.diagnostics}
+    assert set(by_code) == {"unknown-name", "interval-off-grid"}, published.diagnostics
+    # line 11 in every variant (a lone CR ends a line too), the same column
+    assert by_code["unknown-name"].range == _range_of(client, TANK, "lvel")
+    fixed = text.replace("(lvel", "(level").replace("1.05 s", "1 s")
+    client.replace_all(uri, fixed, version=2)
+    assert (await client.wait_diagnostics(uri, lambda p: p.version == 2)).diagnostics == []
+    edits = await client.text_document_formatting_async(
+        L.DocumentFormattingParams(L.TextDocumentIdentifier(uri=uri), L.FormattingOptions(2, True))
+    )
+    from stlc.cli import main
+
+    on_disk = workdir / f"{name}.fmt.stl"
+    on_disk.write_bytes(fixed.encode())
+    assert main(["fmt", str(on_disk)]) == 0
+    assert edits is not None and len(edits) == 1
+    assert edits[0].new_text.encode() == on_disk.read_bytes()  # what `stlc fmt` writes
+    client.replace_all(uri, edits[0].new_text, version=3)
+    again = await client.text_document_formatting_async(
+        L.DocumentFormattingParams(L.TextDocumentIdentifier(uri=uri), L.FormattingOptions(2, True))
+    )
+    assert again is not None and len(again) == 0
+    client.close(uri)
+
+
 async def test_symbols_definition_references(client: StlcClient, workdir: Path) -> None:
     uri = await _open(client, workdir / "nav.stl", FIXED)
     symbols = await client.text_document_document_symbol_async(
