@@ -293,15 +293,19 @@ def top_level_chunks(text: str) -> list[tuple[int, int]]:
     return [(bounds[k], bounds[k + 1]) for k in range(len(starts))]
 
 
-def partial_module(text: str, path: str | None) -> S.Module | None:
+def partial_module(text: str, path: str | None, *, known_bad: bool = False) -> S.Module | None:
     """The module of ``text``; when it does not parse, the module of the declarations that do
-    (each failing top-level declaration blanked out), or None."""
-    module, _ = parse(text, path)
-    if module is not None:
-        return module
+    (each failing top-level declaration blanked out), or None. ``known_bad``: the caller has
+    just seen ``text`` fail to parse, so it is not parsed whole again first."""
+    if not known_bad:
+        module, _ = parse(text, path)
+        if module is not None:
+            return module
     kept = text
     for start, end in top_level_chunks(text):
-        chunk_module, _ = parse(blank(text, 0, start)[:end], path)
+        # whether a declaration parses does not depend on where it stands, so each one is
+        # tried alone (blanking the prefix instead made this quadratic in the text's length)
+        chunk_module, _ = parse(text[start:end], path)
         if chunk_module is None:
             kept = blank(kept, start, end)
     module, _ = parse(kept, path)
@@ -323,6 +327,7 @@ class Analysis:
     module: S.Module | None  # the document's module, partial when it has syntax errors
     occurrences: dict[str, list[Occurrence]] = field(default_factory=dict)
     docs_url: str = docs.DOCS_URL
+    _names: dict[str, str] | None = field(default=None, repr=False, compare=False)
 
     # ---------------------------------------------------------------- files
     @property
@@ -774,7 +779,10 @@ class Analysis:
         return sorted(items.values(), key=lambda c: (c.kind == "keyword", c.label))
 
     def _file_names(self) -> dict[str, str]:
-        """Top-level names of the document (with what it imports) and their kinds."""
+        """Top-level names of the document (with what it imports) and their kinds (computed
+        once: the analysis of a text does not change)."""
+        if self._names is not None:
+            return self._names
         loaded = self.loader.modules.get(self.path)
         out: dict[str, str] = {}
         if loaded is not None and loaded.module is not None:
@@ -784,6 +792,7 @@ class Analysis:
         if self.module is not None:
             for name, decl in _module_names(self.module).items():
                 out.setdefault(name, _KINDS.get(type(decl), "value"))
+        self._names = out
         return out
 
     # ---------------------------------------------------------------- stlc.check
@@ -1029,7 +1038,7 @@ def analyse(
     root: LoadedModule = loader.load(path, text)
     checker = Checker(loader)
     program = checker.program(root)
-    module = root.module if root.module is not None else partial_module(text, path)
+    module = root.module if root.module is not None else partial_module(text, path, known_bad=True)
     analysis = Analysis(path, text, program, loader, checker, module, docs_url=docs_url)
 
     def spec_system(scope_of: str) -> Callable[[S.Spec | S.Assume], str | None]:

@@ -19,6 +19,7 @@ unless the client offers UTF-8 or UTF-32 first).
 from __future__ import annotations
 
 import asyncio
+import functools
 import json
 import os
 import sys
@@ -74,6 +75,11 @@ _COMPLETION_KIND = {
     "enum": L.CompletionItemKind.EnumMember,
     "module": L.CompletionItemKind.Module,
 }
+
+
+@functools.lru_cache(maxsize=16)
+def _line_index(text: str, encoding: str) -> LineIndex:
+    return LineIndex(text, encoding)
 
 
 @dataclass
@@ -187,7 +193,8 @@ class StlcLanguageServer(LanguageServer):
 
     # ---------------------------------------------------------------- conversions
     def index(self, text: str) -> LineIndex:
-        return LineIndex(text, self.encoding)
+        """The line index of ``text`` (cached: a document's ranges all convert through one)."""
+        return _line_index(text, self.encoding)
 
     def lsp_range(self, span: Span | None, text: str | None) -> L.Range:
         if span is None or text is None:
