@@ -185,6 +185,11 @@ class StlcError(Exception):
         return (StlcError, (self.diagnostics, self.exit_code))
 
 
+def plural(n: int, noun: str) -> str:
+    """``"1 sample"``, ``"2 samples"``: a count with its noun (plural by ``-s``)."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def fail(
     code_name: str,
     message: str,

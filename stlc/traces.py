@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.diagnostics import StlcError, code, diagnostic, fail
+from stlc.diagnostics import StlcError, code, diagnostic, fail, plural
 
 TRACE_UNREADABLE = code("trace-unreadable", "a trace file that cannot be read")
 TRACE_EMPTY = code("trace-empty", "a trace without samples")
@@ -284,7 +284,7 @@ def check_length(trace: Trace, horizon: int | None, what: str) -> None:
             diagnostic(
                 TRACE_TOO_SHORT,
                 f"{trace.path}: {what} looks {horizon} samples ({horizon * trace.dt:g} s) ahead,"
-                f" but the trace has {trace.samples} samples",
+                f" but the trace has {plural(trace.samples, 'sample')}",
                 help=f"record at least {horizon + 1} samples, so that the value at t = 0 does"
                 " not depend on how the trace ends",
             )

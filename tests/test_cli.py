@@ -34,3 +34,17 @@ def test_an_internal_error_is_exit_3_and_json_in_a_json_run(
     (diag,) = json.loads(captured.out)["diagnostics"]
     assert diag["code"] == "internal-error" and "planted bug" in diag["message"]
     assert "error[internal-error]" in captured.err
+
+
+def test_counts_read_as_english(tmp_path: Any, capsys: Any) -> None:
+    from stlc.diagnostics import plural
+
+    assert (plural(1, "sample"), plural(0, "sample"), plural(2, "iteration")) == (
+        "1 sample",
+        "0 samples",
+        "2 iterations",
+    )
+    spec = tmp_path / "one.stl"
+    spec.write_text("param dt = 0.1 s\nsignal x: real\nspec a = next (x > 0)\n")
+    assert main(["compile", str(spec)]) == 0
+    assert "(1 sample of 0.1 s)" in capsys.readouterr().out

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from stlc.commands._common import positive_int_arg, seed_arg
-from stlc.diagnostics import code
+from stlc.diagnostics import code, plural
 
 UNKNOWN_CHECK = code("unknown-check", "a check name the file does not declare")
 
@@ -495,8 +495,8 @@ def _summary(report: dict[str, Any], result: Any) -> None:
     verdict = report["verdict"]
     style = {"verified": "bold green", "unsafe": "bold red"}.get(verdict, "bold yellow")
     console.print(
-        f"[{style}]{verdict}[/]: check {report['check']} after {len(report['iterations'])}"
-        f" iterations in {report['seconds']:.1f} s"
+        f"[{style}]{verdict}[/]: check {report['check']} after"
+        f" {plural(len(report['iterations']), 'iteration')} in {report['seconds']:.1f} s"
     )
     if report.get("final_falsification"):
         f = report["final_falsification"]

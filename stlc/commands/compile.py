@@ -11,6 +11,7 @@ import sys
 from typing import Any
 
 from stlc.commands._common import FORMATS
+from stlc.diagnostics import plural
 
 
 def register(sub: Any) -> None:
@@ -136,7 +137,7 @@ def _text(path: str, summary: dict[str, Any]) -> str:
     for sp in summary["specs"]:
         on = f" on {sp['system']}" if sp["system"] else ""
         samples = (
-            f" ({sp['horizon_samples']} samples of {sp['dt']:g} s)"
+            f" ({plural(sp['horizon_samples'], 'sample')} of {sp['dt']:g} s)"
             if sp["horizon_samples"] is not None
             else ""
         )

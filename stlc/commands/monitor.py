@@ -12,7 +12,7 @@ import math
 import sys
 from typing import Any
 
-from stlc.diagnostics import code
+from stlc.diagnostics import code, plural
 
 UNKNOWN_SPEC = code("unknown-spec", "a spec name the file does not declare")
 UNDEFINED_ROBUSTNESS = code(
@@ -139,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(json.dumps(out, indent=2) + "\n")
     else:
         width = max(len(r["spec"]) for r in results)
-        sys.stdout.write(f"{args.trace}: {trace.samples} samples, dt = {trace.dt:g} s\n")
+        sys.stdout.write(f"{args.trace}: {plural(trace.samples, 'sample')}, dt = {trace.dt:g} s\n")
         for r in results:
             verdict = "holds" if r["satisfied"] else "VIOLATED"
             sys.stdout.write(

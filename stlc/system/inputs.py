@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.diagnostics import Severity, StlcError, code, diagnostic, fail
+from stlc.diagnostics import Severity, StlcError, code, diagnostic, fail, plural
 from stlc.ir import types as T
 from stlc.ir.program import SetSpec, SignalInfo
 
@@ -109,7 +109,8 @@ class InputParameterisation:
                     BAD_PARAMETERISATION,
                     f"{points} segments of at least {dwell:g} s do not fit a {self.horizon:g} s"
                     " horizon",
-                    help=f"use at most {max(1, int(self.horizon // dwell))} control points",
+                    help="use at most"
+                    f" {plural(max(1, int(self.horizon // dwell)), 'control point')}",
                 )
         # weights only where they move a switch: with no slack every segment lasts ``d``
         self.free_dwell = dwell is not None and points > 1 and self.horizon - points * dwell > 1e-9
