@@ -6,7 +6,7 @@ import os
 import sys
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager, suppress
+from contextlib import contextmanager
 from typing import Any
 
 from stlc.diagnostics import Diagnostic, StlcError, code, fail
@@ -78,16 +78,25 @@ def prepare_out_dir(path: str) -> str:
 
 @contextmanager
 def output_folder(path: str) -> Iterator[str]:
-    """:func:`prepare_out_dir` for a command that may write nothing there: a folder it had to
-    create is removed again on leaving if it is still empty."""
-    fresh = not os.path.isdir(path)
+    """:func:`prepare_out_dir` for a command that may write nothing there: the folders it had
+    to create (``path`` and missing parents) are removed again on leaving if still empty."""
+    fresh: list[str] = []
+    here = os.path.abspath(path)
+    while not os.path.isdir(here):
+        fresh.append(here)
+        parent = os.path.dirname(here)
+        if parent == here:
+            break
+        here = parent
     prepare_out_dir(path)
     try:
         yield path
     finally:
-        if fresh:
-            with suppress(OSError):
-                os.rmdir(path)  # only an empty folder is removed
+        for folder in fresh:  # innermost first; rmdir removes only an empty folder
+            try:
+                os.rmdir(folder)
+            except OSError:
+                break
 
 
 def same_file(a: str, b: str) -> bool:

@@ -175,30 +175,32 @@ class _Live:
 
 def run(args: argparse.Namespace) -> int:
     from stlc.check.loop import CheckLoop
-    from stlc.commands._common import load_checked, prepare_out_dir
+    from stlc.commands._common import load_checked, output_folder
 
     program: Any = load_checked(args.spec_file, args.format)
     check = _choose(program, args.check, args.spec_file)
-    out_dir = prepare_out_dir(args.out or default_out(args.spec_file))
-    _keep_inputs(program, check, out_dir)
-    overrides = {"budget": args.budget}
-    live = _Live(enabled=args.format != "json" and sys.stderr.isatty(), quiet=args.format == "json")
-    started = time.perf_counter()
-    with live:
-        loop = CheckLoop(
-            program,
-            check,
-            seed=args.seed,
-            out_dir=out_dir,
-            announce=_announce,
-            on_iteration=live.iteration,
-            on_progress=live.on_progress,
-            overrides=overrides,
-        )
-        if args.iterations is not None:
-            loop.iterations = args.iterations
-        result = loop.run(resume=args.resume)
-    report = write_outputs(program, check, result, out_dir, args, started)
+    # a folder made for a check that fails before writing anything is removed again
+    with output_folder(args.out or default_out(args.spec_file)) as out_dir:
+        _keep_inputs(program, check, out_dir)
+        overrides = {"budget": args.budget}
+        quiet = args.format == "json"
+        live = _Live(enabled=not quiet and sys.stderr.isatty(), quiet=quiet)
+        started = time.perf_counter()
+        with live:
+            loop = CheckLoop(
+                program,
+                check,
+                seed=args.seed,
+                out_dir=out_dir,
+                announce=_announce,
+                on_iteration=live.iteration,
+                on_progress=live.on_progress,
+                overrides=overrides,
+            )
+            if args.iterations is not None:
+                loop.iterations = args.iterations
+            result = loop.run(resume=args.resume)
+        report = write_outputs(program, check, result, out_dir, args, started)
     if args.format == "json":
         import json
 

@@ -188,3 +188,15 @@ def test_count_support_and_no_support_exclude_each_other(
         main(["check", str(toy_dir / "safe.stl"), "--count-support", "--no-support"])
     assert info.value.code == 2
     assert "not allowed with argument" in capsys.readouterr().err
+
+
+def test_a_failed_check_leaves_no_empty_output_folder(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    toy = (toy_dir / "toy.stl").read_text().replace("toy_env:sample", "toy_env:broken", 1)
+    (toy_dir / "toy.stl").write_text(toy)
+    spec = toy_dir / "bad.stl"
+    spec.write_text(HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]"))
+    out = toy_dir / "made" / "out"
+    code, _ = run_cli(["check", str(spec), "--out", str(out), "--format", "json"], capsys)
+    assert code == 2 and not (toy_dir / "made").exists()

@@ -177,7 +177,8 @@ def test_an_output_folder_that_cannot_be_made_fails_before_the_search(
     fresh = tmp_path / "fresh" / "out"
     rc, report = _json_run(capsys, str(PLANTED), "--spec", "never", "--budget", "20",
                            "--out", str(fresh))  # fmt: skip
-    assert rc == 0 and report["counterexample"] is None and not fresh.exists()
+    assert rc == 0 and report["counterexample"] is None
+    assert not (tmp_path / "fresh").exists()  # the parent it made too
 
 
 def test_the_table_shows_a_controller_called_per_member(tmp_path: Path, capsys: Any) -> None:
