@@ -16,6 +16,7 @@ Nothing here runs user code (the front end never does), and nothing raises on an
 
 from __future__ import annotations
 
+import bisect
 import math
 import os
 import re
@@ -328,6 +329,7 @@ class Analysis:
     occurrences: dict[str, list[Occurrence]] = field(default_factory=dict)
     docs_url: str = docs.DOCS_URL
     _names: dict[str, str] | None = field(default=None, repr=False, compare=False)
+    _quoted: list[tuple[int, int]] | None = field(default=None, repr=False, compare=False)
 
     # ---------------------------------------------------------------- files
     @property
@@ -511,6 +513,18 @@ class Analysis:
         return sorted(set(out), key=lambda s: (s.file or "", s.start))
 
     # ---------------------------------------------------------------- hover
+    def _in_comment_or_string(self, offset: int) -> bool:
+        """Whether ``offset`` lies inside a comment or a string literal of the document."""
+        if self._quoted is None:
+            self._quoted = [
+                (m.start(), m.end())
+                for m in _TOKENS.finditer(self.text)
+                if m.group()[:1] in ('"', "#") or m.group()[:2] in ("//", "/*")
+            ]
+        starts = [a for a, _ in self._quoted]
+        k = bisect.bisect_right(starts, offset) - 1
+        return k >= 0 and self._quoted[k][0] <= offset < self._quoted[k][1]
+
     def hover(self, offset: int) -> tuple[str, Span] | None:
         """Markdown about what is at ``offset`` and the span it is about."""
         occ = self.occurrence_at(offset)
@@ -519,8 +533,8 @@ class Analysis:
             if definition is not None:
                 return self.describe_definition(definition), occ.span
         word = _word_at(self.text, offset)
-        if word is None:
-            return None
+        if word is None or self._in_comment_or_string(offset):
+            return None  # prose in a comment is not an operator or a unit
         text, start, end = word
         span = Source(self.path, self.text).span(start, end)
         temporal = text in UNARY_TEMPORAL or text in BINARY_TEMPORAL

@@ -95,6 +95,16 @@ def test_hover_reads_the_checked_program() -> None:
     assert "in ball(2)" in v2[0]
 
 
+def test_no_operator_or_unit_hover_in_comments() -> None:
+    text = "// holds always, and in s\nsignal x: real\n"
+    text += "spec a = always[0, 1 s] (x > 0) /* or ms */\n"
+    analysis = analyse("c.stl", text)
+    for word in ("always,", "and", " s\n", "ms"):
+        assert analysis.hover(text.index(word) + 1) is None, word
+    code = analysis.hover(text.index("always["))
+    assert code is not None and "temporal operator" in code[0]
+
+
 def test_partial_module_keeps_the_declarations_that_parse() -> None:
     text = "signal x: real\nspec broken = = 1\nspec ok = always (x >= 0)\n"
     module = partial_module(text, "t.stl")
