@@ -560,7 +560,8 @@ def create_server() -> StlcLanguageServer:
 
 
 def main() -> int:
-    """Serve LSP on stdin/stdout until the client says exit."""
+    """Serve LSP on stdin/stdout until the client says exit; the exit status is 0 after a
+    ``shutdown`` request and 1 otherwise, as LSP specifies (pygls swallows the SystemExit)."""
     server = create_server()
     server.start_io()
-    return 0
+    return 0 if getattr(server.protocol, "_shutdown", False) else 1

@@ -158,3 +158,30 @@ def test_a_spec_falsifier_resolves_in_its_systems_scope() -> None:
     assert text.index("for low") + 4 in refs
     labels = {c.label for c in analysis.completions(text.index("dwell = d"))}
     assert {"control_points", "dwell", "d", "x"} <= labels
+
+
+@pytest.mark.parametrize(("shutdown", "status"), [(True, 0), (False, 1)])
+def test_exit_status_follows_the_shutdown_request(shutdown: bool, status: int) -> None:
+    """LSP: `exit` ends the server with 0 after `shutdown`, with 1 without it."""
+    import json
+    import subprocess
+    import sys
+
+    def frame(msg: dict[str, object]) -> bytes:
+        body = json.dumps(msg).encode()
+        return b"Content-Length: %d\r\n\r\n%s" % (len(body), body)
+
+    messages = [
+        {"jsonrpc": "2.0", "id": 1, "method": "initialize", "params": {"capabilities": {}}},
+        {"jsonrpc": "2.0", "method": "initialized", "params": {}},
+    ]
+    if shutdown:
+        messages.append({"jsonrpc": "2.0", "id": 2, "method": "shutdown"})
+    messages.append({"jsonrpc": "2.0", "method": "exit"})
+    done = subprocess.run(
+        [sys.executable, "-m", "stlc", "lsp"],
+        input=b"".join(frame(m) for m in messages),
+        capture_output=True,
+        timeout=60,
+    )
+    assert done.returncode == status, done.stderr
