@@ -479,14 +479,27 @@ class Analysis:
                     return self._definition_of_decl(name, item, system)
                 case S.Control() if name in item.targets:
                     return self._definition_of_decl(name, item, system)
-                case S.TypeDecl(type=S.EnumType(members=members)) if name in members:
-                    return Definition(name, "enum-member", item, item.name_span, system)
+                case S.TypeDecl(type=S.EnumType(members=members) as enum) if name in members:
+                    span = self._member_span(enum, name, item.name_span)
+                    return Definition(name, "enum-member", item, span, system)
                 case (
-                    S.State(type=S.EnumType(members=members))
-                    | S.Input(type=S.EnumType(members=members))
+                    S.State(type=S.EnumType(members=members) as enum)
+                    | S.Input(type=S.EnumType(members=members) as enum)
                 ) if name in members:
-                    return Definition(name, "enum-member", item, item.name_span, system)
+                    span = self._member_span(enum, name, item.name_span)
+                    return Definition(name, "enum-member", item, span, system)
         return None
+
+    def _member_span(self, enum: S.EnumType, name: str, fallback: Span | None) -> Span | None:
+        """Where ``name`` is written inside ``enum { ... }`` (the type's name if not found)."""
+        where = enum.span
+        text = None if where is None else self.text_of(where.file)
+        if where is None or text is None:
+            return fallback
+        m = re.search(rf"\b{re.escape(name)}\b", text[where.start : where.end])
+        if m is None:
+            return fallback
+        return Source(where.file, text).span(where.start + m.start(), where.start + m.end())
 
     def definition_at(self, offset: int) -> Definition | None:
         occ = self.occurrence_at(offset)

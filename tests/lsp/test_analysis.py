@@ -185,3 +185,17 @@ def test_exit_status_follows_the_shutdown_request(shutdown: bool, status: int) -
         timeout=60,
     )
     assert done.returncode == status, done.stderr
+
+
+def test_an_enum_members_definition_is_the_member() -> None:
+    """`keeping` is declared inside `enum { chasing, keeping, braking }`, not at `Mode`."""
+    path = ROOT / "systems" / "arch" / "chasing_cars.stl"
+    text = path.read_text("utf-8")
+    analysis = analyse(str(path), text)
+    use = text.index("m2 == keeping") + len("m2 == ")
+    found = analysis.definition_at(use)
+    assert found is not None and found.span is not None
+    assert text[found.span.start : found.span.end] == "keeping"
+    assert found.span.start < text.index("state y1")  # in the type declaration
+    spans = analysis.references(use)
+    assert all(text[s.start : s.end] == "keeping" for s in spans)
