@@ -59,6 +59,13 @@ class Trace:
         return int(self.time.shape[0])
 
 
+def header_cell(name: str) -> str:
+    """A header cell without the double quotes a spreadsheet may put around it."""
+    if len(name) >= 2 and name[0] == name[-1] == '"':
+        return name[1:-1].strip()
+    return name
+
+
 def _cell_error(path: str, fields: list[list[str]], header: list[str]) -> StlcError:
     for r, row in enumerate(fields):
         for c, cell in enumerate(row):
@@ -119,7 +126,14 @@ def read_csv(
         lines.pop()
     if not lines:
         raise fail(TRACE_EMPTY, f"trace `{path}` is empty", help="the first line names the columns")
-    header = [h.strip() for h in lines[0].split(",")]
+    # names as spreadsheets write them too: "time","x" (quoted, without commas inside)
+    header = [header_cell(h.strip()) for h in lines[0].split(",")]
+    if header[-1] == "" and len(header) > 1:
+        raise fail(
+            TRACE_EXTRA_COLUMN,
+            f"{path}: the header ends with a comma (an empty column name)",
+            help="remove the trailing comma from the header line",
+        )
     if header[0] != "time":
         other = next((sep for sep in ";\t|" if sep in lines[0]), None)
         raise fail(

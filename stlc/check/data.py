@@ -102,10 +102,10 @@ def _read_columns(path: str) -> dict[str, Array]:
     if path.endswith(".npz"):
         with np.load(path) as npz:
             return {k: np.asarray(npz[k], dtype=np.float64) for k in npz.files}
-    from stlc.traces import read_csv
+    from stlc.traces import header_cell, read_csv
 
     with open(path, encoding="utf-8-sig") as fh:
-        header = fh.readline().strip().split(",")
+        header = [header_cell(h.strip()) for h in fh.readline().strip().split(",")]
     expected: dict[str, tuple[int, ...]] = {h.split("[")[0]: () for h in header}
     comps: dict[str, int] = {}
     for h in header:

@@ -356,3 +356,22 @@ def test_an_undefined_predicate_is_a_diagnostic_not_nan(
     (diag,) = json.loads(capsys.readouterr().out)["diagnostics"]
     assert status == 2 and diag["code"] == "undefined-robustness"
     assert "from t = 0.2 s (sample 2)" in diag["message"] and diag["line"] == 3
+
+
+def test_a_quoted_header_reads_like_a_plain_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Spreadsheets may quote header cells: `"time","x",...` names the same columns."""
+    lines = Path(trace("good.csv")).read_text().splitlines(keepends=True)
+    quoted = tmp_path / "quoted.csv"
+    quoted.write_text(
+        ",".join(f'"{h}"' for h in lines[0].strip().split(",")) + "\n" + "".join(lines[1:])
+    )
+    plain = run(capsys, "--trace", trace("good.csv"), "--format", "json")
+    again = run(capsys, "--trace", str(quoted), "--format", "json")
+    assert again[0] == plain[0] == 0
+    assert json.loads(again[1])["results"] == json.loads(plain[1])["results"]
+    comma = tmp_path / "comma.csv"
+    comma.write_text(lines[0].strip() + ",\n" + "".join(line.strip() + ",\n" for line in lines[1:]))
+    status, _, err = run(capsys, "--trace", str(comma))
+    assert status == 2 and "the header ends with a comma" in err
