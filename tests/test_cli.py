@@ -48,3 +48,14 @@ def test_counts_read_as_english(tmp_path: Any, capsys: Any) -> None:
     spec.write_text("param dt = 0.1 s\nsignal x: real\nspec a = next (x > 0)\n")
     assert main(["compile", str(spec)]) == 0
     assert "(1 sample of 0.1 s)" in capsys.readouterr().out
+
+
+def test_a_data_folder_is_not_a_missing_file(tmp_path: Any, capsys: Any) -> None:
+    (tmp_path / "pos.csv").mkdir()
+    spec = tmp_path / "s.stl"
+    spec.write_text(
+        "system s {\n  state x: real\n  input u: real in [0, 1]\n"
+        '  dynamics discrete(0.1 s) {\n    x\' = x + u\n  }\n  data "pos.csv"\n}\n'
+    )
+    assert main(["compile", str(spec), "--format", "concise"]) == 2
+    assert "is a folder, not a file" in capsys.readouterr().err

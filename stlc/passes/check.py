@@ -710,7 +710,7 @@ class Checker:
             if not os.path.isfile(path):
                 self.error(
                     DATA_NOT_FOUND,
-                    f"data file `{path}` does not exist",
+                    f"data file `{path}` {_missing_file(path)}",
                     value.span,
                     help="paths are relative to the file that names them",
                 )
@@ -1504,7 +1504,7 @@ class SystemChecker:
         if not os.path.isfile(path):
             self.error(
                 DATA_NOT_FOUND,
-                f"data file `{path}` does not exist",
+                f"data file `{path}` {_missing_file(path)}",
                 d.source_span,
                 help="data paths are relative to the system's file",
             )
@@ -1581,3 +1581,8 @@ def lower_spec(
         ),
         diags,
     )
+
+
+def _missing_file(path: str) -> str:
+    """Why ``path`` is not a readable data file, as the rest of a sentence."""
+    return "is a folder, not a file" if os.path.isdir(path) else "does not exist"
