@@ -58,6 +58,14 @@ def load_checked(path: str, fmt: str) -> object:
     return program
 
 
+def check_budget(budget: int | None) -> None:
+    """``--budget`` must be a positive number of simulations (``bad-budget`` otherwise)."""
+    if budget is not None and budget < 1:
+        from stlc.falsify.optimizers.base import BAD_BUDGET
+
+        raise fail(BAD_BUDGET, f"--budget must be at least 1, not {budget}")
+
+
 def prepare_out_dir(path: str) -> str:
     """Create the output folder ``path`` (with its parents) and check that a file can be
     written in it, so that a command fails before its work, not after it; raises

@@ -175,8 +175,9 @@ class _Live:
 
 def run(args: argparse.Namespace) -> int:
     from stlc.check.loop import CheckLoop
-    from stlc.commands._common import load_checked, output_folder
+    from stlc.commands._common import check_budget, load_checked, output_folder
 
+    check_budget(args.budget)  # before anything is loaded or simulated
     program: Any = load_checked(args.spec_file, args.format)
     check = _choose(program, args.check, args.spec_file)
     # a folder made for a check that fails before writing anything is removed again

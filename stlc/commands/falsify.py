@@ -99,15 +99,12 @@ def optimizer_options(settings: Any) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from stlc.commands._common import load_checked, output_folder
-    from stlc.diagnostics import fail
+    from stlc.commands._common import check_budget, load_checked, output_folder
     from stlc.falsify.executors import CachedFactory, make_executor
     from stlc.falsify.optimizers import make_optimizer
-    from stlc.falsify.optimizers.base import BAD_BUDGET
     from stlc.falsify.problem import Settings, choose_spec
 
-    if args.budget is not None and args.budget < 1:
-        raise fail(BAD_BUDGET, f"--budget must be at least 1, not {args.budget}")
+    check_budget(args.budget)
     program: Any = load_checked(args.spec_file, args.format)
     spec = choose_spec(program, args.spec, args.spec_file)
     overrides = {

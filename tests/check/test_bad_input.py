@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -200,3 +201,14 @@ def test_a_failed_check_leaves_no_empty_output_folder(
     out = toy_dir / "made" / "out"
     code, _ = run_cli(["check", str(spec), "--out", str(out), "--format", "json"], capsys)
     assert code == 2 and not (toy_dir / "made").exists()
+
+
+def test_budget_zero_is_refused_before_any_extern_loads(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from stlc.cli import main
+
+    assert main(["check", str(toy_dir / "safe.stl"), "--budget", "0", "--format", "json"]) == 2
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["diagnostics"][0]["code"] == "bad-budget"
+    assert "loading extern module" not in captured.err
