@@ -175,6 +175,11 @@ def certificates(result: Any, support: int | None, beta: float) -> dict[str, Any
         out["wait_and_judge"]["note"] = (
             "support constraints not counted; bounded by the Helly dimension"
         )
+    if out["paper"] is not None and bound is not None and bound.planes > 1:
+        out["paper"]["note"] = (
+            f"Theorem 1 is stated for one plane; this bound has {bound.planes}, so the"
+            " a_priori and wait_and_judge certificates are the ones that cover it"
+        )
     if not hold_n:
         out["holdout"]["note"] = "no positives were held out"
     out["holdout"]["violations"] = violations

@@ -315,6 +315,7 @@ def write_outputs(
                 header.append(f"  {label}: not applicable (it needs p + 2 < N)")
                 continue
             how = f"; k: {c['support']}" if "support" in c else ""
+            how += f"; note: {c['note']}" if key == "paper" and "note" in c else ""
             eps = c.get("eps", float("nan"))
             header.append(f"  {label}: eps = {eps:.6g}  ({c.get('statement', '')}{how})")
         header.append(

@@ -115,6 +115,8 @@ def test_cli_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     ):
         assert key in report
     assert set(report["certificates"]) >= {"paper", "a_priori", "wait_and_judge", "holdout"}
+    # safe.stl learns two planes: Theorem 1 (one plane) is reported with a note saying so
+    assert "one plane" in report["certificates"]["paper"]["note"]
     assert report["assume_check"]["min_h"] >= 0.0
     assert json.loads((tmp_path / "report.json").read_text())["verdict"] == "verified"
     assert all(Path(f["csv"]).exists() for f in report["files"]["iterations"])
