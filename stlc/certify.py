@@ -134,7 +134,7 @@ def binomial_tail(n: int, m: int, eps: float) -> float:
 
 
 def log_binomial(n: int, m: int) -> NDArray[np.float64]:
-    """``log C(n, j)`` for ``j = 0 .. m`` (``m < n``), accurate for any n.
+    """``log C(n, j)`` for ``j = 0 .. m`` (``m <= n``), accurate for any n.
 
     ``log C(n, j) = j log n + sum_{i<j} log1p(-i/n) - log j!``: the difference
     ``gammaln(n + 1) - gammaln(n - j + 1)`` of two numbers near ``n log n`` would lose every digit
