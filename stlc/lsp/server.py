@@ -31,6 +31,7 @@ from typing import Any
 from urllib.parse import unquote
 
 from lsprotocol import types as L
+from pygls.exceptions import JsonRpcInvalidParams
 from pygls.lsp.server import LanguageServer
 from pygls.uris import from_fs_path, to_fs_path
 
@@ -132,9 +133,16 @@ class StlcLanguageServer(LanguageServer):
     def _analyse(self, uri: str, text: str) -> Analysis:
         return analyse(self.path_of(uri), text, self.reader, self.docs_url)
 
+    def document(self, uri: str) -> Any:
+        """The open document ``uri``, or the file it names; an InvalidParams error (not an
+        internal one with a traceback) when it is neither."""
+        if not self.is_open(uri) and not os.path.isfile(self.path_of(uri)):
+            raise JsonRpcInvalidParams(f"`{uri}` is not an open document or a file")
+        return self.workspace.get_text_document(uri)
+
     async def analysis(self, uri: str) -> Analysis:
         """The analysis of the document's current text (cached per version)."""
-        doc = self.workspace.get_text_document(uri)
+        doc = self.document(uri)
         cached = self.cache.get(uri)
         if (
             cached is not None
@@ -424,7 +432,7 @@ def create_server() -> StlcLanguageServer:
     ) -> list[L.TextEdit] | None:
         from stlc.commands.fmt import format_text
 
-        doc = ls.workspace.get_text_document(params.text_document.uri)
+        doc = ls.document(params.text_document.uri)
         text = doc.source
         path = ls.path_of(params.text_document.uri)
         loop = asyncio.get_running_loop()

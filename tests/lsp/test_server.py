@@ -387,3 +387,15 @@ async def test_check_command_reports_progress_and_stays_responsive(
     )
     assert refused["started"] is False
     client.close(uri)
+
+
+async def test_a_request_on_no_document_is_invalid_params(
+    client: StlcClient, workdir: Path
+) -> None:
+    from pygls.exceptions import JsonRpcInvalidParams
+
+    uri = uri_of(workdir / "nowhere.stl")
+    with pytest.raises(JsonRpcInvalidParams, match="not an open document or a file"):
+        await client.text_document_hover_async(
+            L.HoverParams(L.TextDocumentIdentifier(uri=uri), L.Position(0, 0))
+        )
