@@ -276,21 +276,21 @@ class _Out:
             self.lines.append(indent + c.text)
             self.last_end = c.span.end
 
-    def trailing(self, end_line: int | None, until: int | None) -> None:
-        """Append comments that start on ``end_line`` (or inside the statement) to its last line."""
-        extra = []
+    def trailing(self, end_line: int | None, until: int | None, indent: str = "") -> None:
+        """Append comments that start on ``end_line`` (or inside the statement) to its last line.
+        A comment that spans lines cannot trail: it follows on its own lines, at ``indent``, as
+        an own-line comment there would be printed, so that formatting again changes nothing."""
+        extra, blocks = [], []
         while self.comments and (
             (until is not None and self.comments[0].span.start < until)
             or (end_line is not None and self.comments[0].span.line == end_line)
         ):
             c = self.comments.pop(0)
-            if "\n" in c.text:
-                self.lines.append(c.text)
-                continue
-            extra.append(c.text)
+            (blocks if "\n" in c.text else extra).append(c.text)
         if extra and self.lines:
             self.trailing_at[len(self.lines) - 1] = len(self.lines[-1])
             self.lines[-1] = self.lines[-1] + "  " + " ".join(extra)
+        self.lines.extend(indent + text for text in blocks)
 
     def aligned(self) -> list[str]:
         """Lines with the trailing comments of consecutive lines aligned (as gofmt does)."""
@@ -332,7 +332,9 @@ class _Out:
             self.blank_line_before(span.start)
         self.lines.extend(lines)
         if span is not None:
-            self.trailing(span.end_line, span.end)
+            # after a block's header (`... {`) a comment on its own line is inside the block
+            inner = indent + INDENT if lines and lines[-1].endswith("{") else indent
+            self.trailing(span.end_line, span.end, inner)
             self.last_end = span.end
 
 
@@ -441,7 +443,7 @@ def _close(out: _Out, span: object, indent: str) -> None:
         out.leading(span.end - 1, indent + INDENT)
     out.lines.append(indent + "}")
     if isinstance(span, Span):
-        out.trailing(span.end_line, None)
+        out.trailing(span.end_line, None, indent)
         out.last_end = span.end
 
 

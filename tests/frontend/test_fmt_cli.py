@@ -48,6 +48,23 @@ def test_formatting_is_idempotent_and_keeps_meaning(path: Path) -> None:
     assert format_text(once, str(path))[0] == once
 
 
+MULTI_LINE_COMMENTS = [
+    "signal x: real\nspec a = always (x <= /* M\n x */ 1)  // tail\n",
+    "system s {\n  state z: real\n  dynamics continuous(0.01 s) /* M0\n x */ {\n"
+    "    der(z) = -z /* M1\n  y */\n  }\n}\n",
+    "signal x: real\nspec a = x > 0\ncheck /* M1\n x */ a on s {\n  iterations 2\n}\n",
+]
+
+
+@pytest.mark.parametrize("text", MULTI_LINE_COMMENTS)
+def test_a_block_comment_over_several_lines_formats_once(text: str) -> None:
+    """A /* */ comment spanning lines inside a statement cannot trail it: it goes on its own
+    lines after it (inside a block after a block's header), and a second pass changes nothing."""
+    once, _ = format_text(text)
+    assert once is not None and "M" in once
+    assert format_text(once)[0] == once, once
+
+
 def test_aliases_print_canonically() -> None:
     out, _ = format_text("signal x: real\nspec a = G[0, 1] ◇ (x ≥ 0) ∧ !(x ≠ 1) -> F(x > 0)\n")
     assert out == (
