@@ -280,7 +280,8 @@ class _Out:
         """Append comments that start on ``end_line`` (or inside the statement) to its last line.
         A comment that spans lines cannot trail: it follows on its own lines, at ``indent``, as
         an own-line comment there would be printed, so that formatting again changes nothing."""
-        extra, blocks = [], []
+        extra: list[str] = []
+        blocks: list[str] = []
         while self.comments and (
             (until is not None and self.comments[0].span.start < until)
             or (end_line is not None and self.comments[0].span.line == end_line)
