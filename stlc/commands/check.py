@@ -522,7 +522,10 @@ def _summary(report: dict[str, Any], result: Any) -> None:
         }
         for k, c in given.items():
             fields = {"violations": "?", **c}
-            t.add_row(k, f"{c['eps']:.4g}", based.get(k, "").format(**fields))
+            source = based.get(k, "").format(**fields)
+            if k == "paper" and "note" in c:  # Theorem 1 is stated for one plane
+                source = source.replace("Theorem 1,", "Theorem 1 for 1 plane,")
+            t.add_row(k, f"{c['eps']:.4g}", source)
         console.print(t)
     if report["assume"]:
         console.print(f"  bound: {report['assume']}")
