@@ -20,6 +20,7 @@ EXIT_OK = 0
 EXIT_PROPERTY_FAILS = 1
 EXIT_INPUT_ERROR = 2
 EXIT_INTERNAL_ERROR = 3
+RECURSION_LIMIT = 20_000
 
 #: command name -> module under stlc.commands
 COMMANDS: dict[str, str] = {
@@ -98,6 +99,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI and return its exit status; never lets a traceback reach the user."""
     from stlc.diagnostics import INTERNAL_ERROR, StlcError, diagnostic
 
+    # formulas are trees, and the passes recurse over them: Python's default limit (1000)
+    # stopped a spec of 600 conjuncts; 20000 frames of pure Python stay far from the C stack
+    sys.setrecursionlimit(max(sys.getrecursionlimit(), RECURSION_LIMIT))
     argv = list(sys.argv[1:] if argv is None else argv)
     only = argv[0] if argv and argv[0] in COMMANDS else None
     parser = build_parser(only)

@@ -59,3 +59,23 @@ def test_a_data_folder_is_not_a_missing_file(tmp_path: Any, capsys: Any) -> None
     )
     assert main(["compile", str(spec), "--format", "concise"]) == 2
     assert "is a folder, not a file" in capsys.readouterr().err
+
+
+def test_long_and_chains_compile_and_too_deep_nesting_is_located(
+    tmp_path: Any, capsys: Any
+) -> None:
+    """1000 conjuncts (generated specs) go through compile and monitor; a formula nested past
+    any limit is a syntax error at its own declaration, not at 1:1."""
+    head = "param dt = 0.1 s\nsignal x: real\n\n"
+    chain = tmp_path / "chain.stl"
+    chain.write_text(head + "spec a = " + " and ".join(f"x > {i}" for i in range(1000)) + "\n")
+    trace = tmp_path / "t.csv"
+    trace.write_text("time,x\n0,1\n")
+    assert main(["compile", str(chain)]) == 0
+    capsys.readouterr()
+    assert main(["monitor", str(chain), "--trace", str(trace), "--format", "json"]) == 1
+    assert json.loads(capsys.readouterr().out)["results"][0]["robustness"] == -998
+    deep = tmp_path / "deep.stl"
+    deep.write_text(head + "spec a = " + "(" * 8000 + "x > 0" + ")" * 8000 + "\n")
+    assert main(["compile", str(deep), "--format", "concise"]) == 2
+    assert "deep.stl:4:1: error[syntax-error] the text nests too deeply" in capsys.readouterr().err

@@ -910,6 +910,18 @@ def parse(text: str, file: str | None = None) -> tuple[S.Module | None, list[Dia
     return parse_source(source)
 
 
+def _deepest_declaration(source: Source) -> Span:
+    """The first line of the first top-level declaration that is too deep to parse alone (the
+    file's start if none is)."""
+    for start, end in _top_level_chunks(source.text):
+        try:
+            _parse_text(source, start, end)
+        except RecursionError:
+            line_end = source.text.find("\n", start, end)
+            return source.span(start, end if line_end < 0 else line_end)
+    return source.span(0, 0)
+
+
 def parse_source(source: Source) -> tuple[S.Module | None, list[Diagnostic]]:
     """Parse a :class:`Source`; see :func:`parse`."""
     try:
@@ -929,7 +941,7 @@ def parse_source(source: Source) -> tuple[S.Module | None, list[Diagnostic]]:
             diagnostic(
                 SYNTAX_ERROR,
                 "the text nests too deeply to be parsed",
-                source.span(0, 0),
+                _deepest_declaration(source),
                 help="split the formula into named specs or lets",
             )
         ]
