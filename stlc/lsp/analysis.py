@@ -756,7 +756,16 @@ class Analysis:
 
     # ---------------------------------------------------------------- completion
     def completions(self, offset: int) -> list[CompletionItem]:
-        """Names visible at ``offset``, keywords, functions and the block's option names."""
+        """Names visible at ``offset``, keywords, functions and the block's option names; after
+        ``v.`` for a vector signal ``v``, its components."""
+        after_dot = re.search(r"([A-Za-z_][A-Za-z0-9_]*)\.[A-Za-z_]*$", self.text[:offset][-200:])
+        if after_dot is not None:
+            size = self._vector_size(after_dot.group(1))
+            if size:
+                return [
+                    CompletionItem(c, "field", f"component {i} of {after_dot.group(1)}")
+                    for i, c in enumerate("xyzw"[:size])
+                ]
         chunk = _chunk_header(self.text, offset)
         system: str | None = None
         block = None
@@ -804,6 +813,33 @@ class Analysis:
             for opt, (_, what) in FALSIFIER_OPTIONS.items():
                 items.setdefault(opt, CompletionItem(opt, "property", what))
         return sorted(items.values(), key=lambda c: (c.kind == "keyword", c.label))
+
+    def _vector_size(self, name: str) -> int:
+        """The number of components of a signal ``name`` declared ``vecN`` (a state, input or
+        file-level signal of the document or a module it imports; 0 when there is none). Read
+        from the declarations, so that it works while the document has syntax errors (as it has
+        right after the dot): then the imports are parsed here, without the loader."""
+        modules = [m for _, m in self.modules()]
+        imports = [i for i in (self.module.items if self.module else ()) if isinstance(i, S.Import)]
+        for imp in imports:
+            path = os.path.normpath(os.path.join(os.path.dirname(self.path), imp.path))
+            loaded = self.loader.modules.get(path)
+            if loaded is None or loaded.module is None:
+                try:
+                    parsed, _ = parse(self.loader.reader(path), path)
+                except (OSError, UnicodeDecodeError):
+                    continue
+                if parsed is not None:
+                    modules.append(parsed)
+        for module in modules:
+            items: list[object] = list(module.items)
+            items += [i for d in module.items if isinstance(d, S.System) for i in d.items]
+            for d in items:
+                if isinstance(d, S.State | S.Input | S.Signal) and d.name == name:
+                    m = re.fullmatch(r"vec(\d+)", getattr(d.type, "name", "") or "")
+                    if m:
+                        return int(m.group(1))
+        return 0
 
     def _file_names(self) -> dict[str, str]:
         """Top-level names of the document (with what it imports) and their kinds (computed

@@ -199,3 +199,13 @@ def test_an_enum_members_definition_is_the_member() -> None:
     assert found.span.start < text.index("state y1")  # in the type declaration
     spans = analysis.references(use)
     assert all(text[s.start : s.end] == "keeping" for s in spans)
+
+
+def test_completion_after_a_dot_offers_the_vectors_components() -> None:
+    path = ROOT / "specs" / "robots.stl"
+    text = path.read_text("utf-8") + "\nspec near = always (p2. > 0)\n"
+    analysis = analyse(str(path), text)
+    items = analysis.completions(text.index("p2. > 0") + 3)
+    assert [i.label for i in items] == ["x", "y"]
+    plain = analysis.completions(text.index("p2. > 0"))
+    assert len(plain) > 10  # not after a dot: every name in scope
