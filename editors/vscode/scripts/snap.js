@@ -21,6 +21,9 @@ function stlFiles(dir, rel = "") {
   if (!fs.existsSync(dir)) return out;
   for (const entry of fs.readdirSync(dir, { withFileTypes: true }).sort((a, b) => a.name.localeCompare(b.name))) {
     const sub = path.join(rel, entry.name);
+    // SPEC.check/ and SPEC.falsify/ are stlc's outputs (git-ignored), not sources: a user who
+    // ran the README's `stlc check specs/robots.stl` before the tests must not fail them
+    if (entry.isDirectory() && /\.(check|falsify)$/.test(entry.name)) continue;
     if (entry.isDirectory()) out.push(...stlFiles(path.join(dir, entry.name), sub));
     else if (entry.name.endsWith(".stl")) out.push(sub);
   }
