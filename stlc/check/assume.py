@@ -32,10 +32,21 @@ ASSUMPTION_NOT_PROJECTABLE = code(
 )
 
 
+def _min_parts(e: C.CExpr) -> list[C.CExpr]:
+    """``min(a, b, ...) - c >= 0`` holds iff every ``a - c >= 0``, ...: the parts of a min (what
+    ``stlc check`` emits for a bound of several planes); ``[e]`` for any other expression."""
+    match e:
+        case C.Op(fn="min", args=args):
+            return [p for a in args for p in _min_parts(a)]
+        case C.Op(fn="sub", args=(C.Op(fn="min") as m, C.Const() as c)):
+            return [C.Op("sub", (p, c), e.shape, e.attrs) for p in _min_parts(m)]
+    return [e]
+
+
 def _predicates(f: C.Formula) -> list[C.Pred] | None:
     match f:
         case C.Pred():
-            return [f]
+            return [C.Pred(e, f.span) for e in _min_parts(f.expr)]
         case C.And(args=args):
             out: list[C.Pred] = []
             for a in args:

@@ -111,3 +111,21 @@ def test_no_data_needed(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> No
     )
     assert report is not None and (code, report["verdict"]) == (0, "verified")
     assert report["positives"] == 0
+
+
+def test_a_learned_bound_of_several_planes_reads_back(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """check writes a bound of 2 planes as `always (min(plane1, plane2) >= 0)`; a check
+    `assuming` that file projects onto the polytope of both planes (min >= 0 is each >= 0)."""
+    learned = toy_dir / "learned"
+    code, report = run_cli(
+        ["check", str(toy_dir / "safe.stl"), "--out", str(learned), "--format", "json"], capsys
+    )
+    assert code == 0 and report is not None and "min(" in Path(report["assume"]).read_text()
+    body = 'import stay_d from "learned/stay.assume.stl"\n'
+    code, again, _ = _run(
+        toy_dir, body + "check stay on safe_toy assuming stay_d " + FALSIFIER, capsys
+    )
+    assert again is not None and "diagnostics" not in again, again
+    assert (code, again["verdict"]) == (0, "verified")
