@@ -158,17 +158,36 @@ class DaskExecutor(_ContextManaged):
                 "--scheduler needs the dask distributed package, which is not installed",
                 help=_DISTRIBUTED_HINT,
             ) from None
-        try:
-            client_type: Any = Client  # distributed is untyped
-            self._client: Any = client_type(address, timeout=timeout, set_as_default=False)
-        except (OSError, TimeoutError, ValueError) as err:
+        unreachable = (
+            "start one with `dask scheduler` and `dask worker ADDRESS`, or drop "
+            f"--scheduler to run locally; the client side needs {_DISTRIBUTED_HINT}"
+        )
+        # connecting and the first request run on a helper thread with a hard deadline: a
+        # port that accepts and then says nothing (not a scheduler) made the client wait for
+        # ever, and a peer speaking another protocol can fail in any way (even MemoryError)
+        box: dict[str, Any] = {}
+
+        def connect() -> None:
+            try:
+                client_type: Any = Client  # distributed is untyped
+                client = client_type(address, timeout=timeout, set_as_default=False)
+                box["client"], box["threads"] = client, client.nthreads()
+            except BaseException as err:  # reported below as scheduler-unreachable
+                box["error"] = err
+
+        worker = threading.Thread(target=connect, name="stlc-dask-connect", daemon=True)
+        worker.start()
+        worker.join(2 * timeout + 5.0)
+        if "threads" not in box:
+            err = box.get("error")
+            why = f"{type(err).__name__}: {err}" if err is not None else "no answer"
             raise fail(
                 SCHEDULER_UNREACHABLE,
-                f"cannot reach the Dask scheduler at {address!r}: {err}",
-                help="start one with `dask scheduler` and `dask worker ADDRESS`, or drop "
-                f"--scheduler to run locally; the client side needs {_DISTRIBUTED_HINT}",
-            ) from None
-        if not self._client.nthreads():
+                f"cannot reach the Dask scheduler at {address!r} ({why})",
+                help=unreachable,
+            )
+        self._client = box["client"]
+        if not box["threads"]:
             try:
                 self._client.wait_for_workers(1, timeout=timeout)
             except TimeoutError:

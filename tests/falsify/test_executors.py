@@ -165,6 +165,24 @@ def test_unreachable_scheduler() -> None:
     assert diag.code == "scheduler-unreachable" and "stlc[distributed]" in (diag.help or "")
 
 
+def test_a_port_that_accepts_and_says_nothing_is_unreachable() -> None:
+    """Not a scheduler: the connection is accepted and never answered. The client used to wait
+    for ever; the executor gives up after 2 timeouts + 5 s."""
+    import socket
+    import time
+
+    pytest.importorskip("distributed")
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen(5)
+        port = server.getsockname()[1]
+        started = time.monotonic()
+        with pytest.raises(StlcError) as excinfo:
+            DaskExecutor(f"tcp://127.0.0.1:{port}", timeout=1.0)
+        assert time.monotonic() - started < 30.0
+    assert excinfo.value.diagnostics[0].code == "scheduler-unreachable"
+
+
 def test_missing_distributed(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "distributed", None)  # makes `import distributed` fail
     with pytest.raises(StlcError) as excinfo:
