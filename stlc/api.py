@@ -45,14 +45,39 @@ class CompiledSpec:
 
     def robustness(self, signals: Mapping[str, Any]) -> NDArray[np.float64]:
         """The robustness signal ``rho(t)`` for every sample (warns if traces are shorter than
-        the horizon)."""
-        out = self._program(signals)
+        the horizon). Missing or misshapen signals raise :class:`StlcError`
+        (``bad-trace-shape``)."""
+        out = self._guarded(self._program, signals)
         self._program.check_length(int(out.shape[-1]))
         return out
 
     def value(self, signals: Mapping[str, Any]) -> NDArray[np.float64]:
-        """``rho(0)`` per batch member, from the horizon prefix only."""
-        return self._program.at_zero(signals)
+        """``rho(0)`` per batch member, from the horizon prefix only (warns, as
+        :meth:`robustness` does, if the traces are shorter than the horizon)."""
+        out = self._guarded(self._program.at_zero, signals)
+        samples = self._program.samples(signals)
+        if samples is not None:
+            self._program.check_length(samples)
+        return out
+
+    def _guarded(self, fn: Any, signals: Mapping[str, Any]) -> NDArray[np.float64]:
+        """``fn(signals)`` with Python's and numpy's complaints about the arrays turned into
+        a ``bad-trace-shape`` diagnostic that names the spec."""
+        from stlc.robustness.kernels import BAD_TRACE_SHAPE
+
+        try:
+            out: NDArray[np.float64] = fn(signals)
+        except (KeyError, ValueError, IndexError, TypeError) as exc:
+            reason = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+            raise StlcError(
+                diagnostic(
+                    BAD_TRACE_SHAPE,
+                    f"signals for spec `{self.name}`: {reason}",
+                    help=f"pass {', '.join(self.signals) or 'no signals'} as arrays [..., T]"
+                    " (a vecN as [..., T, n]) of one length T",
+                )
+            ) from None
+        return out
 
     def satisfied(self, signals: Mapping[str, Any]) -> NDArray[np.bool_]:
         return np.asarray(self.value(signals) >= 0)
@@ -86,6 +111,14 @@ class Specs(Mapping[str, CompiledSpec]):
         spec = self.program.specs.get(name) or self.program.assumes.get(name)
         if spec is None:
             raise KeyError(name)
+        if dt is not None and not (
+            isinstance(dt, int | float) and not isinstance(dt, bool) and 0 < dt < float("inf")
+        ):
+            from stlc.passes.check import BAD_PERIOD
+
+            raise StlcError(
+                diagnostic(BAD_PERIOD, f"dt must be a positive duration in seconds, got {dt!r}")
+            )
         key = (name, dt, smooth, temperature)
         if key not in self._cache:
             use_dt = dt if dt is not None else spec.dt

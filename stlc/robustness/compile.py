@@ -173,6 +173,16 @@ class Robustness:
                     return best
         return self._eval(f, ev, memo, lead)[..., 0]
 
+    def samples(self, signals: Mapping[str, Any]) -> int | None:
+        """The number of samples T of the signals the formula reads (None without any)."""
+        shapes = self._shapes()
+        for name, shape in shapes.items():
+            if name in signals:
+                arr = np.shape(signals[name])
+                axis = len(arr) - 1 - len(shape)
+                return int(arr[axis]) if axis >= 0 else None
+        return None
+
     def check_length(self, samples: int) -> bool:
         """Warn (and return False) when ``samples`` do not cover the horizon."""
         if self.horizon is not None and samples < self.horizon + 1:

@@ -286,6 +286,32 @@ def test_api_spec_without_dt(tmp_path: Path) -> None:
     )
 
 
+@pytest.mark.parametrize("dt", [-0.1, 0, 0.0, float("inf"), float("nan"), "x", True])
+def test_api_dt_must_be_a_positive_duration(tmp_path: Path, dt: object) -> None:
+    path = tmp_path / "nodt.stl"
+    path.write_text("signal x: real\nspec Low = always[0, 0.5] (x <= 1)\n")
+    with pytest.raises(stlc.api.StlcError) as err:
+        stlc.api.load(str(path)).spec("Low", dt=dt)  # type: ignore[arg-type]
+    assert [d.code for d in err.value.diagnostics] == ["bad-period"]
+
+
+def test_api_bad_signals_are_coded_and_short_traces_warn(tmp_path: Path) -> None:
+    from stlc.robustness.compile import TraceTooShortWarning
+
+    path = tmp_path / "two.stl"
+    path.write_text("param dt = 0.1 s\nsignal x: real\nsignal y: real\n"
+                    "spec Both = always[0, 1 s] (x <= y)\n")  # fmt: skip
+    spec = stlc.api.load(str(path))["Both"]
+    for signals in ({"x": np.zeros(20)}, {"x": np.zeros(20), "y": np.zeros(7)}):
+        for method in (spec.robustness, spec.value):
+            with pytest.raises(stlc.api.StlcError) as err:
+                method(signals)
+            assert [d.code for d in err.value.diagnostics] == ["bad-trace-shape"]
+    short = {"x": np.zeros((3, 5)), "y": np.ones((3, 5))}
+    with pytest.warns(TraceTooShortWarning):
+        assert spec.value(short).shape == (3,)
+
+
 def test_index_by_a_call_is_not_an_interval(tmp_path: Path) -> None:
     """`v[min(i, 1)]` indexes v (its comma sits inside parentheses), while `F[0, 2]` right
     after a name is still the interval of the `eventually` alias."""
