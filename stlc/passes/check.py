@@ -320,12 +320,21 @@ class Checker:
             return Symbol(name, "param", span=decl.name_span)
         if isinstance(typed.expr, C.Const):
             value = typed.expr.value
-            if any(math.isnan(v) for v in (value if isinstance(value, tuple) else (value,))):
+            values = value if isinstance(value, tuple) else (value,)
+            if any(math.isnan(v) for v in values):
                 self.error(
                     UNDEFINED_VALUE,
                     f"param `{name}` evaluates to NaN",
                     decl.value.span,
                     help="check the arguments of sqrt, log and divisions by zero",
+                )
+                return Symbol(name, "param", span=decl.name_span)
+            if any(math.isinf(v) for v in values) and not _written_infinity(decl.value):
+                self.error(
+                    UNDEFINED_VALUE,
+                    f"param `{name}` evaluates to infinity (a division by zero or an overflow)",
+                    decl.value.span,
+                    help="write `inf` if an infinite value is meant",
                 )
                 return Symbol(name, "param", span=decl.name_span)
         ty = typed.type
@@ -1586,3 +1595,10 @@ def lower_spec(
 def _missing_file(path: str) -> str:
     """Why ``path`` is not a readable data file, as the rest of a sentence."""
     return "is a folder, not a file" if os.path.isdir(path) else "does not exist"
+
+
+def _written_infinity(e: S.Expr) -> bool:
+    """Whether ``e`` is ``inf`` (or ``-inf``, ``+inf``) as written, not a value that overflowed."""
+    while isinstance(e, S.Neg):
+        e = e.operand
+    return isinstance(e, S.Inf)
