@@ -79,3 +79,23 @@ def test_long_and_chains_compile_and_too_deep_nesting_is_located(
     deep.write_text(head + "spec a = " + "(" * 8000 + "x > 0" + ")" * 8000 + "\n")
     assert main(["compile", str(deep), "--format", "concise"]) == 2
     assert "deep.stl:4:1: error[syntax-error] the text nests too deeply" in capsys.readouterr().err
+
+
+def test_file_level_enum_types_and_members(tmp_path: Any, capsys: Any) -> None:
+    """A file-level `type` (declared anywhere in the file, or imported) types signals, and its
+    members are names, as inside a system."""
+    (tmp_path / "lib.stl").write_text("type Gear = enum { low, high }\n")
+    spec = tmp_path / "g.stl"
+    spec.write_text(
+        'import Gear from "lib.stl"\nparam dt = 0.1 s\nsignal g: Gear\n'
+        "let lo = g == low\nspec s = always[0, 0.1 s] (g == low)\n"
+    )
+    trace = tmp_path / "t.csv"
+    trace.write_text("time,g\n0,0\n0.1,1\n")
+    assert main(["compile", str(spec)]) == 0
+    capsys.readouterr()
+    assert main(["monitor", str(spec), "--trace", str(trace), "--format", "json"]) == 1
+    assert json.loads(capsys.readouterr().out)["results"][0]["satisfied"] is False
+    below = tmp_path / "below.stl"
+    below.write_text("signal g: Mode\ntype Mode = enum { a, b }\nspec s = g == b\n")
+    assert main(["compile", str(below)]) == 0

@@ -258,10 +258,23 @@ class Checker:
         scope = Scope()
         self.module_scopes[path] = scope
         loaded = self.loader.modules[path]
+        # types first (declared or imported) with their members as names (`g == low`), as
+        # inside a system, so that signals and lets may use them wherever they are declared;
+        # a declared name then wins over a member of the same name
+        types = {
+            n: self._file_symbol(n, e, scope)
+            for n, e in loaded.scope.items()
+            if isinstance(e.decl, S.TypeDecl)
+        }
+        for symbol in types.values():
+            enum_t = symbol.type
+            assert isinstance(enum_t, T.EnumT)
+            for i, m in enumerate(enum_t.members):
+                scope.symbols.setdefault(m, Symbol(m, "enum-member", enum_t, C.Const(float(i))))
+        scope.symbols.update(types)
         for name, entry in loaded.scope.items():
-            if isinstance(entry.decl, S.Check):
-                continue
-            scope.symbols[name] = self._file_symbol(name, entry, scope)
+            if not isinstance(entry.decl, S.Check | S.TypeDecl):
+                scope.symbols[name] = self._file_symbol(name, entry, scope)
         return scope
 
     def _file_symbol(self, name: str, entry: Entry, scope: Scope) -> Symbol:
