@@ -87,7 +87,8 @@ class CompiledSpec:
 
 
 class Specs(Mapping[str, CompiledSpec]):
-    """The specs of a checked file, compiled on first use."""
+    """The specs and assumptions of a checked file by name (specs first), compiled on first
+    use."""
 
     def __init__(self, program: Program) -> None:
         self.program = program
@@ -97,10 +98,11 @@ class Specs(Mapping[str, CompiledSpec]):
         return self.spec(name)
 
     def __iter__(self) -> Iterator[str]:
-        return iter(self.program.specs)
+        yield from self.program.specs
+        yield from (n for n in self.program.assumes if n not in self.program.specs)
 
     def __len__(self) -> int:
-        return len(self.program.specs)
+        return sum(1 for _ in self)
 
     def spec(
         self, name: str, dt: float | None = None, *, smooth: bool = False, temperature: float = 0.1
@@ -140,10 +142,11 @@ class Specs(Mapping[str, CompiledSpec]):
         return self._cache[key]
 
     def robustness(self, signals: Mapping[str, Any]) -> NDArray[np.float64]:
-        """Robustness of the file's only spec."""
-        if len(self.program.specs) != 1:
-            raise ValueError(f"the file has {len(self.program.specs)} specs; pick one by name")
-        return self.spec(next(iter(self.program.specs))).robustness(signals)
+        """Robustness of the file's only spec (or assumption)."""
+        names = list(self)
+        if len(names) != 1:
+            raise ValueError(f"the file has {len(names)} specs and assumptions; pick one by name")
+        return self.spec(names[0]).robustness(signals)
 
 
 def load(path: str) -> Specs:

@@ -401,3 +401,16 @@ def test_a_quoted_header_reads_like_a_plain_one(
     comma.write_text(lines[0].strip() + ",\n" + "".join(line.strip() + ",\n" for line in lines[1:]))
     status, _, err = run(capsys, "--trace", str(comma))
     assert status == 2 and "the header ends with a comma" in err
+
+
+def test_api_iterates_over_specs_and_assumptions(tmp_path: Path) -> None:
+    system = "system p {\n  param dt = 0.1 s\n  state x: real\n  input u: real in [0, 1]\n"
+    system += "  dynamics discrete(dt) {\n    x' = x + u\n  }\n}\n"
+    path = tmp_path / "a.stl"
+    path.write_text(system + "spec s = x > 0\nassume calm on p = always[0, 0.1 s] (u < 0.9)\n")
+    specs = stlc.api.load(str(path))
+    assert (list(specs), len(specs), "calm" in specs) == (["s", "calm"], 2, True)
+    only = tmp_path / "b.stl"
+    only.write_text(system + "assume calm on p = always[0, 0.1 s] (u < 0.9)\n")
+    rho = stlc.api.load(str(only)).robustness({"u": np.array([0.5, 0.7])})
+    np.testing.assert_allclose(rho, [0.2, 0.2])
