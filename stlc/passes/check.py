@@ -821,13 +821,22 @@ class Checker:
                 continue
             if v is not None:
                 options["budget" if arg.name == "samples" else arg.name] = v
-        if (
-            "dwell" in options
-            and options.get("interpolation", "piecewise_constant") != "piecewise_constant"
-        ):
+        # what this declaration alone decides (the rest depends on the layers it goes on, and
+        # the run reports it as bad-parameterisation or bad-optimizer-option)
+        if "dwell" in options and options.get("interpolation") not in (None, "piecewise_constant"):
             self.error(
                 BAD_OPTION_VALUE,
                 "a minimum dwell time applies to piecewise-constant inputs only",
+                value.span,
+                help="add `interpolation = piecewise_constant`",
+            )
+        ranked = value.func in ("cross_entropy", "cmaes")
+        population = options.get("population")
+        if ranked and isinstance(population, int | float) and population < 2:
+            self.error(
+                BAD_OPTION_VALUE,
+                f"`{value.func}` ranks each batch, so it needs `population >= 2`,"
+                f" not {population:g}",
                 value.span,
             )
         return FalsifierConfig(value.func.replace("_", "-"), tuple(options.items()))

@@ -215,3 +215,15 @@ def test_a_spec_without_signals_is_a_constant(
     assert main(["falsify", *argv, "--out", str(tmp_path)]) == rc
     result = json.loads(capsys.readouterr().out)
     assert result["robustness"] == rho and result["falsified"] is (rc == 1)
+
+
+def test_falsifier_options_a_declaration_shows_wrong_fail_to_compile(capsys: Any) -> None:
+    """cmaes with population 1 (it ranks each batch) and a dwell with pchip inputs."""
+    path = str(DATA / "bad_falsifier_options.stl")
+    assert main(["compile", path, "--format", "json"]) == 2
+    (entry,) = json.loads(capsys.readouterr().out)["files"]
+    found = [(d["code"], d["line"], d["message"][:26]) for d in entry["diagnostics"]]
+    assert found == [
+        ("bad-option-value", 11, "`cmaes` ranks each batch, "),
+        ("bad-option-value", 12, "a minimum dwell time appli"),
+    ]
