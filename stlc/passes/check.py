@@ -13,6 +13,7 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
+import re
 
 from stlc.diagnostics import Diagnostic, Severity, Span, code, diagnostic
 from stlc.ir import core as C
@@ -36,8 +37,10 @@ from stlc.passes.normalise import nnf
 from stlc.passes.resolve import Entry, LoadedModule, Loader, Reader, read_file
 from stlc.passes.typecheck import (
     BAD_ARGUMENT,
+    NOT_CONSTANT,
     TYPE_MISMATCH,
     UNDEFINED_VALUE,
+    UNKNOWN_NAME,
     Elaborator,
     Scope,
     Symbol,
@@ -1056,10 +1059,15 @@ class SystemChecker:
         controls: list[ControlInfo] = []
         outputs: list[SignalInfo] = []
         # params in order (a param may use the params before it)
+        signals = {it.name for it in items if isinstance(it, S.State | S.Input | S.Let)}
+        signals |= {t for it in items if isinstance(it, S.Control) for t in it.targets}
         for it in items:
             if isinstance(it, S.Param) and self.declare(it.name, it.name_span):
                 elab = self.elab("a param", allow_units=True)
                 typed = elab.value(it.value)
+                elab.diagnostics[:] = [
+                    _signal_in_param(d, it.name, signals) for d in elab.diagnostics
+                ]
                 self.absorb(elab)
                 sym = self.checker._param_symbol(it, typed, self.scope, elab)
                 self.scope.symbols[it.name] = sym
@@ -1624,3 +1632,17 @@ def _written_infinity(e: S.Expr) -> bool:
     while isinstance(e, S.Neg):
         e = e.operand
     return isinstance(e, S.Inf)
+
+
+def _signal_in_param(d: Diagnostic, param: str, signals: set[str]) -> Diagnostic:
+    """A param's value is elaborated before the system's signals exist, so a signal in it is
+    an unknown name there; it is reported as what it is: a param that is not a constant."""
+    m = re.fullmatch(r"unknown name `(\w+)`", d.message)
+    if d.code != UNKNOWN_NAME or m is None or m.group(1) not in signals:
+        return d
+    return diagnostic(
+        NOT_CONSTANT,
+        f"param `{param}` must be a constant, but its value reads the signal `{m.group(1)}`",
+        d.primary,
+        help="use `let` for values computed from signals",
+    )
