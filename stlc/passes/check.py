@@ -76,6 +76,11 @@ MISSING_OPTION = code("missing-option", "a required option is missing")
 STATE_WITHOUT_EQUATION = code(
     "state-without-equation", "a state that no equation updates", Severity.WARNING
 )
+SEARCH_OUTSIDE_SET = code(
+    "search-outside-set",
+    "a check's search range that reaches outside the input's set",
+    Severity.WARNING,
+)
 UNBOUNDED_INPUT = code(
     "unbounded-input", "an input without a set of physical limits", Severity.WARNING
 )
@@ -693,7 +698,25 @@ class Checker:
         elab = Elaborator(self.system_scope(system, Scope()), where="a search range")
         spec = elab.set_spec(value.set, inp.type)
         self.diagnostics.extend(elab.diagnostics)
-        return (name, spec) if isinstance(spec, SetSpec) else None
+        if not isinstance(spec, SetSpec):
+            return None
+        phys = inp.set
+        if phys is not None and spec.kind != "ball" and phys.kind != "ball" and phys.lo:
+            n = max(len(spec.lo), len(phys.lo))
+            lo_s, hi_s = _widen(spec.lo, n), _widen(spec.hi, n)
+            lo_p, hi_p = _widen(phys.lo, n), _widen(phys.hi, n)
+            if any(a < b - 1e-12 for a, b in zip(lo_s, lo_p, strict=True)) or any(
+                a > b + 1e-12 for a, b in zip(hi_s, hi_p, strict=True)
+            ):
+                self.error(
+                    SEARCH_OUTSIDE_SET,
+                    f"the search range of `{name}` ({spec.describe()}) reaches outside its"
+                    f" physical set ({phys.describe()})",
+                    value.set.span if hasattr(value.set, "span") else value.span,
+                    help="the simulator saturates inputs to their physical set, so that part of"
+                    " the range is searched at the set's edge",
+                )
+        return name, spec
 
     def unknown_option(
         self,
@@ -1646,3 +1669,8 @@ def _signal_in_param(d: Diagnostic, param: str, signals: set[str]) -> Diagnostic
         d.primary,
         help="use `let` for values computed from signals",
     )
+
+
+def _widen(values: tuple[float, ...], n: int) -> tuple[float, ...]:
+    """Per-component bounds: one value for all components is repeated ``n`` times."""
+    return values * n if len(values) == 1 else values
