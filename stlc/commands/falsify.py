@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from stlc.commands._common import seed_arg
+from stlc.commands._common import positive_int_arg, seed_arg
 
 OPTIMIZER_NAMES = ("uniform", "cross-entropy", "annealing", "cmaes")
 
@@ -30,7 +30,9 @@ def register(sub: Any) -> None:
     p.add_argument("--spec", default=None, metavar="NAME", help="the spec (default: the only one)")
     p.add_argument("--budget", type=int, default=None, metavar="N", help="simulations to spend")
     p.add_argument("--optimizer", choices=OPTIMIZER_NAMES, default=None)
-    p.add_argument("--population", type=int, default=None, metavar="N", help="batch size")
+    p.add_argument(
+        "--population", type=positive_int_arg, default=None, metavar="N", help="batch size"
+    )
     p.add_argument("--control-points", type=int, default=None, metavar="K")
     p.add_argument(
         "--interpolation", choices=("piecewise_constant", "piecewise_linear", "pchip"), default=None

@@ -109,8 +109,10 @@ class InputParameterisation:
                     BAD_PARAMETERISATION,
                     f"{points} segments of at least {dwell:g} s do not fit a {self.horizon:g} s"
                     " horizon",
-                    help="use at most"
-                    f" {plural(max(1, int(self.horizon // dwell)), 'control point')}",
+                    help=f"use at most {plural(int(self.horizon // dwell), 'control point')}"
+                    if dwell <= self.horizon + 1e-9
+                    else f"one segment is already longer than the horizon: use a dwell of at"
+                    f" most {self.horizon:g} s",
                 )
         # weights only where they move a switch: with no slack every segment lasts ``d``
         self.free_dwell = dwell is not None and points > 1 and self.horizon - points * dwell > 1e-9

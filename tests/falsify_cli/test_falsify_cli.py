@@ -227,3 +227,15 @@ def test_falsifier_options_a_declaration_shows_wrong_fail_to_compile(capsys: Any
         ("bad-option-value", 11, "`cmaes` ranks each batch, "),
         ("bad-option-value", 12, "a minimum dwell time appli"),
     ]
+
+
+def test_dwell_hints_and_population_zero(tmp_path: Path, capsys: Any) -> None:
+    base = ["falsify", *PIECEWISE_CONSTANT, "--out", str(tmp_path), "--format", "concise"]
+    assert main([*base, "--dwell", "20"]) == 2
+    assert "use a dwell of at most 2 s" in capsys.readouterr().err
+    assert main([*base, "--dwell", "1", "--control-points", "5"]) == 2
+    assert "use at most 2 control points" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as info:
+        main(["falsify", str(PLANTED), "--population", "0"])
+    assert info.value.code == 2
+    assert "argument --population: must be at least 1, got 0" in capsys.readouterr().err
