@@ -48,18 +48,25 @@ class _Parser(argparse.ArgumentParser):
         diag = diagnostic(
             USAGE_ERROR, message, help=f"run `{self.prog} --help` for the accepted arguments"
         )
-        sys.stderr.write(render([diag], fmt="full", sources={}))
-        if _wants_json(_Parser.argv):
+        fmt = _format_of(_Parser.argv)
+        sys.stderr.write(render([diag], fmt="concise" if fmt == "concise" else "full", sources={}))
+        if fmt == "json":
             import json
 
             sys.stdout.write(json.dumps({"diagnostics": [diag.to_json()]}, indent=2) + "\n")
         raise SystemExit(EXIT_INPUT_ERROR)
 
 
-def _wants_json(argv: Sequence[str]) -> bool:
-    """Whether ``argv`` holds ``--format json`` (or ``--format=json``)."""
-    pairs = zip(argv, [*argv[1:], ""][: len(argv)], strict=True)
-    return any(a == "--format=json" or (a == "--format" and b == "json") for a, b in pairs)
+def _format_of(argv: Sequence[str]) -> str:
+    """The ``--format`` the command line asks for (``--format X`` or ``--format=X``; the last
+    one wins, as in argparse), or ``full``."""
+    found = "full"
+    for a, b in zip(argv, [*argv[1:], ""][: len(argv)], strict=True):
+        if a == "--format":
+            found = b
+        elif a.startswith("--format="):
+            found = a.split("=", 1)[1]
+    return found
 
 
 def _code() -> str:

@@ -99,3 +99,11 @@ def test_file_level_enum_types_and_members(tmp_path: Any, capsys: Any) -> None:
     below = tmp_path / "below.stl"
     below.write_text("signal g: Mode\ntype Mode = enum { a, b }\nspec s = g == b\n")
     assert main(["compile", str(below)]) == 0
+
+
+def test_a_usage_error_honours_format_concise(capsys: Any) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["certify", "--dim", "x", "--beta", "0.1", "--format", "concise"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("stlc: error[usage-error] argument --dim")
