@@ -1125,9 +1125,10 @@ class SystemChecker:
                     )
                 case S.Control():
                     control = self._control(it)
-                    if control is None:
-                        continue
-                    controls.append(control)
+                    if control is not None:
+                        controls.append(control)
+                    # the outputs are names even when the extern is bad (already reported), so
+                    # that their uses do not each add an unknown-name
                     for name, t, span in zip(
                         it.targets,
                         it.types or (None,) * len(it.targets),
@@ -1139,7 +1140,8 @@ class SystemChecker:
                         ty = T.REAL if t is None else self.checker.resolve_type(t, self.scope)
                         if ty is None:
                             continue
-                        outputs.append(SignalInfo(name, "control", ty, span))
+                        if control is not None:
+                            outputs.append(SignalInfo(name, "control", ty, span))
                         self.scope.symbols[name] = Symbol(
                             name, "control", ty, C.Sig(name, T.shape(ty)), span=span
                         )
