@@ -529,7 +529,7 @@ class Elaborator:
             case S.Temporal() | S.BinTemporal():
                 self.error(
                     TEMPORAL_IN_EXPRESSION,
-                    f"a temporal operator cannot be used in {self.where}",
+                    f"a temporal operator cannot be used in a condition (here in {self.where})",
                     e.span,
                     help="an `if` condition is evaluated at one sample; name the temporal"
                     " formula as a spec instead",
