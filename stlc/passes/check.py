@@ -342,20 +342,21 @@ class Checker:
         if isinstance(typed.expr, C.Const):
             value = typed.expr.value
             values = value if isinstance(value, tuple) else (value,)
+            undefined = None
             if any(math.isnan(v) for v in values):
-                self.error(
-                    UNDEFINED_VALUE,
-                    f"param `{name}` evaluates to NaN",
-                    decl.value.span,
-                    help="check the arguments of sqrt, log and divisions by zero",
+                undefined = ("NaN", "check the arguments of sqrt, log and divisions by zero")
+            elif any(math.isinf(v) for v in values) and not _written_infinity(decl.value):
+                undefined = (
+                    "infinity (a division by zero or an overflow)",
+                    "write `inf` if an infinite value is meant",
                 )
-                return Symbol(name, "param", span=decl.name_span)
-            if any(math.isinf(v) for v in values) and not _written_infinity(decl.value):
+            if undefined is not None:
+                what, hint = undefined
                 self.error(
                     UNDEFINED_VALUE,
-                    f"param `{name}` evaluates to infinity (a division by zero or an overflow)",
+                    f"param `{name}` evaluates to {what}",
                     decl.value.span,
-                    help="write `inf` if an infinite value is meant",
+                    help=hint,
                 )
                 return Symbol(name, "param", span=decl.name_span)
         ty = typed.type
