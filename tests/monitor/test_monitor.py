@@ -326,18 +326,8 @@ def test_index_by_a_call_is_not_an_interval(tmp_path: Path) -> None:
     assert specs["Some"].robustness({"v": v})[0] == 1.0
 
 
-CONSTANT_SYSTEM = """system plant {
-  param dt = 0.1 s
-  input u: real in [-1, 1]
-  state x: real
-  dynamics discrete(dt) {
-    x' = x + dt * u
-  }
-  init {
-    x in [0, 1]
-  }
-}
-"""
+# the plant of the falsify tests' constant specs (it also declares them; only `plant` is imported)
+CONSTANT_SYSTEM = (ROOT / "tests" / "falsify_cli" / "data" / "constant.stl").read_text()
 
 
 def test_a_spec_without_signals_is_a_constant(
