@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import difflib
 import sys
-from typing import Any
+from typing import Any, TextIO
 
 
 def register(sub: Any) -> None:
@@ -53,6 +53,14 @@ def expand(paths: list[str]) -> list[str]:
     return out
 
 
+def read_lines(stream: TextIO) -> tuple[str, str]:
+    """All of ``stream`` (opened with universal newlines) and the one line ending it used,
+    ``\r\n`` or ``\r``, which formatting keeps; ``\n`` when it used ``\n``, several or none."""
+    text = stream.read()
+    ends = stream.newlines
+    return text, ends if ends in ("\r\n", "\r") else "\n"
+
+
 def format_text(text: str, file: str | None = None) -> tuple[str | None, list[Any]]:
     """Canonical text of ``text`` (None with diagnostics when it does not parse)."""
     from stlc.diagnostics import INTERNAL_ERROR, diagnostic
@@ -87,9 +95,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             try:
                 with open(path, encoding="utf-8") as fh:
-                    text = fh.read()
-                    # a file's own line endings are kept (CRLF from Windows editors)
-                    newline = fh.newlines if fh.newlines in ("\r\n", "\r") else "\n"
+                    text, newline = read_lines(fh)  # CRLF from Windows editors is kept
             except (OSError, UnicodeDecodeError) as exc:
                 from stlc.passes.resolve import read_error
 

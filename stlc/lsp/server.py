@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import asyncio
 import functools
+import io
 import json
 import os
 import sys
@@ -430,7 +431,7 @@ def create_server() -> StlcLanguageServer:
     async def formatting(
         ls: StlcLanguageServer, params: L.DocumentFormattingParams
     ) -> list[L.TextEdit] | None:
-        from stlc.commands.fmt import format_text
+        from stlc.commands.fmt import format_text, read_lines
 
         doc = ls.document(params.text_document.uri)
         text = doc.source
@@ -438,13 +439,7 @@ def create_server() -> StlcLanguageServer:
         loop = asyncio.get_running_loop()
         # as `stlc fmt` does: the byte-order mark and the line endings stay the buffer's
         bom = "\ufeff" if text.startswith("\ufeff") else ""
-        body = text[len(bom) :]
-        ends = {"\r\n": body.count("\r\n")}
-        ends["\r"] = body.count("\r") - ends["\r\n"]
-        ends["\n"] = body.count("\n") - ends["\r\n"]
-        used = [e for e, n in ends.items() if n]
-        newline = used[0] if len(used) == 1 else "\n"  # one style is kept; mixed becomes \n
-        body = front_end_text(body.replace("\r\n", "\n"))
+        body, newline = read_lines(io.StringIO(text[len(bom) :], newline=None))
         out, _ = await loop.run_in_executor(ls.worker, format_text, body, path)
         if out is None:
             return None  # it does not parse: the diagnostics say why
