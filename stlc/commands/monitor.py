@@ -67,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     from stlc.traces import check_length, read_csv, write_csv
 
     program: Any = load_checked(args.spec_file, args.format)
-    for source in (args.trace, args.spec_file, *program.sources):  # imports are read too
+    for source in (args.trace, *program.sources):  # the spec file and every file it imports
         if args.signal_out and same_file(args.signal_out, source):
             raise fail(
                 CANNOT_WRITE,
