@@ -32,8 +32,9 @@ TRACE_NON_UNIFORM = code("trace-non-uniform", "samples that are not evenly space
 TRACE_DT_MISMATCH = code("trace-dt-mismatch", "a sampling period other than the declared dt")
 TRACE_TOO_SHORT = code("trace-too-short", "a trace shorter than the spec's horizon")
 
-#: relative tolerance on the sampling period
-DT_TOLERANCE = 1e-6
+#: how far (a share of the period) a sample may lie from its point on the uniform grid, and a
+#: step from the typical step: RTAMT's default sampling tolerance, a tenth of the period
+STEP_TOLERANCE = 0.1
 
 _COMPONENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")
 
@@ -221,20 +222,14 @@ def read_csv(
                 help="sort the samples by time and remove duplicates",
             )
         step = float((time[-1] - time[0]) / (len(time) - 1))
-        off = np.abs(steps - step) > DT_TOLERANCE * step + 1e-12 * max(
-            1.0, float(np.abs(time).max())
-        )
-        if off.any():
-            r = int(np.argmax(off))
-            raise fail(
-                TRACE_NON_UNIFORM,
-                f"{path}: samples are not evenly spaced: row {r + 3} is {steps[r]:g} s after the"
-                f" previous one, the mean step is {step:g} s",
-                help="resample the trace on a uniform grid",
-            )
+        _check_uniform(path, time, steps, step)
     else:
         step = dt if dt is not None else 1.0
-    if dt is not None and abs(step - dt) > DT_TOLERANCE * dt:
+    # with a declared period, every sample lies on its grid (so a small error in the period
+    # cannot drift the samples onto their neighbours' indices over a long trace)
+    if dt is not None and (
+        np.abs(time - (time[0] + np.arange(time.shape[0]) * dt)).max() > STEP_TOLERANCE * dt
+    ):
         raise fail(
             TRACE_DT_MISMATCH,
             f"{path}: the trace is sampled every {step:g} s but the spec declares dt = {dt:g} s",
@@ -248,6 +243,36 @@ def read_csv(
         else:
             signals[name] = np.ascontiguousarray(data[:, comps[-1]])
     return Trace(path, time, signals, float(dt if dt is not None else step), rows)
+
+
+def _check_uniform(
+    path: str, time: NDArray[np.float64], steps: NDArray[np.float64], step: float
+) -> None:
+    """Raise ``trace-non-uniform`` unless the samples lie on a uniform grid: every step within
+    ``STEP_TOLERANCE`` of the typical (median) step, and every sample within that of its point
+    on the grid ``time[0] + k * step`` (so no drift moves a sample onto its neighbour's index).
+    The tolerance absorbs timestamps rounded when written (milliseconds at 30 Hz, float32);
+    a dropped, doubled or shifted sample is off by half a step or more."""
+    typical = float(np.median(steps))
+    tol = STEP_TOLERANCE * typical
+    off = np.abs(steps - typical) > tol
+    if off.any():
+        r = int(np.argmax(off))
+        raise fail(
+            TRACE_NON_UNIFORM,
+            f"{path}: samples are not evenly spaced: row {r + 3} is {steps[r]:.6g} s after the"
+            f" previous one, the other samples are {typical:.6g} s apart",
+            help="resample the trace on a uniform grid",
+        )
+    drift = np.abs(time - (time[0] + np.arange(time.shape[0]) * step)) > tol
+    if drift.any():
+        r = int(np.argmax(drift))
+        raise fail(
+            TRACE_NON_UNIFORM,
+            f"{path}: samples are not evenly spaced: row {r + 2} (t = {time[r]:.6g} s) is"
+            f" {time[r] - time[0] - r * step:+.3g} s off the grid of step {step:.6g} s",
+            help="resample the trace on a uniform grid",
+        )
 
 
 def column_names(name: str, shape: tuple[int, ...]) -> list[str]:

@@ -217,6 +217,48 @@ def test_bad_input_is_a_coded_diagnostic(
     assert [d["code"] for d in json.loads(out)["diagnostics"]] == [code]
 
 
+def _retimed(tmp_path: Path, times: list[str]) -> str:
+    """good.csv with its time column replaced by ``times`` (as written)."""
+    lines = Path(trace("good.csv")).read_text().splitlines()
+    body = [f"{t},{line.split(',', 1)[1]}" for t, line in zip(times, lines[1:], strict=False)]
+    path = tmp_path / "retimed.csv"
+    path.write_text("\n".join([lines[0], *body]) + "\n")
+    return str(path)
+
+
+def test_rounded_timestamps_are_the_grid_they_stand_for(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Times written with too few digits (here 0.1 s steps as float32, and with a +-3 ms
+    jitter) are within RTAMT's tolerance of a tenth of a step: same values as good.csv."""
+    n = len(Path(trace("good.csv")).read_text().splitlines()) - 1
+    jitter = [f"{k * 0.1 + (0.003 if k % 3 == 1 else 0.0):.3f}" for k in range(n)]
+    f32 = [repr(float(np.float32(k * 0.1))) for k in range(n)]
+    _, want, _ = run(capsys, "--trace", trace("good.csv"), "--format", "json")
+    for times in (jitter, f32):
+        status, out, err = run(capsys, "--trace", _retimed(tmp_path, times), "--format", "json")
+        assert status == 0, err
+        assert json.loads(out)["results"] == json.loads(want)["results"]
+
+
+def test_a_dropped_sample_is_named_at_its_row(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The row after the gap is named, not the first row (whose step differs from the mean)."""
+    n = len(Path(trace("good.csv")).read_text().splitlines()) - 1
+    times = [f"{(k if k < 12 else k + 1) * 0.1:.1f}" for k in range(n)]  # 1.2 s is missing
+    status, _, err = run(capsys, "--trace", _retimed(tmp_path, times))
+    assert status == 2 and "error[trace-non-uniform]" in err
+    assert "row 14 is 0.2 s after the previous one, the other samples are 0.1 s apart" in err
+    # steps each within the tolerance that drift off the grid: half 0.097 s, half 0.103 s
+    times = [
+        f"{k * 0.097 if k < n // 2 else (n // 2) * 0.097 + (k - n // 2) * 0.103:.4f}"
+        for k in range(n)
+    ]
+    status, _, err = run(capsys, "--trace", _retimed(tmp_path, times))
+    assert status == 2 and "off the grid of step" in err, err
+
+
 def test_a_semicolon_separated_trace_gets_a_hint(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
