@@ -138,7 +138,9 @@ def _window_start_reduce(x: FloatArray, w: int, op: np.ufunc) -> FloatArray:
     in bottleneck. Its trailing window over the reversed trace, ``r[j - w + 1 .. j]`` with
     ``r[j] = x[T-1-j]``, is the window ``x[s .. s + w - 1]`` at ``s = T-1-j``, and its partial
     windows (``min_count = 1``) at ``j < w - 1`` are exactly the windows cut by the end of the
-    trace, so no window is empty. NaN never reaches it (traces are checked).
+    trace, so no window is empty. bottleneck skips NaN, but a NaN (a predicate undefined at a
+    sample: ``log`` of a negative value) must reach every window that holds it, as numpy's
+    min/max propagate it elsewhere; those windows are found from a running count of NaNs.
     """
     import bottleneck
 
@@ -147,6 +149,13 @@ def _window_start_reduce(x: FloatArray, w: int, op: np.ufunc) -> FloatArray:
     move = bottleneck.move_min if op is np.minimum else bottleneck.move_max
     rev = move(x[..., ::-1], w, min_count=1, axis=-1)
     out: FloatArray = np.ascontiguousarray(rev[..., ::-1])
+    nan = np.isnan(x)
+    if nan.any():
+        n = x.shape[-1]
+        count = np.zeros((*x.shape[:-1], n + 1), dtype=np.int64)
+        np.cumsum(nan, axis=-1, out=count[..., 1:])
+        ends = np.minimum(np.arange(n) + w, n)
+        out[(count[..., ends] - count[..., :n]) > 0] = np.nan
     return out
 
 

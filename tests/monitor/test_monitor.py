@@ -414,6 +414,13 @@ def test_an_undefined_predicate_is_a_diagnostic_not_nan(
     (diag,) = json.loads(capsys.readouterr().out)["diagnostics"]
     assert status == 2 and diag["code"] == "undefined-robustness"
     assert "from t = 0.2 s (sample 2)" in diag["message"] and diag["line"] == 3
+    # the same verdict when the whole robustness signal is computed for --signal-out (the
+    # bounded window's moving minimum must not skip the NaN)
+    out = tmp_path / "rho.csv"
+    args = ["monitor", str(spec), "--trace", str(data), "--format", "json"]
+    status = main([*args, "--signal-out", str(out)])
+    (diag,) = json.loads(capsys.readouterr().out)["diagnostics"]
+    assert status == 2 and diag["code"] == "undefined-robustness" and not out.exists()
 
 
 def test_a_quoted_header_reads_like_a_plain_one(

@@ -195,6 +195,34 @@ def test_sliding_matches_brute_force(
     assert_exact(kernel(x, a, b), per_trace(ref, x, a=a, b=b, is_min=is_min))
 
 
+@pytest.mark.parametrize(
+    ("kernel", "ref", "is_min"), SLIDING, ids=lambda v: getattr(v, "__name__", "")
+)
+@settings(max_examples=60, deadline=None)
+@given(case=with_window(), holes=st.lists(st.integers(0, 19), min_size=1, max_size=3))
+def test_sliding_propagates_nan_to_every_window_that_holds_it(
+    kernel: Callable[..., FloatArray],
+    ref: Callable[..., list[float]],
+    is_min: bool,
+    case: tuple[tuple[FloatArray, ...], tuple[int, int | None]],
+    holes: list[int],
+) -> None:
+    """A predicate undefined at a sample (``log`` of a negative value) is NaN there; every
+    window holding that sample is NaN, as numpy's min/max give, and the others are unchanged
+    (bottleneck's moving min/max, used for bounded windows, would skip it)."""
+    (x,), (a, b) = case
+    x = x.copy()
+    x[..., [h % x.shape[-1] for h in holes]] = np.nan
+    got = kernel(x, a, b)
+    nan = per_trace(ref, np.where(np.isnan(x), 1.0, 0.0), a=a, b=b, is_min=False) == 1.0
+    np.testing.assert_array_equal(np.isnan(got), nan)
+    # the windows without a NaN agree with the reference on the same values
+    clean = per_trace(
+        ref, np.where(np.isnan(x), INF if is_min else -INF, x), a=a, b=b, is_min=is_min
+    )
+    np.testing.assert_array_equal(got[~nan], clean[~nan])
+
+
 BINARY = [
     (K.until, ref_until),
     (K.since, ref_since),
