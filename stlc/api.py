@@ -16,8 +16,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.diagnostics import StlcError, diagnostic
+from stlc.diagnostics import StlcError, code, diagnostic
 from stlc.ir.program import CheckedSpec, Program
+
+AMBIGUOUS_SPEC = code(
+    "ambiguous-spec", "a file with several specs and no choice of one (--spec, or a name)"
+)
 
 
 class CompiledSpec:
@@ -28,11 +32,21 @@ class CompiledSpec:
     :meth:`Specs.spec`).
     """
 
-    def __init__(self, spec: CheckedSpec, *, smooth: bool = False, temperature: float = 0.1):
+    def __init__(
+        self,
+        spec: CheckedSpec,
+        *,
+        smooth: bool = False,
+        temperature: float = 0.1,
+        shapes: Mapping[str, tuple[int, ...]] | None = None,
+    ):
         from stlc.robustness.compile import Robustness
 
         assert spec.formula is not None
         self.spec = spec
+        #: per-sample shapes of the signals its file declares (() or (n,)): a formula that
+        #: reads no signal (``always[0, 1 s] true``) takes its shape [..., T] from any of them
+        self._shapes = dict(shapes or {})
         self.name = spec.name
         self.dt = spec.dt
         self.horizon_samples = spec.horizon_samples
@@ -47,18 +61,41 @@ class CompiledSpec:
         """The robustness signal ``rho(t)`` for every sample (warns if traces are shorter than
         the horizon). Missing or misshapen signals raise :class:`StlcError`
         (``bad-trace-shape``)."""
-        out = self._guarded(self._program, signals)
+        lead = self._lead(signals)
+        out = self._guarded(lambda sig: self._program(sig, lead=lead), signals)
         self._program.check_length(int(out.shape[-1]))
         return out
 
     def value(self, signals: Mapping[str, Any]) -> NDArray[np.float64]:
         """``rho(0)`` per batch member, from the horizon prefix only (warns, as
         :meth:`robustness` does, if the traces are shorter than the horizon)."""
-        out = self._guarded(self._program.at_zero, signals)
-        samples = self._program.samples(signals)
+        lead = self._lead(signals)
+        out = self._guarded(lambda sig: self._program.at_zero(sig, lead=lead), signals)
+        samples = self._program.samples(signals) if lead is None else lead[-1]
         if samples is not None:
             self._program.check_length(samples)
         return out
+
+    def _lead(self, signals: Mapping[str, Any]) -> tuple[int, ...] | None:
+        """The shape ``[..., T]`` of the trace for a formula that reads no signal (from the
+        first signal passed, less its vector axis); None when the formula reads signals."""
+        if self.signals:
+            return None
+        from stlc.robustness.kernels import BAD_TRACE_SHAPE
+
+        for name, values in signals.items():
+            shape = np.shape(values)
+            vec = self._shapes.get(name, ())
+            if len(shape) > len(vec):
+                return tuple(int(n) for n in shape[: len(shape) - len(vec)])
+        raise StlcError(
+            diagnostic(
+                BAD_TRACE_SHAPE,
+                f"spec `{self.name}` reads no signal, so its trace length comes from the signals"
+                " passed, and none was",
+                help="pass any signal of the trace (an array [..., T]) to give its length",
+            )
+        )
 
     def _guarded(self, fn: Any, signals: Mapping[str, Any]) -> NDArray[np.float64]:
         """``fn(signals)`` with Python's and numpy's complaints about the arrays turned into
@@ -138,14 +175,33 @@ class Specs(Mapping[str, CompiledSpec]):
                 if lowered is None:
                     raise StlcError(diags)
                 spec = lowered
-            self._cache[key] = CompiledSpec(spec, smooth=smooth, temperature=temperature)
+            self._cache[key] = CompiledSpec(
+                spec, smooth=smooth, temperature=temperature, shapes=self._shapes()
+            )
         return self._cache[key]
 
+    def _shapes(self) -> dict[str, tuple[int, ...]]:
+        """Per-sample shapes of every signal the file declares (its systems' too)."""
+        from stlc.ir.types import shape
+
+        infos = [*self.program.signals.values()]
+        for system in self.program.systems.values():
+            infos.extend(system.signals)
+        return {info.name: shape(info.type) for info in infos}
+
     def robustness(self, signals: Mapping[str, Any]) -> NDArray[np.float64]:
-        """Robustness of the file's only spec (or assumption)."""
+        """Robustness of the file's only spec (or assumption); :class:`StlcError`
+        (``ambiguous-spec``) when it has several."""
         names = list(self)
         if len(names) != 1:
-            raise ValueError(f"the file has {len(names)} specs and assumptions; pick one by name")
+            listed = ", ".join(f"`{n}`" for n in names[:5]) + (", ..." if len(names) > 5 else "")
+            raise StlcError(
+                diagnostic(
+                    AMBIGUOUS_SPEC,
+                    f"the file has {len(names)} specs and assumptions ({listed})",
+                    help="pick one by name: specs[NAME].robustness(signals)",
+                )
+            )
         return self.spec(names[0]).robustness(signals)
 
 

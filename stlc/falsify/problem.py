@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc.api import AMBIGUOUS_SPEC
 from stlc.diagnostics import code, fail
 from stlc.ir import core as C
 from stlc.ir.program import CheckedSpec, CheckedSystem, Program, SetSpec
@@ -32,7 +33,6 @@ if TYPE_CHECKING:  # the optimisers' package imports scipy: only search() needs 
 Array = NDArray[np.float64]
 
 UNKNOWN_SPEC = code("unknown-spec", "a spec name the file does not declare")
-AMBIGUOUS_SPEC = code("ambiguous-spec", "a file with several specs and no --spec")
 SPEC_WITHOUT_SYSTEM = code("spec-without-system", "a spec that is not about a system")
 UNBOUNDED_HORIZON = code("unbounded-horizon", "a spec without a finite horizon to simulate")
 

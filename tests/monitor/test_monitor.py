@@ -453,3 +453,24 @@ def test_api_iterates_over_specs_and_assumptions(tmp_path: Path) -> None:
     only.write_text(system + "assume calm on p = always[0, 0.1 s] (u < 0.9)\n")
     rho = stlc.api.load(str(only)).robustness({"u": np.array([0.5, 0.7])})
     np.testing.assert_allclose(rho, [0.2, 0.2])
+    with pytest.raises(stlc.api.StlcError) as err:  # two of them: which one?
+        specs.robustness({"x": np.zeros(3), "u": np.zeros(3)})
+    assert [d.code for d in err.value.diagnostics] == ["ambiguous-spec"]
+    assert "`s`, `calm`" in str(err.value)
+
+
+def test_api_spec_without_signals_takes_the_shape_of_those_passed(tmp_path: Path) -> None:
+    """`always[0, 0.2 s] (1 < 2)` reads no signal: its shape [..., T] comes from any signal
+    passed, less a vector's component axis; passing none is a coded error."""
+    path = tmp_path / "k.stl"
+    path.write_text(
+        "param dt = 0.1 s\nsignal x: real\nsignal p: vec2\n"
+        "spec k = always[0, 0.2 s] (1 < 2)\nspec t = true\n"
+    )
+    specs = stlc.api.load(str(path))
+    np.testing.assert_array_equal(specs["k"].robustness({"x": np.zeros((2, 5))}), np.ones((2, 5)))
+    np.testing.assert_array_equal(specs["k"].value({"p": np.zeros((3, 5, 2))}), np.ones(3))
+    assert specs["t"].robustness({"p": np.zeros((4, 2))}).shape == (4,)
+    with pytest.raises(stlc.api.StlcError) as err:
+        specs["k"].value({})
+    assert [d.code for d in err.value.diagnostics] == ["bad-trace-shape"]
