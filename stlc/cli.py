@@ -114,6 +114,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser(only)
     _Parser.argv = argv
     args = parser.parse_args(argv)
+    from stlc.commands._common import WARNED
+
+    WARNED.clear()
     try:
         return int(args.run(args))
     except StlcError as err:
@@ -125,8 +128,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             import json
 
+            listed = [*WARNED, *(d for d in err.diagnostics if d not in WARNED)]
             sys.stdout.write(
-                json.dumps({"diagnostics": [d.to_json() for d in err.diagnostics]}, indent=2) + "\n"
+                json.dumps({"diagnostics": [d.to_json() for d in listed]}, indent=2) + "\n"
             )
         return err.exit_code
     except KeyboardInterrupt:

@@ -55,7 +55,15 @@ def load_checked(path: str, fmt: str) -> object:
         raise StlcError([d for d in program.diagnostics], exit_code=2)
     warnings = [d for d in program.diagnostics if not d.is_error]
     emit_diagnostics(warnings, fmt if fmt != "json" else "concise", program.sources)
+    if fmt == "json":
+        WARNED.extend(warnings)
     return program
+
+
+#: the warnings a ``--format json`` run printed to standard error (by :func:`load_checked`):
+#: when the run then ends in an error, its ``{"diagnostics": [...]}`` lists them first, as a
+#: run whose file has errors lists its warnings with them (``cli.main`` clears it per run)
+WARNED: list[Diagnostic] = []
 
 
 def check_budget(budget: int | None) -> None:

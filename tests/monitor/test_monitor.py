@@ -474,3 +474,23 @@ def test_api_spec_without_signals_takes_the_shape_of_those_passed(tmp_path: Path
     with pytest.raises(stlc.api.StlcError) as err:
         specs["k"].value({})
     assert [d.code for d in err.value.diagnostics] == ["bad-trace-shape"]
+
+
+def test_a_json_run_that_fails_lists_the_warnings_it_printed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A warning (here a state without equation) printed before a trace error is in the JSON
+    diagnostics too, as when the file itself has an error."""
+    spec = tmp_path / "w.stl"
+    spec.write_text(
+        "system p {\n  param dt = 0.1 s\n  state x: real\n  state m: real\n"
+        "  input u: real in [0, 1]\n  dynamics discrete(dt) {\n    x' = x + u\n  }\n}\n"
+        "spec s on p = x > 0\n"
+    )
+    data = tmp_path / "t.csv"
+    data.write_text("time,m\n0,0\n0.1,0\n")
+    status = main(["monitor", str(spec), "--trace", str(data), "--format", "json"])
+    out, err = capsys.readouterr()
+    codes = [d["code"] for d in json.loads(out)["diagnostics"]]
+    assert status == 2 and codes == ["state-without-equation", "trace-missing-column"]
+    assert "warning[state-without-equation]" in err  # and on stderr, as it was printed
