@@ -31,6 +31,9 @@ TRACE_TIME_ORDER = code("trace-time-order", "time that does not increase")
 TRACE_NON_UNIFORM = code("trace-non-uniform", "samples that are not evenly spaced in time")
 TRACE_DT_MISMATCH = code("trace-dt-mismatch", "a sampling period other than the declared dt")
 TRACE_TOO_SHORT = code("trace-too-short", "a trace shorter than the spec's horizon")
+TRACE_BAD_VALUE = code(
+    "trace-bad-value", "a cell outside its signal's type: a mode index, an integer or a bool"
+)
 
 #: how far (a share of the period) a sample may lie from its point on the uniform grid, and a
 #: step from the typical step: RTAMT's default sampling tolerance, a tenth of the period
@@ -273,6 +276,36 @@ def _check_uniform(
             f" {time[r] - time[0] - r * step:+.3g} s off the grid of step {step:.6g} s",
             help="resample the trace on a uniform grid",
         )
+
+
+def check_values(trace: Trace, types: Mapping[str, object]) -> None:
+    """Raise ``trace-bad-value`` for the first cell outside its signal's type: a mode of
+    ``enum { a, b }`` is its member's index (0 or 1), an ``int`` an integer, a ``bool`` 0
+    (false) or 1 (true). Real and vector signals take any finite number."""
+    from stlc.ir import types as T
+
+    for name, values in trace.signals.items():
+        typ = types.get(name)
+        if isinstance(typ, T.EnumT):
+            n = len(typ.members)
+            ok = (values == np.round(values)) & (values >= 0) & (values < n)
+            want = f"a member's index, 0 to {n - 1} ({', '.join(typ.members)})"
+        elif isinstance(typ, T.IntT):
+            ok = values == np.round(values)
+            want = "an integer"
+        elif isinstance(typ, T.BoolT):
+            ok = (values == 0) | (values == 1)
+            want = "0 (false) or 1 (true)"
+        else:
+            continue
+        if not ok.all():
+            r = int(np.argmax(~ok))
+            raise fail(
+                TRACE_BAD_VALUE,
+                f"{trace.path}: row {r + 2}, column `{name}` is {float(values[r]):g}, not a value"
+                f" of its type {typ}",
+                help=f"a `{typ}` signal is written as {want}",
+            )
 
 
 def column_names(name: str, shape: tuple[int, ...]) -> list[str]:

@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     from stlc.passes.check import lower_spec
     from stlc.passes.typecheck import suggest
     from stlc.robustness.compile import Robustness
-    from stlc.traces import check_length, read_csv, write_csv
+    from stlc.traces import check_length, check_values, read_csv, write_csv
 
     program: Any = load_checked(args.spec_file, args.format)
     for source in (args.trace, *program.sources):  # the spec file and every file it imports
@@ -89,16 +89,18 @@ def run(args: argparse.Namespace) -> int:
             )
     chosen = [specs[n] for n in names]
     # the signals a column may name: the specs' systems' signals and the file's signals
-    expected: dict[str, tuple[int, ...]] = {}
+    types: dict[str, T.Type] = {}
     for s in program.signals.values():
-        expected[s.name] = T.shape(s.type)
+        types[s.name] = s.type
     for sp in chosen:
         if sp.system is not None and sp.system in program.systems:
             for sig in program.systems[sp.system].signals:
-                expected.setdefault(sig.name, T.shape(sig.type))
+                types.setdefault(sig.name, sig.type)
+    expected = {name: T.shape(typ) for name, typ in types.items()}
     required = sorted({sig for sp in chosen for sig in sp.signals})
     declared_dt = next((sp.dt for sp in chosen if sp.dt is not None), program.dt)
     trace = read_csv(args.trace, expected, required, declared_dt)
+    check_values(trace, types)
     results = []
     robustness_signals = {}
     for sp in chosen:

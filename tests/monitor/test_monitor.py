@@ -494,3 +494,36 @@ def test_a_json_run_that_fails_lists_the_warnings_it_printed(
     codes = [d["code"] for d in json.loads(out)["diagnostics"]]
     assert status == 2 and codes == ["state-without-equation", "trace-missing-column"]
     assert "warning[state-without-equation]" in err  # and on stderr, as it was printed
+
+
+@pytest.mark.parametrize(
+    ("column", "cell", "fragment"),
+    [
+        ("g", "2", "a member's index, 0 to 1 (low, high)"),
+        ("g", "0.5", "a member's index"),
+        ("n", "1.5", "an integer"),
+        ("b", "0.3", "0 (false) or 1 (true)"),
+    ],
+)
+def test_a_cell_outside_its_type_is_a_coded_diagnostic(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], column: str, cell: str, fragment: str
+) -> None:
+    """Modes are member indices, ints integers, bools 0 or 1: anything else was read as a
+    value no signal of the type has (a mode 7, a bool 0.3 that counted as true)."""
+    spec = tmp_path / "ty.stl"
+    spec.write_text(
+        "param dt = 1 s\ntype Gear = enum { low, high }\n"
+        "signal g: Gear\nsignal n: int\nsignal b: bool\n"
+        "spec s = always[0, 1] (g == high and n >= 1 and b)\n"
+    )
+    cells = {"g": "1", "n": "2", "b": "1"}
+    good = "time,g,n,b\n" + "".join(f"{t},1,2,1\n" for t in range(3))
+    data = tmp_path / "t.csv"
+    data.write_text(good)
+    assert main(["monitor", str(spec), "--trace", str(data)]) == 0
+    cells[column] = cell
+    data.write_text(good + f"3,{cells['g']},{cells['n']},{cells['b']}\n")
+    status = main(["monitor", str(spec), "--trace", str(data)])
+    err = capsys.readouterr().err
+    assert status == 2 and "error[trace-bad-value]" in err
+    assert f"row 5, column `{column}` is {cell}" in err and fragment in err
