@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     from stlc.passes.check import lower_spec
     from stlc.passes.typecheck import suggest
     from stlc.robustness.compile import Robustness
-    from stlc.traces import check_length, check_values, read_csv, write_csv
+    from stlc.traces import TRACE_TOO_SHORT, check_length, check_values, read_csv, write_csv
 
     program: Any = load_checked(args.spec_file, args.format)
     for source in (args.trace, *program.sources):  # the spec file and every file it imports
@@ -107,6 +107,18 @@ def run(args: argparse.Namespace) -> int:
         lowered = sp
         if sp.formula is None or sp.dt is None or abs(sp.dt - trace.dt) > 1e-12 * trace.dt:
             lowered, diags = lower_spec(program, sp.name, trace.dt)
+            if lowered is None and trace.samples == 1 and declared_dt is None:
+                # one sample has no period: the 1 s stand-in is not the user's, so an
+                # interval off its grid is not theirs to fix either
+                raise StlcError(
+                    diagnostic(
+                        TRACE_TOO_SHORT,
+                        f"{trace.path}: a trace of one sample has no sampling period, and spec"
+                        f" `{sp.name}` has windows in seconds",
+                        sp.span,
+                        help="record at least two samples, or declare the period (`param dt`)",
+                    )
+                )
             if lowered is None:
                 raise StlcError(diags or [diagnostic("internal-error", "cannot lower spec")])
         check_length(trace, lowered.horizon_samples, f"spec `{sp.name}`")

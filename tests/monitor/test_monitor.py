@@ -527,3 +527,18 @@ def test_a_cell_outside_its_type_is_a_coded_diagnostic(
     err = capsys.readouterr().err
     assert status == 2 and "error[trace-bad-value]" in err
     assert f"row 5, column `{column}` is {cell}" in err and fragment in err
+
+
+def test_one_sample_without_a_declared_period(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """One sample gives no period: a window in seconds is trace-too-short, not an interval
+    off the grid of a 1 s period the user never declared; a spec without windows is fine."""
+    spec = tmp_path / "one.stl"
+    spec.write_text("signal x: real\nspec w = always[0, 0.2 s] (x > 0)\nspec now = x > 0\n")
+    data = tmp_path / "t.csv"
+    data.write_text("time,x\n0,1\n")
+    status = main(["monitor", str(spec), "--trace", str(data), "--spec", "w"])
+    err = capsys.readouterr().err
+    assert status == 2 and "error[trace-too-short]" in err and "no sampling period" in err
+    assert main(["monitor", str(spec), "--trace", str(data), "--spec", "now"]) == 0
