@@ -70,11 +70,19 @@ def header_cell(name: str) -> str:
     return name
 
 
+def _unquote(cell: str) -> str:
+    """A cell without the double quotes a spreadsheet may put around it (as for headers)."""
+    cell = cell.strip()
+    return cell[1:-1] if len(cell) >= 2 and cell[0] == cell[-1] == '"' else cell
+
+
 def _cell_error(path: str, fields: list[list[str]], header: list[str]) -> StlcError:
     for r, row in enumerate(fields):
         for c, cell in enumerate(row):
             try:
-                float(cell)
+                if "_" in cell:  # Python reads 1_000, a spreadsheet does not
+                    raise ValueError(cell)
+                float(_unquote(cell))
             except ValueError:
                 shown = cell.strip() or "(empty)"
                 return fail(
@@ -89,9 +97,15 @@ def _parse_numbers(body: str, rows: int, width: int) -> NDArray[np.float64] | No
     """Parse ``rows x width`` comma-separated numbers (None if a cell is not a number).
 
     numpy's string-to-float cast reads every cell strictly (surrounding blanks allowed) and is
-    about twice as fast as ``np.fromstring`` here."""
+    about twice as fast as ``np.fromstring`` here. Cells in double quotes are read without them;
+    Python's digit separators (``1_000``) are not numbers in a CSV file."""
+    if "_" in body:
+        return None
+    cells = body.replace("\n", ",").split(",")
+    if '"' in body:
+        cells = [_unquote(c) for c in cells]
     try:
-        return np.array(body.replace("\n", ",").split(","), dtype=np.float64).reshape(rows, width)
+        return np.array(cells, dtype=np.float64).reshape(rows, width)
     except ValueError:
         return None
 
@@ -123,7 +137,9 @@ def read_csv(
     except OSError as exc:
         reason = (exc.strerror or "cannot be read").lower()
         raise fail(
-            TRACE_UNREADABLE, f"cannot read trace `{path}`: {reason}", help="check the path"
+            TRACE_UNREADABLE,
+            f"cannot read trace `{path}`: {reason}",
+            help="check the path (`--trace -` reads standard input)",
         ) from None
     lines = text.splitlines()
     while lines and not lines[-1].strip():

@@ -67,6 +67,12 @@ def run(args: argparse.Namespace) -> int:
     from stlc.traces import TRACE_TOO_SHORT, check_length, check_values, read_csv, write_csv
 
     program: Any = load_checked(args.spec_file, args.format)
+    if args.signal_out == "-":  # `--trace -` reads stdin, but stdout carries the report
+        raise fail(
+            CANNOT_WRITE,
+            "--signal-out needs a file: standard output carries the monitor's report",
+            help="write the robustness signals to a file, e.g. --signal-out rho.csv",
+        )
     for source in (args.trace, *program.sources):  # the spec file and every file it imports
         if args.signal_out and same_file(args.signal_out, source):
             raise fail(

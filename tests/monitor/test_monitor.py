@@ -440,6 +440,30 @@ def test_a_quoted_header_reads_like_a_plain_one(
     comma.write_text(lines[0].strip() + ",\n" + "".join(line.strip() + ",\n" for line in lines[1:]))
     status, _, err = run(capsys, "--trace", str(comma))
     assert status == 2 and "the header ends with a comma" in err
+    # quoted cells too, every one or some
+    cells = tmp_path / "cells.csv"
+    body = [
+        ",".join(f'"{c}"' if i % 2 else c for i, c in enumerate(line.strip().split(",")))
+        for line in lines[1:]
+    ]
+    cells.write_text(lines[0] + "\n".join(body) + "\n")
+    again = run(capsys, "--trace", str(cells), "--format", "json")
+    assert again[0] == 0 and json.loads(again[1])["results"] == json.loads(plain[1])["results"]
+
+
+def test_digit_separators_are_not_numbers_and_signal_out_needs_a_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Python's float() reads `1_000`; a CSV cell like that is a typo, not a thousand. And
+    `--signal-out -` is refused (stdout carries the report) rather than creating a file `-`."""
+    lines = Path(trace("good.csv")).read_text().splitlines(keepends=True)
+    bad = tmp_path / "sep.csv"
+    bad.write_text(lines[0] + lines[1] + "0.1,1_0,0.1,0.1,0.95\n" + "".join(lines[3:]))
+    status, _, err = run(capsys, "--trace", str(bad))
+    assert status == 2 and "error[trace-not-numeric]" in err and "row 3, column `x`: `1_0`" in err
+    monkeypatch.chdir(tmp_path)
+    status, _, err = run(capsys, "--trace", trace("good.csv"), "--signal-out", "-")
+    assert status == 2 and "error[cannot-write]" in err and not (tmp_path / "-").exists()
 
 
 def test_api_iterates_over_specs_and_assumptions(tmp_path: Path) -> None:
