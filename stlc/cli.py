@@ -128,7 +128,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             import json
 
-            listed = [*WARNED, *(d for d in err.diagnostics if d not in WARNED)]
+            # a warning the error restates (same code and place: an input without a set is
+            # a warning for compile and an error for falsify) is listed once, as the error
+            restated = {(d.code, d.primary) for d in err.diagnostics}
+            earlier = [w for w in WARNED if (w.code, w.primary) not in restated]
+            listed = [*earlier, *(d for d in err.diagnostics if d not in WARNED)]
             sys.stdout.write(
                 json.dumps({"diagnostics": [d.to_json() for d in listed]}, indent=2) + "\n"
             )

@@ -332,10 +332,10 @@ def column_names(name: str, shape: tuple[int, ...]) -> list[str]:
 
 
 def _format_column(values: NDArray[np.float64]) -> list[str]:
-    """Each value with 17 significant digits (reads back exactly); repeated values, common in
-    robustness signals, are formatted once."""
+    """Each value as its shortest text that reads back exactly (Python's ``repr``: -0.4, not
+    -0.40000000000000002); repeated values, common in robustness signals, are formatted once."""
     uniq, inverse = np.unique(values, return_inverse=True)
-    text = np.array([format(v, ".17g") for v in uniq.tolist()], dtype=object)
+    text = np.array([repr(v) for v in uniq.tolist()], dtype=object)
     out: list[str] = text[inverse.reshape(-1)].tolist()
     return out
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.diagnostics import Severity, StlcError, code, diagnostic, fail, plural
+from stlc.diagnostics import Severity, Span, StlcError, code, diagnostic, fail, plural
 from stlc.ir import types as T
 from stlc.ir.program import SetSpec, SignalInfo
 
@@ -37,13 +37,17 @@ BAD_PARAMETERISATION = code(
 INTERPOLATIONS = ("piecewise_constant", "piecewise_linear", "pchip")
 
 
-def set_box(spec: SetSpec | None, dim: int, name: str) -> tuple[Array, Array]:
-    """Per-component search bounds of a set (a ball's bounding box)."""
+def set_box(
+    spec: SetSpec | None, dim: int, name: str, span: Span | None = None
+) -> tuple[Array, Array]:
+    """Per-component search bounds of a set (a ball's bounding box); ``span`` is the input's
+    declaration, where a missing set is reported."""
     if spec is None:  # compile warns; a search cannot go on without a set
         raise StlcError(
             diagnostic(
                 "unbounded-input",
                 f"input `{name}` has no set to search",
+                span,
                 help=f"declare `input {name}: ... in [lo, hi]` or give `search {name} in [lo, hi]`",
                 severity=Severity.ERROR,
             )
@@ -123,7 +127,7 @@ class InputParameterisation:
         for inp in inputs:
             dim = T.dim(inp.type)
             spec = (search or {}).get(inp.name, inp.set)
-            lo, hi = set_box(spec, dim, inp.name)
+            lo, hi = set_box(spec, dim, inp.name, inp.span)
             dwell_offset = None
             n_values = points * dim
             if self.free_dwell:
