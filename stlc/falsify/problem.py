@@ -156,11 +156,15 @@ class FalsificationProblem:
             )
         dt = self.system.dt
         assert dt is not None
+        # the runs cover the spec's horizon whatever the option says: on a shorter run the
+        # value at t = 0 would depend on where the trace is cut (a falsifier for a whole
+        # system may name a horizon shorter than one of its specs looks ahead)
+        needed = None if spec.horizon_samples is None else spec.horizon_samples + 1
         if self.settings.horizon is not None:
-            steps = round(self.settings.horizon / dt) + 1
+            steps = max(round(self.settings.horizon / dt) + 1, needed or 0)
         else:
-            assert spec.horizon_samples is not None
-            steps = spec.horizon_samples + 1
+            assert needed is not None
+            steps = needed
         self.steps = max(steps, 1)
         self.dt = dt
         self.initial = InitialSet(self.system)

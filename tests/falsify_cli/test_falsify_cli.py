@@ -239,3 +239,25 @@ def test_dwell_hints_and_population_zero(tmp_path: Path, capsys: Any) -> None:
         main(["falsify", str(PLANTED), "--population", "0"])
     assert info.value.code == 2
     assert "argument --population: must be at least 1, got 0" in capsys.readouterr().err
+
+
+def test_a_falsifier_horizon_shorter_than_the_spec_is_extended(tmp_path: Path, capsys: Any) -> None:
+    """`horizon = 1 s` for a spec that looks 2 s ahead: cut at 1 s, the violation at about
+    1.5 s was never simulated (falsified false, exit 0) and the CSV was too short for
+    `stlc monitor`. The runs now cover the spec's horizon."""
+    system = (
+        "system d {\n  param dt = 0.1 s\n  state x: real\n  input u: real in [-1, 1]\n"
+        "  dynamics discrete(dt) {\n    x' = x + dt * u\n  }\n  init {\n    x in [0, 0.1]\n  }\n}\n"
+    )
+    spec = tmp_path / "late.stl"
+    spec.write_text(
+        system + "spec late on d = always[0, 2 s] (x < 1.5)\n"
+        "falsifier for late = uniform(horizon = 1 s)\n"
+    )
+    rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "out"))
+    assert rc == 1 and report["falsified"]
+    csv = report["counterexample"]["csv"]
+    assert len(Path(csv).read_text().splitlines()) == 1 + 21
+    assert main(["monitor", str(spec), "--trace", csv, "--format", "json"]) == 1
+    (result,) = json.loads(capsys.readouterr().out)["results"]
+    assert result["robustness"] == report["robustness"]
