@@ -394,6 +394,18 @@ def test_degenerate_dimension_is_held_fixed() -> None:
 
 
 @pytest.mark.parametrize("name", NAMES)
+def test_a_one_dimensional_search(name: str) -> None:
+    """One searched parameter (one constant input, or one initial state and no input): cma
+    needs two dimensions, so CMA-ES runs in two and evaluates the first; every optimiser finds
+    the planted minimum at x > 0.9 and counts exactly."""
+    counter = CountingObjective(lambda x: 0.9 - x[:, 0])
+    problem = SearchProblem(np.array([0.0]), np.array([1.0]), counter)
+    result = make_optimizer(name).minimize(problem, 200, np.random.default_rng(0))
+    check_falsifying_run(result, counter, 200)
+    assert result.best_params.shape == (1,)
+
+
+@pytest.mark.parametrize("name", NAMES)
 def test_first_candidates_run_before_the_optimiser(name: str) -> None:
     """`first` rows are one batch simulated before the optimiser draws anything: a violation
     planted at one of them ends the run there, counted exactly, for every optimiser."""

@@ -72,7 +72,10 @@ class CMAES(Optimizer):
         import cma  # deferred: slow import
 
         dim = budget.problem.dimension
-        default = 4 + int(3 * math.log(dim))
+        # cma needs 2 dimensions at least: a 1-D search runs in 2 with a coordinate that the
+        # objective ignores (the first ``dim`` coordinates of every asked point are evaluated)
+        width = max(dim, 2)
+        default = 4 + int(3 * math.log(width))
         size = batch_size or self.population or max(2, default)
         normal = np.random.default_rng(rng.integers(2**63))
 
@@ -98,10 +101,10 @@ class CMAES(Optimizer):
                 budget.note_restart()
                 size = max(size, min(self.max_population, math.ceil(size * self.ipop_factor)))
             first = False
-            es = cma.CMAEvolutionStrategy(rng.random(dim), self.sigma0, options(size))
+            es = cma.CMAEvolutionStrategy(rng.random(width), self.sigma0, options(size))
             while not es.stop():
                 asked = np.asarray(es.ask(), dtype=np.float64)
-                values = budget.evaluate(asked)
+                values = budget.evaluate(asked[:, :dim])
                 es.tell(list(asked), _finite_for_ranking(values).tolist())
                 i = int(np.argmin(values))
                 if self._isolated(values, best):
@@ -126,7 +129,7 @@ class CMAES(Optimizer):
         best, stale = value, 0
         while not es.stop() and stale < self.local_patience:
             asked = np.asarray(es.ask(), dtype=np.float64)
-            values = budget.evaluate(asked)
+            values = budget.evaluate(asked[:, : budget.problem.dimension])
             es.tell(list(asked), _finite_for_ranking(values).tolist())
             low = float(np.min(values))
             best, stale = (low, 0) if low < best else (best, stale + 1)
