@@ -35,6 +35,9 @@ Array = NDArray[np.float64]
 UNKNOWN_SPEC = code("unknown-spec", "a spec name the file does not declare")
 SPEC_WITHOUT_SYSTEM = code("spec-without-system", "a spec that is not about a system")
 UNBOUNDED_HORIZON = code("unbounded-horizon", "a spec without a finite horizon to simulate")
+UNSIMULATED_SIGNAL = code(
+    "unsimulated-signal", "a spec reads a signal that its system does not simulate"
+)
 
 OPTIMIZER_DEFAULTS: dict[str, Any] = {
     "optimizer": "cross-entropy",
@@ -182,6 +185,17 @@ class FalsificationProblem:
         assert spec.formula is not None
         self.robustness = Robustness(spec.formula)
         self.needed = frozenset(name for name, _ in self.robustness.signals)
+        produced = {sig.name for sig in self.system.signals}
+        foreign = sorted(self.needed - produced)
+        if foreign:  # a file-level `signal`: a trace can give it, a simulation cannot
+            raise fail(
+                UNSIMULATED_SIGNAL,
+                f"spec `{spec.name}` reads `{foreign[0]}`, which system `{self.system.name}`"
+                " does not simulate",
+                spec.span,
+                help=f"falsification simulates `{self.system.name}`'s states, inputs, lets and"
+                " control outputs only; `stlc monitor` evaluates the spec on a recorded trace",
+            )
         n0 = self.initial.size
         self.lo = np.concatenate([np.zeros(n0), self.inputs.lo])
         self.hi = np.concatenate([np.ones(n0), self.inputs.hi])

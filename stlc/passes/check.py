@@ -534,6 +534,11 @@ class Checker:
         if not ok or formula is None or sum(d.is_error for d in self.diagnostics) > errors_before:
             self.checked_specs[key] = None
             return None
+        if system is not None and not self._same_system_refs(
+            decl, entry.path, system, system_name or system.name
+        ):
+            self.checked_specs[key] = None
+            return None
         dt = self.spec_dt(system, entry.path)
         samples = C.horizon(formula) if dt is not None else None
         signals = tuple(sorted(_formula_signals(formula)))
@@ -552,6 +557,33 @@ class Checker:
         )
         self.checked_specs[key] = checked
         return checked
+
+    def _same_system_refs(
+        self, decl: S.Spec | S.Assume, path: str, system: CheckedSystem, system_name: str
+    ) -> bool:
+        """Whether every spec or assumption that ``decl`` (about ``system``) uses is about
+        the same system or none: one about another system reads that system's signals, which
+        no trace or simulation of ``system`` has (``system-mismatch`` otherwise)."""
+        own = {sig.name for sig in system.signals}
+        scope = self.loader.modules[path].scope
+        for name in sorted(_names_in(decl.formula)):
+            ref = scope.get(name)
+            if name in own or ref is None or not isinstance(ref.decl, S.Spec | S.Assume):
+                continue
+            used = self.spec(ref)
+            if used is not None and used.system not in (None, system_name):
+                kind = "spec" if isinstance(ref.decl, S.Spec) else "assumption"
+                self.error(
+                    SPEC_SYSTEM_MISMATCH,
+                    f"{'spec' if isinstance(decl, S.Spec) else 'assumption'} `{decl.name}` is"
+                    f" about `{system_name}` but uses {kind} `{name}`, which is about"
+                    f" `{used.system}`",
+                    decl.name_span,
+                    help=f"a formula about `{system_name}` can use only specs about"
+                    f" `{system_name}` (or about no system)",
+                )
+                return False
+        return True
 
     # ---------------------------------------------------------------- checks
     def check(self, entry: Entry) -> CheckedCheck | None:

@@ -261,3 +261,19 @@ def test_a_falsifier_horizon_shorter_than_the_spec_is_extended(tmp_path: Path, c
     assert main(["monitor", str(spec), "--trace", csv, "--format", "json"]) == 1
     (result,) = json.loads(capsys.readouterr().out)["results"]
     assert result["robustness"] == report["robustness"]
+
+
+def test_a_spec_reading_a_file_level_signal_cannot_be_falsified(
+    tmp_path: Path, capsys: Any
+) -> None:
+    """`signal z` comes from a trace; no simulation of the system has it (was KeyError)."""
+    spec = tmp_path / "z.stl"
+    spec.write_text(
+        "system d {\n  param dt = 0.1 s\n  state x: real\n  input u: real in [-1, 1]\n"
+        "  dynamics discrete(dt) {\n    x' = x + dt * u\n  }\n  init {\n    x in [0, 1]\n  }\n}\n"
+        "signal z: real\nspec s on d = always[0, 1 s] (z > 0 and x < 5)\n"
+    )
+    rc = main(["falsify", str(spec), "--out", str(tmp_path / "o"), "--format", "json"])
+    (diag,) = json.loads(capsys.readouterr().out)["diagnostics"]
+    assert rc == 2 and diag["code"] == "unsimulated-signal" and diag["line"] == 13
+    assert "reads `z`, which system `d` does not simulate" in diag["message"]
