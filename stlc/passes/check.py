@@ -10,6 +10,7 @@ nothing runs user code.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import math
 import os
@@ -280,9 +281,21 @@ class Checker:
             for i, m in enumerate(enum_t.members):
                 scope.symbols.setdefault(m, Symbol(m, "enum-member", enum_t, C.Const(float(i))))
         scope.symbols.update(types)
-        for name, entry in loaded.scope.items():
-            if not isinstance(entry.decl, S.Check | S.TypeDecl):
-                scope.symbols[name] = self._file_symbol(name, entry, scope)
+        # imports first: a param or let may use a name imported anywhere in the file header
+        entries = sorted(loaded.scope.items(), key=lambda item: item[1].path == path)
+        for name, entry in entries:
+            if isinstance(entry.decl, S.Check | S.TypeDecl):
+                continue
+            home = None
+            if entry.path != path and entry.path in self.loader.modules:
+                # an imported declaration means what it means in its own file: its params and
+                # lets read that file's names, not the importer's (`param base` there)
+                home = self.file_scope(entry.path).symbols.get(entry.decl.name)
+            scope.symbols[name] = (
+                self._file_symbol(name, entry, scope)
+                if home is None
+                else dataclasses.replace(home, span=entry.span)  # "declared here": the import
+            )
         return scope
 
     def _file_symbol(self, name: str, entry: Entry, scope: Scope) -> Symbol:

@@ -566,3 +566,24 @@ def test_one_sample_without_a_declared_period(
     err = capsys.readouterr().err
     assert status == 2 and "error[trace-too-short]" in err and "no sampling period" in err
     assert main(["monitor", str(spec), "--trace", str(data), "--spec", "now"]) == 0
+
+
+def test_an_imported_param_or_let_means_what_it_means_in_its_own_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`derived = base * 3` in lib.stl reads lib's `base` (2), not the importer's (100), and
+    an imported param may be used by the importer's own params."""
+    (tmp_path / "lib.stl").write_text(
+        "param base = 2\nparam derived = base * 3\nlet dl = base + 1\n"
+    )
+    spec = tmp_path / "use.stl"
+    spec.write_text(
+        'import derived, dl from "lib.stl"\nparam base = 100\nparam more = derived + 1\n'
+        "signal s: real\nspec a = s > derived\nspec b = s > dl\nspec c = s > more\n"
+    )
+    data = tmp_path / "t.csv"
+    data.write_text("time,s\n0,7\n0.1,7\n")
+    status = main(["monitor", str(spec), "--trace", str(data), "--format", "json"])
+    results = json.loads(capsys.readouterr().out)["results"]
+    assert status == 0
+    assert [r["robustness"] for r in results] == [1.0, 4.0, 0.0]
