@@ -290,7 +290,7 @@ class Checker:
             if entry.path != path and entry.path in self.loader.modules:
                 # an imported declaration means what it means in its own file: its params and
                 # lets read that file's names, not the importer's (`param base` there)
-                home = self.file_scope(entry.path).symbols.get(entry.decl.name)
+                home = self.file_scope(entry.path).symbols.get(name)
             scope.symbols[name] = (
                 self._file_symbol(name, entry, scope)
                 if home is None
