@@ -90,7 +90,9 @@ class LoopState:
     traces: list[dict[str, Array] | None] = field(default_factory=list)
     bounds: list[Any] = field(default_factory=list)  # the bound in force at each iteration
     supported_negatives: int = 0  # snapshots dropped because the positives force them in
-    unsafe_reason: str | None = None  # "admitted" (the `admits` set) or "supported" (positives)
+    #: "initial" (fails at t = 0, before any input), "admitted" (the `admits` set) or
+    #: "supported" (the positives)
+    unsafe_reason: str | None = None
 
     def unsafe(self, params: Array, trace: dict[str, Array] | None, reason: str | None) -> None:
         """End with verdict ``unsafe``: ``params`` is the deciding counterexample (also the
@@ -478,8 +480,12 @@ class CheckLoop:
                 assert fm is not None and phi_pos is not None and options is not None
                 signals = problem.simulate(cex)
                 parts = self._deciding_parts(signals)
+                initial_run = self._decided_initially(signals)
                 admitted_run = next((b for b, p in enumerate(parts) if not _rows(p)), None)
-                if admitted_run is not None:
+                if initial_run is not None:
+                    # it fails in its initial state, before any input acts: no bound helps
+                    state.unsafe(cex[initial_run], _member(signals, initial_run), "initial")
+                elif admitted_run is not None:
                     # the run's deciding inputs lie in the admitted set: every bound admits it
                     state.unsafe(cex[admitted_run], _member(signals, admitted_run), "admitted")
                 else:
@@ -621,7 +627,19 @@ class CheckLoop:
         k = found if found is not None else steps - 1
         states = {s.name for s in self.system.states}
         reads_other = bool(_formula_signals(formula) - states)
-        return slice(0, max(1, k + 1 if reads_other else k))
+        # empty when the spec reads only states and fails at t = 0: no input decides it
+        return slice(0, k + 1 if reads_other else k)
+
+    def _decided_initially(self, signals: Mapping[str, Array]) -> int | None:
+        """The first falsifying run whose first violation no input decides (its deciding
+        prefix is empty: the spec reads only states and fails at t = 0), or None."""
+        runs = next(iter(signals.values())).shape[0]
+        for b in range(runs):
+            one = {k: v[b] for k, v in signals.items()}
+            prefix = self._deciding_prefix(one)
+            if prefix.stop <= prefix.start:
+                return b
+        return None
 
     def _deciding_parts(self, signals: Mapping[str, Array]) -> list[dict[str, Array]]:
         """Each falsifying run's deciding snapshots (:meth:`_deciding_prefix`), with those

@@ -433,6 +433,12 @@ def _unsafe_because(check: Any, result: Any) -> str:
     """Why the verdict is unsafe, in words for the report."""
     if check.bound is None:
         return f"the spec fails under the assumption `{check.assuming}`"
+    if getattr(result.state, "unsafe_reason", None) == "initial":
+        return (
+            "the counterexample violates the spec at t = 0, in its initial state, before any"
+            f" input acts: no bound on {check.bound.input} can exclude it (the initial set or"
+            " the spec is at fault)"
+        )
     if getattr(result.state, "unsafe_reason", None) == "admitted":
         from stlc.check.emit import set_text
 

@@ -96,3 +96,26 @@ def test_negatives_cap(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     )
     assert report is not None and code in (0, 1)
     assert all(it["negatives"] <= 30 for it in report["iterations"])
+
+
+def test_a_spec_failing_in_the_initial_state_is_unsafe_at_once(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """x <= -1 fails at t = 0 for every init x in [-0.5, 0.5]: no input acts before the
+    violation, so no bound can exclude it. It was inconclusive after every iteration, the
+    deciding snapshot (the input at t = 0, which decides nothing) learned over and over."""
+    for name in ("toy.stl", "toy_env.py"):
+        (tmp_path / name).write_text((HERE / name).read_text())
+    (tmp_path / "start.stl").write_text(
+        'import safe_toy from "toy.stl"\nspec tight on safe_toy = always[0, 3 s] (x <= -1)\n'
+        "check tight on safe_toy {\n  bound d {\n    features [1, x, d / 3, x * d / 3]\n  }\n"
+        "  falsifier cross_entropy(budget = 50)\n  iterations 3\n}\n"
+    )
+    code, report = run_cli(
+        ["check", str(tmp_path / "start.stl"), "--out", str(tmp_path / "o"), "--format", "json"],
+        capsys,
+    )
+    assert report is not None and (code, report["verdict"]) == (1, "unsafe")
+    assert len(report["iterations"]) == 1 and "at t = 0" in report["unsafe_because"]
+    data = np.genfromtxt(report["files"]["counterexample"]["csv"], delimiter=",", names=True)
+    assert data["x"][0] > -1
