@@ -93,6 +93,20 @@ def prepare_out_dir(path: str) -> str:
 
 
 @contextmanager
+def user_code_output(fmt: str) -> Iterator[None]:
+    """While a command runs user code (extern modules), what that code prints goes to
+    standard error in a ``--format json`` run, so that standard output is the one JSON
+    object (an extern's ``print`` corrupted it); other formats are left alone."""
+    if fmt != "json":
+        yield
+        return
+    from contextlib import redirect_stdout
+
+    with redirect_stdout(sys.stderr):
+        yield
+
+
+@contextmanager
 def output_folder(path: str) -> Iterator[str]:
     """:func:`prepare_out_dir` for a command that may write nothing there: the folders it had
     to create (``path`` and missing parents) are removed again on leaving if still empty."""

@@ -175,13 +175,16 @@ class _Live:
 
 def run(args: argparse.Namespace) -> int:
     from stlc.check.loop import CheckLoop
-    from stlc.commands._common import check_budget, load_checked, output_folder
+    from stlc.commands._common import check_budget, load_checked, output_folder, user_code_output
 
     check_budget(args.budget)  # before anything is loaded or simulated
     program: Any = load_checked(args.spec_file, args.format)
     check = _choose(program, args.check, args.spec_file)
     # a folder made for a check that fails before writing anything is removed again
-    with output_folder(args.out or default_out(args.spec_file)) as out_dir:
+    with (
+        output_folder(args.out or default_out(args.spec_file)) as out_dir,
+        user_code_output(args.format),
+    ):
         _keep_inputs(program, check, out_dir)
         overrides = {"budget": args.budget}
         quiet = args.format == "json"

@@ -61,11 +61,44 @@ def _announce(message: str) -> None:
 
 
 def build_objective(path: str, spec_name: str, settings: Any, seed: int) -> Any:
-    """Rebuild the objective in a worker process from its recipe (used by the executors)."""
-    from stlc.commands._common import load_checked
+    """Rebuild the objective in a worker process from its recipe (used by the executors);
+    what the externs print there goes to standard error, as in the main process."""
+    from stlc.commands._common import load_checked, user_code_output
 
-    problem = make_problem(load_checked(path, "concise"), spec_name, settings, seed, None)
-    return problem.evaluate
+    with user_code_output("json"):
+        problem = make_problem(load_checked(path, "concise"), spec_name, settings, seed, None)
+    return _QuietObjective(problem.evaluate)
+
+
+class _QuietObjective:
+    """An objective whose user code prints to standard error (a worker shares the parent's
+    standard output, which carries a JSON run's one object)."""
+
+    def __init__(self, fn: Any) -> None:
+        self.fn = fn
+
+    def __call__(self, params: Any) -> Any:
+        from stlc.commands._common import user_code_output
+
+        with user_code_output("json"):
+            return self.fn(params)
+
+
+def guard_outputs(program: Any, out_dir: str, name: str) -> None:
+    """Refuse (``cannot-write``) an out folder where the counterexample's CSV or PNG would
+    replace one of the program's own sources (the spec file or a file it imports)."""
+    from stlc.commands._common import CANNOT_WRITE, same_file
+    from stlc.diagnostics import fail
+
+    for suffix in ("csv", "png"):
+        target = os.path.join(out_dir, f"{name}.counterexample.{suffix}")
+        for source in program.sources:
+            if same_file(target, source):
+                raise fail(
+                    CANNOT_WRITE,
+                    f"the counterexample `{target}` would replace `{source}`, which is read",
+                    help="choose another folder with --out; the inputs are kept as they are",
+                )
 
 
 def make_problem(program: Any, spec_name: str, settings: Any, seed: int, announce: Any) -> Any:
@@ -101,7 +134,7 @@ def optimizer_options(settings: Any) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from stlc.commands._common import check_budget, load_checked, output_folder
+    from stlc.commands._common import check_budget, load_checked, output_folder, user_code_output
     from stlc.falsify.executors import CachedFactory, make_executor
     from stlc.falsify.optimizers import make_optimizer
     from stlc.falsify.problem import Settings, choose_spec
@@ -120,7 +153,9 @@ def run(args: argparse.Namespace) -> int:
         "minimize": args.minimize,
     }
     settings = Settings.resolve(program, spec, overrides)
-    with output_folder(args.out or _default_out(args.spec_file)) as out_dir:
+    out = args.out or _default_out(args.spec_file)
+    guard_outputs(program, out, spec.name)
+    with output_folder(out) as out_dir, user_code_output(args.format):
         started = time.perf_counter()
         problem = make_problem(program, spec.name, settings, args.seed, _announce)
         executor = make_executor(args.workers, args.scheduler)

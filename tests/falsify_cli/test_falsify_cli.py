@@ -277,3 +277,34 @@ def test_a_spec_reading_a_file_level_signal_cannot_be_falsified(
     (diag,) = json.loads(capsys.readouterr().out)["diagnostics"]
     assert rc == 2 and diag["code"] == "unsimulated-signal" and diag["line"] == 13
     assert "reads `z`, which system `d` does not simulate" in diag["message"]
+
+
+@pytest.mark.parametrize("workers", [None, "2"])
+def test_an_extern_that_prints_leaves_the_json_alone(
+    tmp_path: Path, capfd: Any, workers: str | None
+) -> None:
+    """A controller module that prints when imported and when called: in a JSON run its
+    output goes to stderr, in process and in worker processes, so stdout is one object."""
+    (tmp_path / "chatty.py").write_text(
+        "import numpy as np\nprint('chatty imported')\n"
+        "def gain(t, signals):\n    print('called at', t)\n"
+        "    return (-np.asarray(signals['x']),)\n"
+    )
+    (tmp_path / "chatty.stl").write_text(
+        (DATA / "ext_gain.stl").read_text().replace("externs:gain", "chatty:gain")
+    )
+    argv = ["falsify", str(tmp_path / "chatty.stl"), "--budget", "8", "--format", "json"]
+    argv += ["--out", str(tmp_path / "o"), *(["--workers", workers] if workers else [])]
+    assert main(argv) == 0
+    out, err = capfd.readouterr()
+    assert json.loads(out)["simulations"] == 8
+    assert "chatty imported" in err and "called at" in err
+
+
+def test_the_counterexample_never_replaces_the_spec_file(tmp_path: Path, capsys: Any) -> None:
+    """A spec file named like the counterexample in the out folder is refused, not replaced."""
+    spec = tmp_path / "low.counterexample.csv"
+    spec.write_text(PLANTED.read_text())
+    rc = main(["falsify", str(spec), "--spec", "low", "--out", str(tmp_path)])
+    assert rc == 2 and "error[cannot-write]" in capsys.readouterr().err
+    assert spec.read_text() == PLANTED.read_text()
