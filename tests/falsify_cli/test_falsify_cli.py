@@ -295,9 +295,18 @@ def test_an_extern_that_prints_leaves_the_json_alone(
     )
     argv = ["falsify", str(tmp_path / "chatty.stl"), "--budget", "8", "--format", "json"]
     argv += ["--out", str(tmp_path / "o"), *(["--workers", workers] if workers else [])]
-    assert main(argv) == 0
-    out, err = capfd.readouterr()
-    assert json.loads(out)["simulations"] == 8
+    if workers:  # a fresh process: this one's forkserver holds an earlier test's stdout
+        import subprocess
+        import sys
+
+        done = subprocess.run(
+            [sys.executable, "-m", "stlc", *argv], capture_output=True, text=True, check=False
+        )
+        status, out, err = done.returncode, done.stdout, done.stderr
+    else:
+        status = main(argv)
+        out, err = capfd.readouterr()
+    assert status == 0 and json.loads(out)["simulations"] == 8
     assert "chatty imported" in err and "called at" in err
 
 
