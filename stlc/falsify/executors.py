@@ -158,6 +158,20 @@ class DaskExecutor(_ContextManaged):
                 "--scheduler needs the dask distributed package, which is not installed",
                 help=_DISTRIBUTED_HINT,
             ) from None
+        # a malformed address fails inside Client's constructor, and the half-built client
+        # then blocks for 20 s when it is collected: check the form first
+        from distributed.comm.addressing import parse_address, parse_host_port
+
+        try:
+            scheme, location = parse_address(address)
+            if scheme in ("tcp", "tls"):
+                parse_host_port(location)
+        except ValueError as bad:
+            raise fail(
+                BAD_EXECUTOR_OPTION,
+                f"--scheduler {address!r} is not a scheduler address ({bad})",
+                help="write the address `dask scheduler` prints, e.g. tcp://127.0.0.1:8786",
+            ) from None
         unreachable = (
             "start one with `dask scheduler` and `dask worker ADDRESS`, or drop "
             f"--scheduler to run locally; the client side needs {_DISTRIBUTED_HINT}"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import pickle
 import sys
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -163,6 +164,19 @@ def test_unreachable_scheduler() -> None:
         DaskExecutor("tcp://127.0.0.1:9", timeout=1.0)
     diag = excinfo.value.diagnostics[0]
     assert diag.code == "scheduler-unreachable" and "stlc[distributed]" in (diag.help or "")
+
+
+@pytest.mark.parametrize("address", ["garbage", "tcp://host", "tcp://host:port", ""])
+def test_a_malformed_scheduler_address_is_refused_at_once(address: str) -> None:
+    """Client('garbage') fails in its constructor and the half-built client then blocked for
+    20 s when collected, printing a traceback; the form is checked before connecting."""
+    pytest.importorskip("distributed")
+    started = time.perf_counter()
+    with pytest.raises(StlcError) as excinfo:
+        DaskExecutor(address, timeout=1.0)
+    assert excinfo.value.diagnostics[0].code == "bad-executor-option"
+    assert "tcp://127.0.0.1:8786" in (excinfo.value.diagnostics[0].help or "")
+    assert time.perf_counter() - started < 10.0  # no 20 s wait in a collected client
 
 
 def test_a_port_that_accepts_and_says_nothing_is_unreachable() -> None:
