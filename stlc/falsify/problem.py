@@ -73,20 +73,28 @@ class Settings:
         budget and dwell)."""
         merged: dict[str, Any] = dict(OPTIMIZER_DEFAULTS)
         search: dict[str, SetSpec] = {}
+
+        def layer(options: Mapping[str, Any]) -> None:
+            # a dwell belongs to piecewise-constant inputs: a layer that switches to another
+            # interpolation without a dwell of its own drops the one it inherits (the CLI's
+            # --interpolation pchip over a file's piecewise_constant with dwell = 5 s)
+            other = options.get("interpolation", "piecewise_constant") != "piecewise_constant"
+            if other and "dwell" not in options:
+                merged.pop("dwell", None)
+            merged.update(options)
+
         for target in (spec.system, spec.name):
             cfg = program.falsifiers.get(target) if target is not None else None
             if cfg is not None:
                 merged["optimizer"] = cfg.optimizer
-                merged.update(dict(cfg.options))
+                layer(dict(cfg.options))
         check = program.checks.get(spec.name)
         if check is not None:
             if check.falsifier is not None:
                 merged["optimizer"] = check.falsifier.optimizer
-                merged.update(dict(check.falsifier.options))
+                layer(dict(check.falsifier.options))
             search.update(dict(check.get("search", ())))  # type: ignore[call-overload]
-        for key, value in (overrides or {}).items():
-            if value is not None:
-                merged[key] = value
+        layer({k: v for k, v in (overrides or {}).items() if v is not None})
         extra = {
             k: v
             for k, v in merged.items()

@@ -61,6 +61,23 @@ def test_the_command_line_overrides_a_spec_falsifier(tmp_path: Path) -> None:
     assert (s.optimizer, s.control_points, s.budget) == ("uniform", 3, 7)
 
 
+def test_another_interpolation_drops_an_inherited_dwell(tmp_path: Path) -> None:
+    """A dwell applies to piecewise-constant inputs only: `--interpolation pchip` over a file's
+    piecewise_constant with dwell was bad-parameterisation, and --dwell cannot be cleared."""
+    prog = _program(
+        tmp_path,
+        "falsifier for tank = uniform(interpolation = piecewise_constant, dwell = 0.5 s)\n"
+        "falsifier for high = uniform(interpolation = piecewise_linear)\n",
+    )
+    s = _settings(prog, "low", interpolation="pchip")
+    assert (s.interpolation, s.dwell) == ("pchip", None)
+    s = _settings(prog, "low", interpolation="piecewise_constant")  # same kind: kept
+    assert s.dwell == pytest.approx(0.5)
+    assert _settings(prog, "high").dwell is None  # a spec's layer does the same
+    s = _settings(prog, "high", interpolation="piecewise_constant", dwell=0.3)
+    assert s.dwell == pytest.approx(0.3)
+
+
 def test_a_check_falsifier_overrides_a_spec_falsifier(tmp_path: Path) -> None:
     prog = _program(
         tmp_path,
