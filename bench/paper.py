@@ -113,7 +113,7 @@ def summary(case: str, runs: list[dict[str, Any]]) -> list[str]:
     lines = []
     for seed, r in enumerate(runs):
         certs = r["certificates"]
-        eps = {k: certs[k]["eps"] for k in ("paper", "wait_and_judge", "holdout") if k in certs}
+        eps = {k: certs[k]["eps"] for k in ("paper", "wait_and_judge", "holdout") if certs.get(k)}
         kappa = "-" if r["kappa"] is None else f"{r['kappa']:.3g}"
         final = r.get("final_falsification") or {}
         lines.append(

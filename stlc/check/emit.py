@@ -146,7 +146,12 @@ def shift_bias(bound: Any, delta: float) -> Any:
 
 
 def certificates(result: Any, support: int | None, beta: float) -> dict[str, Any]:
-    """The four certificates (paper, a priori, wait-and-judge, hold-out) as JSON objects."""
+    """The four certificates (paper, a priori, wait-and-judge, hold-out) as JSON objects,
+    each ``None`` where its theorem does not apply: the paper's when p + 2 >= N, the a priori
+    one when the Helly dimension exceeds N, wait-and-judge when its k would (support not
+    counted and bounded by such a dimension), hold-out when no positive was held out. When
+    the regions' split kappa was tuned on the training positives, the three convex ones hold
+    for the program with kappa fixed at its tuned value, and say so in a ``note``."""
     from stlc.certify import certify_all
     from stlc.learn.svm import helly_dimension
 
@@ -161,29 +166,54 @@ def certificates(result: Any, support: int | None, beta: float) -> dict[str, Any
     if hold_n:
         h = bound.evaluate(fm.phi(result.holdout), fm.gate(result.holdout))
         violations = int(np.count_nonzero(h < 0))
+    k = support if support is not None else helly
     certs = certify_all(
         samples=n,
         feature_dim=p,
         helly_dim=min(helly, n),
-        support=support if support is not None else min(helly, n),
+        support=min(k, n),
         holdout_samples=max(hold_n, 1),
         holdout_violations=min(violations, max(hold_n, 1)),
         beta=beta,
     )
     out: dict[str, Any] = {k: None if v is None else v.to_json() for k, v in certs.items()}
-    if support is None:
-        out["wait_and_judge"]["note"] = (
+    if helly > n:  # d > N: Calafiore's theorem needs N >= d
+        out["a_priori"] = None
+    if k > n:
+        out["wait_and_judge"] = None
+    if not hold_n:
+        out["holdout"] = None
+    notes: dict[str, list[str]] = {key: [] for key in out}
+    if support is None and out["wait_and_judge"] is not None:
+        out["wait_and_judge"]["statement"] = out["wait_and_judge"]["statement"].replace(
+            f"given k = {k} support constraints observed", f"with k = {k} (the Helly dimension)"
+        )
+        notes["wait_and_judge"].append(
             "support constraints not counted; bounded by the Helly dimension"
         )
     if out["paper"] is not None and bound is not None and bound.planes > 1:
-        out["paper"]["note"] = (
+        notes["paper"].append(
             f"Theorem 1 is stated for one plane; this bound has {bound.planes}, so the"
             " a_priori and wait_and_judge certificates are the ones that cover it"
         )
-    if not hold_n:
-        out["holdout"]["note"] = "no positives were held out"
-    out["holdout"]["violations"] = violations
+    if kappa_tuned(options):
+        for key in ("paper", "a_priori", "wait_and_judge"):
+            notes[key].append(
+                f"the split kappa = {bound.kappa:.4g} was tuned on these positives, which makes"
+                " the program non-convex: this holds for the program with kappa fixed at that"
+                " value; the hold-out certificate holds regardless"
+            )
+    for key, said in notes.items():
+        if said and out[key] is not None:
+            out[key]["note"] = "; ".join(said)
+    if out["holdout"] is not None:
+        out["holdout"]["violations"] = violations
     return out
+
+
+def kappa_tuned(options: Any) -> bool:
+    """Whether the learner chose the regions' split kappa from the training positives."""
+    return options is not None and options.regions > 1 and options.kappa is None
 
 
 def write_json(path: str, obj: Any) -> None:

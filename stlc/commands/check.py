@@ -284,7 +284,7 @@ def write_outputs(
         if not args.no_support and state.learn is not None:
             support, support_how = _support(result, args.seed, exact=args.count_support)
         certs = certificates(result, support, loop_beta(check))
-        if support_how is not None:
+        if support_how is not None and certs["wait_and_judge"] is not None:
             certs["wait_and_judge"]["support"] = support_how
         n_neg = int(next(iter(state.negatives.values())).shape[0]) if state.negatives else 0
         bound = state.bound
@@ -315,15 +315,12 @@ def write_outputs(
         ):
             c = certs.get(key)
             if c is None:
-                header.append(f"  {label}: not applicable (it needs p + 2 < N)")
+                header.append(f"  {label}: not applicable ({NOT_APPLICABLE[key]})")
                 continue
             how = f"; k: {c['support']}" if "support" in c else ""
-            how += f"; note: {c['note']}" if key == "paper" and "note" in c else ""
+            how += f"; note: {c['note']}" if "note" in c else ""
             eps = c.get("eps", float("nan"))
             header.append(f"  {label}: eps = {eps:.6g}  ({c.get('statement', '')}{how})")
-        header.append(
-            "kappa was tuned on the training positives; the hold-out certificate holds regardless"
-        )
         text = assume_text(program, check, state.bound, name, out_dir, header)
         write_atomic(assume_path, text)
         slices = os.path.join(out_dir, f"{check.name}.bound.png")
@@ -432,6 +429,15 @@ def _keep_positives(
     }
 
 
+#: why a certificate of the report is null (its theorem's condition that failed)
+NOT_APPLICABLE = {
+    "paper": "Theorem 1 needs p + 2 < N",
+    "a_priori": "the Helly dimension exceeds the N training positives",
+    "wait_and_judge": "k would exceed the N training positives",
+    "holdout": "no positives were held out",
+}
+
+
 def _unsafe_because(check: Any, result: Any) -> str:
     """Why the verdict is unsafe, in words for the report."""
     if check.bound is None:
@@ -536,6 +542,9 @@ def _summary(report: dict[str, Any], result: Any) -> None:
                 source = source.replace("Theorem 1,", "Theorem 1 for 1 plane,")
             t.add_row(k, f"{c['eps']:.4g}", source)
         console.print(t)
+        if any("was tuned on these positives" in c.get("note", "") for c in given.values()):
+            console.print("  kappa was tuned on the training positives: paper, a_priori and")
+            console.print("  wait_and_judge hold with kappa fixed at its value; holdout regardless")
     if report["assume"]:
         console.print(f"  bound: {report['assume']}")
     if report["files"].get("counterexample"):

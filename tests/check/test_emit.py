@@ -151,7 +151,45 @@ def test_too_few_positives_for_theorem_1(toy_dir: Path, capsys: pytest.CaptureFi
         capsys,
     )
     assert code in (0, 1) and report is not None and "diagnostics" not in report, report
-    assert report["certificates"]["paper"] is None
-    assert report["certificates"]["a_priori"]["eps"] > 0
+    certs = report["certificates"]
+    assert certs["paper"] is None
+    # nor does the a priori bound: the Helly dimension (8 weights) exceeds N = 5 (it was
+    # clamped to d = N and claimed "d = 5"); the hold-out certificate always applies
+    assert certs["a_priori"] is None and certs["holdout"]["eps"] > 0
     text = Path(report["assume"]).read_text()
-    assert "paper, Theorem 1: not applicable (it needs p + 2 < N)" in text
+    assert "paper, Theorem 1: not applicable (Theorem 1 needs p + 2 < N)" in text
+    assert "a priori scenario: not applicable (the Helly dimension exceeds" in text
+
+
+def test_a_tuned_split_conditions_the_convex_certificates(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """With `regions 2 split ...` the split kappa is tuned on the training positives, which
+    makes the program non-convex: paper, a_priori and wait_and_judge say they hold for kappa
+    fixed, while a bound with one region says nothing of the kind. With no positive held out
+    the hold-out certificate is null (it was eps 0.999999 "among 1")."""
+    safe = (toy_dir / "safe.stl").read_text()
+    (toy_dir / "split.stl").write_text(
+        safe.replace("    hyperplanes 2\n", "    hyperplanes 2\n    regions 2 split x\n").replace(
+            "  iterations 6\n", "  iterations 6\n  holdout 0.001\n"
+        )
+    )
+    _, report = run_cli(
+        ["check", str(toy_dir / "split.stl"), "--out", str(toy_dir / "o"), "--format", "json"],
+        capsys,
+    )
+    assert report is not None and "diagnostics" not in report, report
+    certs = report["certificates"]
+    for key in ("paper", "a_priori", "wait_and_judge"):
+        assert "was tuned on these positives" in certs[key]["note"], key
+    assert certs["holdout"] is None
+    assert (
+        "hold-out Clopper-Pearson: not applicable (no positives were held out)"
+        in Path(report["assume"]).read_text()
+    )
+    _, report = run_cli(
+        ["check", str(toy_dir / "safe.stl"), "--out", str(toy_dir / "p"), "--format", "json"],
+        capsys,
+    )
+    assert report is not None
+    assert "tuned" not in json.dumps(report["certificates"])
