@@ -18,7 +18,7 @@ import numpy as np
 from stlc import __version__
 from stlc.ir import core as C
 from stlc.ir import surface as S
-from stlc.ir.printer import P_PRODUCT, print_expr
+from stlc.ir.printer import P_PRODUCT, print_expr, string_literal
 from stlc.ir.program import CheckedCheck, Program, SetSpec
 
 
@@ -94,7 +94,7 @@ def assume_text(
         # the inputs every bound admits (the bound option `admits`)
         formula = f"({formula}) or {check.bound.input} in {set_text(check.bound.admits)}"
     lines = [f"// {h}" if h else "//" for h in header]
-    lines.append(f'import {check.system} from "{rel}"')
+    lines.append(f"import {check.system} from {string_literal(rel)}")
     lines.append("")
     lines.append(f"assume {name} on {check.system} = always ({formula})")
     text = "\n".join(lines) + "\n"

@@ -73,7 +73,9 @@ def format_number(value: float, text: str | None = None) -> str:
     return repr(value)
 
 
-def _string(value: str) -> str:
+def string_literal(value: str) -> str:
+    """``value`` as the language writes a string: in double quotes, with ``\\`` and ``"``
+    escaped (the parser reads ``\\X`` as ``X``)."""
     return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
@@ -117,7 +119,7 @@ def _expr(e: S.Expr) -> str:
         case S.Inf():
             return "inf"
         case S.String(value=value):
-            return _string(value)
+            return string_literal(value)
         case S.Name(id=name):
             return name
         case S.Vector(items=items):
@@ -343,7 +345,7 @@ def _item_lines(item: object, indent: str) -> list[str]:
     """Lines of a simple (non-block) declaration or statement."""
     match item:
         case S.Import(names=names, path=path):
-            return [f"{indent}import {', '.join(names)} from {_string(path)}"]
+            return [f"{indent}import {', '.join(names)} from {string_literal(path)}"]
         case S.TypeDecl(name=name, type=t):
             return [f"{indent}type {name} = {print_type(t)}"]
         case S.Param(name=name, type=t, value=value):
@@ -366,11 +368,11 @@ def _item_lines(item: object, indent: str) -> list[str]:
                 for n, t in zip(targets, types or (None,) * len(targets), strict=True)
             ]
             lhs = outs[0] if len(outs) == 1 else "(" + ", ".join(outs) + ")"
-            return [f"{indent}control {lhs} = extern {_string(target)}"]
+            return [f"{indent}control {lhs} = extern {string_literal(target)}"]
         case S.Data(source=source, extern=extern, options=options):
             kw = "data extern " if extern else "data "
             opts = f"({_args(options)})" if options is not None else ""
-            return [f"{indent}{kw}{_string(source)}{opts}"]
+            return [f"{indent}{kw}{string_literal(source)}{opts}"]
         case S.Equation(target=target, derivative=derivative, value=value):
             lhs = f"der({target})" if derivative else f"{target}'"
             return _formula_lines(f"{lhs} = ", value, indent)

@@ -193,3 +193,22 @@ def test_a_tuned_split_conditions_the_convex_certificates(
     )
     assert report is not None
     assert "tuned" not in json.dumps(report["certificates"])
+
+
+def test_the_emitted_import_path_is_escaped(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A system in a folder named `we"ird \\dir` was imported as `"../we"ird \\dir/..."`,
+    which does not parse (a lone backslash was dropped): the assume file must compile."""
+    folder = tmp_path / 'we"ird \\dir'
+    folder.mkdir()
+    for name in ("toy.stl", "toy_env.py", "safe.stl"):
+        (folder / name).write_text((HERE / name).read_text())
+    code, report = run_cli(
+        ["check", str(folder / "safe.stl"), "--out", str(tmp_path / "out"), "--format", "json"],
+        capsys,
+    )
+    assert report is not None and "diagnostics" not in report, report
+    assert 'from "../we\\"ird \\\\dir/toy.stl"' in Path(report["assume"]).read_text()
+    code, out = run_cli(["compile", report["assume"], "--format", "json"], capsys)
+    assert code == 0 and out is not None and out["files"][0]["ok"]
