@@ -329,8 +329,26 @@ class CheckLoop:
         for path in sorted(self.program.sources):
             h.update(path.encode())
             h.update(self.program.sources[path].encode())
+        # and what the sources name but do not hold: the data file and the extern modules
+        for path in self.input_files():
+            h.update(path.encode())
+            try:
+                with open(path, "rb") as fh:
+                    h.update(hashlib.sha256(fh.read()).digest())
+            except OSError:
+                h.update(b"unreadable")
         h.update(repr((self.check.name, self.seed, self.settings)).encode())
         return h.hexdigest()
+
+    def input_files(self) -> list[str]:
+        """The files a run reads besides its sources: the positives' data file (the system's
+        or the check's ``data``) and the extern modules of its controllers and generator."""
+        files = [c.module_path for c in self.system.controls]
+        if self.system.data is not None:
+            files += [self.system.data.path, self.system.data.module_path]
+        data_path = self.check.get("data")
+        files.append(data_path if isinstance(data_path, str) else None)
+        return sorted({f for f in files if f})
 
     def admitted_set(self) -> SetSpec | None:
         """The bound's ``admits`` set: inputs every bound admits, whatever the state."""
@@ -736,7 +754,8 @@ class CheckLoop:
         if not isinstance(payload, dict) or payload.get("fingerprint") != self.fingerprint():
             raise fail(
                 BAD_CHECKPOINT,
-                f"checkpoint `{path}` belongs to a different run (other files, check or seed)",
+                f"checkpoint `{path}` belongs to a different run (other sources, data, extern"
+                " modules, check or seed)",
                 help="run without --resume to start afresh",
             )
         state = payload["state"]

@@ -109,3 +109,20 @@ def test_a_damaged_checkpoint_is_bad_checkpoint(
     code, report = run_cli([*argv, "--resume"], capsys)
     assert code == 2 and report is not None, report
     assert report["diagnostics"][0]["code"] == "bad-checkpoint"
+
+
+def test_a_changed_extern_module_invalidates_the_checkpoint(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The positives come from toy_env.py: resuming after it changed would mix two runs (the
+    fingerprint held only the .stl sources), so the checkpoint is refused."""
+    out = toy_dir / "out"
+    argv = ["check", str(toy_dir / "safe.stl"), "--out", str(out), "--format", "json"]
+    code, report = run_cli([*argv, "--iterations", "1"], capsys)
+    assert report is not None and code in (0, 1)
+    env = toy_dir / "toy_env.py"
+    env.write_text(env.read_text() + "\n# edited\n")
+    code, report = run_cli([*argv, "--resume"], capsys)
+    assert code == 2 and report is not None
+    assert report["diagnostics"][0]["code"] == "bad-checkpoint"
+    assert "extern modules" in report["diagnostics"][0]["message"]
