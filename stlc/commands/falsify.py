@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from stlc.commands._common import positive_int_arg, seed_arg
+from stlc.diagnostics import StlcError
 
 OPTIMIZER_NAMES = ("uniform", "cross-entropy", "annealing", "cmaes")
 
@@ -315,6 +316,10 @@ def write_counterexample(
         plot_trace(problem, one, png_file, name)
     except ImportError:
         png_path = None
+    except StlcError as err:  # the trace is written and the verdict stands: only say so
+        png_path = None
+        reason = err.diagnostics[0].message if err.diagnostics else "cannot be written"
+        sys.stderr.write(f"stlc: warning: no plot of the counterexample: {reason}\n")
     return {"csv": csv_path, "plot": png_path}
 
 

@@ -317,3 +317,13 @@ def test_the_counterexample_never_replaces_the_spec_file(tmp_path: Path, capsys:
     rc = main(["falsify", str(spec), "--spec", "low", "--out", str(tmp_path)])
     assert rc == 2 and "error[cannot-write]" in capsys.readouterr().err
     assert spec.read_text() == PLANTED.read_text()
+
+
+def test_a_plot_that_cannot_be_written_keeps_the_verdict(tmp_path: Path, capsys: Any) -> None:
+    """A folder where the PNG goes: the run falsified the spec and wrote the CSV, so it ends
+    in exit 1 with `plot: null` and a warning, not in cannot-write with no result."""
+    (tmp_path / "low.counterexample.png").mkdir()
+    rc, report = _json_run(capsys, *PIECEWISE_CONSTANT, "--out", str(tmp_path))
+    assert rc == 1 and report["falsified"]
+    assert report["counterexample"]["plot"] is None
+    assert Path(report["counterexample"]["csv"]).exists()
