@@ -89,8 +89,16 @@ class InputParameterisation:
             raise fail(BAD_PARAMETERISATION, f"unknown interpolation `{interpolation}`")
         if points < 1:
             raise fail(BAD_PARAMETERISATION, "an input needs at least one control point")
-        if interpolation != "piecewise_constant" and points < 2 and steps > 1:
-            points = 2 if points < 2 else points
+        if points == 1:  # one control point is a constant input, whatever the interpolation
+            interpolation = "piecewise_constant"
+        if points > max(steps, 1):
+            raise fail(
+                BAD_PARAMETERISATION,
+                f"{points} control points per input for {plural(steps, 'sample')}: a control"
+                " point needs a sample of its own",
+                help=f"use at most {steps} control points (`--control-points` or the"
+                " falsifier's `control_points`)",
+            )
         self.steps = steps
         self.dt = dt
         self.points = points

@@ -233,6 +233,22 @@ def test_piecewise_constant_dwell_and_interpolations() -> None:
     assert err.value.diagnostics[0].code == "bad-parameterisation"
 
 
+@pytest.mark.parametrize("interpolation", ["piecewise_constant", "piecewise_linear", "pchip"])
+def test_one_control_point_is_a_constant_input(interpolation: str) -> None:
+    """One point per input is a constant whatever the interpolation (linear and pchip made
+    it two points, a ramp); more points than samples is bad-parameterisation."""
+    prog = _program(DATA / "modes.stl")
+    inputs = prog.systems["thermostat"].inputs
+    one = InputParameterisation(inputs, 101, 0.1, points=1, interpolation=interpolation)
+    assert one.size == 1
+    sig = one.decode(np.array([[0.3], [-0.2]]))["d"]
+    np.testing.assert_array_equal(sig, np.array([[0.3] * 101, [-0.2] * 101]))
+    with pytest.raises(StlcError) as err:
+        InputParameterisation(inputs, 101, 0.1, points=102, interpolation=interpolation)
+    assert err.value.diagnostics[0].code == "bad-parameterisation"
+    assert "at most 101 control points" in (err.value.diagnostics[0].help or "")
+
+
 def test_dwell_without_slack_has_no_weights_to_search() -> None:
     """5 segments of 2 s over a 10 s horizon are fixed: no dwell weights in the search box,
     and the signal equals the equal-length segments of the undwelled parameterisation."""
