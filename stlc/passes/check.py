@@ -822,6 +822,13 @@ class Checker:
                 self.error(BAD_OPTION_VALUE, f"`{name}` must be a positive duration", value.span)
                 return None
             return seconds
+        if isinstance(value, S.Bool):  # a number option: `true` is not 1
+            self.error(
+                BAD_OPTION_VALUE,
+                f"`{name}` is a number, not `{'true' if value.value else 'false'}`",
+                value.span,
+            )
+            return None
         number = elab.scalar_constant(value, f"`{name}`")
         self.diagnostics.extend(elab.diagnostics)
         if number is None:
