@@ -122,7 +122,8 @@ _UNARY_FUNCS = {
 }  # fmt: skip
 FUNCTIONS = sorted(
     _UNARY_FUNCS
-    | {"min", "max", "norm", "sat", "clip", "dot", "atan2", "monomials", "interp1", "box", "ball"}
+    | {"min", "max", "norm", "sat", "clip", "dot", "kron", "atan2", "monomials", "interp1"}
+    | {"box", "ball"}
 )
 _CMP_FN = {"<=": "le", "<": "lt", ">=": "ge", ">": "gt", "==": "eq", "!=": "ne"}
 INF = math.inf
@@ -690,6 +691,18 @@ class Elaborator:
                 if not isinstance(a.type, T.VecT):
                     return Typed(T.REAL, C.Op("mul", (a.expr, b.expr)))
                 return self._fold(Typed(T.REAL, C.Op("dot", (a.expr, b.expr))))
+            case "kron":
+                if not arity(2, 2):
+                    return None
+                a, b = self.number(positional[0]), self.number(positional[1])
+                if a is None or b is None:
+                    return None
+                if not (isinstance(a.type, T.VecT) and isinstance(b.type, T.VecT)):
+                    # a scalar is a vec1: its Kronecker product scales the other operand
+                    vec = a.type if isinstance(a.type, T.VecT) else b.type
+                    return self._fold(Typed(vec, C.Op("mul", (a.expr, b.expr), _shape(vec))))
+                n = a.type.dim * b.type.dim
+                return Typed(T.VecT(n), C.Op("kron", (a.expr, b.expr), (n,)))
             case "atan2":
                 if not arity(2, 2):
                     return None

@@ -587,3 +587,25 @@ def test_an_imported_param_or_let_means_what_it_means_in_its_own_file(
     results = json.loads(capsys.readouterr().out)["results"]
     assert status == 0
     assert [r["robustness"] for r in results] == [1.0, 4.0, 0.0]
+
+
+def test_kron_is_the_kronecker_product_whatever_the_dimensions(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`[1, x, x] * [1, w]` (vec3 by vec3) is componentwise; kron(...) is the 9-vector."""
+    spec = tmp_path / "k.stl"
+    spec.write_text(
+        "param dt = 0.1 s\nsignal w: vec2\nsignal x: real\n"
+        "let f = kron([1, x, x], [1, w])\nlet c = [1, x, x] * [1, w]\n"
+        "spec k = f[5] > 0\nspec m = c[2] > 0\nspec s = kron(2, w)[1] > 0\n"
+    )
+    data = tmp_path / "t.csv"
+    data.write_text("time,w[0],w[1],x\n0,1,2,3\n")
+    status = main(["monitor", str(spec), "--trace", str(data), "--format", "json"])
+    results = json.loads(capsys.readouterr().out)["results"]
+    assert status == 0
+    # f[5] = x * w[1] = 6; c[2] = x * w[1] = 6 too, but c has 3 components; 2 * w[1] = 4
+    assert [r["robustness"] for r in results] == [6.0, 6.0, 4.0]
+    spec.write_text(spec.read_text().replace("c[2] > 0", "c[5] > 0"))
+    assert main(["monitor", str(spec), "--trace", str(data)]) == 2
+    assert "error[" in capsys.readouterr().err
