@@ -320,7 +320,19 @@ class Checker:
                 self.diagnostics.extend(elab.diagnostics)
                 if typed is None:
                     return Symbol(name, "let", span=entry.span)
-                return Symbol(name, "let", typed.type, typed.expr, typed.unit, span=entry.span)
+                ty = typed.type
+                if decl.type is not None:  # checked as inside a system
+                    want = self.resolve_type(decl.type, scope)
+                    if want is not None and not _assignable(ty, want):
+                        self.error(
+                            TYPE_ANNOTATION_MISMATCH,
+                            f"let `{name}` is declared {want} but its value is a {ty}",
+                            value.span,
+                        )
+                        return Symbol(name, "let", span=entry.span)
+                    if want is not None:
+                        ty = want
+                return Symbol(name, "let", ty, typed.expr, typed.unit, span=entry.span)
             case S.Spec() | S.Assume():
                 kind = "spec" if isinstance(decl, S.Spec) else "assume"
 
@@ -375,10 +387,18 @@ class Checker:
         ty = typed.type
         if decl.type is not None:
             want = self.resolve_type(decl.type, scope)
-            if want is not None and not _assignable(ty, want):
+            fraction = (
+                isinstance(want, T.IntT)
+                and isinstance(typed.expr, C.Const)
+                and isinstance(typed.expr.value, float)
+                and math.isfinite(typed.expr.value)
+                and not typed.expr.value.is_integer()
+            )
+            if want is not None and (fraction or not _assignable(ty, want)):
+                shown = f"{typed.expr.value:g}" if fraction else f"a {ty}"  # type: ignore[union-attr]
                 self.error(
                     TYPE_ANNOTATION_MISMATCH,
-                    f"param `{name}` is declared {want} but its value is a {ty}",
+                    f"param `{name}` is declared {want} but its value is {shown}",
                     decl.value.span,
                 )
             elif want is not None:
