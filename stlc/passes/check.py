@@ -35,7 +35,7 @@ from stlc.ir.program import (
     SignalInfo,
 )
 from stlc.passes.normalise import nnf
-from stlc.passes.resolve import Entry, LoadedModule, Loader, Reader, read_file
+from stlc.passes.resolve import Entry, LoadedModule, Loader, Reader, read_file, reserved_name
 from stlc.passes.typecheck import (
     BAD_ARGUMENT,
     NOT_CONSTANT,
@@ -1131,6 +1131,10 @@ class SystemChecker:
         self.checker.diagnostics.extend(elab.diagnostics)
 
     def declare(self, name: str, span: Span | None) -> bool:
+        bad = reserved_name(name, span, f"a member of system `{self.decl.name}`")
+        if bad is not None:
+            self.checker.diagnostics.append(bad)
+            return False
         if name in self.members:
             prior = self.members[name]
             self.error(

@@ -21,6 +21,53 @@ IMPORT_NOT_FOUND = code("import-not-found", "an imported file that does not exis
 IMPORT_CYCLE = code("import-cycle", "files that import each other in a cycle")
 UNKNOWN_IMPORT = code("unknown-import", "an imported name the file does not declare")
 DUPLICATE_NAME = code("duplicate-name", "two declarations with the same name in one scope")
+RESERVED_NAME = code("reserved-name", "a declaration named with a reserved word")
+
+#: the operator words and the words of `if ... then ... else` and `in`: an expression reads
+#: them as operators, never as names, so a declaration named so could never be used
+#: (`signal inf` would be shadowed by the literal)
+RESERVED_WORDS = frozenset(
+    [
+        "and",
+        "or",
+        "xor",
+        "implies",
+        "iff",
+        "not",
+        "true",
+        "false",
+        "inf",
+        "until",
+        "release",
+        "since",
+        "always",
+        "alw",
+        "eventually",
+        "ev",
+        "next",
+        "historically",
+        "once",
+        "prev",
+        "if",
+        "then",
+        "else",
+        "in",
+    ]
+)
+
+
+def reserved_name(name: str, span: Span | None, what: str) -> Diagnostic | None:
+    """``reserved-name`` when ``name`` is a reserved word, else None."""
+    if name not in RESERVED_WORDS:
+        return None
+    return diagnostic(
+        RESERVED_NAME,
+        f"`{name}` is a reserved word and cannot name {what}",
+        span,
+        help=f"choose another name, e.g. `{name}_`",
+    )
+
+
 NOT_STL_FILE = code("not-utf8", "a file that is not UTF-8 text")
 
 Reader = Callable[[str], str]
@@ -123,6 +170,10 @@ class Loader:
         for decl in loaded.module.items:
             named = decl_name(decl)
             if named is None:
+                continue
+            bad = reserved_name(getattr(decl, "name", named[0]), named[1], "a declaration")
+            if bad is not None:
+                self.diagnostics.append(bad)
                 continue
             self._bind(scope, named[0], Entry(decl, loaded.path, named[1]), named[1])
         for decl in loaded.module.items:
