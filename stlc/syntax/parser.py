@@ -510,7 +510,19 @@ class _Builder:
         r"|(?P<name>[A-Za-z_]\w*)\s*(?P<nunit>[A-Za-zµ_]\w*)?)\s*$"
     )
 
+    _COMMENT = re.compile(r"/\*|//|#")
+
     def interval_bound(self, text: str, offset: int, whole: Span) -> S.Expr:
+        comment = self._COMMENT.search(text)
+        if comment is not None:  # one token: a comment there would be lost by fmt
+            at = offset + comment.start()
+            self.error(
+                BAD_INTERVAL_SYNTAX,
+                "a comment inside an interval",
+                self.source.span(at, at + len(comment.group())),
+                help="put the comment after the interval's `]`",
+            )
+            return S.Number(0.0, span=self.source.span(at, at + 1))
         lead = len(text) - len(text.lstrip())
         span = self.source.span(offset + lead, offset + len(text.rstrip()))
         if not text.strip():

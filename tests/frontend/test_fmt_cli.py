@@ -73,6 +73,15 @@ def test_aliases_print_canonically() -> None:
     )
 
 
+def test_an_interval_may_span_lines() -> None:
+    """Newlines inside brackets are ignored, an interval's too (it was a syntax error)."""
+    out, diags = format_text(
+        "signal x: real\nspec a = always[0,\n  1] (x > 0) and once[\n0, 2] x > 1\n"
+    )
+    assert not diags, diags
+    assert out == "signal x: real\nspec a = always[0, 1] (x > 0) and once[0, 2] (x > 1)\n"
+
+
 # ------------------------------------------------------------------ CLI
 
 
