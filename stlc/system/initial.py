@@ -5,7 +5,8 @@ The constraints (and the states' declared sets) are analysed once:
 * bounds on one component (``x in [a, b]``, ``x >= a``, ``p in box(...)``) and fixed values
   (``x == c``, ``mode == keeping``) give each state component a box ``[lo, hi]``;
 * a coupling ``norm(a - b) <= r`` (or ``abs(a - b) <= r``) where ``a`` has no box of its own
-  from ``init`` is sampled as ``a = b + r * ball(u)``, exactly;
+  from ``init`` is sampled as ``a = b + r * ball(u)``, exactly; so is a ball around a constant,
+  ``a in ball(r)``, ``norm(a) <= r`` or ``norm(a - c) <= r``, as ``a = c + r * ball(u)``;
 * every other constraint is checked on the decoded state: a candidate that violates it is
   infeasible (the falsifier scores it +inf; random sampling draws again, a bounded number of
   times).
@@ -56,11 +57,15 @@ def _const(e: C.CExpr) -> float | None:
 
 @dataclass
 class _Coupling:
+    """``norm(state - anchor) <= radius``: the state is drawn uniformly in the ball around
+    the anchor, another state or (``anchor`` None) the constant ``centre``."""
+
     state: str
-    anchor: str
+    anchor: str | None
     radius: float
     dim: int
     offset: int = 0
+    centre: Array | None = None
 
 
 @dataclass
@@ -186,6 +191,20 @@ class InitialSet:
         if not isinstance(f, C.Pred):
             return None
         match f.expr:
+            # a ball around a constant centre: `p in ball(r)`, `norm(p) <= r`, `norm(p - c) <= r`
+            case C.Op(fn="sub", args=(r_e, C.Op(fn="norm" | "abs", args=(C.Sig() as a,)))):
+                return self._ball_coupling(a, None, r_e, shapes, boxed)
+            case C.Op(
+                fn="sub",
+                args=(
+                    r_e,
+                    C.Op(
+                        fn="norm" | "abs",
+                        args=(C.Op(fn="sub", args=(C.Sig() as a, C.Const() as c)),),
+                    ),
+                ),
+            ):
+                return self._ball_coupling(a, c, r_e, shapes, boxed)
             case C.Op(
                 fn="sub", args=(r_e, C.Op(fn="norm" | "abs", args=(C.Op(fn="sub", args=(a, b)),)))
             ):
@@ -199,6 +218,26 @@ class InitialSet:
                     if dep not in boxed:
                         return _Coupling(dep, anchor, r, dim)
         return None
+
+    def _ball_coupling(
+        self,
+        a: C.Sig,
+        centre: C.Const | None,
+        r_e: C.CExpr,
+        shapes: dict[str, tuple[int, ...]],
+        boxed: set[str],
+    ) -> _Coupling | None:
+        """``norm(a - centre) <= r`` on one state not bounded by an init box, else None."""
+        r = _const(r_e)
+        if r is None or r < 0 or a.name not in shapes or a.name in boxed:
+            return None
+        dim = a.shape[0] if a.shape else 1
+        c = (
+            np.zeros(dim)
+            if centre is None
+            else np.broadcast_to(np.asarray(centre.value, dtype=np.float64), (dim,)).copy()
+        )
+        return _Coupling(a.name, None, r, dim, centre=c)
 
     def _coupling_order(self) -> list[_Coupling]:
         coupled = {c.state: c for c in self.couplings}
@@ -231,9 +270,12 @@ class InitialSet:
             lo, hi = self.lo[name][i], self.hi[name][i]
             out[name][:, i] = lo + u[:, j] * (hi - lo)
         for c in self._order:
-            out[c.state] = out[c.anchor] + c.radius * _ball(
-                u[:, c.offset : c.offset + c.dim], c.dim
-            )
+            if c.anchor is not None:
+                base = out[c.anchor]
+            else:
+                assert c.centre is not None
+                base = np.broadcast_to(c.centre, (batch, c.dim))
+            out[c.state] = base + c.radius * _ball(u[:, c.offset : c.offset + c.dim], c.dim)
         for s in self.system.states:
             if not T.shape(s.type):
                 out[s.name] = out[s.name][:, 0]

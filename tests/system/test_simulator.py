@@ -194,6 +194,29 @@ def test_coupled_initial_set_is_sampled_exactly() -> None:
     assert ok.mean() > 0.9  # only the box([-5, 5]) of p1 can cut it
 
 
+@pytest.mark.parametrize(
+    ("init", "centre"),
+    [("p in ball(0.1)", (0.0, 0.0)), ("norm(p) <= 0.1", (0.0, 0.0)),
+     ("norm(p - [3, 3]) <= 0.1", (3.0, 3.0))],
+)  # fmt: skip
+def test_a_ball_around_a_constant_is_sampled_exactly(
+    tmp_path: Path, init: str, centre: tuple[float, float]
+) -> None:
+    """A disc of radius 0.1 in a box of 10 x 10 was sampled by rejection (0.03 % hit, so
+    init-too-thin); it is a ball around a constant, drawn as c + r * ball(u)."""
+    path = tmp_path / "b.stl"
+    path.write_text(
+        "system b {\n  state p: vec2 in box([-5, 5])\n  input u: real in [-1, 1]\n"
+        "  dynamics discrete(0.1 s) { p' = p + 0.1 * u }\n  init {\n    " + init + "\n  }\n}\n"
+        "spec s = always[0, 1 s] (p.x < 5)\n"
+    )
+    init_set = InitialSet(_program(path).systems["b"])
+    assert init_set.check_not_thin(np.random.default_rng(0)) == 1.0
+    states = init_set.decode(np.random.default_rng(1).random((4000, init_set.size)))
+    d = np.linalg.norm(states["p"] - np.array(centre), axis=1)
+    assert d.max() <= 0.1 + 1e-12 and d.max() > 0.099
+
+
 def test_empty_initial_set_is_a_diagnostic() -> None:
     prog = _program(ROOT / "tests/falsify_cli/data/empty_init.stl")
     with pytest.raises(StlcError) as err:
