@@ -23,8 +23,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.diagnostics import code, fail
+from stlc.diagnostics import Span, code, fail
 from stlc.ir import core as C
+from stlc.ir import surface as S
 from stlc.ir import types as T
 from stlc.ir.evaluate import Evaluator
 from stlc.ir.program import CheckedSystem
@@ -112,6 +113,7 @@ class InitialSet:
                 raise fail(
                     INIT_UNBOUNDED,
                     f"state `{s.name}` has no bounded initial range",
+                    _init_span(sysm) or s.span,
                     help=f"add `{s.name} in [lo, hi]` (or `{s.name} == value`) to `init`",
                 )
             if (lo > hi).any():
@@ -119,6 +121,7 @@ class InitialSet:
                     INIT_EMPTY,
                     f"the initial set of `{s.name}` is empty: its bounds are"
                     f" {lo.tolist()} to {hi.tolist()}",
+                    _init_span(sysm) or s.span,
                     help="the init constraints and the state's declared set do not overlap",
                 )
         # every state set stays a constraint too (couplings may leave it)
@@ -309,6 +312,7 @@ class InitialSet:
             raise fail(
                 INIT_TOO_THIN,
                 f"drew only {have} of {n} initial states satisfying every init constraint",
+                _init_span(self.system),
                 help="the init constraints leave almost no room; widen them",
             )
         return {k: np.concatenate([c[k] for c in kept])[:n] for k in kept[0]}
@@ -323,10 +327,19 @@ class InitialSet:
             raise fail(
                 INIT_TOO_THIN,
                 f"only {rate:.2%} of candidate initial states satisfy the init constraints",
+                _init_span(self.system),
                 help="write bounds as `x in [lo, hi]` and couplings as `norm(a - b) <= r`, which"
                 " stlc samples exactly; other constraints are checked by rejection",
             )
         return rate
+
+
+def _init_span(system: CheckedSystem) -> Span | None:
+    """The system's ``init { ... }`` block, where initial-set problems are reported."""
+    for item in system.surface.items:
+        if isinstance(item, S.Init):
+            return item.span
+    return None
 
 
 def _ball(u: Array, dim: int) -> Array:

@@ -38,8 +38,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc.diagnostics import Span, fail
 from stlc.diagnostics import StlcError as StlcErrorType
-from stlc.diagnostics import fail
 from stlc.ir import core as C
 from stlc.ir import types as T
 from stlc.ir.codegen import compile_exprs, inline
@@ -141,6 +141,7 @@ class _Control:
     fn: Callable[..., Any]
     batched: bool
     name: str
+    span: Span | None = None  # the `control ... = extern` declaration, where errors point
 
 
 @dataclass
@@ -207,6 +208,7 @@ class Simulator:
                         fn,
                         batched,
                         f"{c.module}:{c.function}",
+                        c.span,
                     )
                 )
             self._controls = loaded
@@ -237,6 +239,7 @@ class Simulator:
             raise fail(
                 EXTERN_FAILED,
                 f"controller `{ctrl.name}` raised {type(exc).__name__}: {exc}",
+                ctrl.span,
                 help="the controller is called as f(t, signals) with arrays of shape [B] per"
                 " scalar signal; see docs/language.md, 'extern protocols'",
             ) from None
@@ -248,6 +251,7 @@ class Simulator:
                 EXTERN_BAD_OUTPUT,
                 f"controller `{ctrl.name}` returned {len(outs)} values for"
                 f" {len(ctrl.outputs)} outputs ({', '.join(o.name for o in ctrl.outputs)})",
+                ctrl.span,
                 help="return a tuple with one array per output, in the order of `control (...)`",
             )
         for info, value in zip(ctrl.outputs, outs, strict=True):
@@ -257,6 +261,8 @@ class Simulator:
                 raise fail(
                     EXTERN_BAD_OUTPUT,
                     f"controller `{ctrl.name}` returned a non-numeric `{info.name}`",
+                    ctrl.span,
+                    help="return numbers: one array per output, [B] for a real output",
                 ) from None
             want = (batch, *T.shape(info.type))
             if arr.shape != want:
@@ -267,12 +273,15 @@ class Simulator:
                         EXTERN_BAD_OUTPUT,
                         f"controller `{ctrl.name}` returned output `{info.name}` of shape"
                         f" {arr.shape}; expected {want}",
+                        ctrl.span,
                         help="return one value per batch member ([B] for a real output)",
                     )
             if not np.isfinite(arr).all():
                 raise fail(
                     EXTERN_BAD_OUTPUT,
                     f"controller `{ctrl.name}` returned a non-finite `{info.name}`",
+                    ctrl.span,
+                    help="return finite values (NaN or inf often come from a division by zero)",
                 )
             cur[info.name] = arr
 
@@ -611,7 +620,12 @@ def _stack_members(per: list[tuple[Any, ...]], ctrl: _Control) -> tuple[Array, .
         return ()
     n = len(per[0])
     if any(len(p) != n for p in per):
-        raise fail(EXTERN_BAD_OUTPUT, f"controller `{ctrl.name}` returned tuples of varying length")
+        raise fail(
+            EXTERN_BAD_OUTPUT,
+            f"controller `{ctrl.name}` returned tuples of varying length",
+            ctrl.span,
+            help="return the same number of values for every batch member",
+        )
     return tuple(
         np.concatenate([np.asarray(p[i], dtype=np.float64).reshape(1, -1) for p in per])
         for i in range(n)
