@@ -26,7 +26,7 @@ TRACE_EXTRA_COLUMN = code("trace-extra-column", "a column that names no declared
 TRACE_DUPLICATE_COLUMN = code("trace-duplicate-column", "two columns with the same name")
 TRACE_ROW_LENGTH = code("trace-row-length", "a row with more or fewer cells than the header")
 TRACE_NOT_NUMERIC = code("trace-not-numeric", "a cell that is not a number")
-TRACE_NAN = code("trace-nan", "a NaN or infinite value in a trace")
+TRACE_NAN = code("trace-nan", "a NaN in a trace, or a time that is not finite")
 TRACE_TIME_ORDER = code("trace-time-order", "time that does not increase")
 TRACE_NON_UNIFORM = code("trace-non-uniform", "samples that are not evenly spaced in time")
 TRACE_DT_MISMATCH = code("trace-dt-mismatch", "a sampling period other than the declared dt")
@@ -221,7 +221,10 @@ def read_csv(
     data = _parse_numbers("\n".join(rows), len(rows), width)
     if data is None:
         raise _cell_error(path, [row.split(",") for row in rows], header)
-    finite = np.isfinite(data)
+    # a signal may be +-inf (a simulation that diverged: falsify writes such runs and monitor
+    # must read them back); NaN is a missing value, and time must be finite
+    finite = ~np.isnan(data)
+    finite[:, 0] &= np.isfinite(data[:, 0])
     if not finite.all():
         r, c = (int(v) for v in np.argwhere(~finite)[0])
         raise fail(

@@ -327,3 +327,21 @@ def test_a_plot_that_cannot_be_written_keeps_the_verdict(tmp_path: Path, capsys:
     assert rc == 1 and report["falsified"]
     assert report["counterexample"]["plot"] is None
     assert Path(report["counterexample"]["csv"]).exists()
+
+
+def test_a_diverging_counterexample_is_read_back_by_monitor(tmp_path: Path, capsys: Any) -> None:
+    """x' = 100 x^3 overflows to inf: the CSV holds inf cells, which monitor rejected as
+    trace-nan although falsify had reported the run (robustness -inf)."""
+    spec = tmp_path / "blow.stl"
+    spec.write_text(
+        "system b {\n  param dt = 0.1 s\n  state x: real\n  input u: real in [1, 2]\n"
+        "  dynamics discrete(dt) { x' = 100 * x * x * x + u }\n  init { x in [1, 2] }\n}\n"
+        "spec s = always[0, 3 s] (x < 1e300)\n"
+    )
+    rc, report = _json_run(capsys, str(spec), "--budget", "20", "--out", str(tmp_path / "o"))
+    assert rc == 1 and report["robustness"] == "-inf"
+    csv = report["counterexample"]["csv"]
+    assert "inf" in Path(csv).read_text()
+    assert main(["monitor", str(spec), "--trace", csv, "--format", "json"]) == 1
+    (result,) = json.loads(capsys.readouterr().out)["results"]
+    assert result["robustness"] == "-inf"
