@@ -159,6 +159,10 @@ def run(args: argparse.Namespace) -> int:
     with output_folder(out) as out_dir, user_code_output(args.format):
         started = time.perf_counter()
         problem = make_problem(program, spec.name, settings, args.seed, _announce)
+        if args.workers or args.scheduler:
+            # the workers import the extern modules where nobody sees it: import them here
+            # first, so each import is announced (and fails, if it does, as a diagnostic)
+            problem.simulator.controls()
         executor = make_executor(args.workers, args.scheduler)
         try:
             if args.workers or args.scheduler:
@@ -185,7 +189,7 @@ def run(args: argparse.Namespace) -> int:
         # the controllers' statistics, before a replay adds to them (in-process runs only:
         # with --workers or --scheduler the simulations ran elsewhere)
         in_process = not (args.workers or args.scheduler)
-        calls = _controller_calls(problem) if in_process else []
+        calls = _controller_calls(problem, counted=in_process)
         counterexample = None
         if result.falsified:
             counterexample = write_counterexample(problem, result.best_params, out_dir, spec.name)
@@ -209,8 +213,9 @@ def run(args: argparse.Namespace) -> int:
     return 1 if result.falsified else 0
 
 
-def _controller_calls(problem: Any) -> list[tuple[str, str]]:
-    """Table rows on the extern controllers: batched and per-member calls with their time,
+def _controller_calls(problem: Any, counted: bool = True) -> list[tuple[str, str]]:
+    """Table rows on the extern controllers: batched and per-member calls with their time
+    (``counted``: the simulations ran in this process; else they are counted where they ran),
     and which controllers are not batched (``batched = False``: one state at a time)."""
     sim = problem.simulator
     if not sim.system.controls:
@@ -220,7 +225,9 @@ def _controller_calls(problem: Any) -> list[tuple[str, str]]:
         (
             "controller calls",
             f"{stats.extern_calls} batched, {stats.per_member_calls} per member,"
-            f" {stats.extern_seconds:.2f} s",
+            f" {stats.extern_seconds:.2f} s"
+            if counted
+            else "made in the worker processes (not counted here)",
         )
     ]
     single = [c.name for c in sim.controls() if not c.batched]

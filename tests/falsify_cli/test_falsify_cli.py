@@ -345,3 +345,17 @@ def test_a_diverging_counterexample_is_read_back_by_monitor(tmp_path: Path, caps
     assert main(["monitor", str(spec), "--trace", csv, "--format", "json"]) == 1
     (result,) = json.loads(capsys.readouterr().out)["results"]
     assert result["robustness"] == "-inf"
+
+
+def test_workers_announce_the_extern_modules_and_name_unbatched_controllers(
+    tmp_path: Path, capsys: Any
+) -> None:
+    """With --workers the modules were imported only in the workers: no announcement, and the
+    table lost its controller rows. The parent imports them first now."""
+    rc = main(
+        ["falsify", str(DATA / "ext_gain_single.stl"), "--budget", "6", "--workers", "2",
+         "--out", str(tmp_path)]
+    )  # fmt: skip
+    out, err = capsys.readouterr()
+    assert rc in (0, 1) and "loading extern module" in err
+    assert "not batched" in out and "made in the worker processes" in out
