@@ -352,9 +352,11 @@ def test_workers_announce_the_extern_modules_and_name_unbatched_controllers(
 ) -> None:
     """With --workers the modules were imported only in the workers: no announcement, and the
     table lost its controller rows. The parent imports them first now."""
+    for name in ("ext_gain_single.stl", "externs.py"):  # a module this process has not loaded
+        (tmp_path / name).write_text((DATA / name).read_text())
     rc = main(
-        ["falsify", str(DATA / "ext_gain_single.stl"), "--budget", "6", "--workers", "2",
-         "--out", str(tmp_path)]
+        ["falsify", str(tmp_path / "ext_gain_single.stl"), "--budget", "6", "--workers", "2",
+         "--out", str(tmp_path / "o")]
     )  # fmt: skip
     out, err = capsys.readouterr()
     assert rc in (0, 1) and "loading extern module" in err
