@@ -246,7 +246,15 @@ class InputParameterisation:
         slack = self.horizon - k * self.dwell
         lengths = self.dwell + slack * w / w.sum(axis=1, keepdims=True)
         bounds = np.cumsum(lengths, axis=1)[:, :-1]  # [B, K-1] switch times
-        idx = np.sum(self.times[None, :, None] >= bounds[:, None, :] - 1e-9, axis=-1)
+        # a switch takes effect at the first sample at or after its time; a dwell that is not
+        # a whole number of samples could then leave two switches less than it apart (0.45 s
+        # at dt = 0.1: switches at 0.5 and 0.9 s), so switches are pushed to keep
+        # ceil(d / dt) samples between them: s_j >= s_(j-1) + m, as a running maximum
+        first = np.searchsorted(self.times, bounds - 1e-9, side="left")  # [B, K-1]
+        m = int(np.ceil(self.dwell / self.dt - 1e-9))
+        ramp = np.arange(1, k) * m
+        first = np.maximum(np.maximum.accumulate(first - ramp, axis=1), 0) + ramp
+        idx = np.sum(np.arange(self.steps)[None, :, None] >= first[:, None, :], axis=-1)
         out: NDArray[np.intp] = idx.astype(np.intp)
         return out
 

@@ -272,6 +272,22 @@ def test_one_control_point_is_a_constant_input(interpolation: str) -> None:
     assert "at most 101 control points" in (err.value.diagnostics[0].help or "")
 
 
+def test_a_dwell_between_samples_is_kept_on_the_sample_grid() -> None:
+    """dwell = 0.45 s at dt = 0.1 s: switches take effect at samples, and rounding each one
+    up could leave two of them 0.4 s apart; every switch is at least 5 samples after the
+    one before (and the first after the start)."""
+    prog = _program(DATA / "modes.stl")
+    inputs = prog.systems["thermostat"].inputs
+    pc = InputParameterisation(
+        inputs, 101, 0.1, points=6, interpolation="piecewise_constant", dwell=0.45
+    )
+    rng = np.random.default_rng(5)
+    params = pc.lo + rng.random((400, pc.size)) * (pc.hi - pc.lo)
+    for row in pc.decode(params)["d"]:
+        starts = np.concatenate([[0], np.flatnonzero(np.diff(row) != 0) + 1])
+        assert np.all(np.diff(starts) >= 5), starts
+
+
 def test_dwell_without_slack_has_no_weights_to_search() -> None:
     """5 segments of 2 s over a 10 s horizon are fixed: no dwell weights in the search box,
     and the signal equals the equal-length segments of the undwelled parameterisation."""
