@@ -175,10 +175,11 @@ def run(args: argparse.Namespace) -> int:
             search = problem.search(objective, executor)
             optimizer = make_optimizer(settings.optimizer, **optimizer_options(settings))
             rng = np.random.default_rng(args.seed)
-            with _progress(args.format, settings.budget, spec.name) as on_progress:
+            budget = settings.budget if problem.dimension else 1  # one run: nothing to vary
+            with _progress(args.format, budget, spec.name) as on_progress:
                 result = optimizer.minimize(
                     search,
-                    settings.budget,
+                    budget,
                     rng,
                     stop_at_negative=not settings.minimize,
                     on_progress=on_progress,
@@ -209,7 +210,7 @@ def run(args: argparse.Namespace) -> int:
             json.dumps({**report, "robustness": json_number(result.best_value)}, indent=2) + "\n"
         )
     else:
-        _table(report, settings, result, calls)
+        _table(report, settings, result, calls, budget)
     return 1 if result.falsified else 0
 
 
@@ -279,7 +280,11 @@ class _progress:
 
 
 def _table(
-    report: dict[str, Any], settings: Any, result: Any, calls: list[tuple[str, str]]
+    report: dict[str, Any],
+    settings: Any,
+    result: Any,
+    calls: list[tuple[str, str]],
+    budget: int,
 ) -> None:
     from rich.console import Console
     from rich.table import Table
@@ -290,7 +295,7 @@ def _table(
     verdict = "FALSIFIED" if report["falsified"] else "not falsified"
     table.add_row("verdict", verdict)
     table.add_row("robustness", f"{report['robustness']:+.6g}")
-    sims = f"{report['simulations']} of {settings.budget}"
+    sims = f"{report['simulations']} of {budget}"
     if result.first_falsifying is not None:
         # batches run together; a sequential falsifier would have stopped here
         sims += f" (first violation at simulation {result.first_falsifying})"

@@ -233,9 +233,12 @@ class FalsificationProblem:
         :meth:`evaluate`), the corners first, and the falsifier's ``snap`` option."""
         from stlc.falsify.optimizers.base import SearchProblem
 
+        # nothing to search (no inputs, one initial state): one fixed coordinate, which the
+        # objective ignores, so there is the one run to simulate (stlc falsify runs it once)
+        lo, hi = (self.lo, self.hi) if self.dimension else (np.zeros(1), np.zeros(1))
         return SearchProblem(
-            self.lo,
-            self.hi,
+            lo,
+            hi,
             self.evaluate if objective is None else objective,
             executor=executor,
             first=self.corners(),

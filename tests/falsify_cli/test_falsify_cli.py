@@ -361,3 +361,16 @@ def test_workers_announce_the_extern_modules_and_name_unbatched_controllers(
     out, err = capsys.readouterr()
     assert rc in (0, 1) and "loading extern module" in err
     assert "not batched" in out and "made in the worker processes" in out
+
+
+def test_nothing_to_search_is_one_run(tmp_path: Path, capsys: Any) -> None:
+    """No inputs and a fixed initial state: the one run is simulated once (it was an API
+    message about search box bounds of shape (0,))."""
+    spec = tmp_path / "fixed.stl"
+    spec.write_text(
+        "system f {\n  state x: real in [0, 10]\n  dynamics discrete(0.1 s) { x' = x * 1.1 }\n"
+        "  init { x == 1 }\n}\nspec s = always[0, 1 s] (x < 2.5)\n"
+    )
+    rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"))
+    assert rc == 1 and report["simulations"] == 1
+    assert report["robustness"] == pytest.approx(2.5 - 1.1**10)
