@@ -28,9 +28,20 @@ def register(sub: Any) -> None:
         description="Search the system's inputs and initial set for a run that violates a spec.",
     )
     p.add_argument("spec_file", metavar="SPEC.stl")
-    p.add_argument("--spec", default=None, metavar="NAME", help="the spec (default: the only one)")
+    p.add_argument(
+        "--spec",
+        default=None,
+        metavar="NAME",
+        action=_Once,
+        help="the spec (default: the only one)",
+    )
     p.add_argument("--budget", type=int, default=None, metavar="N", help="simulations to spend")
-    p.add_argument("--optimizer", choices=OPTIMIZER_NAMES, default=None)
+    p.add_argument(
+        "--optimizer",
+        choices=OPTIMIZER_NAMES,
+        default=None,
+        type=lambda name: name.replace("_", "-"),  # the file's spelling, cross_entropy, too
+    )
     p.add_argument(
         "--population", type=positive_int_arg, default=None, metavar="N", help="batch size"
     )
@@ -55,6 +66,15 @@ def register(sub: Any) -> None:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler")
     p.add_argument("--format", choices=("full", "concise", "json"), default="full")
     p.set_defaults(run=run)
+
+
+class _Once(argparse.Action):
+    """An option that may be given once: `--spec a --spec b` silently ran `b`."""
+
+    def __call__(self, parser: Any, namespace: Any, values: Any, option: Any = None) -> None:
+        if getattr(namespace, self.dest, None) is not None:
+            parser.error(f"argument {option}: given twice; falsify runs one spec at a time")
+        setattr(namespace, self.dest, values)
 
 
 def _announce(message: str) -> None:

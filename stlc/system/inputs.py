@@ -119,8 +119,8 @@ class InputParameterisation:
             if points * dwell > self.horizon + 1e-9:
                 raise fail(
                     BAD_PARAMETERISATION,
-                    f"{points} segments of at least {dwell:g} s do not fit a {self.horizon:g} s"
-                    " horizon",
+                    f"{plural(points, 'segment')} of at least {dwell:g} s"
+                    f" {'does' if points == 1 else 'do'} not fit a {self.horizon:g} s horizon",
                     help=f"use at most {plural(int(self.horizon // dwell), 'control point')}"
                     if dwell <= self.horizon + 1e-9
                     else f"one segment is already longer than the horizon: use a dwell of at"

@@ -374,3 +374,15 @@ def test_nothing_to_search_is_one_run(tmp_path: Path, capsys: Any) -> None:
     rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"))
     assert rc == 1 and report["simulations"] == 1
     assert report["robustness"] == pytest.approx(2.5 - 1.1**10)
+
+
+def test_spec_once_and_the_files_optimizer_spelling(tmp_path: Path, capsys: Any) -> None:
+    """`--spec a --spec b` silently ran b: it is a usage error. `--optimizer cross_entropy`
+    (the spelling of the spec files) is cross-entropy."""
+    with pytest.raises(SystemExit) as info:
+        main(["falsify", str(PLANTED), "--spec", "low", "--spec", "never"])
+    assert info.value.code == 2 and "given twice" in capsys.readouterr().err
+    argv = [str(PLANTED), "--spec", "low", "--budget", "5", "--out", str(tmp_path)]
+    rc_file, file_spelling = _json_run(capsys, *argv, "--optimizer", "cross_entropy")
+    rc_cli, cli_spelling = _json_run(capsys, *argv, "--optimizer", "cross-entropy")
+    assert rc_file == rc_cli and file_spelling["robustness"] == cli_spelling["robustness"]
