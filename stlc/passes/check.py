@@ -1235,8 +1235,9 @@ class SystemChecker:
             for it in items
             if isinstance(it, S.Input) and it.name == s.name
         ]
+        written = {it.name for it in items if isinstance(it, S.Input) and it.set is not None}
         for inp in inputs:
-            if inp.set is None:
+            if inp.set is None and inp.name not in written:  # a bad set has its own error
                 self.error(
                     UNBOUNDED_INPUT,
                     f"input `{inp.name}` has no physical limits",
