@@ -1326,12 +1326,8 @@ class SystemChecker:
         for candidate in (os.path.join(base, rel + ".py"), os.path.join(base, rel, "__init__.py")):
             if os.path.isfile(candidate):
                 return os.path.normpath(candidate)
-        if "." not in module:
-            try:
-                if importlib.util.find_spec(module) is not None:
-                    return None
-            except (ImportError, ValueError):
-                pass
+        if _importable(module):
+            return None
         self.error(
             EXTERN_NOT_FOUND,
             f"no module `{module}` beside `{self.path}`",
@@ -1666,6 +1662,24 @@ def _reaches(start: str, goal: str, deps: dict[str, set[str]]) -> bool:
             seen.add(n)
             todo.extend(deps.get(n, ()))
     return False
+
+
+def _importable(module: str) -> bool:
+    """Whether ``module`` (dotted or not) can be imported, found without running any code:
+    the top-level name by ``find_spec`` (which imports nothing for it), each further part by
+    the path finder in its package's folders (``find_spec("a.b")`` would import ``a``)."""
+    from importlib.machinery import PathFinder
+
+    parts = module.split(".")
+    try:
+        spec = importlib.util.find_spec(parts[0])
+        for part in parts[1:]:
+            if spec is None or not spec.submodule_search_locations:
+                return False
+            spec = PathFinder.find_spec(part, list(spec.submodule_search_locations))
+    except (ImportError, ValueError):
+        return False
+    return spec is not None
 
 
 def _names_in(e: S.Expr) -> set[str]:

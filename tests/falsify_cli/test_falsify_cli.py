@@ -386,3 +386,26 @@ def test_spec_once_and_the_files_optimizer_spelling(tmp_path: Path, capsys: Any)
     rc_file, file_spelling = _json_run(capsys, *argv, "--optimizer", "cross_entropy")
     rc_cli, cli_spelling = _json_run(capsys, *argv, "--optimizer", "cross-entropy")
     assert rc_file == rc_cli and file_spelling["robustness"] == cli_spelling["robustness"]
+
+
+def test_a_dotted_extern_module_is_found_without_running_its_package(
+    tmp_path: Path, capsys: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`extern "pkg.ctl:f"` importable from sys.path was extern-not-found; compile now finds
+    it by the path finder, and running nothing: pkg/__init__.py would leave a marker."""
+    pkg = tmp_path / "site" / "pkg"
+    pkg.mkdir(parents=True)
+    marker = tmp_path / "ran"
+    (pkg / "__init__.py").write_text(f"open({str(marker)!r}, 'w').write('x')\n")
+    (pkg / "ctl.py").write_text("def f(t, signals):\n    return (signals['x'],)\n")
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    spec = tmp_path / "p.stl"
+    spec.write_text(
+        'system p {\n  state x: real\n  control (a) = extern "pkg.ctl:f"\n'
+        "  dynamics discrete(0.1 s) { x' = x + a }\n  init { x == 0 }\n}\n"
+    )
+    assert main(["compile", str(spec)]) == 0
+    assert not marker.exists()
+    spec.write_text(spec.read_text().replace("pkg.ctl", "pkg.nothere"))
+    assert main(["compile", str(spec)]) == 2
+    assert "error[extern-not-found]" in capsys.readouterr().err
