@@ -669,7 +669,16 @@ class Checker:
                     or f"declare `assume {decl.assuming} on {decl.system} = ...`",
                 )
             else:
-                self.spec(a)
+                assumed = self.spec(a)
+                if assumed is not None and assumed.system not in (None, decl.system):
+                    self.error(
+                        SPEC_SYSTEM_MISMATCH,
+                        f"assumption `{decl.assuming}` is about `{assumed.system}`, not"
+                        f" `{decl.system}`",
+                        decl.assuming_span,
+                        help=f"a check on `{decl.system}` assumes something about"
+                        f" `{decl.system}`'s inputs",
+                    )
         if system is None:
             return None
         sys_scope = self.system_scope(system, self.file_scope(entry.path))
