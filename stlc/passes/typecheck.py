@@ -449,7 +449,21 @@ class Elaborator:
         if result is None:
             return None
         t, fn = result
-        unit = a.unit or b.unit if e.op in ("+", "-") else (a.unit if b.unit is None else b.unit)
+        if a.unit and b.unit and e.op == "*":  # s * s is no duration: `[0, T ms]`, T = 2 s
+            self.error(
+                UNEXPECTED_UNIT,
+                "a product of two durations is not a duration",
+                e.span,
+                help="a param that carries a unit is already a duration: write it without"
+                " another unit (`[0, T]` for `param T = 2 s`)",
+            )
+            return None
+        if a.unit and b.unit and e.op == "/":
+            unit = None  # a ratio of durations has no unit
+        elif e.op in ("+", "-"):
+            unit = a.unit or b.unit
+        else:
+            unit = a.unit if b.unit is None else b.unit
         if isinstance(a.expr, C.Const) and isinstance(b.expr, C.Const) and fn != "kron":
             folded = constant_value(C.Op(fn, (a.expr, b.expr), _shape(t)))
             return Typed(t, C.Const(folded, _shape(t)), unit)
