@@ -88,6 +88,33 @@ class Typed:
     unit: str | None = None
 
 
+def _undefined_constant(e: S.Expr, typed: Typed) -> str | None:
+    """ "NaN" or "infinity" when ``typed`` is a constant with such a value that the text
+    ``e`` does not write (``sqrt(-1)``, ``1 / 0``; a written ``inf`` is meant), else None."""
+    if not isinstance(typed.expr, C.Const):
+        return None
+    value = typed.expr.value
+    values = value if isinstance(value, tuple) else (value,)
+    if any(math.isnan(v) for v in values):
+        return "NaN"
+    if any(math.isinf(v) for v in values) and not _writes_inf(e):
+        return "infinity (a division by zero or an overflow)"
+    return None
+
+
+def _writes_inf(node: object) -> bool:
+    if isinstance(node, S.Inf):
+        return True
+    if isinstance(node, S.Name):
+        return True  # a param's value: checked where the param is declared
+    if isinstance(node, tuple):
+        return any(_writes_inf(x) for x in node)
+    fields = getattr(node, "__dataclass_fields__", None)
+    if not fields:
+        return False
+    return any(_writes_inf(getattr(node, f)) for f in fields if f != "span")
+
+
 def suggest(name: str, candidates: Iterable[str]) -> str | None:
     """``did you mean `x`?`` for the closest candidate, if any is close."""
     match = difflib.get_close_matches(name, sorted(candidates), n=1, cutoff=0.6)
@@ -1051,6 +1078,17 @@ class Elaborator:
         b = self.value(right)
         if a is None or b is None or not self._comparable(op, a, b, e):
             return None
+        for side, typed in ((left, a), (right, b)):
+            what = _undefined_constant(side, typed)
+            if what is not None:  # folded when compiled: the predicate has no value anywhere
+                self.error(
+                    UNDEFINED_VALUE,
+                    f"this side of the comparison evaluates to {what}",
+                    side.span,
+                    help="check the arguments of sqrt and log and divisions by zero; write"
+                    " `inf` if an infinite bound is meant",
+                )
+                return None
         if isinstance(a.type, T.EnumT):
             same = C.Op("ite", (C.Op("eq", (a.expr, b.expr)), C.Const(INF), C.Const(-INF)))
             return C.Pred(same if op == "==" else neg(same), e.span)
