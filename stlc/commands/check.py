@@ -401,18 +401,27 @@ def _keep_positives(
     state = result.state
     fm = result.feature_map
     total = 0.0
-    for _ in range(4):
-        write_atomic(assume_path, assume_text(program, check, state.bound, name, out_dir, []))
-        h_text = evaluate_assume(assume_path, name, pos_path)
-        low = float(np.min(h_text))
-        if low >= 0.0:
-            break
-        scale = 1.0 + float(np.max(np.abs(h_text)))
-        delta = -low + 1e-12 * scale
-        state.bound = shift_bias(state.bound, delta)
-        total += delta
-    else:  # pragma: no cover - four shifts of the deficit always suffice
-        raise AssertionError("the emitted bound does not keep the positives")
+    # the text is tried under a hidden name beside the real one (its import is relative to
+    # the folder), so the assume file itself is written once, whole, with its header: an
+    # interrupted run never leaves a bare bound in place of the previous run's file
+    base, _ = os.path.splitext(os.path.basename(assume_path))
+    trial = os.path.join(out_dir, f".{base}.trial.stl")
+    try:
+        for _ in range(4):
+            write_atomic(trial, assume_text(program, check, state.bound, name, out_dir, []))
+            h_text = evaluate_assume(trial, name, pos_path)
+            low = float(np.min(h_text))
+            if low >= 0.0:
+                break
+            scale = 1.0 + float(np.max(np.abs(h_text)))
+            delta = -low + 1e-12 * scale
+            state.bound = shift_bias(state.bound, delta)
+            total += delta
+        else:  # pragma: no cover - four shifts of the deficit always suffice
+            raise AssertionError("the emitted bound does not keep the positives")
+    finally:
+        if os.path.exists(trial):
+            os.unlink(trial)
     h_bound = state.bound.evaluate(fm.phi(result.positives), fm.gate(result.positives))
     admits = check.bound.admits if check.bound is not None else None
     if admits is not None:
