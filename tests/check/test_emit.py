@@ -89,6 +89,11 @@ def test_positives_csv_is_satisfied(tmp_path: Path, capsys: pytest.CaptureFixtur
     )
     assert info["bias_shift"] > 0.0 and info["min_h"] >= 0.0
     assert info["max_deviation_from_bound"] < 1e-12
+    # the trial text is gone; the assume file is written once, as write_outputs does
+    assert not assume.exists() and not list(tmp_path.glob(".*.trial.stl"))
+    from stlc.check.emit import assume_text
+
+    assume.write_text(assume_text(program, check, result.state.bound, "stay_d", str(tmp_path), []))
     code, out = run_cli(
         ["monitor", str(assume), "--trace", str(pos_path), "--format", "json"], capsys
     )
