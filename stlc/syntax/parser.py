@@ -236,8 +236,10 @@ class _Builder:
         )
 
     def string_value(self, tok: Any) -> str:
+        """The text of a string literal: ``\\"`` and ``\\\\`` are escapes; any other
+        backslash is kept (a Windows path ``"C:\\data\\x.csv"`` means what it says)."""
         text = str(tok)[1:-1]
-        return re.sub(r"\\(.)", r"\1", text)
+        return re.sub(r'\\([\\"])', r"\1", text)
 
     def r_system_decl(self, node: Any, ch: list[Any]) -> S.System:
         return S.System(

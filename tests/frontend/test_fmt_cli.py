@@ -82,6 +82,17 @@ def test_an_interval_may_span_lines() -> None:
     assert out == "signal x: real\nspec a = always[0, 1] (x > 0) and once[0, 2] (x > 1)\n"
 
 
+def test_a_backslash_that_escapes_nothing_is_kept() -> None:
+    """`\\q` is no escape: the backslash stays (a Windows path lost its separators), and fmt
+    writes it as the escape `\\\\`, which reads back the same."""
+    module, diags = parse('import a from "C:\\data\\q.stl"\n', "x.stl")
+    assert not diags and module.items[0].path == "C:\\data\\q.stl"
+    out, _ = format_text('import a from "C:\\data\\q.stl"\n')
+    assert out == 'import a from "C:\\\\data\\\\q.stl"\n'
+    again, _ = parse(out, "x.stl")
+    assert again.items[0].path == "C:\\data\\q.stl"
+
+
 # ------------------------------------------------------------------ CLI
 
 
