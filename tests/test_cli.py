@@ -107,3 +107,32 @@ def test_a_usage_error_honours_format_concise(capsys: Any) -> None:
     assert info.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("stlc: error[usage-error] argument --dim")
+
+
+def test_an_import_cycle_through_a_symbolic_link(tmp_path: Any, capsys: Any) -> None:
+    """c.stl imports d1/up/c.stl, where d1/up links to `..`: the same file by another path.
+    It recursed ~40 times until the OS refused the path; it is an import-cycle."""
+    (tmp_path / "d1").mkdir()
+    (tmp_path / "d1" / "up").symlink_to("..")
+    (tmp_path / "c.stl").write_text('import s from "d1/up/c.stl"\nsignal s: real\n')
+    assert main(["compile", str(tmp_path / "c.stl"), "--format", "json"]) == 2
+    codes = [d["code"] for d in json.loads(capsys.readouterr().out)["files"][0]["diagnostics"]]
+    assert codes == ["import-cycle"]
+
+
+def test_two_checks_of_one_spec_and_the_prev_hint(tmp_path: Any, capsys: Any) -> None:
+    """The message named the internal key `check:b`; `prev[...]` hinted `eventually`."""
+    path = tmp_path / "k.stl"
+    path.write_text(
+        'import plant from "plant.stl"\nspec b on plant = x > 0\n'
+        "check b on plant {\n  iterations 1\n}\ncheck b on plant {\n  iterations 2\n}\n"
+    )
+    (tmp_path / "plant.stl").write_text(
+        "system plant {\n  param dt = 0.1 s\n  state x: real\n  input u: real in [0, 1]\n"
+        "  dynamics discrete(dt) {\n    x' = x + u\n  }\n}\n"
+    )
+    main(["compile", str(path), "--format", "concise"])
+    assert "check `b` is declared twice" in capsys.readouterr().err
+    path.write_text("signal x: real\nspec p = prev[0, 1] (x > 0)\n")
+    main(["compile", str(path), "--format", "concise"])
+    assert "or use once[k, k]" in capsys.readouterr().err

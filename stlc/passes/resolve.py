@@ -180,8 +180,11 @@ class Loader:
             if not isinstance(decl, S.Import):
                 continue
             target_path = os.path.normpath(os.path.join(os.path.dirname(loaded.path), decl.path))
-            if target_path in self._stack:
-                cycle = " -> ".join([*self._stack[self._stack.index(target_path) :], target_path])
+            # the same file by another path (through a symbolic link) closes a cycle too
+            real = [os.path.realpath(p) for p in self._stack]
+            if os.path.realpath(target_path) in real:
+                at = real.index(os.path.realpath(target_path))
+                cycle = " -> ".join([*self._stack[at:], target_path])
                 self.diagnostics.append(
                     diagnostic(
                         IMPORT_CYCLE,
@@ -221,7 +224,9 @@ class Loader:
             self.diagnostics.append(
                 diagnostic(
                     DUPLICATE_NAME,
-                    f"`{name}` is declared twice",
+                    f"check `{name.removeprefix('check:')}` is declared twice"
+                    if name.startswith("check:")
+                    else f"`{name}` is declared twice",
                     span,
                     secondary=[(prior.span, "first declared here")] if prior.span else (),
                     help="every top-level name in a file (with the names it imports) is unique",
