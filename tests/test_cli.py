@@ -135,4 +135,4 @@ def test_two_checks_of_one_spec_and_the_prev_hint(tmp_path: Any, capsys: Any) ->
     assert "check `b` is declared twice" in capsys.readouterr().err
     path.write_text("signal x: real\nspec p = prev[0, 1] (x > 0)\n")
     main(["compile", str(path), "--format", "concise"])
-    assert "or use once[k, k]" in capsys.readouterr().err
+    assert "use once[T, T]" in capsys.readouterr().err

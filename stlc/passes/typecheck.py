@@ -1125,8 +1125,8 @@ class Elaborator:
                     BAD_ARGUMENT,
                     f"`{op}` takes no interval: it moves one sample",
                     interval.span,
-                    help=f"for a delay of k samples nest `{op}`, or use"
-                    f" {'once' if op == 'prev' else 'eventually'}[k, k] (k in seconds)",
+                    help=f"for a delay of k samples nest `{op}`; for a delay of T seconds use"
+                    f" {'once' if op == 'prev' else 'eventually'}[T, T]",
                 )
             win = C.Window(1, 1)
             lo_s = hi_s = self.dt or 0.0
