@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from typing import TYPE_CHECKING, Any
 
@@ -50,10 +51,12 @@ def register(subparsers: Any) -> None:
             "learned bound, or (with --eps) the number of samples a target eps needs."
         ),
     )
-    parser.add_argument("--samples", type=int, metavar="N", help="number of i.i.d. positives")
+    parser.add_argument(
+        "--samples", type=_Count("--samples"), metavar="N", help="number of i.i.d. positives"
+    )
     parser.add_argument(
         "--dim",
-        type=int,
+        type=_Count("--dim"),
         required=True,
         metavar="D",
         help="Helly dimension d of the program (also the paper's feature dimension p)",
@@ -62,13 +65,22 @@ def register(subparsers: Any) -> None:
         "--beta", type=float, required=True, metavar="B", help="confidence parameter in (0, 1)"
     )
     parser.add_argument(
-        "--support", type=int, metavar="K", help="support constraints observed (wait-and-judge)"
+        "--support",
+        type=_Count("--support"),
+        metavar="K",
+        help="support constraints observed (wait-and-judge)",
     )
     parser.add_argument(
-        "--holdout-violations", type=int, metavar="K", help="violations among held-out positives"
+        "--holdout-violations",
+        type=_Count("--holdout-violations"),
+        metavar="K",
+        help="violations among held-out positives",
     )
     parser.add_argument(
-        "--holdout-samples", type=int, metavar="M", help="number of held-out positives"
+        "--holdout-samples",
+        type=_Count("--holdout-samples"),
+        metavar="M",
+        help="number of held-out positives",
     )
     parser.add_argument(
         "--eps", type=float, metavar="E", help="target eps: report the samples it needs"
@@ -77,9 +89,36 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(run=run)
 
 
+class _Count:
+    """An argparse type for a count: an integer, also written as 1e7 or 36180.0. A number that
+    is not whole is kept as a float, for :func:`_validate` to report as ``certify-bad-count``
+    (exit 2), as docs/certificates.md says; text that is no number is a usage error."""
+
+    def __init__(self, flag: str) -> None:
+        self.flag = flag
+        self.__name__ = "count"  # argparse names the type in its messages
+
+    def __call__(self, text: str) -> int | float:
+        try:
+            return int(text)
+        except ValueError:
+            pass
+        value = float(text)  # ValueError: argparse's usage error
+        return int(value) if math.isfinite(value) and value.is_integer() else value
+
+
 def _validate(args: argparse.Namespace) -> None:
     """Option-level checks, with messages that name the options."""
     from stlc.certify import BAD_BETA, BAD_COUNT, BAD_EPS, TOO_FEW_SAMPLES
+
+    for flag in ("samples", "dim", "support", "holdout_violations", "holdout_samples"):
+        value = getattr(args, flag)
+        if isinstance(value, float):
+            raise fail(
+                BAD_COUNT,
+                f"--{flag.replace('_', '-')} must be a whole number, not {value:g}",
+                help="counts of samples, dimensions and constraints are integers",
+            )
 
     if args.samples is None and args.eps is None and args.holdout_samples is None:
         raise fail(

@@ -8,6 +8,7 @@ import json
 import pytest
 
 from stlc import certify
+from stlc.cli import main
 from stlc.commands import certify as command
 from stlc.diagnostics import StlcError
 
@@ -171,3 +172,15 @@ def test_concise_prints_the_report_and_one_line_diagnostics(
     )
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"[{certify.TOO_FEW_SAMPLES}]" in err
+
+
+def test_counts_are_whole_numbers_and_may_be_written_1e4(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """`--samples 10.5` was a usage error where docs/certificates.md promises
+    certify-bad-count; `--samples 1e4` is the count 10000."""
+    assert main(["certify", "--samples", "10.5", "--dim", "3", "--beta", "1e-6"]) == 2
+    assert "error[certify-bad-count]" in capsys.readouterr().err
+    argv = ["certify", "--dim", "3", "--beta", "1e-6", "--format", "json"]
+    assert main([*argv, "--samples", "1e4"]) == 0
+    assert json.loads(capsys.readouterr().out)["inputs"]["samples"] == 10000
