@@ -355,6 +355,7 @@ def write_outputs(
             csv = _counterexample_csv(problem, params, out_dir, stem, traces[i])
             files["iterations"].append({"csv": csv, "plot": None})
     del plot_trace
+    _remove_stale(out_dir, check.name, files)
     report = {
         "check": check.name,
         "verdict": result.verdict,
@@ -436,6 +437,26 @@ def _keep_positives(
         "bias_shift": total,
         "max_deviation_from_bound": float(np.max(np.abs(h_text - h_bound))),
     }
+
+
+def _remove_stale(out_dir: str, name: str, files: dict[str, Any]) -> None:
+    """Remove the counterexample files an earlier run of check ``name`` left in ``out_dir``
+    and this one did not write (its unsafe trace after a verified rerun, iterations past this
+    run's last, a PNG where this run wrote only the CSV): the folder then holds one run,
+    the one report.json describes. Only files named by stlc's own pattern are touched."""
+    import contextlib
+    import glob
+    import re
+
+    kept: set[str] = set()
+    for entry in [files.get("counterexample"), *files.get("iterations", [])]:
+        if entry:
+            kept.update(os.path.abspath(p) for p in entry.values() if p)
+    pattern = re.compile(re.escape(name) + r"\.(unsafe|iteration\d+)\.counterexample\.(csv|png)$")
+    for path in glob.glob(os.path.join(glob.escape(out_dir), f"{glob.escape(name)}.*")):
+        if pattern.search(os.path.basename(path)) and os.path.abspath(path) not in kept:
+            with contextlib.suppress(OSError):  # the report lists only this run's files
+                os.unlink(path)
 
 
 #: why a certificate of the report is null (its theorem's condition that failed)

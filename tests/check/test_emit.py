@@ -217,3 +217,22 @@ def test_the_emitted_import_path_is_escaped(
     assert 'from "../we\\"ird \\\\dir/toy.stl"' in Path(report["assume"]).read_text()
     code, out = run_cli(["compile", report["assume"], "--format", "json"], capsys)
     assert code == 0 and out is not None and out["files"][0]["ok"]
+
+
+def test_a_rerun_leaves_only_its_own_counterexamples(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A verified rerun into a folder that held an unsafe run kept the unsafe trace, and a
+    shorter one kept the iterations past its last: the folder then described two runs."""
+    stale = ["stay.unsafe.counterexample.csv", "stay.unsafe.counterexample.png",
+             "stay.iteration9.counterexample.csv"]  # fmt: skip
+    others = ["notes.txt", "stay.iteration9.csv", "drift.unsafe.counterexample.csv"]
+    for name in stale + others:
+        (tmp_path / name).write_text("old\n")
+    code, report = run_cli(
+        ["check", str(HERE / "safe.stl"), "--out", str(tmp_path), "--format", "json"], capsys
+    )
+    assert report is not None and code == 0
+    assert not any((tmp_path / name).exists() for name in stale)
+    assert all((tmp_path / name).read_text() == "old\n" for name in others)
+    assert all(Path(f["csv"]).exists() for f in report["files"]["iterations"])
