@@ -19,6 +19,7 @@ from stlc.commands._common import positive_int_arg, seed_arg
 from stlc.diagnostics import code, plural
 
 UNKNOWN_CHECK = code("unknown-check", "a check name the file does not declare")
+AMBIGUOUS_CHECK = code("ambiguous-check", "a file with several checks and no --check")
 
 
 def register(sub: Any) -> None:
@@ -81,7 +82,7 @@ def _choose(program: Any, name: str | None, path: str) -> Any:
             UNKNOWN_CHECK, f"`{path}` declares no check", help="add `check SPEC on SYSTEM { ... }`"
         )
     raise fail(
-        UNKNOWN_CHECK,
+        AMBIGUOUS_CHECK,
         f"`{path}` declares {len(checks)} checks",
         help="choose one with --check: " + ", ".join(sorted(checks)),
     )

@@ -41,6 +41,18 @@ def test_no_check_in_file(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert _code(toy_dir, HEAD, capsys) == "unknown-check"
 
 
+def test_two_checks_and_no_choice_is_ambiguous(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """It was unknown-check, although both checks exist."""
+    text = (
+        'import safe_toy from "toy.stl"\nimport stay from "toy.stl"\n'
+        "spec low on safe_toy = always[0, 1 s] (x <= 5)\n"
+        "check stay on safe_toy {\n  iterations 1\n}\ncheck low on safe_toy {\n  iterations 1\n}\n"
+    )
+    assert _code(toy_dir, text, capsys) == "ambiguous-check"
+
+
 def test_check_without_bound_or_assuming(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
     text = HEAD + "check stay on safe_toy {\n  iterations 2\n}\n"
     assert _code(toy_dir, text, capsys) == "nothing-to-learn"
