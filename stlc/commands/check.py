@@ -191,19 +191,21 @@ def run(args: argparse.Namespace) -> int:
         quiet = args.format == "json"
         live = _Live(enabled=not quiet and sys.stderr.isatty(), quiet=quiet)
         started = time.perf_counter()
+        # built before the table starts: a check it refuses (nothing to learn, ...) is then
+        # a diagnostic alone, not one under a table header
+        loop = CheckLoop(
+            program,
+            check,
+            seed=args.seed,
+            out_dir=out_dir,
+            announce=_announce,
+            on_iteration=live.iteration,
+            on_progress=live.on_progress,
+            overrides=overrides,
+        )
+        if args.iterations is not None:
+            loop.iterations = args.iterations
         with live:
-            loop = CheckLoop(
-                program,
-                check,
-                seed=args.seed,
-                out_dir=out_dir,
-                announce=_announce,
-                on_iteration=live.iteration,
-                on_progress=live.on_progress,
-                overrides=overrides,
-            )
-            if args.iterations is not None:
-                loop.iterations = args.iterations
             result = loop.run(resume=args.resume)
         report = write_outputs(program, check, result, out_dir, args, started)
     if args.format == "json":

@@ -224,3 +224,16 @@ def test_budget_zero_is_refused_before_any_extern_loads(
     captured = capsys.readouterr()
     assert json.loads(captured.out)["diagnostics"][0]["code"] == "bad-budget"
     assert "loading extern module" not in captured.err
+
+
+def test_a_refused_check_prints_no_table_header(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """nothing-to-learn came after the iteration table's header line."""
+    from stlc.cli import main
+
+    spec = toy_dir / "bare.stl"
+    spec.write_text(HEAD + "check stay on safe_toy {\n  iterations 2\n}\n")
+    assert main(["check", str(spec), "--out", str(toy_dir / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error[nothing-to-learn]") and "iteration" not in err.split("\n")[0]
