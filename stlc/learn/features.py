@@ -28,6 +28,9 @@ FEATURES_NOT_AFFINE = code(
     "features-not-affine", "features that are not affine in the bounded input"
 )
 FEATURES_BAD_SIGNAL = code("features-bad-signal", "features that read a signal data cannot give")
+FEATURES_NOT_FINITE = code(
+    "features-not-finite", "features that are NaN or infinite on the positive data"
+)
 
 
 class FeatureMap:
@@ -59,7 +62,9 @@ class FeatureMap:
                 f"the features read {', '.join(missing)}, which the data does not have",
                 help="features may use the states and inputs the positive data records",
             )
-        return self._fn(signals)
+        with np.errstate(all="ignore"):  # non-finite features are reported by check_affine
+            out: dict[str, Array] = self._fn(signals)
+        return out
 
     def phi(self, signals: Mapping[str, Array]) -> Array:
         """Features ``[N, p]`` of samples given as signal arrays ``[N(, n)]``."""
@@ -107,6 +112,16 @@ class FeatureMap:
         """Raise ``features-not-affine`` unless phi is affine in the input on these samples."""
         n = min(_rows(signals), 256)
         sub = {k: np.asarray(v)[:n] for k, v in signals.items()}
+        data = self.phi(signals)  # every positive, not only the sub-sample
+        if not np.isfinite(data).all():
+            row, col = (int(v) for v in np.argwhere(~np.isfinite(data))[0])
+            raise fail(
+                FEATURES_NOT_FINITE,
+                f"feature {col} is {data[row, col]:g} on positive sample {row}: the features"
+                " must be finite on the data",
+                help="a division by zero, a log or sqrt of a negative value, or an overflow in"
+                " the features; guard it, or scale the signals (as `p2 / 5`)",
+            )
         phi0, jac, g0 = self.affine(sub)
         d = rng.normal(size=(n, *self.input_shape)) * 3.0
         sub[self.input] = d

@@ -78,6 +78,15 @@ def test_features_not_affine_in_the_input(
     assert _code(toy_dir, text, capsys) == "features-not-affine"
 
 
+def test_features_not_finite_on_the_data(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str], recwarn: pytest.WarningsRecorder
+) -> None:
+    """`x / 0` was features-not-affine, after numpy's divide-by-zero warnings."""
+    text = HEAD + BOUND.replace("FEATURES", "[1, x / 0, d / 3]")
+    assert _code(toy_dir, text, capsys) == "features-not-finite"
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
 def test_missing_data(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
     toy = (
         (toy_dir / "toy.stl")
