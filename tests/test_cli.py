@@ -136,3 +136,18 @@ def test_two_checks_of_one_spec_and_the_prev_hint(tmp_path: Any, capsys: Any) ->
     path.write_text("signal x: real\nspec p = prev[0, 1] (x > 0)\n")
     main(["compile", str(path), "--format", "concise"])
     assert "use once[T, T]" in capsys.readouterr().err
+
+
+def test_a_member_two_enums_share_is_read_by_its_comparison(tmp_path: Any, capsys: Any) -> None:
+    """`off` belongs to A and B; `b == off` with `b: B` was "`==` between B and A"."""
+    spec = tmp_path / "e.stl"
+    spec.write_text(
+        "type A = enum { on1, off }\ntype B = enum { off, z }\nsignal a: A\nsignal b: B\n"
+        "spec s = a == off and off == b\n"
+    )
+    trace = tmp_path / "t.csv"
+    trace.write_text("time,a,b\n0,1,0\n")  # a = off (index 1), b = off (index 0)
+    assert main(["monitor", str(spec), "--trace", str(trace), "--format", "json"]) == 0
+    assert json.loads(capsys.readouterr().out)["results"][0]["satisfied"] is True
+    trace.write_text("time,a,b\n0,1,1\n")  # b = z
+    assert main(["monitor", str(spec), "--trace", str(trace)]) == 1

@@ -540,6 +540,8 @@ class Elaborator:
             case S.Compare(op=op, left=left, right=right):
                 a = self.value(left)
                 b = self.value(right)
+                if a is not None and b is not None:
+                    a, b = self._member_of(left, a, b), self._member_of(right, b, a)
                 if a is None or b is None or not self._comparable(op, a, b, e):
                     return None
                 return Typed(T.BOOL, C.Op(_CMP_FN[op], (a.expr, b.expr)))
@@ -597,6 +599,23 @@ class Elaborator:
         if op == "iff":
             return C.Op("eq", (a, b))
         return C.Op("ne", (a, b))  # xor
+
+    def _member_of(self, side: S.Expr, typed: Typed, other: Typed) -> Typed:
+        """A bare member name read as a member of the other side's enum when both enums have
+        it: in ``b == off`` with ``b: B``, `off` is B's even if an earlier enum A has one too
+        (a name is bound to the first enum that declares it)."""
+        if (
+            isinstance(side, S.Name)
+            and isinstance(other.type, T.EnumT)
+            and isinstance(typed.type, T.EnumT)
+            and typed.type != other.type
+            and side.id in other.type.members
+        ):
+            sym = self.scope.lookup(side.id)
+            if sym is not None and sym.kind == "enum-member":
+                index = float(other.type.members.index(side.id))
+                return Typed(other.type, C.Const(index))
+        return typed
 
     def _comparable(self, op: str, a: Typed, b: Typed, e: S.Compare) -> bool:
         """Whether ``a op b`` compares two scalars or two modes of one enum (else report)."""
@@ -1076,6 +1095,8 @@ class Elaborator:
         """``a <= b`` and ``a < b`` score ``b - a``; ``a == b`` scores ``-|a - b|``."""
         a = self.value(left)
         b = self.value(right)
+        if a is not None and b is not None:
+            a, b = self._member_of(left, a, b), self._member_of(right, b, a)
         if a is None or b is None or not self._comparable(op, a, b, e):
             return None
         for side, typed in ((left, a), (right, b)):
