@@ -437,8 +437,9 @@ class CheckLoop:
 
         started = time.perf_counter()
         data_path = self.check.get("data")
-        if self.check.bound is None and self.system.data is None and data_path is None:
-            positives: dict[str, Array] = {}  # `assuming NAME` learns nothing: data optional
+        if self.check.bound is None:
+            # `assuming NAME` learns nothing: the data (and its generator, user code) unused
+            positives: dict[str, Array] = {}
         else:
             positives = load_positives(
                 self.system,

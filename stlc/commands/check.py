@@ -270,7 +270,8 @@ def write_outputs(
     state = result.state
     files: dict[str, Any] = {}
     assume_path = None
-    certs: dict[str, Any] = {}
+    # the four keys always; null when nothing was learned (a check `assuming NAME`)
+    certs: dict[str, Any] = dict.fromkeys(("paper", "a_priori", "wait_and_judge", "holdout"))
     support = None
     assume_check: dict[str, Any] | None = None
     if state.bound is not None and result.feature_map is not None:

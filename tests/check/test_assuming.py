@@ -36,6 +36,11 @@ def test_verified_under_the_positives_pushes(
     )
     assert report is not None and (code, report["verdict"]) == (0, "verified")
     assert len(report["iterations"]) == 1 and report["assume"] is None
+    # nothing is learned: the toy's data generator is not run, and the certificates are null
+    assert report["positives"] == 0
+    assert report["certificates"] == dict.fromkeys(
+        ["paper", "a_priori", "wait_and_judge", "holdout"]
+    )
     # |d| <= 1 with u = -2 x keeps |x| <= 0.5: the best robustness is about 1 - 0.5
     assert 0.45 <= report["iterations"][0]["robustness"] <= 0.55
 
