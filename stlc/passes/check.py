@@ -15,6 +15,7 @@ import importlib.util
 import math
 import os
 import re
+from collections.abc import Callable
 
 from stlc.diagnostics import Diagnostic, Severity, Span, code, diagnostic
 from stlc.ir import core as C
@@ -81,6 +82,9 @@ SEARCH_OUTSIDE_SET = code(
     "search-outside-set",
     "a check's search range that reaches outside the input's set",
     Severity.WARNING,
+)
+INIT_READS_INPUT = code(
+    "init-reads-input", "an init constraint that reads an input or a controller's output"
 )
 UNBOUNDED_INPUT = code(
     "unbounded-input", "an input without a set of physical limits", Severity.WARNING
@@ -1102,6 +1106,20 @@ def _assignable(value: T.Type, target: T.Type) -> bool:
     return isinstance(target, T.RealT | T.IntT) and isinstance(value, T.RealT | T.IntT)
 
 
+def _map_preds(f: C.Formula, fn: Callable[[C.CExpr], C.CExpr]) -> C.Formula:
+    """``f`` with ``fn`` applied to the expression of every predicate (temporal-free)."""
+    match f:
+        case C.Pred(expr=e, span=span):
+            return C.Pred(fn(e), span)
+        case C.Not(arg=a):
+            return C.Not(_map_preds(a, fn))
+        case C.And(args=args):
+            return C.And(tuple(_map_preds(a, fn) for a in args))
+        case C.Or(args=args):
+            return C.Or(tuple(_map_preds(a, fn) for a in args))
+    return f
+
+
 def _formula_signals(f: C.Formula) -> set[str]:
     if isinstance(f, C.Pred):
         return C.signals_of(f.expr)
@@ -1256,7 +1274,7 @@ class SystemChecker:
                 )
         lets = self._lets([it for it in items if isinstance(it, S.Let)])
         dynamics = self._dynamics([it for it in items if isinstance(it, S.Dynamics)], states)
-        init = self._init([it for it in items if isinstance(it, S.Init)])
+        init = self._init([it for it in items if isinstance(it, S.Init)], lets, states)
         data = self._data([it for it in items if isinstance(it, S.Data)])
         if sum(d.is_error for d in self.checker.diagnostics) > errors_before:
             return None
@@ -1607,15 +1625,35 @@ class SystemChecker:
             return value == target or isinstance(value, T.RealT | T.IntT)
         return value == target
 
-    def _init(self, blocks: list[S.Init]) -> list[C.Formula]:
+    def _init(
+        self, blocks: list[S.Init], lets: list[SignalInfo], states: list[SignalInfo]
+    ) -> list[C.Formula]:
+        """The init constraints, with lets inlined: they constrain the initial states only
+        (an input or a control output has no value before the run: ``init-reads-input``)."""
+        from stlc.ir.codegen import inline
+
+        defs = {let.name: let.expr for let in lets if let.expr is not None}
+        own = {s.name for s in states}
         out: list[C.Formula] = []
         for block in blocks:
             for c in block.constraints:
                 elab = self.elab("the initial set")
                 f, _ = elab.formula(c)
                 self.absorb(elab)
-                if f is not None:
-                    out.append(nnf(f))
+                if f is None:
+                    continue
+                f = _map_preds(nnf(f), lambda e: inline(e, defs))
+                other = sorted(_formula_signals(f) - own)
+                if other:
+                    self.error(
+                        INIT_READS_INPUT,
+                        f"the initial set constrains the states; `{other[0]}` is not one",
+                        c.span,
+                        help="inputs are searched over their sets (narrow one with `search"
+                        f" {other[0]} in [lo, hi]` in a check); init constrains states",
+                    )
+                    continue
+                out.append(f)
         return out
 
     def _data(self, blocks: list[S.Data]) -> DataSource | None:

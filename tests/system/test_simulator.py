@@ -217,6 +217,20 @@ def test_a_ball_around_a_constant_is_sampled_exactly(
     assert d.max() <= 0.1 + 1e-12 and d.max() > 0.099
 
 
+def test_a_let_of_states_in_init_is_its_definition(tmp_path: Path) -> None:
+    """`init { y <= 1 }` with `let y = 2 * x` was a KeyError at falsify time."""
+    path = tmp_path / "l.stl"
+    path.write_text(
+        "system s {\n  state x: real in [0, 1]\n  input u: real in [-1, 1]\n  let y = 2 * x\n"
+        "  dynamics discrete(0.1 s) { x' = x + 0.1 * u }\n  init {\n    x in [0, 1]\n"
+        "    y <= 1\n  }\n}\n"
+    )
+    init = InitialSet(_program(path).systems["s"])
+    states = init.decode(np.random.default_rng(0).random((500, init.size)))
+    ok = init.feasible(states)
+    np.testing.assert_array_equal(ok, states["x"] <= 0.5)
+
+
 def test_empty_initial_set_is_a_diagnostic() -> None:
     prog = _program(ROOT / "tests/falsify_cli/data/empty_init.stl")
     with pytest.raises(StlcError) as err:
