@@ -29,6 +29,7 @@ UNKNOWN_UNIT = code("unknown-unit", "a number is followed by a name that is not 
 UNKNOWN_OPERATOR = code("unknown-operator", "a name stands where an operator is expected")
 BAD_INTERVAL_SYNTAX = code("bad-interval-syntax", "an interval is not of the form [lo, hi]")
 BAD_NUMBER = code("bad-number", "a numeric literal is not valid")
+BAD_ENUM = code("bad-enum", "an enum without members")
 
 #: canonical names of the temporal operators and their aliases
 UNARY_TEMPORAL = {
@@ -256,7 +257,15 @@ class _Builder:
         return S.NamedType(str(ch[0]), span=self.span_of(node))
 
     def r_enum_type(self, node: Any, ch: list[Any]) -> S.EnumType:
-        return S.EnumType(tuple(str(c) for c in ch), span=self.span_of(node))
+        members = tuple(str(c) for c in ch if c is not None)
+        if not members:  # parsed, so the braces are not reported as unmatched
+            self.error(
+                BAD_ENUM,
+                "an enum needs at least one member",
+                self.span_of(node),
+                help="list the modes, e.g. `enum { off, on }`",
+            )
+        return S.EnumType(members, span=self.span_of(node))
 
     def r_param_decl(self, node: Any, ch: list[Any]) -> S.Param:
         return S.Param(
