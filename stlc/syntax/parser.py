@@ -100,7 +100,9 @@ _TOKEN_WORDS = {
 
 
 _CONTINUATION = re.compile(
-    r"(?:\s|//[^\n]*|#[^\n]*|/\*.*?\*/)*"
+    # a block comment ends at its first `*/` (a lazy `.*?` could stretch, by backtracking,
+    # over code to a later comment's end and join two lines)
+    r"(?:\s|//[^\n]*|#[^\n]*|/\*(?:[^*]|\*(?!/))*\*/)*"
     r"(?P<tok>\}|$|(?:and|or|xor|implies|iff|until|release|since|then|else|split)(?![\w'])"
     r"|&|\||->|=>|<->|<=|>=|==|!=|<|>|\*|/(?![/*])|\+|[∧∨→⇒↔⇔⊕≤≥≠])",
     re.DOTALL,

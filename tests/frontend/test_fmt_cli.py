@@ -82,6 +82,16 @@ def test_an_interval_may_span_lines() -> None:
     assert out == "signal x: real\nspec a = always[0, 1] (x > 0) and once[0, 2] (x > 1)\n"
 
 
+def test_two_block_comments_do_not_join_the_lines_between() -> None:
+    """`/* c */ spec a = x > 0 /* d */` after a line: the continuation check took `/* c */
+    spec a = x > 0 /* d */` for one comment and joined the lines (syntax-error at `spec`)."""
+    text = "signal x: real\n/* c */ spec a = x > 0 /* d */\n"
+    module, diags = parse(text, "x.stl")
+    assert not diags and module is not None and len(module.items) == 2
+    out, diags = format_text(text)
+    assert not diags and out is not None and "/* c */" in out and "/* d */" in out
+
+
 def test_a_backslash_that_escapes_nothing_is_kept() -> None:
     """`\\q` is no escape: the backslash stays (a Windows path lost its separators), and fmt
     writes it as the escape `\\\\`, which reads back the same."""
