@@ -90,8 +90,20 @@ def run(args: argparse.Namespace) -> int:
     status = 0
     for path in expand(args.files):
         newline = "\n"
-        if path == "-":
-            text = sys.stdin.read()
+        if path == "-":  # read as a file is: universal newlines, the ending kept
+            import io
+
+            stream = io.TextIOWrapper(sys.stdin.buffer, encoding="utf-8", errors="strict")
+            try:
+                text, newline = read_lines(stream)
+            except UnicodeDecodeError as exc:
+                from stlc.passes.resolve import read_error
+
+                emit_diagnostics([read_error("<stdin>", exc)], args.format, {})
+                status = 2
+                continue
+            finally:
+                stream.detach()
         else:
             try:
                 with open(path, encoding="utf-8") as fh:
@@ -106,14 +118,15 @@ def run(args: argparse.Namespace) -> int:
         # text after it and write it back in front
         bom = "\ufeff" if text.startswith("\ufeff") else ""
         text = text[len(bom) :]
-        out, diags = format_text(text, path if path != "-" else "<stdin>")
+        name = path if path != "-" else "<stdin>"
+        out, diags = format_text(text, name)
         if out is None:
-            emit_diagnostics(diags, args.format, {path: text})
+            emit_diagnostics(diags, args.format, {name: text})
             internal = any(d.code == "internal-error" for d in diags)
             status = max(status, 3 if internal else 2)
             continue
         if path == "-" and not args.check and not args.diff:
-            sys.stdout.write(bom + out)
+            sys.stdout.write(bom + out.replace("\n", newline))
             continue
         if out == text:
             continue

@@ -308,3 +308,16 @@ def test_cli_as_a_process(tmp_path: Path) -> None:
     assert failed.returncode == 2
     assert "error[chained-comparison]" in failed.stderr
     assert "Traceback" not in failed.stderr
+
+
+@pytest.mark.parametrize("end", ["\r\n", "\r"])
+def test_fmt_of_standard_input_keeps_its_line_endings(end: str) -> None:
+    """`stlc fmt -` read stdin without universal newlines: a formatted CRLF file was 'would
+    reformat', its output had LF, and a CR-only file was unexpected-character."""
+    text = end.join(["signal x: real", "spec a = always[0, 1] (x > 0)", ""])
+    run = [sys.executable, "-m", "stlc", "fmt"]
+    done = subprocess.run([*run, "--check", "-"], input=text.encode(), capture_output=True)
+    assert done.returncode == 0, done.stderr
+    messy = text.replace("always[0, 1]", "always[0,1]")
+    done = subprocess.run([*run, "-"], input=messy.encode(), capture_output=True)
+    assert done.returncode == 0 and done.stdout == text.encode()
