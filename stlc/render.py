@@ -90,7 +90,9 @@ def _concise(d: Diagnostic) -> str:
     span = d.primary
     where = f"{span.file or '<input>'}:{span.line}:{span.column}: " if span else "stlc: "
     hint = f" (help: {d.help})" if d.help else ""
-    return f"{where}{d.severity.value}[{d.code}] {d.message}{hint}\n"
+    line = f"{where}{d.severity.value}[{d.code}] {d.message}{hint}"
+    # one line per diagnostic, as documented (a message may quote text that spans lines)
+    return " ".join(line.splitlines()) + "\n"
 
 
 def render(

@@ -23,7 +23,7 @@ import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
-from stlc.diagnostics import Diagnostic, Span
+from stlc.diagnostics import Diagnostic, Span, plural
 from stlc.ir import core as C
 from stlc.ir import surface as S
 from stlc.ir.printer import print_expr, print_interval, print_type
@@ -698,10 +698,10 @@ class Analysis:
             if dyn is not None:
                 lines.append(f"{dyn.kind} dynamics, dt = {dyn.dt:g} s, integrator {dyn.integrator}")
             parts = [
-                f"{len(checked.states)} states",
-                f"{len(checked.inputs)} inputs",
-                f"{len(checked.params)} params",
-                f"{len(checked.lets)} lets",
+                plural(len(checked.states), "state"),
+                plural(len(checked.inputs), "input"),
+                plural(len(checked.params), "param"),
+                plural(len(checked.lets), "let"),
             ]
             lines.append(", ".join(parts))
         else:
@@ -709,7 +709,13 @@ class Analysis:
             for item in decl.items:
                 kind = _KINDS.get(type(item), "item")
                 counts[kind] = counts.get(kind, 0) + 1
-            lines.append(", ".join(f"{n} {k}s" for k, n in sorted(counts.items())))
+            # "dynamics" and "data" are their own plurals
+            lines.append(
+                ", ".join(
+                    f"{n} {k}" if k in ("dynamics", "data") else plural(n, k)
+                    for k, n in sorted(counts.items())
+                )
+            )
         return "\n\n".join(lines)
 
     def _operator_horizon(self, offset: int) -> str | None:

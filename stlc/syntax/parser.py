@@ -544,7 +544,9 @@ class _Builder:
         if m is None or not text.strip():
             self.error(
                 BAD_INTERVAL_SYNTAX,
-                f"`{text.strip()}` is not an interval bound" if text.strip() else "missing bound",
+                f"`{' '.join(text.split())}` is not an interval bound"
+                if text.strip()
+                else "missing bound",
                 span,
                 help="a bound is a number with an optional time unit (`500 ms`), a param name,"
                 " or `inf`",
