@@ -565,6 +565,47 @@ def create_server() -> StlcLanguageServer:
 def main() -> int:
     """Serve LSP on stdin/stdout until the client says exit; the exit status is 0 after a
     ``shutdown`` request and 1 otherwise, as LSP specifies (pygls swallows the SystemExit)."""
+    _quiet_tracebacks()
     server = create_server()
     server.start_io()
     return 0 if getattr(server.protocol, "_shutdown", False) else 1
+
+
+def _last_error_line(trace: str) -> str:
+    """The last ``SomeError: message`` line of a formatted traceback (or its last line)."""
+    import re
+
+    lines = [ln.strip(" |") for ln in trace.splitlines()]
+    errors = [ln for ln in lines if re.match(r"^[\w.]*(Error|Exception|Group)\w*(: |$)", ln)]
+    return errors[-1] if errors else (lines[-1] if lines else "")
+
+
+def _quiet_tracebacks() -> None:
+    """pygls logs every failed request and unreadable message with its Python traceback on
+    stderr, although the client already gets the error (InvalidParams for a closed document,
+    a hover racing a close): keep the one-line message and drop the traceback, unless
+    ``STLC_TRACEBACK`` asks for it."""
+    import logging
+
+    if os.environ.get("STLC_TRACEBACK"):
+        return
+
+    class _NoTraceback(logging.Filter):
+        def filter(self, record: logging.LogRecord) -> bool:
+            if record.exc_info:
+                exc = record.exc_info[1]
+                record.msg = f"{record.getMessage()}: {type(exc).__name__}: {exc}"
+                record.args = ()
+                record.exc_info = None
+                record.exc_text = None
+            if isinstance(record.args, tuple) and any(
+                isinstance(a, str) and "Traceback (most recent call last)" in a for a in record.args
+            ):  # a traceback formatted into the message ("Unable to deserialize message")
+                record.args = tuple(
+                    _last_error_line(a) if isinstance(a, str) and "Traceback" in a else a
+                    for a in record.args
+                )
+            return True
+
+    for name in ("pygls", "pygls.protocol", "pygls.protocol.json_rpc", "pygls.server"):
+        logging.getLogger(name).addFilter(_NoTraceback())
