@@ -72,15 +72,23 @@ class AssumptionProjector:
 
     def __init__(self, assume: CheckedSpec, system: CheckedSystem) -> None:
         f = assume.formula
-        if isinstance(f, C.Unary) and f.op in ("always", "historically") and f.window.lo == 0:
+        # only `always` over the whole run says the predicates hold at every step, which is
+        # what projecting every step enforces: `always[0, 1 s]`, `historically` (its value at
+        # t = 0 is about t = 0 only) and a bare predicate (t = 0 only) say less, and searching
+        # under them as if they held throughout would verify specs that fail under them
+        if isinstance(f, C.Unary) and f.op == "always" and f.window.lo == 0 and f.window.hi is None:
             f = f.arg
+        else:
+            f = None
         groups = _disjuncts(f) if f is not None else None
         if groups is None:
             raise fail(
                 ASSUMPTION_NOT_PROJECTABLE,
-                f"assumption `{assume.name}` is not `always` of a conjunction of predicates",
-                help="write it as `assume NAME on SYSTEM = always (p1 and p2 ...)` with each"
-                " predicate affine in the inputs (or a disjunction of such conjunctions)",
+                f"assumption `{assume.name}` is not `always` (without an interval) of a"
+                " conjunction of predicates",
+                help="an assumption constrains every step: write `assume NAME on SYSTEM ="
+                " always (p1 and p2 ...)` with each predicate affine in the inputs (or a"
+                " disjunction of such conjunctions)",
             )
         preds = [p for g in groups for p in g]
         # each disjunct's predicates as columns of the stacked predicate values

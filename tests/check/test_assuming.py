@@ -134,3 +134,17 @@ def test_a_learned_bound_of_several_planes_reads_back(
     )
     assert again is not None and "diagnostics" not in again, again
     assert (code, again["verdict"]) == (0, "verified")
+
+
+@pytest.mark.parametrize(
+    "body", ["always[0, 1 s] (d <= 1)", "d <= 1", "not (d > 1)", "historically (d <= 1)"]
+)
+def test_an_assumption_that_does_not_hold_at_every_step_is_refused(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str], body: str
+) -> None:
+    """These say something about the first second or the first sample only; the search
+    projected every step as if they held throughout and verified specs that fail under them."""
+    text = f"assume a on safe_toy = {body}\ncheck stay on safe_toy assuming a " + FALSIFIER
+    code, report, _ = _run(toy_dir, text, capsys)
+    assert code == 2 and report is not None
+    assert report["diagnostics"][0]["code"] == "assumption-not-projectable"
