@@ -136,8 +136,27 @@ def normalise_columns(
     shapes = {s.name: T.shape(s.type) for s in system.signals}
     out: dict[str, Array] = {}
     parts: dict[str, dict[int, Array]] = {}
+    if not isinstance(raw, Mapping):  # a generator's return value: anything may come back
+        raise fail(
+            BAD_DATA,
+            f"{where} gave a {type(raw).__name__}, not columns by name",
+            help="return a mapping of column names to arrays [N] (or [N, n] for a vector)",
+        )
     for key, value in raw.items():
-        arr = np.asarray(value, dtype=np.float64)
+        try:
+            arr = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise fail(
+                BAD_DATA,
+                f"{where}: column `{key}` is not numbers",
+                help="each column is an array of numbers [N] (or [N, n] for a vector)",
+            ) from None
+        if arr.ndim == 0:
+            raise fail(
+                BAD_DATA,
+                f"{where}: column `{key}` is a single value, not one per sample",
+                help="each column is an array [N] (or [N, n] for a vector), one row per sample",
+            )
         m = _COMPONENT.match(key)
         if m:
             parts.setdefault(m.group(1), {})[int(m.group(2))] = arr
@@ -152,8 +171,9 @@ def normalise_columns(
             continue
         want = shapes[name]
         if arr.shape[1:] != want:
+            expected = "[N]" if not want else f"[N, {want[0]}]"
             raise fail(
-                BAD_DATA, f"{where}: column `{name}` has shape {arr.shape}, expected [N, *{want}]"
+                BAD_DATA, f"{where}: column `{name}` has shape {arr.shape}, expected {expected}"
             )
         if rows is None:
             rows = arr.shape[0]

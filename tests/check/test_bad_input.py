@@ -246,3 +246,26 @@ def test_a_refused_check_prints_no_table_header(
     assert main(["check", str(spec), "--out", str(toy_dir / "o")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error[nothing-to-learn]") and "iteration" not in err.split("\n")[0]
+
+
+@pytest.mark.parametrize(
+    ("returns", "fragment"),
+    [("[1, 2]", "gave a list"), ("None", "gave a NoneType"),
+     ("{'x': 1.0, 'd': 2.0}", "a single value"), ("{'x': ['a'], 'd': ['b']}", "not numbers")],
+)  # fmt: skip
+def test_a_generator_returning_no_columns_is_bad_data(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str], returns: str, fragment: str
+) -> None:
+    """A list, None, scalars or strings from a data generator were internal errors (exit 3)."""
+    (toy_dir / "odd_env.py").write_text(f"def sample(rng, n=1):\n    return {returns}\n")
+    toy = (toy_dir / "toy.stl").read_text().replace("toy_env:sample", "odd_env:sample")
+    (toy_dir / "toy.stl").write_text(toy)
+    text = HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]")
+    spec = toy_dir / "odd.stl"
+    spec.write_text(text)
+    code, report = run_cli(
+        ["check", str(spec), "--out", str(toy_dir / "out"), "--format", "json"], capsys
+    )
+    assert code == 2 and report is not None
+    (diag,) = report["diagnostics"]
+    assert diag["code"] == "bad-data" and fragment in diag["message"]
