@@ -14,7 +14,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
-from typing import ClassVar
+from typing import Any, ClassVar
 
 EXIT_OK = 0
 EXIT_PROPERTY_FAILS = 1
@@ -102,6 +102,46 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+class _PipeSafe:
+    """Standard output that a closed pipe cannot stop: once the reader has gone (`| head`,
+    `| true`), further output is dropped and the command runs to its end, so its exit status
+    is still the verdict (it was 0 whatever the verdict)."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+        self._closed = False
+
+    def write(self, text: str) -> int:
+        if not self._closed:
+            try:
+                return int(self._stream.write(text))
+            except BrokenPipeError:
+                self._gone()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self._closed:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._gone()
+
+    def _gone(self) -> None:
+        import os
+
+        self._closed = True
+        # the interpreter flushes stdout at exit: point its descriptor at /dev/null
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self._stream.fileno())
+            os.close(devnull)
+        except (OSError, ValueError, AttributeError):
+            pass
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI and return its exit status; never lets a traceback reach the user."""
     from stlc.diagnostics import INTERNAL_ERROR, StlcError, diagnostic
@@ -117,6 +157,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from stlc.commands._common import WARNED
 
     WARNED.clear()
+    stdout = sys.stdout
+    if not isinstance(stdout, _PipeSafe):
+        sys.stdout = _PipeSafe(stdout)  # type: ignore[assignment]  # `| head` keeps the verdict
     try:
         return int(args.run(args))
     except StlcError as err:
@@ -163,6 +206,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if os.environ.get("STLC_TRACEBACK"):
             traceback.print_exc()
         return EXIT_INTERNAL_ERROR
+    finally:
+        # what is still buffered goes now, while a closed pipe can be caught
+        if isinstance(sys.stdout, _PipeSafe):
+            sys.stdout.flush()
+        sys.stdout = stdout
 
 
 if __name__ == "__main__":

@@ -151,3 +151,20 @@ def test_a_member_two_enums_share_is_read_by_its_comparison(tmp_path: Any, capsy
     assert json.loads(capsys.readouterr().out)["results"][0]["satisfied"] is True
     trace.write_text("time,a,b\n0,1,1\n")  # b = z
     assert main(["monitor", str(spec), "--trace", str(trace)]) == 1
+
+
+def test_a_closed_stdout_keeps_the_exit_status(tmp_path: Any) -> None:
+    """`stlc monitor ... | true` exited 0 whatever the verdict (BrokenPipeError became 0)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    data = Path(__file__).parent / "monitor" / "data"
+    argv = [sys.executable, "-m", "stlc", "monitor", str(data / "specs.stl"), "--trace",
+            str(data / "violated.csv"), "--format", "json"]  # fmt: skip
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # the reader is gone before stlc writes
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 1, err
+    assert "Traceback" not in err and "BrokenPipe" not in err
