@@ -238,24 +238,35 @@ def _announce(message: str) -> None:
 def _keep_inputs(program: Any, check: Any, out_dir: str) -> None:
     """Refuse (``cannot-write``) an output folder where the check's fixed-name outputs would
     replace one of its inputs: a source file, the check's ``data`` file or the system's."""
+    import re
+
     from stlc.commands._common import CANNOT_WRITE, same_file
     from stlc.diagnostics import fail
 
     data = check.get("data")
-    own = program.systems[check.system].data
+    system = program.systems[check.system]
+    own = system.data
     files = [str(data)] if data else []
-    if own is not None and own.path is not None:
-        files.append(own.path)  # the system's `data "file"`
+    if own is not None:
+        files += [f for f in (own.path, own.module_path) if f]  # `data "file"` or its generator
+    files += [c.module_path for c in system.controls if c.module_path]
     inputs = [*program.sources, *files]
-    for name in ("positives.csv", "report.json", f"{check.name}.assume.stl"):
-        out = os.path.join(out_dir, name)
-        for source in inputs:
-            if same_file(out, source):
-                raise fail(
-                    CANNOT_WRITE,
-                    f"the check would write `{out}` over its own input `{source}`",
-                    help="choose another folder with --out",
-                )
+    fixed = ("positives.csv", "report.json", f"{check.name}.assume.stl", f"{check.name}.bound.png")
+    # the counterexamples' names depend on the run (iteration N): an input named like one,
+    # in the out folder, would be replaced or removed as a stale output
+    pattern = re.compile(
+        re.escape(check.name) + r"\.(unsafe|iteration\d+)\.counterexample\.(csv|png)"
+    )
+    for source in inputs:
+        in_folder = os.path.dirname(os.path.abspath(source)) == os.path.abspath(out_dir)
+        named = os.path.basename(source) in fixed or pattern.fullmatch(os.path.basename(source))
+        clash = any(same_file(os.path.join(out_dir, n), source) for n in fixed)
+        if clash or (in_folder and named):
+            raise fail(
+                CANNOT_WRITE,
+                f"the check would write over its own input `{source}` in `{out_dir}`",
+                help="choose another folder with --out",
+            )
 
 
 def write_outputs(

@@ -269,3 +269,25 @@ def test_a_generator_returning_no_columns_is_bad_data(
     assert code == 2 and report is not None
     (diag,) = report["diagnostics"]
     assert diag["code"] == "bad-data" and fragment in diag["message"]
+
+
+def test_an_input_named_like_an_output_is_never_replaced(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The system's data file named `stay.iteration7.counterexample.csv` in the out folder
+    would be overwritten by that iteration's trace, or removed as a stale one."""
+    import numpy as np
+
+    rows = "\n".join(
+        f"{x:.3f},{d:.3f}" for x, d in np.random.default_rng(0).uniform(-1, 1, (50, 2))
+    )
+    data = toy_dir / "stay.iteration7.counterexample.csv"
+    data.write_text("x,d\n" + rows + "\n")
+    toy = (toy_dir / "toy.stl").read_text()
+    toy = toy.replace(
+        'data extern "toy_env:sample"(n = 400)', 'data "stay.iteration7.counterexample.csv"', 1
+    )
+    (toy_dir / "toy.stl").write_text(toy)
+    text = HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]")
+    assert _code(toy_dir, text, capsys, "--out", str(toy_dir)) == "cannot-write"
+    assert data.read_text().startswith("x,d\n")

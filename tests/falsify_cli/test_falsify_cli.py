@@ -409,3 +409,18 @@ def test_a_dotted_extern_module_is_found_without_running_its_package(
     spec.write_text(spec.read_text().replace("pkg.ctl", "pkg.nothere"))
     assert main(["compile", str(spec)]) == 2
     assert "error[extern-not-found]" in capsys.readouterr().err
+
+
+def test_the_counterexample_never_replaces_the_systems_data_file(
+    tmp_path: Path, capsys: Any
+) -> None:
+    """A system whose `data` file is named like the counterexample in the out folder."""
+    data = tmp_path / "low.counterexample.csv"
+    data.write_text("x\n0.5\n")
+    spec = tmp_path / "p.stl"
+    spec.write_text(
+        PLANTED.read_text().replace("  init {", '  data "low.counterexample.csv"\n  init {', 1)
+    )
+    rc = main(["falsify", str(spec), "--spec", "low", "--out", str(tmp_path)])
+    assert rc == 2 and "error[cannot-write]" in capsys.readouterr().err
+    assert data.read_text() == "x\n0.5\n"
