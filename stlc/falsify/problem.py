@@ -61,6 +61,9 @@ class Settings:
     minimize: bool = False
     options: tuple[tuple[str, Any], ...] = ()
     search: tuple[tuple[str, SetSpec], ...] = ()
+    #: whether `control_points` was given (by a falsifier or the command line): the default
+    #: 10 is capped at the run's number of samples, a given number is not
+    control_points_given: bool = False
 
     @staticmethod
     def resolve(
@@ -74,6 +77,8 @@ class Settings:
         merged: dict[str, Any] = dict(OPTIMIZER_DEFAULTS)
         search: dict[str, SetSpec] = {}
 
+        given: set[str] = set()  # the options some layer names
+
         def layer(options: Mapping[str, Any]) -> None:
             # a dwell belongs to piecewise-constant inputs: a layer that switches to another
             # interpolation without a dwell of its own drops the one it inherits (the CLI's
@@ -81,6 +86,7 @@ class Settings:
             other = options.get("interpolation", "piecewise_constant") != "piecewise_constant"
             if other and "dwell" not in options:
                 merged.pop("dwell", None)
+            given.update(options)
             merged.update(options)
 
         for target in (spec.system, spec.name):
@@ -121,6 +127,7 @@ class Settings:
             minimize=bool(merged.get("minimize", False)),
             options=tuple(sorted(extra.items())),
             search=tuple(sorted(search.items())),
+            control_points_given="control_points" in given,
         )
 
 
@@ -184,7 +191,9 @@ class FalsificationProblem:
             self.system.inputs,
             self.steps,
             dt,
-            points=self.settings.control_points,
+            points=self.settings.control_points
+            if self.settings.control_points_given
+            else min(self.settings.control_points, self.steps),
             interpolation=self.settings.interpolation,
             dwell=self.settings.dwell,
             search=dict(self.settings.search),

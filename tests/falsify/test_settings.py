@@ -110,3 +110,17 @@ def test_snap_of_a_half_or_more_is_a_coded_diagnostic(tmp_path: Path) -> None:
     with pytest.raises(StlcError) as err:
         _program(tmp_path, "falsifier for tank = uniform(snap = 0.5)\n")
     assert [d.code for d in err.value.diagnostics] == ["bad-option-value"]
+
+
+def test_the_default_control_points_fit_a_short_run(tmp_path: Path) -> None:
+    """A 0.5 s spec at dt = 0.1 s has 6 samples: the default 10 points were an error the
+    user never asked for; a given 10 still is one."""
+    from stlc.commands.falsify import make_problem
+    from stlc.diagnostics import StlcError
+
+    prog = _program(tmp_path, "spec short = always[0, 0.5 s] (x <= 2.0)\n")
+    problem = make_problem(prog, "short", _settings(prog, "short"), 0, None)
+    assert problem.inputs.points == 6
+    with pytest.raises(StlcError) as err:
+        make_problem(prog, "short", _settings(prog, "short", control_points=10), 0, None)
+    assert err.value.diagnostics[0].code == "bad-parameterisation"
