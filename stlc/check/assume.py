@@ -108,6 +108,18 @@ class AssumptionProjector:
         self.dims = [T.dim(i.type) for i in inputs]
         self.count = len(exprs)
         self._fn = compile_exprs(exprs)
+        # a disjunct that is one ball around a constant (`d in ball(r)`, as an emitted bound's
+        # `admits ball(...)` reads) is projected onto in closed form, not as a polytope
+        self.balls: dict[int, tuple[Array, float]] = {}
+        if len(inputs) == 1:
+            for g, cols in enumerate(self.groups):
+                if len(cols) == 1:
+                    ball = _ball_of(exprs[f"p{cols[0]}"], inputs[0].name, self.dims[0])
+                    if ball is not None:
+                        self.balls[g] = ball
+        self.affine_cols = [
+            c for g, cols in enumerate(self.groups) if g not in self.balls for c in cols
+        ]
         from stlc.check.loop import _physical
 
         lo: list[float] = []
@@ -156,7 +168,8 @@ class AssumptionProjector:
         direct = self._values(cur, d)
         predicted = b + np.einsum("rcm,rm->rc", A, d)
         scale = 1.0 + np.abs(direct) + np.abs(b)
-        if not np.all(np.abs(direct - predicted) <= 1e-9 * scale):
+        off = np.abs(direct - predicted) > 1e-9 * scale
+        if off[:, self.affine_cols].any():
             raise fail(
                 ASSUMPTION_NOT_PROJECTABLE,
                 f"assumption `{self.name}` is not affine in"
@@ -164,10 +177,23 @@ class AssumptionProjector:
                 help="write each predicate so that the inputs enter linearly (`d <= 1 - x`, not"
                 " `d * d <= 1`; use `d <= 1 and d >= -1`)",
             )
-        found = [project(d, A[:, cols, :], b[:, cols], self.physical) for cols in self.groups]
-        points = np.stack([r.d for r in found])  # [G, rows, m]
+        found_d, found_empty = [], []
+        for g, cols in enumerate(self.groups):
+            if g in self.balls:
+                centre, radius = self.balls[g]
+                off_c = d - centre
+                n = np.linalg.norm(off_c, axis=1, keepdims=True)
+                # onto the sphere a hair inside, so rounding cannot leave it just outside
+                inside = radius * (1.0 - 1e-12)
+                found_d.append(centre + off_c * np.minimum(1.0, inside / np.maximum(n, 1e-300)))
+                found_empty.append(np.zeros(rows, dtype=bool))
+            else:
+                r = project(d, A[:, cols, :], b[:, cols], self.physical)
+                found_d.append(r.d)
+                found_empty.append(r.empty)
+        points = np.stack(found_d)  # [G, rows, m]
         dist = np.linalg.norm(points - d, axis=2)
-        empty = np.stack([r.empty for r in found])
+        empty = np.stack(found_empty)
         # a non-empty polytope beats an empty one; among equals the nearer projection, and the
         # first disjunct on a tie (lexsort is stable)
         choice = np.lexsort((dist, empty), axis=0)[0]
@@ -179,3 +205,22 @@ class AssumptionProjector:
             out[inp.name] = part if T.shape(inp.type) else part[:, 0]
             col += n
         return out
+
+
+def _ball_of(e: C.CExpr, name: str, dim: int) -> tuple[Array, float] | None:
+    """``(centre, radius)`` when ``e`` is ``r - norm(name - c)`` (or ``abs``, or without
+    ``c``): the predicate of ``name in ball(c, r)``; None otherwise."""
+    match e:
+        case C.Op(fn="sub", args=(C.Const(value=r), C.Op(fn="norm" | "abs", args=(inner,)))):
+            pass
+        case _:
+            return None
+    if not isinstance(r, float) or r < 0:
+        return None
+    match inner:
+        case C.Sig(name=n) if n == name:
+            return np.zeros(dim), r
+        case C.Op(fn="sub", args=(C.Sig(name=n), C.Const(value=c))) if n == name:
+            centre = np.broadcast_to(np.asarray(c, dtype=np.float64), (dim,)).copy()
+            return centre, r
+    return None

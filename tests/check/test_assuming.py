@@ -148,3 +148,17 @@ def test_an_assumption_that_does_not_hold_at_every_step_is_refused(
     code, report, _ = _run(toy_dir, text, capsys)
     assert code == 2 and report is not None
     assert report["diagnostics"][0]["code"] == "assumption-not-projectable"
+
+
+def test_a_ball_is_projected_onto_like_the_interval_it_is(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`d in ball(1)` (what an emitted bound's `admits ball(...)` reads) was refused as not
+    affine; for a scalar d it is the interval [-1, 1], and the check says the same."""
+    reports = []
+    for body in ("always (d in ball(1))", "always (d <= 1 and d >= -1)"):
+        text = f"assume a on safe_toy = {body}\ncheck stay on safe_toy assuming a " + FALSIFIER
+        code, report, _ = _run(toy_dir, text, capsys)
+        assert report is not None and (code, report["verdict"]) == (0, "verified"), report
+        reports.append(report["iterations"][0]["robustness"])
+    assert reports[0] == pytest.approx(reports[1], abs=1e-9)
