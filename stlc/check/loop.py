@@ -363,6 +363,23 @@ class CheckLoop:
             return np.zeros(d.shape[0], dtype=bool)
         return in_set(d, spec, self.fm.input_dim)
 
+    def _warn_split_range(self, g: Array | None, options: Any) -> None:
+        """Say so when the split's values on the positives lie mostly outside the range kappa
+        is searched in ([-1.1, 1.1], for a split normalised to about [-1, 1] as in the paper):
+        the learner then cannot put the split where the data change, and an `unsafe` verdict
+        only holds for splits within that range."""
+        if g is None or g.size == 0 or options.regions < 2 or self.announce is None:
+            return
+        lo, hi = options.kappa_bounds
+        a, b = float(np.min(g)), float(np.max(g))
+        inside = float(np.mean((g >= lo) & (g <= hi)))
+        if inside < 0.5:
+            self.announce(
+                f"stlc: warning: the split of check `{self.check.name}` ranges over"
+                f" [{a:.3g}, {b:.3g}] on the positives, but kappa is searched in [{lo:g}, {hi:g}]"
+                f" ({inside:.0%} of the positives inside): normalise the split (as `p2.x / 5`)"
+            )
+
     def learner_options(self) -> Any:
         from stlc.learn.svm import LearnerOptions
 
@@ -465,6 +482,7 @@ class CheckLoop:
             phi_pos = fm.phi(train)
             g_pos = fm.gate(train)
             options = self.learner_options()
+            self._warn_split_range(g_pos, options)
         state = self._load_checkpoint() if resume else None
         if state is None:
             state = LoopState()

@@ -119,3 +119,22 @@ def test_a_spec_failing_in_the_initial_state_is_unsafe_at_once(
     assert len(report["iterations"]) == 1 and "at t = 0" in report["unsafe_because"]
     data = np.genfromtxt(report["files"]["counterexample"]["csv"], delimiter=",", names=True)
     assert data["x"][0] > -1
+
+
+def test_a_split_outside_kappas_range_is_warned_about(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """kappa is tuned in [-1.1, 1.1]: `split 10 * x` puts most positives outside, where the
+    learner cannot place the split; nothing said so (an unsafe verdict depended on scaling)."""
+    for name in ("toy.stl", "toy_env.py"):
+        (tmp_path / name).write_text((HERE / name).read_text())
+    safe = (
+        (HERE / "safe.stl")
+        .read_text()
+        .replace("    hyperplanes 2\n", "    hyperplanes 2\n    regions 2 split 10 * x\n")
+    )
+    (tmp_path / "s.stl").write_text(safe.replace("iterations 6", "iterations 1"))
+    from stlc.cli import main
+
+    main(["check", str(tmp_path / "s.stl"), "--out", str(tmp_path / "o"), "--format", "json"])
+    assert "kappa is searched in [-1.1, 1.1]" in capsys.readouterr().err
