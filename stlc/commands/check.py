@@ -306,10 +306,11 @@ def write_outputs(
         header = [
             f"learned by stlc {_version()} for check `{check.name}` (spec {check.spec} on"
             f" {check.system}), seed {args.seed}",
-            f"from {n_pos} positive and {n_neg} negative samples in {len(state.records)}"
-            f" iterations; verdict {result.verdict}",
-            f"bound h = min over {bound.planes} hyperplanes, {bound.regions} regions,"
-            f" kappa = {bound.kappa!r}, gamma = {bound.gamma!r}",
+            f"from {n_pos} positive and {n_neg} negative samples in"
+            f" {plural(len(state.records), 'iteration')}; verdict {result.verdict}",
+            f"bound h = min over {plural(bound.planes, 'hyperplane')},"
+            f" {plural(bound.regions, 'region')}, kappa = {bound.kappa!r},"
+            f" gamma = {bound.gamma!r}",
             f"over the {n_pos} training positives (positives.csv) this text evaluates to"
             f" min h = {assume_check['min_h']:.6g} (>= 0: all kept)",
         ]
@@ -577,11 +578,12 @@ def _summary(report: dict[str, Any], result: Any) -> None:
         based = {
             "paper": "Theorem 1, p = {dim_or_k}, N = {N}",
             "a_priori": "Helly dimension {dim_or_k}, N = {N}",
-            "wait_and_judge": "{dim_or_k} support constraints, N = {N}",
+            "wait_and_judge": "{support_count}, N = {N}",
             "holdout": "{violations} outside of {N} held out",
         }
         for k, c in given.items():
             fields = {"violations": "?", **c}
+            fields["support_count"] = plural(int(c.get("dim_or_k", 0)), "support constraint")
             source = based.get(k, "").format(**fields)
             if k == "paper" and "note" in c:  # Theorem 1 is stated for one plane
                 source = source.replace("Theorem 1,", "Theorem 1 for 1 plane,")
