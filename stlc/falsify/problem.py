@@ -274,7 +274,31 @@ class FalsificationProblem:
         signals = self.simulator.simulate(x0, inputs, self.steps, self.project, signals=self.needed)
         rho = self.robustness.at_zero(signals, lead=(params.shape[0], self.steps))
         out: Array = np.where(ok, rho, np.inf)
+        if np.isnan(out).any():
+            self._undefined(signals, int(np.flatnonzero(np.isnan(out))[0]))
         return out
+
+    def _undefined(self, signals: Mapping[str, Array], row: int) -> None:
+        """Raise ``undefined-robustness`` for a run whose robustness is NaN: a predicate with
+        no value on it (``log`` of a negative) or signals that are themselves NaN."""
+        from stlc.commands.monitor import UNDEFINED_ROBUSTNESS
+
+        one = {k: np.asarray(v)[row] for k, v in signals.items()}
+        diverged = any(np.isnan(v).any() for v in one.values())
+        why = (
+            "the simulation has NaN states (it diverged, or an extern returned NaN)"
+            if diverged
+            else "a predicate has no value on the simulated run"
+        )
+        raise fail(
+            UNDEFINED_ROBUSTNESS,
+            f"the robustness of spec `{self.spec.name}` is undefined (NaN): {why}",
+            self.spec.span,
+            help="a predicate divides 0 by 0 or takes the log or square root of a negative"
+            " somewhere in the search; guard it, e.g. `log(max(x - 5, 1e-9))`"
+            if not diverged
+            else "bound the states (`state x: real in [lo, hi]`) or check the externs",
+        )
 
     def time(self) -> Array:
         return np.arange(self.steps, dtype=np.float64) * self.dt

@@ -424,3 +424,15 @@ def test_the_counterexample_never_replaces_the_systems_data_file(
     rc = main(["falsify", str(spec), "--spec", "low", "--out", str(tmp_path)])
     assert rc == 2 and "error[cannot-write]" in capsys.readouterr().err
     assert data.read_text() == "x\n0.5\n"
+
+
+def test_a_predicate_without_a_value_is_undefined_robustness(tmp_path: Path, capsys: Any) -> None:
+    """`log(x - 0.5)` is NaN where x < 0.5: it was bad-objective-output, blaming a diverged
+    simulation or an extern and listing internal parameters."""
+    spec = tmp_path / "log.stl"
+    spec.write_text(PLANTED.read_text() + "spec lg = always[0, 2 s] (log(x - 0.5) <= 5)\n")
+    rc = main(["falsify", str(spec), "--spec", "lg", "--out", str(tmp_path / "o"), "--format",
+               "json"])  # fmt: skip
+    (diag,) = json.loads(capsys.readouterr().out)["diagnostics"]
+    assert rc == 2 and diag["code"] == "undefined-robustness" and diag["line"] is not None
+    assert "a predicate has no value" in diag["message"]
