@@ -125,6 +125,8 @@ class _PipeSafe:
                 self._stream.flush()
             except BrokenPipeError:
                 self._gone()
+            except ValueError:  # closed by its owner (the language server's transport)
+                self._closed = True
 
     def _gone(self) -> None:
         import os
