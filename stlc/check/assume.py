@@ -188,7 +188,10 @@ class AssumptionProjector:
                 found_d.append(centre + off_c * np.minimum(1.0, inside / np.maximum(n, 1e-300)))
                 found_empty.append(np.zeros(rows, dtype=bool))
             else:
-                r = project(d, A[:, cols, :], b[:, cols], self.physical)
+                # onto the polytope a hair inside, as for the ball: exactly on the boundary,
+                # rounding can leave the point 1e-16 outside, and monitor says "violated"
+                tight = b[:, cols] - 1e-12 * (1.0 + np.abs(b[:, cols]))
+                r = project(d, A[:, cols, :], tight, self.physical)
                 found_d.append(r.d)
                 found_empty.append(r.empty)
         points = np.stack(found_d)  # [G, rows, m]

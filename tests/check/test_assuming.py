@@ -60,6 +60,14 @@ def test_unsafe_under_a_state_dependent_assumption(
     assert np.all(data["d"] <= 1.2 - 0.5 * data["x"] + 1e-9)
     assert np.all(data["d"] >= -1 - 1e-9)
     assert np.any(np.abs(data["x"]) > 1)
+    # and stlc's own monitor agrees that the trace keeps the assumption (the projection sat
+    # exactly on the boundary, and rounding left it 1e-16 outside: "violated")
+    code, out = run_cli(
+        ["monitor", str(toy_dir / "assuming.stl"), "--trace",
+         report["files"]["counterexample"]["csv"], "--spec", "leaning", "--format", "json"],
+        capsys,
+    )  # fmt: skip
+    assert out is not None and out["results"][0]["satisfied"] is True, out
 
 
 def test_a_disjunction_is_a_union_of_polytopes(
