@@ -231,8 +231,8 @@ class FalsificationProblem:
         rows = self.inputs.corners()
         if rows is None:
             return None
-        n0 = self.initial.size
-        out: Array = np.concatenate([np.full((rows.shape[0], n0), 0.5), rows], axis=1)
+        centre = np.broadcast_to(self.initial.centre(), (rows.shape[0], self.initial.size))
+        out: Array = np.concatenate([centre, rows], axis=1)
         return out
 
     def search(

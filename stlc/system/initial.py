@@ -144,6 +144,16 @@ class InitialSet:
         self.size = offset
         self._order = self._coupling_order()
 
+    def centre(self) -> Array:
+        """The unit-cube row that decodes to the centre of the set: the middle of every box,
+        and each coupled state at its anchor (its ball's centre; the polar map of a disc has
+        its centre at radius parameter 0, not 0.5)."""
+        u = np.full(self.size, 0.5)
+        for c in self.couplings:
+            if c.dim == 2:
+                u[c.offset] = 0.0
+        return u
+
     # ---------------------------------------------------------------- analysis
     def _absorb(self, f: C.Formula, shapes: dict[str, tuple[int, ...]], boxed: set[str]) -> bool:
         """Fold a bound or a fixed value on one component into the box; True if absorbed."""

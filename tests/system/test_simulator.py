@@ -212,6 +212,8 @@ def test_a_ball_around_a_constant_is_sampled_exactly(
     )
     init_set = InitialSet(_program(path).systems["b"])
     assert init_set.check_not_thin(np.random.default_rng(0)) == 1.0
+    # the corners' initial state is the centre of the set (0.5 was off it on a disc)
+    np.testing.assert_allclose(init_set.decode(init_set.centre()[None])["p"][0], centre)
     states = init_set.decode(np.random.default_rng(1).random((4000, init_set.size)))
     d = np.linalg.norm(states["p"] - np.array(centre), axis=1)
     assert d.max() <= 0.1 + 1e-12 and d.max() > 0.099
