@@ -1667,11 +1667,22 @@ class SystemChecker:
             if not isinstance(arg, S.Keyword):
                 self.error(BAD_ARGUMENT, "data options are named: `option = value`", arg.span)
                 continue
+            if not d.extern:  # a file is read as it is: there is nothing to pass options to
+                self.error(
+                    UNKNOWN_OPTION,
+                    f"a data file takes no options (`{arg.name}`)",
+                    arg.span,
+                    help='options are passed to a generator: `data extern "module:function"'
+                    "(n = 100)`",
+                )
+                continue
             elab = self.elab("a data option", allow_units=True)
             value = elab.scalar_constant(arg.value, f"`{arg.name}`")
             self.absorb(elab)
             if value is not None:
-                options.append((arg.name, value))
+                # a whole number reaches the generator as an int (`runs = 30` sizes arrays)
+                whole = isinstance(value, float) and value.is_integer() and abs(value) < 2**53
+                options.append((arg.name, int(value) if whole else value))
         base = os.path.dirname(self.path)
         if d.extern:
             module, sep, func = d.source.partition(":")

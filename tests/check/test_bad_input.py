@@ -291,3 +291,30 @@ def test_an_input_named_like_an_output_is_never_replaced(
     text = HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]")
     assert _code(toy_dir, text, capsys, "--out", str(toy_dir)) == "cannot-write"
     assert data.read_text().startswith("x,d\n")
+
+
+def test_data_options_a_file_refuses_and_a_generator_gets_whole_numbers_as_int(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`data "f.csv"(foo = 3)` was accepted and ignored; `(n = 400)` reached the generator as
+    400.0, so `rng.uniform(size=n)` failed (the robots generator casts with int())."""
+    env = (toy_dir / "toy_env.py").read_text()
+    (toy_dir / "toy_env.py").write_text(
+        env.replace("def sample(", "def _sample(", 1)
+        + "\n\ndef sample(rng, n, **kw):\n    assert isinstance(n, int), type(n)\n"
+        "    return _sample(rng, n=n, **kw)\n"
+    )
+    text = HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]")
+    spec = toy_dir / "ok.stl"
+    spec.write_text(text)
+    _, report = run_cli(
+        ["check", str(spec), "--out", str(toy_dir / "o"), "--format", "json", "--iterations", "1"],
+        capsys,
+    )
+    assert report is not None and "diagnostics" not in report, report
+    (toy_dir / "pos.csv").write_text("x,d\n0,0\n")
+    toy = (toy_dir / "toy.stl").read_text()
+    (toy_dir / "toy.stl").write_text(
+        toy.replace('data extern "toy_env:sample"(n = 400)', 'data "pos.csv"(foo = 3)', 1)
+    )
+    assert _code(toy_dir, text, capsys) == "unknown-option"
