@@ -241,7 +241,7 @@ def plot_bound_slices(result: Any, path: str) -> bool:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Circle
+    from matplotlib.patches import Circle, Rectangle
 
     from stlc.commands._common import write_figure
 
@@ -251,8 +251,21 @@ def plot_bound_slices(result: Any, path: str) -> bool:
     n = next(iter(pos.values())).shape[0]
     picks = [0, n // 2] if g is None else [int(np.argmin(g)), int(np.argmax(g))]
     fig, axes = plt.subplots(1, len(picks), figsize=(5 * len(picks), 4.5), squeeze=False)
-    grid = np.linspace(-2.5, 2.5, 201)
-    gx, gy = np.meshgrid(grid, grid)
+    # the input's physical set, drawn dashed, and a grid a quarter wider than it
+    info = next(i for i in fm.system.inputs if i.name == fm.input)
+    phys = info.set
+    if phys is not None and phys.kind == "ball":
+        centre = np.broadcast_to(np.asarray(phys.centre or (0.0, 0.0), dtype=float), (2,))
+        lo, hi = centre - phys.radius, centre + phys.radius
+    elif phys is not None:
+        lo, hi = np.asarray(phys.lo, dtype=float), np.asarray(phys.hi, dtype=float)
+    else:  # no set: the positives' range
+        lo, hi = pos[fm.input].min(axis=0), pos[fm.input].max(axis=0)
+    pad = 0.125 * np.maximum(hi - lo, 1e-9)
+    gx, gy = np.meshgrid(
+        np.linspace(lo[0] - pad[0], hi[0] + pad[0], 201),
+        np.linspace(lo[1] - pad[1], hi[1] + pad[1], 201),
+    )
     d = np.stack([gx.ravel(), gy.ravel()], axis=1)
     for ax, i in zip(axes[0], picks, strict=True):
         sample = {k: np.repeat(v[i : i + 1], d.shape[0], axis=0) for k, v in pos.items()}
@@ -260,7 +273,14 @@ def plot_bound_slices(result: Any, path: str) -> bool:
         h = bound.evaluate(fm.phi(sample), fm.gate(sample)).reshape(gx.shape)
         ax.contourf(gx, gy, h >= 0, levels=[0.5, 1.5], colors=["tab:green"], alpha=0.35)
         ax.contour(gx, gy, h, levels=[0], colors=["tab:green"])
-        ax.add_patch(Circle((0, 0), 2.0, fill=False, linestyle="--", color="black"))
+        if phys is not None and phys.kind == "ball":
+            ax.add_patch(
+                Circle(tuple(centre), phys.radius, fill=False, linestyle="--", color="black")
+            )
+        elif phys is not None:
+            ax.add_patch(
+                Rectangle(tuple(lo), *(hi - lo), fill=False, linestyle="--", color="black")
+            )
         d_pos = pos[fm.input][i]
         ax.plot([d_pos[0]], [d_pos[1]], "k.", markersize=8)
         gate = "" if g is None else f", g = {g[i]:.2f}"
