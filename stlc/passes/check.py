@@ -83,6 +83,9 @@ SEARCH_OUTSIDE_SET = code(
     "a check's search range that reaches outside the input's set",
     Severity.WARNING,
 )
+ASSUMING_WITH_BOUND = code(
+    "assuming-with-bound", "a check that assumes an assumption and learns a bound"
+)
 INIT_READS_INPUT = code(
     "init-reads-input", "an init constraint that reads an input or a controller's output"
 )
@@ -687,6 +690,14 @@ class Checker:
             return None
         sys_scope = self.system_scope(system, self.file_scope(entry.path))
         options, bound, falsifier = self.check_items(decl, system, sys_scope)
+        if decl.assuming is not None and bound is not None:
+            self.error(
+                ASSUMING_WITH_BOUND,
+                f"check `{decl.name}` assumes `{decl.assuming}` and also learns a bound",
+                decl.assuming_span,
+                help="a check either falsifies once under a written assumption (`assuming`) or"
+                " learns one (`bound`): drop one of them",
+            )
         if sum(d.is_error for d in self.diagnostics) > errors_before:
             return None
         return CheckedCheck(
