@@ -23,37 +23,15 @@ UNKNOWN_IMPORT = code("unknown-import", "an imported name the file does not decl
 DUPLICATE_NAME = code("duplicate-name", "two declarations with the same name in one scope")
 RESERVED_NAME = code("reserved-name", "a declaration named with a reserved word")
 
-#: the operator words and the words of `if ... then ... else` and `in`: an expression reads
-#: them as operators, never as names, so a declaration named so could never be used
-#: (`signal inf` would be shadowed by the literal)
-RESERVED_WORDS = frozenset(
-    [
-        "and",
-        "or",
-        "xor",
-        "implies",
-        "iff",
-        "not",
-        "true",
-        "false",
-        "inf",
-        "until",
-        "release",
-        "since",
-        "always",
-        "alw",
-        "eventually",
-        "ev",
-        "next",
-        "historically",
-        "once",
-        "prev",
-        "if",
-        "then",
-        "else",
-        "in",
-    ]
-)
+#: the operator words: an expression reads them as operators, never as names
+OPERATOR_WORDS = (
+    "always", "alw", "eventually", "ev", "next", "historically", "once", "prev", "until",
+    "release", "since", "not", "and", "or", "xor", "implies", "iff", "true", "false", "inf",
+)  # fmt: skip
+#: the words no declaration may take: the operator words and those of `if ... then ... else`
+#: and `in`, so a declaration named so could never be used (`signal inf` would be shadowed
+#: by the literal)
+RESERVED_WORDS = frozenset((*OPERATOR_WORDS, "if", "then", "else", "in"))
 
 
 def reserved_name(name: str, span: Span | None, what: str) -> Diagnostic | None:

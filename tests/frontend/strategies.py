@@ -17,67 +17,11 @@ from importlib import resources
 from hypothesis import strategies as st
 
 from stlc.ir import surface as S
+from stlc.lsp.docs import KEYWORDS as DOC_KEYWORDS
+from stlc.lsp.docs import TIME_UNIT_WORDS
 from stlc.syntax.parser import ALIASES
 
-KEYWORDS = frozenset(
-    [
-        "import",
-        "from",
-        "system",
-        "param",
-        "state",
-        "input",
-        "signal",
-        "let",
-        "type",
-        "control",
-        "extern",
-        "dynamics",
-        "der",
-        "init",
-        "data",
-        "spec",
-        "on",
-        "assume",
-        "falsifier",
-        "for",
-        "check",
-        "assuming",
-        "bound",
-        "regions",
-        "split",
-        "enum",
-        "in",
-        "if",
-        "then",
-        "else",
-        "and",
-        "or",
-        "xor",
-        "implies",
-        "iff",
-        "not",
-        "true",
-        "false",
-        "inf",
-        "until",
-        "release",
-        "since",
-        "always",
-        "alw",
-        "eventually",
-        "ev",
-        "next",
-        "historically",
-        "once",
-        "prev",
-        "s",
-        "ms",
-        "us",
-        "min",
-        "h",
-    ]
-)
+KEYWORDS = frozenset((*DOC_KEYWORDS, *TIME_UNIT_WORDS))  # names the generator avoids
 
 _ident = st.from_regex(r"[a-z_][a-z0-9_]{0,6}", fullmatch=True)
 names = _ident.filter(lambda n: n not in KEYWORDS and n not in ALIASES)
