@@ -343,12 +343,9 @@ class CheckLoop:
     def input_files(self) -> list[str]:
         """The files a run reads besides its sources: the positives' data file (the system's
         or the check's ``data``) and the extern modules of its controllers and generator."""
-        files = [c.module_path for c in self.system.controls]
-        if self.system.data is not None:
-            files += [self.system.data.path, self.system.data.module_path]
         data_path = self.check.get("data")
-        files.append(data_path if isinstance(data_path, str) else None)
-        return sorted({f for f in files if f})
+        extra = [data_path] if isinstance(data_path, str) else []
+        return sorted({*self.system.files, *extra})
 
     def admitted_set(self) -> SetSpec | None:
         """The bound's ``admits`` set: inputs every bound admits, whatever the state."""

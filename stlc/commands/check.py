@@ -238,25 +238,19 @@ def _announce(message: str) -> None:
 def _keep_inputs(program: Any, check: Any, out_dir: str) -> None:
     """Refuse (``cannot-write``) an output folder where the check's fixed-name outputs would
     replace one of its inputs: a source file, the check's ``data`` file or the system's."""
-    import re
-
     from stlc.commands._common import CANNOT_WRITE, same_file
     from stlc.diagnostics import fail
 
     data = check.get("data")
-    system = program.systems[check.system]
-    own = system.data
-    files = [str(data)] if data else []
-    if own is not None:
-        files += [f for f in (own.path, own.module_path) if f]  # `data "file"` or its generator
-    files += [c.module_path for c in system.controls if c.module_path]
-    inputs = [*program.sources, *files]
+    inputs = [
+        *program.sources,
+        *program.systems[check.system].files,
+        *([str(data)] if data else []),
+    ]
     fixed = ("positives.csv", "report.json", f"{check.name}.assume.stl", f"{check.name}.bound.png")
     # the counterexamples' names depend on the run (iteration N): an input named like one,
     # in the out folder, would be replaced or removed as a stale output
-    pattern = re.compile(
-        re.escape(check.name) + r"\.(unsafe|iteration\d+)\.counterexample\.(csv|png)"
-    )
+    pattern = _counterexample_names(check.name)
     for source in inputs:
         in_folder = os.path.dirname(os.path.abspath(source)) == os.path.abspath(out_dir)
         named = os.path.basename(source) in fixed or pattern.fullmatch(os.path.basename(source))
@@ -455,6 +449,14 @@ def _keep_positives(
     }
 
 
+def _counterexample_names(name: str) -> Any:
+    """The file names check ``name`` gives its counterexamples (whose number depends on the
+    run): ``NAME.unsafe.counterexample.csv``, ``NAME.iteration3.counterexample.png``, ..."""
+    import re
+
+    return re.compile(re.escape(name) + r"\.(unsafe|iteration\d+)\.counterexample\.(csv|png)")
+
+
 def _remove_stale(out_dir: str, name: str, files: dict[str, Any]) -> None:
     """Remove the counterexample files an earlier run of check ``name`` left in ``out_dir``
     and this one did not write (its unsafe trace after a verified rerun, iterations past this
@@ -462,15 +464,14 @@ def _remove_stale(out_dir: str, name: str, files: dict[str, Any]) -> None:
     the one report.json describes. Only files named by stlc's own pattern are touched."""
     import contextlib
     import glob
-    import re
 
     kept: set[str] = set()
     for entry in [files.get("counterexample"), *files.get("iterations", [])]:
         if entry:
             kept.update(os.path.abspath(p) for p in entry.values() if p)
-    pattern = re.compile(re.escape(name) + r"\.(unsafe|iteration\d+)\.counterexample\.(csv|png)$")
+    pattern = _counterexample_names(name)
     for path in glob.glob(os.path.join(glob.escape(out_dir), f"{glob.escape(name)}.*")):
-        if pattern.search(os.path.basename(path)) and os.path.abspath(path) not in kept:
+        if pattern.fullmatch(os.path.basename(path)) and os.path.abspath(path) not in kept:
             with contextlib.suppress(OSError):  # the report lists only this run's files
                 os.unlink(path)
 

@@ -111,11 +111,8 @@ def guard_outputs(program: Any, out_dir: str, name: str) -> None:
     from stlc.commands._common import CANNOT_WRITE, same_file
     from stlc.diagnostics import fail
 
-    inputs = list(program.sources)
-    for system in program.systems.values():  # data files and extern modules are read too
-        if system.data is not None:
-            inputs += [f for f in (system.data.path, system.data.module_path) if f]
-        inputs += [c.module_path for c in system.controls if c.module_path]
+    # data files and extern modules are read too
+    inputs = [*program.sources, *(f for s in program.systems.values() for f in s.files)]
     for suffix in ("csv", "png"):
         target = os.path.join(out_dir, f"{name}.counterexample.{suffix}")
         for source in inputs:

@@ -118,6 +118,15 @@ class CheckedSystem:
         """Every signal of a simulated trace: states, inputs, control outputs, lets."""
         return self.states + self.inputs + self.control_outputs + self.lets
 
+    @property
+    def files(self) -> tuple[str, ...]:
+        """The files a run of this system reads besides the sources: its data file or data
+        generator's module, and its controllers' extern modules (those beside the spec)."""
+        found = [c.module_path for c in self.controls]
+        if self.data is not None:
+            found += [self.data.path, self.data.module_path]
+        return tuple(f for f in found if f)
+
     def signal(self, name: str) -> SignalInfo | None:
         for s in self.signals:
             if s.name == name:
