@@ -211,19 +211,15 @@ class AssumptionProjector:
 
 
 def _ball_of(e: C.CExpr, name: str, dim: int) -> tuple[Array, float] | None:
-    """``(centre, radius)`` when ``e`` is ``r - norm(name - c)`` (or ``abs``, or without
-    ``c``): the predicate of ``name in ball(c, r)``; None otherwise."""
-    match e:
-        case C.Op(fn="sub", args=(C.Const(value=r), C.Op(fn="norm" | "abs", args=(inner,)))):
-            pass
-        case _:
-            return None
-    if not isinstance(r, float) or r < 0:
+    """``(centre, radius)`` when ``e`` is the predicate of ``name in ball(c, r)`` with a
+    constant ``c`` and ``r`` (:func:`stlc.ir.core.ball_predicate`); None otherwise."""
+    ball = C.ball_predicate(e)
+    if ball is None:
         return None
-    match inner:
-        case C.Sig(name=n) if n == name:
-            return np.zeros(dim), r
-        case C.Op(fn="sub", args=(C.Sig(name=n), C.Const(value=c))) if n == name:
-            centre = np.broadcast_to(np.asarray(c, dtype=np.float64), (dim,)).copy()
-            return centre, r
-    return None
+    r, a, c = ball
+    if a.name != name or not isinstance(r, C.Const) or not isinstance(r.value, float):
+        return None
+    if r.value < 0 or not (c is None or isinstance(c, C.Const)):
+        return None
+    centre = np.zeros(dim) if c is None else np.asarray(c.value, dtype=np.float64)
+    return np.broadcast_to(centre, (dim,)).copy(), r.value

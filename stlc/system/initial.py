@@ -203,33 +203,23 @@ class InitialSet:
     ) -> _Coupling | None:
         if not isinstance(f, C.Pred):
             return None
-        match f.expr:
-            # a ball around a constant centre: `p in ball(r)`, `norm(p) <= r`, `norm(p - c) <= r`
-            case C.Op(fn="sub", args=(r_e, C.Op(fn="norm" | "abs", args=(C.Sig() as a,)))):
-                return self._ball_coupling(a, None, r_e, shapes, boxed)
-            case C.Op(
-                fn="sub",
-                args=(
-                    r_e,
-                    C.Op(
-                        fn="norm" | "abs",
-                        args=(C.Op(fn="sub", args=(C.Sig() as a, C.Const() as c)),),
-                    ),
-                ),
-            ):
-                return self._ball_coupling(a, c, r_e, shapes, boxed)
-            case C.Op(
-                fn="sub", args=(r_e, C.Op(fn="norm" | "abs", args=(C.Op(fn="sub", args=(a, b)),)))
-            ):
-                r = _const(r_e)
-                if r is None or r < 0 or not (isinstance(a, C.Sig) and isinstance(b, C.Sig)):
-                    return None
-                if a.name not in shapes or b.name not in shapes or a.shape != b.shape:
-                    return None
-                dim = T.dim(T.VecT(a.shape[0])) if a.shape else 1
-                for dep, anchor in ((a.name, b.name), (b.name, a.name)):
-                    if dep not in boxed:
-                        return _Coupling(dep, anchor, r, dim)
+        ball = C.ball_predicate(f.expr)
+        if ball is None:
+            return None
+        r_e, a, c = ball
+        # a ball around a constant centre: `p in ball(r)`, `norm(p) <= r`, `norm(p - c) <= r`
+        if c is None or isinstance(c, C.Const):
+            return self._ball_coupling(a, c, r_e, shapes, boxed)
+        # a coupling of two states: `norm(a - b) <= r`
+        r = _const(r_e)
+        if r is None or r < 0 or not isinstance(c, C.Sig):
+            return None
+        if a.name not in shapes or c.name not in shapes or a.shape != c.shape:
+            return None
+        dim = T.dim(T.VecT(a.shape[0])) if a.shape else 1
+        for dep, anchor in ((a.name, c.name), (c.name, a.name)):
+            if dep not in boxed:
+                return _Coupling(dep, anchor, r, dim)
         return None
 
     def _ball_coupling(
