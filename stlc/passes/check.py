@@ -48,6 +48,7 @@ from stlc.passes.typecheck import (
     Symbol,
     Typed,
     suggest,
+    undefined_constant,
 )
 
 UNKNOWN_TYPE = code("unknown-type", "a type name that is not real, bool, int, vecN or an enum")
@@ -371,26 +372,17 @@ class Checker:
                 help="use `let` for values computed from signals",
             )
             return Symbol(name, "param", span=decl.name_span)
-        if isinstance(typed.expr, C.Const):
-            value = typed.expr.value
-            values = value if isinstance(value, tuple) else (value,)
-            undefined = None
-            if any(math.isnan(v) for v in values):
-                undefined = ("NaN", "check the arguments of sqrt, log and divisions by zero")
-            elif any(math.isinf(v) for v in values) and not _written_infinity(decl.value):
-                undefined = (
-                    "infinity (a division by zero or an overflow)",
-                    "write `inf` if an infinite value is meant",
-                )
-            if undefined is not None:
-                what, hint = undefined
-                self.error(
-                    UNDEFINED_VALUE,
-                    f"param `{name}` evaluates to {what}",
-                    decl.value.span,
-                    help=hint,
-                )
-                return Symbol(name, "param", span=decl.name_span)
+        what = undefined_constant(typed, _written_infinity(decl.value))
+        if what is not None:
+            self.error(
+                UNDEFINED_VALUE,
+                f"param `{name}` evaluates to {what}",
+                decl.value.span,
+                help="check the arguments of sqrt, log and divisions by zero"
+                if what == "NaN"
+                else "write `inf` if an infinite value is meant",
+            )
+            return Symbol(name, "param", span=decl.name_span)
         ty = typed.type
         if decl.type is not None:
             want = self.resolve_type(decl.type, scope)

@@ -88,16 +88,17 @@ class Typed:
     unit: str | None = None
 
 
-def _undefined_constant(e: S.Expr, typed: Typed) -> str | None:
-    """ "NaN" or "infinity" when ``typed`` is a constant with such a value that the text
-    ``e`` does not write (``sqrt(-1)``, ``1 / 0``; a written ``inf`` is meant), else None."""
+def undefined_constant(typed: Typed, written_inf: bool) -> str | None:
+    """What ``typed`` evaluates to when it is a constant with no value, ``"NaN"`` or
+    ``"infinity (...)"`` (``sqrt(-1)``, ``1 / 0``), else None; an infinity the text writes
+    (``written_inf``) is meant. Shared by params and comparisons (``undefined-value``)."""
     if not isinstance(typed.expr, C.Const):
         return None
     value = typed.expr.value
     values = value if isinstance(value, tuple) else (value,)
     if any(math.isnan(v) for v in values):
         return "NaN"
-    if any(math.isinf(v) for v in values) and not _writes_inf(e):
+    if any(math.isinf(v) for v in values) and not written_inf:
         return "infinity (a division by zero or an overflow)"
     return None
 
@@ -1100,7 +1101,7 @@ class Elaborator:
         if a is None or b is None or not self._comparable(op, a, b, e):
             return None
         for side, typed in ((left, a), (right, b)):
-            what = _undefined_constant(side, typed)
+            what = undefined_constant(typed, _writes_inf(side))
             if what is not None:  # folded when compiled: the predicate has no value anywhere
                 self.error(
                     UNDEFINED_VALUE,
