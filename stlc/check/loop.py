@@ -475,8 +475,9 @@ class CheckLoop:
         if self.check.bound is not None:
             fm = FeatureMap(self.system, self.check.bound)
             self.fm = fm
-            fm.check_affine(train, rng_for(self.seed, PURPOSE_DATA, 2))
             phi_pos = fm.phi(train)
+            fm.check_finite(phi_pos)  # on every positive, before the affinity test
+            fm.check_affine(train, rng_for(self.seed, PURPOSE_DATA, 2))
             g_pos = fm.gate(train)
             options = self.learner_options()
             self._warn_split_range(g_pos, options)

@@ -108,20 +108,24 @@ class FeatureMap:
         base[self.input] = zero
         return phi0, np.stack(cols, axis=-1), self.gate(base)
 
-    def check_affine(self, signals: Mapping[str, Array], rng: np.random.Generator) -> None:
-        """Raise ``features-not-affine`` unless phi is affine in the input on these samples."""
-        n = min(_rows(signals), 256)
-        sub = {k: np.asarray(v)[:n] for k, v in signals.items()}
-        data = self.phi(signals)  # every positive, not only the sub-sample
-        if not np.isfinite(data).all():
-            row, col = (int(v) for v in np.argwhere(~np.isfinite(data))[0])
+    @staticmethod
+    def check_finite(phi: Array) -> None:
+        """Raise ``features-not-finite`` unless the features ``phi [N, p]`` of the positives
+        are all finite (a division by zero or a log of a negative there)."""
+        if not np.isfinite(phi).all():
+            row, col = (int(v) for v in np.argwhere(~np.isfinite(phi))[0])
             raise fail(
                 FEATURES_NOT_FINITE,
-                f"feature {col} is {data[row, col]:g} on positive sample {row}: the features"
+                f"feature {col} is {phi[row, col]:g} on positive sample {row}: the features"
                 " must be finite on the data",
                 help="a division by zero, a log or sqrt of a negative value, or an overflow in"
                 " the features; guard it, or scale the signals (as `p2 / 5`)",
             )
+
+    def check_affine(self, signals: Mapping[str, Array], rng: np.random.Generator) -> None:
+        """Raise ``features-not-affine`` unless phi is affine in the input on these samples."""
+        n = min(_rows(signals), 256)
+        sub = {k: np.asarray(v)[:n] for k, v in signals.items()}
         phi0, jac, g0 = self.affine(sub)
         d = rng.normal(size=(n, *self.input_shape)) * 3.0
         sub[self.input] = d
