@@ -195,7 +195,29 @@ def apply_op(
             xs = np.asarray(attrs[0], dtype=np.float64)
             ys = np.asarray(attrs[1], dtype=np.float64)
             return np.interp(vals[0], xs, ys)
+        case "interp2":
+            return _interp2(vals[0], vals[1], *attrs)  # type: ignore[arg-type]
     raise AssertionError(f"unknown op {fn}")  # pragma: no cover
+
+
+def _interp2(
+    x: Array, y: Array, xs: tuple[float, ...], ys: tuple[float, ...], zs: tuple[float, ...]
+) -> Array:
+    """Bilinear interpolation at ``(x, y)`` in the grid table ``zs[i * len(ys) + j] =
+    z(xs[i], ys[j])``; like ``np.interp``, a point outside the grid takes the value at the
+    nearest point of its border (each coordinate is clamped), and NaN gives NaN."""
+    gx = np.asarray(xs, dtype=np.float64)
+    gy = np.asarray(ys, dtype=np.float64)
+    z = np.asarray(zs, dtype=np.float64).reshape(gx.size, gy.size)
+    x, y = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64))
+    i = np.clip(np.searchsorted(gx, x, side="right") - 1, 0, gx.size - 2)
+    j = np.clip(np.searchsorted(gy, y, side="right") - 1, 0, gy.size - 2)
+    tx = np.clip((x - gx[i]) / (gx[i + 1] - gx[i]), 0.0, 1.0)
+    ty = np.clip((y - gy[j]) / (gy[j + 1] - gy[j]), 0.0, 1.0)
+    low = z[i, j] + tx * (z[i + 1, j] - z[i, j])
+    high = z[i, j + 1] + tx * (z[i + 1, j + 1] - z[i, j + 1])
+    out: Array = low + ty * (high - low)
+    return out
 
 
 def _monomials(x: Array, degree: int) -> Array:

@@ -562,7 +562,7 @@ class Analysis:
         if text in docs.TIME_UNIT_WORDS:
             return f"`{text}`: a time unit ({_UNIT_WORDS[text]}).", span
         if text in FUNCTIONS:
-            return f"`{text}`: a built-in function of the language.", span
+            return docs.function_hover(text) or f"`{text}`: a built-in function.", span
         return None
 
     def describe_definition(self, d: Definition) -> str:
@@ -805,7 +805,8 @@ class Analysis:
         for word in docs.KEYWORDS:
             items.setdefault(word, CompletionItem(word, "keyword", "keyword"))
         for fn in FUNCTIONS:
-            items.setdefault(fn, CompletionItem(fn, "function", "built-in function"))
+            signature = docs.function_signature(fn)
+            items.setdefault(fn, CompletionItem(fn, "function", signature or "built-in function"))
         for t in docs.TYPE_NAMES:
             items.setdefault(t, CompletionItem(t, "class", "type"))
         if block == "check":

@@ -130,6 +130,53 @@ def operator_hover(word: str) -> str | None:
 
 _PAST = {"historically", "once", "since", "prev"}
 
+_ELEMENTWISE = (
+    "abs", "sqrt", "exp", "log", "sin", "cos", "tan", "tanh", "atan", "floor", "ceil", "sign",
+)  # fmt: skip
+#: signature and meaning of each built-in function (docs/language.md, "Functions")
+_FUNCTIONS = {
+    **{f: (f"{f}(x)", "componentwise") for f in _ELEMENTWISE},
+    "sigmoid": ("sigmoid(x)", "componentwise 1 / (1 + e^−x)"),
+    "min": ("min(a, b, ...)", "componentwise minimum; min(v) of one vector is its smallest part"),
+    "max": ("max(a, b, ...)", "componentwise maximum; max(v) of one vector is its largest part"),
+    "norm": ("norm(v)", "Euclidean norm (abs of a scalar)"),
+    "sat": ("sat(v, r)", "v scaled onto the ball of radius r when longer ([−r, r] for a scalar)"),
+    "clip": ("clip(x, lo, hi)", "componentwise min(max(x, lo), hi)"),
+    "dot": ("dot(a, b)", "inner product of two vectors of one dimension"),
+    "kron": ("kron(a, b)", "Kronecker product [a₁b₁, …, a₁b_M, a₂b₁, …]; a scalar scales"),
+    "atan2": ("atan2(y, x)", "the angle of (x, y)"),
+    "monomials": (
+        "monomials(a, b, ..., degree = D)",
+        "every monomial of degree ≤ D of the components, constant first",
+    ),
+    "interp1": (
+        "interp1(x, xs, ys)",
+        "piecewise-linear lookup in constant tables (xs increasing); the end value outside",
+    ),
+    "interp2": (
+        "interp2(x, y, xs, ys, zs)",
+        "bilinear lookup in the grid xs × ys; zs row by row, [[z₀₀, z₀₁, …], [z₁₀, …], …];"
+        " clamped to the grid outside",
+    ),
+    "box": ("box([lo, hi], ...)", "a set, after `in`: one interval per component"),
+    "ball": ("ball(r[, centre])", "a set, after `in`: the Euclidean ball"),
+}
+
+
+def function_signature(name: str) -> str | None:
+    """How the built-in function ``name`` is called, or None if it is none."""
+    entry = _FUNCTIONS.get(name)
+    return entry[0] if entry else None
+
+
+def function_hover(name: str) -> str | None:
+    """Markdown for the built-in function ``name``, or None if it is none."""
+    entry = _FUNCTIONS.get(name)
+    if entry is None:
+        return None
+    signature, meaning = entry
+    return f"**`{signature}`**: built-in function, {meaning}.\n\nSee [functions]({DOCS_URL})."
+
 
 def is_operator_word(word: str) -> bool:
     """Whether ``word`` is always an operator (single-letter aliases are ordinary names except

@@ -151,6 +151,7 @@ _UNARY_FUNCS = {
 FUNCTIONS = sorted(
     _UNARY_FUNCS
     | {"min", "max", "norm", "sat", "clip", "dot", "kron", "atan2", "monomials", "interp1"}
+    | {"interp2"}
     | {"box", "ball"}
 )
 _CMP_FN = {"<=": "le", "<": "lt", ">=": "ge", ">": "gt", "==": "eq", "!=": "ne"}
@@ -773,6 +774,8 @@ class Elaborator:
                 return self._fold(Typed(T.REAL, C.Op("atan2", (y.expr, x.expr))))
             case "interp1":
                 return self.interp1(positional, e)
+            case "interp2":
+                return self.interp2(positional, e)
             case "monomials":
                 return self.monomials(positional, keywords, e)
         raise AssertionError(name)  # pragma: no cover
@@ -811,6 +814,47 @@ class Elaborator:
             self.error(BAD_ARGUMENT, "`interp1` needs strictly increasing xs", positional[1].span)
             return None
         return Typed(T.REAL, C.Op("interp1", (x.expr,), (), (xs_t, ys_t)))
+
+    def interp2(self, positional: list[S.Expr], e: S.Call) -> Typed | None:
+        """``interp2(x, y, xs, ys, zs)``: bilinear interpolation in the table ``zs`` of
+        ``len(xs) * len(ys)`` values, row by row (``zs[i * len(ys) + j]`` at ``(xs[i], ys[j])``,
+        so ``[[z00, z01], [z10, z11]]`` reads as it is written)."""
+        if len(positional) != 5:
+            self.error(
+                WRONG_ARITY,
+                f"`interp2` takes 5 arguments (x, y, xs, ys, zs), given {len(positional)}",
+                e.span,
+            )
+            return None
+        x, y = self.scalar(positional[0]), self.scalar(positional[1])
+        tables = [self.constant(p, "table") for p in positional[2:]]
+        if x is None or y is None or any(t is None for t in tables):
+            return None
+        xs_t, ys_t, zs_t = (t if isinstance(t, tuple) else (t,) for t in tables)
+        for axis, values, arg in (("x", xs_t, positional[2]), ("y", ys_t, positional[3])):
+            if len(values) < 2:
+                entries = "1 entry" if len(values) == 1 else f"{len(values)} entries"
+                self.error(
+                    DIMENSION_MISMATCH,
+                    f"`interp2`'s {axis}s has {entries}",
+                    arg.span,
+                    help=f"give {axis}s at least 2 grid values",
+                )
+                return None
+            if any(b <= a for a, b in pairwise(values)):
+                self.error(BAD_ARGUMENT, f"`interp2` needs strictly increasing {axis}s", arg.span)
+                return None
+        if len(zs_t) != len(xs_t) * len(ys_t):
+            self.error(
+                DIMENSION_MISMATCH,
+                f"`interp2`'s zs has {len(zs_t)} entries, not {len(xs_t)} x {len(ys_t)}"
+                f" = {len(xs_t) * len(ys_t)}",
+                positional[4].span,
+                help="write zs row by row, one row of len(ys) values per entry of xs:"
+                " [[z00, z01, ...], [z10, ...], ...]",
+            )
+            return None
+        return Typed(T.REAL, C.Op("interp2", (x.expr, y.expr), (), (xs_t, ys_t, zs_t)))
 
     def monomials(
         self, positional: list[S.Expr], keywords: dict[str, S.Keyword], e: S.Call

@@ -64,7 +64,20 @@ opt_interval = st.one_of(st.none(), intervals)
 
 UNARY_TEMPORAL = ("always", "eventually", "next", "historically", "once", "prev")
 BINARY_TEMPORAL = ("until", "release", "since")
-CALLS = ("abs", "min", "max", "norm", "sat", "sqrt", "monomials", "box", "ball", "interp1", "foo")
+CALLS = (
+    "abs",
+    "min",
+    "max",
+    "norm",
+    "sat",
+    "sqrt",
+    "monomials",
+    "box",
+    "ball",
+    "interp1",
+    "interp2",
+    "foo",
+)
 
 
 def _extend(children: st.SearchStrategy[S.Expr]) -> st.SearchStrategy[S.Expr]:

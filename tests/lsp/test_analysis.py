@@ -13,6 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from stlc.lsp import docs
 from stlc.lsp.analysis import analyse, blank, partial_module, top_level_chunks
 from stlc.lsp.positions import UTF8, UTF16, UTF32, LineIndex
 
@@ -209,3 +210,19 @@ def test_completion_after_a_dot_offers_the_vectors_components() -> None:
     assert [i.label for i in items] == ["x", "y"]
     plain = analysis.completions(text.index("p2. > 0"))
     assert len(plain) > 10  # not after a dot: every name in scope
+
+
+def test_every_built_in_function_has_its_signature_in_hover_and_completion() -> None:
+    """Hover on a function name shows how it is called; completion lists it with that call."""
+    from stlc.passes.typecheck import FUNCTIONS
+
+    text = "signal x: real\nspec a = interp2(x, x, [0, 1], [0, 1], [[0, 1], [2, 3]]) > 0\n"
+    analysis = analyse("f.stl", text)
+    hover = analysis.hover(text.index("interp2") + 2)
+    assert hover is not None and "interp2(x, y, xs, ys, zs)" in hover[0]
+    assert "bilinear" in hover[0]
+    for fn in FUNCTIONS:
+        assert docs.function_signature(fn) is not None, fn
+        assert docs.function_signature(fn).startswith(f"{fn}("), fn  # type: ignore[union-attr]
+    items = {i.label: i for i in analysis.completions(text.index("interp2"))}
+    assert items["interp1"].detail == "interp1(x, xs, ys)"

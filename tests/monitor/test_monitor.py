@@ -609,3 +609,66 @@ def test_kron_is_the_kronecker_product_whatever_the_dimensions(
     spec.write_text(spec.read_text().replace("c[2] > 0", "c[5] > 0"))
     assert main(["monitor", str(spec), "--trace", str(data)]) == 2
     assert "error[" in capsys.readouterr().err
+
+
+def test_lookup_tables_interpolate_and_hold_their_border(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """interp1 against np.interp and interp2 against scipy's bilinear RegularGridInterpolator
+    on points inside, on and outside the grid (outside: the nearest border value)."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    xs, ys = [0.0, 1.0, 2.5], [-1.0, 0.0, 10.0, 11.0]
+    zs = np.arange(12.0).reshape(3, 4) ** 1.5
+    rows = ", ".join("[" + ", ".join(f"{float(v)!r}" for v in row) + "]" for row in zs)
+    spec = tmp_path / "lut.stl"
+    spec.write_text(
+        "param dt = 0.1 s\nsignal x: real\nsignal y: real\n"
+        f"let z = interp2(x, y, {xs}, {ys}, [{rows}])\n"
+        f"let w = interp1(x, {xs}, [3, -1, 4])\n"
+        "spec two = always (z > -100)\nspec one = always (w > -100)\n"
+    )
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.uniform(-1, 3.5, 40), xs, [0.5, -5.0]])
+    y = np.concatenate([rng.uniform(-2, 12, 40), ys[:3], [20.0, -9.0]])
+    data = tmp_path / "t.csv"
+    data.write_text(
+        "time,x,y\n"
+        + "".join(
+            f"{k / 10!r},{float(a)!r},{float(b)!r}\n"
+            for k, (a, b) in enumerate(zip(x, y, strict=True))
+        )
+    )
+    out = tmp_path / "rho.csv"
+    status = main(["monitor", str(spec), "--trace", str(data), "--signal-out", str(out)])
+    capsys.readouterr()
+    assert status == 0
+    got = read_columns(str(out))
+    oracle = RegularGridInterpolator((xs, ys), zs, method="linear")
+    clamped = np.stack([np.clip(x, xs[0], xs[-1]), np.clip(y, ys[0], ys[-1])], axis=1)
+    # robustness of always(f > -100) at each sample is min over the rest of f + 100
+    want = np.minimum.accumulate((oracle(clamped) + 100.0)[::-1])[::-1]
+    np.testing.assert_allclose(got["two"], want, rtol=0, atol=1e-9)
+    want1 = np.minimum.accumulate((np.interp(x, xs, [3, -1, 4]) + 100.0)[::-1])[::-1]
+    np.testing.assert_allclose(got["one"], want1, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        ("interp2(x, x, [0, 1], [0, 1], [1, 2, 3])", "zs has 3 entries, not 2 x 2 = 4"),
+        ("interp2(x, x, [0, 1], [1, 0], [1, 2, 3, 4])", "strictly increasing ys"),
+        ("interp2(x, x, [0], [0, 1], [1, 2])", "xs has 1 entry"),
+        ("interp2(x, [0, 1], [0, 1], [1, 2, 3, 4])", "takes 5 arguments"),
+        ("interp2(x, x, [0, x], [0, 1], [1, 2, 3, 4])", "must be known when the file"),
+    ],
+)
+def test_a_malformed_lookup_table_is_located(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], call: str, message: str
+) -> None:
+    spec = tmp_path / "lut.stl"
+    spec.write_text(f"signal x: real\nspec a = {call} > 0\n")
+    assert main(["compile", str(spec)]) == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert "lut.stl:2:" in err

@@ -101,6 +101,37 @@ def test_discrete_modes_match_python_loop() -> None:
             m = m_next
 
 
+def test_a_lookup_table_in_the_dynamics(tmp_path: Path) -> None:
+    """interp2 in a discrete update is the bilinear table lookup, row by row (against a
+    Python loop)."""
+    spec = tmp_path / "lut.stl"
+    spec.write_text(
+        "system lut {\n  param dt = 0.1 s\n  input u: real in [0, 2]\n  state x: real\n"
+        "  dynamics discrete(dt) {\n"
+        "    x' = 0.5 * x + interp2(u, x, [0, 2], [-1, 0, 4], [[0, 1, 2], [4, -3, 6]])\n  }\n"
+        "  init { x in [-2, 5] }\n}\n"
+    )
+    sim = Simulator(_program(spec).systems["lut"])
+    rng = np.random.default_rng(1)
+    x0, u = rng.uniform(-2, 5, 6), rng.uniform(0, 2, (6, 12))
+    got = sim.simulate({"x": x0}, {"u": u}, 12)["x"]
+
+    def table(a: float, b: float) -> float:
+        b = min(max(b, -1.0), 4.0)
+        col = (0.0, 4.0, 1, 2) if b > 0.0 else (-1.0, 0.0, 0, 1)
+        ty = (b - col[0]) / (col[1] - col[0])
+        grid = [[0, 1, 2], [4, -3, 6]]
+        lo = grid[0][col[2]] + a / 2 * (grid[1][col[2]] - grid[0][col[2]])
+        hi = grid[0][col[3]] + a / 2 * (grid[1][col[3]] - grid[0][col[3]])
+        return lo + ty * (hi - lo)
+
+    for i in range(6):
+        x = x0[i]
+        for k in range(12):
+            assert got[i, k] == pytest.approx(x, abs=1e-12)
+            x = 0.5 * x + table(u[i, k], x)
+
+
 # ---------------------------------------------------------------- continuous
 
 

@@ -177,7 +177,7 @@ repository:
   calls:
     patterns:
       - comment: "functions the language defines"
-        match: \b(abs|sqrt|exp|log|sin|cos|tan|tanh|atan|atan2|sigmoid|floor|ceil|sign|min|max|norm|sat|clip|dot|kron|monomials|interp1|box|ball)\s*(?=\()
+        match: \b(abs|sqrt|exp|log|sin|cos|tan|tanh|atan|atan2|sigmoid|floor|ceil|sign|min|max|norm|sat|clip|dot|kron|monomials|interp1|interp2|box|ball)\s*(?=\()
         captures:
           "1": { name: support.function.builtin.stl-spec }
       - comment: "other calls: optimizers, dynamics kinds, user functions"
