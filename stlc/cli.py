@@ -45,8 +45,14 @@ class _Parser(argparse.ArgumentParser):
         from stlc.diagnostics import diagnostic
         from stlc.render import render
 
+        prog = self.prog
+        if prog == "stlc" and message.startswith("unrecognized arguments"):
+            # the top-level parser reports a subcommand's unknown flags: name its own help
+            command = next((a for a in _Parser.argv if not a.startswith("-")), None)
+            if command in COMMANDS:
+                prog = f"stlc {command}"
         diag = diagnostic(
-            USAGE_ERROR, message, help=f"run `{self.prog} --help` for the accepted arguments"
+            USAGE_ERROR, message, help=f"run `{prog} --help` for the accepted arguments"
         )
         fmt = _format_of(_Parser.argv)
         sys.stderr.write(render([diag], fmt="concise" if fmt == "concise" else "full", sources={}))

@@ -168,3 +168,12 @@ def test_a_closed_stdout_keeps_the_exit_status(tmp_path: Any) -> None:
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=60) == 1, err
     assert "Traceback" not in err and "BrokenPipe" not in err
+
+
+def test_an_unknown_flag_of_a_command_points_at_that_command_s_help(capsys: Any) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["compile", "specs/robots.stl", "--frobnicate"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "unrecognized arguments: --frobnicate" in err
+    assert "run `stlc compile --help`" in err

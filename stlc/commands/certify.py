@@ -57,9 +57,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "--dim",
         type=_Count("--dim"),
-        required=True,
         metavar="D",
-        help="Helly dimension d of the program (also the paper's feature dimension p)",
+        help="Helly dimension d of the program (also the paper's feature dimension p);"
+        " needed with --samples or --eps",
     )
     parser.add_argument(
         "--beta", type=float, required=True, metavar="B", help="confidence parameter in (0, 1)"
@@ -136,6 +136,13 @@ def _validate(args: argparse.Namespace) -> None:
             BAD_OPTIONS,
             f"{given} needs {missing}",
             help="the hold-out bound needs both the violation count and the hold-out size",
+        )
+    if args.dim is None and (args.samples is not None or args.eps is not None):
+        raise fail(
+            BAD_OPTIONS,
+            f"{'--samples' if args.samples is not None else '--eps'} needs --dim",
+            help="the a priori bound and Theorem 1 depend on the program's dimension D;"
+            " the hold-out bound alone needs no --dim",
         )
     if args.support is not None and args.samples is None:
         raise fail(BAD_OPTIONS, "--support needs --samples", help="pass the N the program used")

@@ -106,6 +106,8 @@ def test_holdout_alone(capsys: pytest.CaptureFixture[str]) -> None:
         (["--dim", "1", "--beta", "0.1", "--eps", "0"], certify.BAD_EPS),
         (["--dim", "1", "--beta", "0.1", "--eps", "1"], certify.BAD_EPS),
         (["--dim", "1", "--beta", "0.1"], command.BAD_OPTIONS),
+        (["--samples", "100", "--beta", "0.1"], command.BAD_OPTIONS),
+        (["--beta", "0.1", "--eps", "0.01"], command.BAD_OPTIONS),
         (["--dim", "1", "--beta", "0.1", "--support", "3"], command.BAD_OPTIONS),
         (
             ["--samples", "100", "--dim", "1", "--beta", "0.1", "--holdout-violations", "1"],
@@ -148,12 +150,25 @@ def test_main_bad_input_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
     assert certify.TOO_FEW_SAMPLES in capsys.readouterr().err
 
 
-def test_main_missing_required_option_exits_2() -> None:
+def test_main_missing_required_option_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
     from stlc.cli import main
 
     with pytest.raises(SystemExit) as info:
-        main(["certify", "--samples", "10", "--beta", "0.1"])
+        main(["certify", "--samples", "10", "--dim", "2"])  # no --beta
     assert info.value.code == 2
+    assert main(["certify", "--samples", "10", "--beta", "0.1"]) == 2
+    assert "--samples needs --dim" in capsys.readouterr().err
+
+
+def test_the_hold_out_bound_alone_needs_no_dimension(capsys: pytest.CaptureFixture[str]) -> None:
+    """docs/certificates.md: the hold-out options alone are something to certify."""
+    from stlc.cli import main
+
+    argv = ["certify", "--beta", "1e-6", "--holdout-violations", "0", "--holdout-samples", "1000"]
+    assert main([*argv, "--format", "json"]) == 0
+    certs = json.loads(capsys.readouterr().out)["certificates"]
+    assert certs["holdout"]["eps"] == pytest.approx(0.0137205, abs=1e-7)
+    assert certs["a_priori"] is None and certs["paper"] is None
 
 
 def test_concise_prints_the_report_and_one_line_diagnostics(
