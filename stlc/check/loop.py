@@ -297,8 +297,14 @@ class CheckLoop:
         on_iteration: Callable[[IterationRecord], None] | None = None,
         on_progress: Callable[[Any], None] | None = None,
         overrides: Mapping[str, Any] | None = None,
+        executor: Any = None,
+        recipe: tuple[Any, ...] | None = None,
     ) -> None:
         self.program = program
+        # where the falsifier's simulations run (default: in-process); with another executor
+        # ``recipe`` is what a worker rebuilds the objective from (see build_objective)
+        self.executor = executor
+        self.recipe = recipe
         self.check = check
         self.seed = seed
         self.out_dir = out_dir
@@ -415,20 +421,20 @@ class CheckLoop:
         """Run the optimiser; return the result and the falsifying parameter rows found
         (best first, at most ``counterexamples``) with their robustness."""
         from stlc.commands.falsify import optimizer_options
+        from stlc.falsify.executors import CachedFactory, InProcessExecutor
         from stlc.falsify.optimizers import make_optimizer
 
         found_params: list[Array] = []
         found_rho: list[Array] = []
-
-        def objective(params: Array) -> Array:
-            rho = problem.evaluate(params)
-            bad = rho < 0
-            if bad.any():
-                found_params.append(params[bad])
-                found_rho.append(rho[bad])
-            return rho
-
-        search = problem.search(objective)
+        objective: Any = problem.evaluate
+        if self.executor is not None and self.recipe is not None:
+            # the workers rebuild this iteration's objective: the recipe and the bound
+            problem.simulator.controls()  # import (and announce) the externs here first
+            bound = getattr(problem.project, "bound", None)
+            blob = pickle.dumps(bound) if bound is not None else b""
+            objective = CachedFactory(build_objective, (*self.recipe, blob))
+        recording = _Recording(self.executor or InProcessExecutor(), found_params, found_rho)
+        search = problem.search(objective, recording)
         optimizer = make_optimizer(self.settings.optimizer, **optimizer_options(self.settings))
         result = optimizer.minimize(
             search,
@@ -778,6 +784,59 @@ class CheckLoop:
         state = payload["state"]
         assert isinstance(state, LoopState)
         return state
+
+
+class _Recording:
+    """An executor that keeps the falsifying rows (negative robustness) of every chunk it
+    runs, with their robustness; otherwise the executor it wraps."""
+
+    def __init__(self, inner: Any, params: list[Array], rho: list[Array]) -> None:
+        self.inner = inner
+        self.params = params
+        self.rho = rho
+
+    @property
+    def parallelism(self) -> int:
+        return int(self.inner.parallelism)
+
+    def map(self, fn: Any, batches: Any) -> list[Array]:
+        results: list[Array] = self.inner.map(fn, batches)
+        for params, rho in zip(batches, results, strict=True):
+            bad = rho < 0
+            if bad.any():
+                self.params.append(params[bad])
+                self.rho.append(rho[bad])
+        return results
+
+    def close(self) -> None:
+        """The wrapped executor is closed by whoever made it."""
+
+    def __enter__(self) -> _Recording:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def build_objective(
+    path: str, check_name: str, overrides: tuple[tuple[str, Any], ...], seed: int, bound: bytes
+) -> Any:
+    """The falsification objective of one iteration of check ``check_name`` in ``path``, rebuilt
+    in a worker process (``--workers``, ``--scheduler``): the program is loaded and checked
+    again, and ``bound`` is the pickled bound (empty: none yet). What the externs print goes to
+    standard error, as in the main process."""
+    from stlc.commands._common import load_checked, user_code_output
+    from stlc.commands.falsify import QuietObjective
+    from stlc.learn.features import FeatureMap
+
+    with user_code_output("json"):
+        program: Program = load_checked(path, "concise")  # type: ignore[assignment]
+        loop = CheckLoop(
+            program, program.checks[check_name], seed=seed, out_dir="", overrides=dict(overrides)
+        )
+        fm = FeatureMap(loop.system, loop.check.bound) if loop.check.bound is not None else None
+        problem = loop._problem(pickle.loads(bound) if bound else None, fm)
+    return QuietObjective(problem.evaluate)
 
 
 def json_dump(obj: Any) -> str:

@@ -8,6 +8,7 @@ it loads the system's ``extern`` modules (and says which).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import time
@@ -35,6 +36,12 @@ def register(sub: Any) -> None:
         "--check", default=None, metavar="NAME", help="the check (default: the only one)"
     )
     p.add_argument("--seed", type=seed_arg, default=0, metavar="S")
+    p.add_argument(
+        "--workers", type=int, default=None, metavar="N", help="falsify in N local processes"
+    )
+    p.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS", help="falsify on a Dask scheduler"
+    )
     p.add_argument(
         "--out", default=None, metavar="DIR", help="output folder (default: beside the spec)"
     )
@@ -177,6 +184,7 @@ class _Live:
 def run(args: argparse.Namespace) -> int:
     from stlc.check.loop import CheckLoop
     from stlc.commands._common import check_budget, load_checked, output_folder, user_code_output
+    from stlc.falsify.executors import make_executor
 
     check_budget(args.budget)  # before anything is loaded or simulated
     program: Any = load_checked(args.spec_file, args.format)
@@ -185,9 +193,18 @@ def run(args: argparse.Namespace) -> int:
     with (
         output_folder(args.out or default_out(args.spec_file)) as out_dir,
         user_code_output(args.format),
+        contextlib.ExitStack() as stack,
     ):
         _keep_inputs(program, check, out_dir)
         overrides = {"budget": args.budget}
+        executor = make_executor(args.workers, args.scheduler)
+        stack.callback(executor.close)
+        remote = args.workers is not None or args.scheduler is not None
+        recipe = (
+            (os.path.abspath(args.spec_file), check.name, tuple(overrides.items()), args.seed)
+            if remote
+            else None
+        )
         quiet = args.format == "json"
         live = _Live(enabled=not quiet and sys.stderr.isatty(), quiet=quiet)
         started = time.perf_counter()
@@ -202,6 +219,8 @@ def run(args: argparse.Namespace) -> int:
             on_iteration=live.iteration,
             on_progress=live.on_progress,
             overrides=overrides,
+            executor=executor if remote else None,
+            recipe=recipe,
         )
         if args.iterations is not None:
             loop.iterations = args.iterations
@@ -595,5 +614,7 @@ def _summary(report: dict[str, Any], result: Any) -> None:
             console.print("  wait_and_judge hold with kappa fixed at its value; holdout regardless")
     if report["assume"]:
         console.print(f"  bound: {report['assume']}")
+    elif verdict == "verified" and result.state.bound is None and result.feature_map is not None:
+        console.print("  no input in the physical sets violated the spec: no bound is written")
     if report["files"].get("counterexample"):
         console.print(f"  counterexample: {report['files']['counterexample']['csv']}")

@@ -88,10 +88,10 @@ def build_objective(path: str, spec_name: str, settings: Any, seed: int) -> Any:
 
     with user_code_output("json"):
         problem = make_problem(load_checked(path, "concise"), spec_name, settings, seed, None)
-    return _QuietObjective(problem.evaluate)
+    return QuietObjective(problem.evaluate)
 
 
-class _QuietObjective:
+class QuietObjective:
     """An objective whose user code prints to standard error (a worker shares the parent's
     standard output, which carries a JSON run's one object)."""
 

@@ -138,3 +138,34 @@ def test_a_split_outside_kappas_range_is_warned_about(
 
     main(["check", str(tmp_path / "s.stl"), "--out", str(tmp_path / "o"), "--format", "json"])
     assert "kappa is searched in [-1.1, 1.1]" in capsys.readouterr().err
+
+
+def test_verified_before_anything_is_learned_writes_no_bound(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The first falsification (no bound yet) finds nothing: verified for every input in its
+    physical set; no assume file, no positives.csv, null certificates, and the summary says
+    why (docs/cli.md)."""
+    rng = np.random.default_rng(0)
+    rows = "".join(
+        f"{k / 10},{a},{b}\n" for k, (a, b) in enumerate(rng.uniform(-0.1, 0.1, (50, 2)))
+    )
+    (tmp_path / "pos.csv").write_text("time,x,d\n" + rows)
+    spec = tmp_path / "v.stl"
+    spec.write_text(
+        "system plant {\n  param dt = 0.1 s\n  input d: real in [-0.1, 0.1]\n  state x: real\n"
+        "  dynamics discrete(dt) { x' = 0.5 * x + d }\n  init { x in [-0.5, 0.5] }\n"
+        '  data "pos.csv"\n}\nspec safe on plant = always[0, 2 s] (abs(x) <= 4)\n'
+        "check safe on plant {\n  bound d {\n    features [1, x] * [1, d]\n    hyperplanes 1\n"
+        "  }\n  falsifier uniform(budget = 20, control_points = 3)\n}\n"
+    )
+    out = tmp_path / "o"
+    code, report = run_cli(["check", str(spec), "--out", str(out), "--format", "json"], capsys)
+    assert report is not None and code == 0
+    assert (report["verdict"], len(report["iterations"]), report["assume"]) == ("verified", 1, None)
+    assert set(report["certificates"].values()) == {None}
+    assert not (out / "safe.assume.stl").exists() and not (out / "positives.csv").exists()
+    from stlc.cli import main
+
+    assert main(["check", str(spec), "--out", str(out)]) == 0
+    assert "no bound is written" in capsys.readouterr().out
