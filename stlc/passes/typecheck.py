@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from itertools import pairwise
 from typing import Any, TypeVar
 
-from stlc.diagnostics import Diagnostic, Span, code, diagnostic, fail
+from stlc.diagnostics import Diagnostic, Severity, Span, code, diagnostic, fail
 from stlc.ir import core as C
 from stlc.ir import surface as S
 from stlc.ir import types as T
@@ -39,6 +39,11 @@ BAD_SET = code("bad-set", "a set that is not [lo, hi], box(...) or ball(r)")
 INDEX_OUT_OF_RANGE = code("index-out-of-range", "a vector component that does not exist")
 NOT_CONSTANT = code("not-constant", "a value that must be known when the file is compiled")
 UNDEFINED_VALUE = code("undefined-value", "a constant that evaluates to NaN or infinity")
+REAL_EQUALITY = code(
+    "real-equality",
+    "a predicate `a == b` between reals, which never holds robustly",
+    Severity.WARNING,
+)
 
 
 @dataclass(frozen=True)
@@ -1164,6 +1169,20 @@ class Elaborator:
             case ">=" | ">":
                 return C.Pred(sub(a.expr, b.expr), e.span)
             case "==":
+                # in a spec (robustness); an init constraint `x == 0` fixes a value exactly
+                reals = not isinstance(a.type, T.IntT) and not isinstance(b.type, T.IntT)
+                signals = C.signals_of(a.expr) or C.signals_of(b.expr)
+                if reals and signals and self.where == "a spec":
+                    self.diagnostics.append(
+                        diagnostic(
+                            REAL_EQUALITY,
+                            "`==` between reals scores -|a - b|, never positive: it holds only"
+                            " where both are exactly equal, and never robustly",
+                            e.span,
+                            help="compare with a tolerance, `abs(a - b) <= 0.01`, or make"
+                            " the values int or enum",
+                        )
+                    )
                 return C.Pred(neg(C.Op("abs", (sub(a.expr, b.expr),))), e.span)
             case _:  # "!="
                 return C.Pred(C.Op("abs", (sub(a.expr, b.expr),)), e.span)
