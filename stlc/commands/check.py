@@ -350,6 +350,8 @@ def write_outputs(
             how += f"; note: {c['note']}" if "note" in c else ""
             eps = c.get("eps", float("nan"))
             header.append(f"  {label}: eps = {eps:.6g}  ({c.get('statement', '')}{how})")
+            if c.get("assumptions"):
+                header.append(f"    holds when: {'; '.join(c['assumptions'])}")
         text = assume_text(program, check, state.bound, name, out_dir, header)
         write_atomic(assume_path, text)
         slices = os.path.join(out_dir, f"{check.name}.bound.png")

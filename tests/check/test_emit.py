@@ -125,6 +125,11 @@ def test_cli_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert report["assume_check"]["min_h"] >= 0.0
     assert json.loads((tmp_path / "report.json").read_text())["verdict"] == "verified"
     assert all(Path(f["csv"]).exists() for f in report["files"]["iterations"])
+    # the assume file states each certificate with its assumptions, as the report does
+    header = Path(report["assume"]).read_text()
+    for cert in report["certificates"].values():
+        if cert is not None:
+            assert "holds when: " + "; ".join(cert["assumptions"]) in header
     code, out = run_cli(
         ["monitor", report["assume"], "--trace", report["files"]["positives"], "--format", "json"],
         capsys,
