@@ -373,6 +373,8 @@ class CheckLoop:
         only holds for splits within that range."""
         if g is None or g.size == 0 or options.regions < 2 or self.announce is None:
             return
+        if options.kappa is not None:  # fixed by the user: nothing is searched
+            return
         lo, hi = options.kappa_bounds
         a, b = float(np.min(g)), float(np.max(g))
         inside = float(np.mean((g >= lo) & (g <= hi)))
@@ -399,6 +401,7 @@ class CheckLoop:
             norm_bound=float(opts.get("norm", 1.0)),
             bias_bound=float(opts.get("bias", 10.0)),
             kappa_scan=int(opts.get("scan", 0)),
+            kappa=float(opts["kappa"]) if "kappa" in opts else None,  # type: ignore[arg-type]
         )
 
     def snapshots(self, signals: Mapping[str, Array], params_rho: Array) -> dict[str, Array]:

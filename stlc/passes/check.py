@@ -165,6 +165,7 @@ BOUND_OPTIONS: dict[str, tuple[str, str]] = {
     "norm": ("real+", "bound on the norm of each region's weights (constant excluded)"),
     "bias": ("real+", "bound on each region's bias"),
     "scan": ("int0", "split points tried over the split's range before tuning it (0: none)"),
+    "kappa": ("real", "the split's threshold, fixed instead of tuned (the program stays convex)"),
     "admits": ("set", "inputs every bound admits, wherever the state (e.g. braking)"),
 }
 
@@ -1081,6 +1082,23 @@ class Checker:
             )
             return None
         if features is None:
+            return None
+        spans = {o.name: o.name_span for o in item.items if isinstance(o, S.Option)}
+        if "kappa" in options and (split is None or regions < 2):
+            self.error(
+                BAD_OPTION_VALUE,
+                "`kappa` is the threshold of a two-region split, and this bound has one region",
+                spans["kappa"],
+                help="write `regions 2 split EXPR` with it, or drop `kappa`",
+            )
+            return None
+        if "kappa" in options and "scan" in options:
+            self.error(
+                BAD_OPTION_VALUE,
+                "`scan` searches for kappa, which `kappa` fixes",
+                spans["scan"],
+                help="give one of them: a fixed split, or a scanned and tuned one",
+            )
             return None
         return BoundConfig(
             input=item.input,

@@ -241,3 +241,46 @@ def test_a_rerun_leaves_only_its_own_counterexamples(
     assert not any((tmp_path / name).exists() for name in stale)
     assert all((tmp_path / name).read_text() == "old\n" for name in others)
     assert all(Path(f["csv"]).exists() for f in report["files"]["iterations"])
+
+
+def test_a_fixed_split_keeps_the_program_convex(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`kappa K` beside `regions 2 split ...` fixes the split (CERTIFICATES.md's remedy): the
+    learned bound has exactly that kappa and the certificates carry no tuned-kappa note."""
+    safe = (toy_dir / "safe.stl").read_text()
+    (toy_dir / "fixed.stl").write_text(
+        safe.replace(
+            "    hyperplanes 2\n", "    hyperplanes 2\n    regions 2 split x\n    kappa 0.25\n"
+        )
+    )
+    _, report = run_cli(
+        ["check", str(toy_dir / "fixed.stl"), "--out", str(toy_dir / "o"), "--format", "json"],
+        capsys,
+    )
+    assert report is not None and report["verdict"] == "verified", report
+    assert "tuned" not in json.dumps(report["certificates"])
+    learned = [it["kappa"] for it in report["iterations"] if it["kappa"] is not None]
+    assert learned and set(learned) == {0.25}
+    assert "kappa = 0.25," in Path(report["assume"]).read_text()
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ("    kappa 0.25\n", "this bound has one region"),
+        ("    regions 2 split x\n    kappa 0.25\n    scan 5\n", "`scan` searches for kappa"),
+    ],
+)
+def test_a_fixed_split_needs_two_regions_and_no_scan(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str], options: str, message: str
+) -> None:
+    safe = (toy_dir / "safe.stl").read_text()
+    (toy_dir / "bad.stl").write_text(
+        safe.replace("    hyperplanes 2\n", "    hyperplanes 2\n" + options)
+    )
+    from stlc.cli import main
+
+    assert main(["compile", str(toy_dir / "bad.stl")]) == 2
+    err = capsys.readouterr().err
+    assert "error[bad-option-value]" in err and message in err
