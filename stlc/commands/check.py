@@ -132,8 +132,8 @@ class _Live:
                 self._render(), console=Console(stderr=True), refresh_per_second=4, transient=False
             )
             self.live.start()
-        elif not self.quiet:
-            sys.stderr.write("  ".join(f"{c:>11}" for c in self.COLUMNS) + "\n")
+        # otherwise the header comes with the first row: a check the loop refuses before its
+        # first iteration (no data, features that are not finite, ...) is a diagnostic alone
         return self
 
     def _table(self) -> Any:
@@ -170,6 +170,8 @@ class _Live:
         if self.live is not None:
             self.live.update(self._render())
         elif not self.quiet:
+            if len(self.rows) == 1:
+                sys.stderr.write("  ".join(f"{c:>11}" for c in self.COLUMNS) + "\n")
             sys.stderr.write("  ".join(f"{c:>11}" for c in self._cells(r)) + "\n")
 
     def on_progress(self, p: Any) -> None:

@@ -318,3 +318,18 @@ def test_data_options_a_file_refuses_and_a_generator_gets_whole_numbers_as_int(
         toy.replace('data extern "toy_env:sample"(n = 400)', 'data "pos.csv"(foo = 3)', 1)
     )
     assert _code(toy_dir, text, capsys) == "unknown-option"
+
+
+def test_a_check_refused_inside_the_loop_prints_no_table_header(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Refusals raised once the loop runs (here features-not-finite on the data) came after
+    the table's header; the header now comes with the first row."""
+    from stlc.cli import main
+
+    safe = (toy_dir / "safe.stl").read_text()
+    spec = toy_dir / "inf.stl"
+    spec.write_text(safe.replace("features [1, x, d / 3, x * d / 3]", "features [1, x / 0, d, d]"))
+    assert main(["check", str(spec), "--out", str(toy_dir / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "error[features-not-finite]" in err and "iteration" not in err
