@@ -214,10 +214,16 @@ def _interp2(
     j = np.clip(np.searchsorted(gy, y, side="right") - 1, 0, gy.size - 2)
     tx = np.clip((x - gx[i]) / (gx[i + 1] - gx[i]), 0.0, 1.0)
     ty = np.clip((y - gy[j]) / (gy[j + 1] - gy[j]), 0.0, 1.0)
-    low = z[i, j] + tx * (z[i + 1, j] - z[i, j])
-    high = z[i, j + 1] + tx * (z[i + 1, j + 1] - z[i, j + 1])
-    out: Array = low + ty * (high - low)
-    return out
+    out: Array = np.zeros(np.shape(tx))
+    for weight, value in (
+        ((1.0 - tx) * (1.0 - ty), z[i, j]),
+        (tx * (1.0 - ty), z[i + 1, j]),
+        ((1.0 - tx) * ty, z[i, j + 1]),
+        (tx * ty, z[i + 1, j + 1]),
+    ):
+        # a corner of weight 0 adds nothing, even an infinite one (0 * inf would be NaN)
+        out = out + np.where(weight != 0.0, weight * value, 0.0)
+    return np.where(np.isnan(tx) | np.isnan(ty), np.nan, out)
 
 
 def _monomials(x: Array, degree: int) -> Array:

@@ -47,6 +47,7 @@ from stlc.passes.typecheck import (
     Scope,
     Symbol,
     Typed,
+    equality_warnings,
     suggest,
     undefined_constant,
 )
@@ -341,6 +342,14 @@ class Checker:
                         return Symbol(name, "let", span=entry.span)
                     if want is not None:
                         ty = want
+                if isinstance(ty, T.BoolT):  # as inside a system: a spec reading it got +-inf
+                    self.error(
+                        TYPE_MISMATCH,
+                        f"let `{name}` is a condition; a let names a value",
+                        value.span,
+                        help=f"name formulas with `spec {name} = ...` instead",
+                    )
+                    return Symbol(name, "let", span=entry.span)
                 return Symbol(name, "let", ty, typed.expr, typed.unit, span=entry.span)
             case S.Spec() | S.Assume():
                 kind = "spec" if isinstance(decl, S.Spec) else "assume"
@@ -549,6 +558,7 @@ class Checker:
             elab = Elaborator(scope, dt=use_dt, where="a spec")  # type: ignore[arg-type]
             formula, horizon = elab.formula(decl.formula)
             self.diagnostics.extend(elab.diagnostics)
+            self.diagnostics.extend(equality_warnings(formula, elab))
         finally:
             self._in_progress.discard(key)
         result = (None if formula is None else nnf(formula), horizon)
@@ -819,7 +829,8 @@ class Checker:
 
     def option_value(self, name: str, value: S.Expr, kind: str, scope: Scope) -> object | None:
         """Check an option's value against its kind (see the schemas above)."""
-        elab = Elaborator(scope, allow_units=True, where="an option")
+        # a unit belongs on durations only: `kappa 3 ms` or `gamma 1 s` would be read as 0.003, 1
+        elab = Elaborator(scope, allow_units=kind == "duration", where="this option")
         if kind.startswith("name:"):
             choices = kind[5:].split(",")
             if isinstance(value, S.Name) and value.id in choices:
@@ -882,6 +893,8 @@ class Checker:
                 problem = "a number strictly between 0 and 1"
         elif kind == "real+" and not number > 0:
             problem = "a positive number"
+        elif kind in ("real", "real+") and math.isinf(number):
+            problem = "a finite number"
         if problem is not None:
             self.error(
                 BAD_OPTION_VALUE,
@@ -1092,7 +1105,7 @@ class Checker:
                 help="write `regions 2 split EXPR` with it, or drop `kappa`",
             )
             return None
-        if "kappa" in options and "scan" in options:
+        if "kappa" in options and options.get("scan"):  # scan 0 is no scan
             self.error(
                 BAD_OPTION_VALUE,
                 "`scan` searches for kappa, which `kappa` fixes",

@@ -163,6 +163,39 @@ _CMP_FN = {"<=": "le", "<": "lt", ">=": "ge", ">": "gt", "==": "eq", "!=": "ne"}
 INF = math.inf
 
 
+def _whole(typed: Typed) -> bool:
+    """An int value, or a constant whole number (`n == 3` compares ints)."""
+    if isinstance(typed.type, T.IntT):
+        return True
+    return isinstance(typed.expr, C.Const) and float(typed.expr.value).is_integer()  # type: ignore[arg-type]
+
+
+def equality_warnings(formula: C.Formula | None, elab: Elaborator) -> list[Diagnostic]:
+    """The ``real-equality`` warnings of ``elab`` whose predicate occurs in ``formula`` under an
+    even number of negations: ``not (x == y)`` scores ``|x - y|``, which can be robust."""
+    positive: set[int] = set()
+
+    def walk(f: C.Formula, sign: bool) -> None:
+        match f:
+            case C.Pred():
+                if sign:
+                    positive.add(id(f))
+            case C.Not(arg=arg):
+                walk(arg, not sign)
+            case C.And(args=args) | C.Or(args=args):
+                for x in args:
+                    walk(x, sign)
+            case C.Unary(arg=arg):
+                walk(arg, sign)
+            case C.Binary(left=left, right=right):
+                walk(left, sign)
+                walk(right, sign)
+
+    if formula is not None:
+        walk(formula, True)
+    return [d for pred, d in elab.equality_lints if id(pred) in positive]
+
+
 def _shape(t: T.Type) -> tuple[int, ...]:
     return T.shape(t)
 
@@ -205,6 +238,8 @@ class Elaborator:
         self.allow_temporal = allow_temporal
         self.where = where
         self.diagnostics: list[Diagnostic] = []
+        #: `==` predicates between reals and their warning, for :func:`equality_warnings`
+        self.equality_lints: list[tuple[C.Pred, Diagnostic]] = []
 
     # ---------------------------------------------------------------- helpers
     def error(
@@ -849,6 +884,18 @@ class Elaborator:
             if any(b <= a for a, b in pairwise(values)):
                 self.error(BAD_ARGUMENT, f"`interp2` needs strictly increasing {axis}s", arg.span)
                 return None
+        rows = self._row_lengths(positional[4])
+        if rows is not None and (len(rows) != len(xs_t) or set(rows) != {len(ys_t)}):
+            bad = next((i for i, n in enumerate(rows) if n != len(ys_t)), len(rows))
+            self.error(
+                DIMENSION_MISMATCH,
+                f"`interp2`'s zs has {len(rows)} rows for {len(xs_t)} xs"
+                if bad == len(rows) or len(rows) != len(xs_t)
+                else f"row {bad + 1} of `interp2`'s zs has {rows[bad]} values for {len(ys_t)} ys",
+                positional[4].span,
+                help="write zs row by row: one row per entry of xs, each of len(ys) values",
+            )
+            return None
         if len(zs_t) != len(xs_t) * len(ys_t):
             self.error(
                 DIMENSION_MISMATCH,
@@ -860,6 +907,17 @@ class Elaborator:
             )
             return None
         return Typed(T.REAL, C.Op("interp2", (x.expr, y.expr), (), (xs_t, ys_t, zs_t)))
+
+    def _row_lengths(self, e: S.Expr) -> list[int] | None:
+        """The lengths of the rows of a table written as a literal of vectors
+        (``[[1, 2], [3, 4]]``: ``[2, 2]``); None for a flat table (numbers, or a name)."""
+        if not isinstance(e, S.Vector):
+            return None
+        mark = len(self.diagnostics)
+        typed = [self.value(item) for item in e.items]
+        del self.diagnostics[mark:]  # the table as a whole was checked already
+        dims = [T.dim(t.type) if t is not None else 1 for t in typed]
+        return dims if any(d > 1 for d in dims) else None
 
     def monomials(
         self, positional: list[S.Expr], keywords: dict[str, S.Keyword], e: S.Call
@@ -1169,21 +1227,24 @@ class Elaborator:
             case ">=" | ">":
                 return C.Pred(sub(a.expr, b.expr), e.span)
             case "==":
-                # in a spec (robustness); an init constraint `x == 0` fixes a value exactly
-                reals = not isinstance(a.type, T.IntT) and not isinstance(b.type, T.IntT)
+                pred = C.Pred(neg(C.Op("abs", (sub(a.expr, b.expr),))), e.span)
+                # in a spec (robustness); an init constraint `x == 0` fixes a value exactly;
+                # kept aside: it is reported only where the predicate is not negated
                 signals = C.signals_of(a.expr) or C.signals_of(b.expr)
-                if reals and signals and self.where == "a spec":
-                    self.diagnostics.append(
-                        diagnostic(
-                            REAL_EQUALITY,
-                            "`==` between reals scores -|a - b|, never positive: it holds only"
-                            " where both are exactly equal, and never robustly",
-                            e.span,
-                            help="compare with a tolerance, `abs(a - b) <= 0.01`, or make"
-                            " the values int or enum",
+                if signals and self.where == "a spec" and not (_whole(a) and _whole(b)):
+                    self.equality_lints.append(
+                        (
+                            pred,
+                            diagnostic(
+                                REAL_EQUALITY,
+                                "`==` between reals scores -|a - b|, never positive: it holds"
+                                " only where both are exactly equal, and never robustly",
+                                e.span,
+                                help="compare with a tolerance, `abs(a - b) <= 0.01`",
+                            ),
                         )
                     )
-                return C.Pred(neg(C.Op("abs", (sub(a.expr, b.expr),))), e.span)
+                return pred
             case _:  # "!="
                 return C.Pred(C.Op("abs", (sub(a.expr, b.expr),)), e.span)
 

@@ -270,6 +270,9 @@ def test_a_fixed_split_keeps_the_program_convex(
     [
         ("    kappa 0.25\n", "this bound has one region"),
         ("    regions 2 split x\n    kappa 0.25\n    scan 5\n", "`scan` searches for kappa"),
+        ("    regions 2 split x\n    kappa inf\n", "`kappa` must be a finite number"),
+        ("    regions 2 split x\n    kappa 3 ms\n", "(`ms`) has no meaning in this option"),
+        ("    gamma 1 s\n", "(`s`) has no meaning in this option"),
     ],
 )
 def test_a_fixed_split_needs_two_regions_and_no_scan(
@@ -283,4 +286,17 @@ def test_a_fixed_split_needs_two_regions_and_no_scan(
 
     assert main(["compile", str(toy_dir / "bad.stl")]) == 2
     err = capsys.readouterr().err
-    assert "error[bad-option-value]" in err and message in err
+    assert "error[" in err and message in err
+
+
+def test_a_fixed_split_with_scan_0_is_no_scan(toy_dir: Path) -> None:
+    """`scan 0` means no scan (docs), so it goes with a fixed kappa."""
+    from stlc.passes.check import load
+
+    safe = (toy_dir / "safe.stl").read_text()
+    options = "    regions 2 split x\n    kappa 0.25\n    scan 0\n"
+    (toy_dir / "ok.stl").write_text(
+        safe.replace("    hyperplanes 2\n", "    hyperplanes 2\n" + options)
+    )
+    diagnostics = load(str(toy_dir / "ok.stl")).diagnostics
+    assert diagnostics is not None and not [d for d in diagnostics if d.severity.value == "error"]

@@ -79,3 +79,19 @@ def test_golden(name: str) -> None:
 
 def golden_codes() -> set[str]:
     return {e[1] for name in CASES for e in expected(GOLDEN / f"{name}.stl")}
+
+
+def test_real_equality_is_linted_only_where_it_is_not_negated(tmp_path: Path) -> None:
+    """`not (x == y)` and the premise of `implies` score |a - b| (robust); int against a whole
+    number is exact; an int against a real, under `always` or in `iff`, is linted."""
+
+    spec = tmp_path / "eq.stl"
+    spec.write_text(
+        "signal x: real\nsignal y: real\nsignal n: int\n"
+        "spec s9 = not (x == y)\nspec s17 = x == y implies n == 1\nspec a = n == x\n"
+        "spec b = n == 3\nspec c = x == 2.5\nspec d = always (x == y)\n"
+        "spec e = x == y iff n == 2\n"
+    )
+    program = load(str(spec))
+    lines = sorted(d.labels[0].span.line for d in program.diagnostics if d.code == "real-equality")
+    assert lines == [6, 8, 9, 10]

@@ -672,3 +672,55 @@ def test_a_malformed_lookup_table_is_located(
     err = capsys.readouterr().err
     assert message in err
     assert "lut.stl:2:" in err
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (
+            "interp2(x, x, [0, 1, 2], [0, 1], [[0, 1, 2], [10, 11, 12]])",
+            "zs has 2 rows for 3 xs",
+        ),
+        ("interp2(x, x, [0, 1], [0, 1], [[1, 2, 3], [4]])", "row 1 of `interp2`'s zs has 3"),
+    ],
+)
+def test_a_table_written_by_rows_must_have_the_grid_s_shape(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], call: str, message: str
+) -> None:
+    """A transposed or ragged nested table has the right number of entries in total, and was
+    read silently in the wrong places."""
+    spec = tmp_path / "lut.stl"
+    spec.write_text(f"signal x: real\nspec a = {call} > 0\n")
+    assert main(["compile", str(spec)]) == 2
+    err = capsys.readouterr().err
+    assert "error[dimension-mismatch]" in err and message in err
+
+
+def test_an_infinite_table_entry_of_weight_zero_adds_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """0 * inf in the bilinear blend made a grid point next to an infinite entry NaN."""
+    spec = tmp_path / "lut.stl"
+    spec.write_text(
+        "param dt = 1\nparam cap = inf\nsignal x: real\nsignal y: real\n"
+        "spec a = interp2(x, y, [0, 1], [0, 1], [[0, cap], [1, 3]]) >= 0\n"
+    )
+    data = tmp_path / "t.csv"
+    data.write_text("time,x,y\n0,0,0\n1,0.5,0\n2,0,1\n3,1,0.5\n")
+    out = tmp_path / "rho.csv"
+    assert main(["monitor", str(spec), "--trace", str(data), "--signal-out", str(out)]) == 0
+    capsys.readouterr()
+    # the robustness of a bare predicate at each sample is its value there
+    assert list(read_columns(str(out))["a"]) == [0.0, 0.5, np.inf, 2.0]
+
+
+def test_a_file_level_let_of_a_condition_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`let e = x <= y` read by `spec s = e` scored +-inf (a bool's robustness) instead of
+    y - x; inside a system it is already a type error."""
+    spec = tmp_path / "l.stl"
+    spec.write_text("signal x: real\nsignal y: real\nlet e = x <= y\nspec s = e\n")
+    assert main(["compile", str(spec)]) == 2
+    err = capsys.readouterr().err
+    assert "error[type-mismatch]: let `e` is a condition" in err and "l.stl:3:9" in err
