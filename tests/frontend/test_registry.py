@@ -73,3 +73,39 @@ def test_each_documented_code_has_severity_and_example() -> None:
         name = section.split("`")[1]
         assert f"*{REGISTRY[name].severity.value}*" in section, name
         assert "Example" in section, name
+
+
+def _documented_examples() -> list[tuple[str, list[str]]]:
+    """``(golden file name, concise lines)`` of every "Example (...; `NAME.stl`):" entry whose
+    second code block is the concise output."""
+    text = DOC.read_text(encoding="utf-8")
+    block = r"```\n((?:(?!```).)*?)\n```"
+    pattern = re.compile(
+        rf"^Example \([^\n]*`([a-z0-9_]+\.stl)`\):\n\n{block}(?:\n\n{block})?", re.M | re.S
+    )
+    out = []
+    for name, first, second in pattern.findall(text):
+        shown = first if first.startswith(name + ":") else second
+        if shown.startswith(name + ":"):  # else the entry shows no concise output
+            out.append((name, shown.splitlines()))
+    return out
+
+
+def test_every_documented_example_prints_what_its_golden_file_prints() -> None:
+    """The concise lines shown in docs/language.md are the golden snapshots' concise lines,
+    with the two comment lines of the golden file taken off the line numbers (the docs show
+    the file without them): a message, help or position changed in the code but not in the
+    docs fails here."""
+    golden = ROOT / "tests" / "frontend" / "golden"
+    examples = _documented_examples()
+    assert len(examples) > 60
+    for name, lines in examples:
+        source = (golden / name).read_text(encoding="utf-8").splitlines()
+        header = next(i for i, line in enumerate(source) if not line.startswith("//"))
+        snap = (golden / name.replace(".stl", ".snap")).read_text(encoding="utf-8")
+        want = []
+        for line in snap.split("--- concise\n", 1)[1].splitlines():
+            m = re.match(r"tests/frontend/golden/(\S+?):(\d+):(\d+): (.*)", line)
+            if m:
+                want.append(f"{m[1]}:{int(m[2]) - header}:{m[3]}: {m[4]}")
+        assert lines == want, name
