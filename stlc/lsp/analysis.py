@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from stlc.diagnostics import Diagnostic, Span, plural
 from stlc.ir import core as C
 from stlc.ir import surface as S
+from stlc.ir import types as T
 from stlc.ir.printer import print_expr, print_interval, print_type
 from stlc.ir.program import CheckedSpec, CheckedSystem, Program
 from stlc.lsp import docs
@@ -639,10 +640,13 @@ class Analysis:
             info = self.program.signals.get(d.name)
         ty: str | None = None
         dim = 1
+        file_let = self._file_let_type(d) if info is None and d.kind == "let" else None
         if info is not None:
             ty = str(info.type)
             shape = _dimension(info.type)
             dim = shape
+        elif file_let is not None:  # a file-level let: its type is the checked value's
+            ty, dim = str(file_let), _dimension(file_let)
         else:
             t = getattr(decl, "type", None)
             if isinstance(decl, S.Control):
@@ -665,6 +669,14 @@ class Analysis:
         if isinstance(decl, S.Control):
             lines.append(f'computed by `extern "{decl.target}"`')
         return "\n\n".join(lines)
+
+    def _file_let_type(self, d: Definition) -> T.Type | None:
+        """The checked type of a file-level ``let`` (None inside a system or when unknown)."""
+        if d.system is not None or d.span is None:
+            return None
+        scope = self.checker.module_scopes.get(d.span.file or "")
+        sym = scope.symbols.get(d.name) if scope is not None else None
+        return getattr(sym, "type", None)
 
     def _spec(self, d: Definition) -> CheckedSpec | None:
         table = self.program.specs if d.kind == "spec" else self.program.assumes

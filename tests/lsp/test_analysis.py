@@ -226,3 +226,10 @@ def test_every_built_in_function_has_its_signature_in_hover_and_completion() -> 
         assert docs.function_signature(fn).startswith(f"{fn}("), fn  # type: ignore[union-attr]
     items = {i.label: i for i in analysis.completions(text.index("interp2"))}
     assert items["interp1"].detail == "interp1(x, xs, ys)"
+
+
+def test_hover_gives_a_file_level_let_its_checked_type() -> None:
+    """File-level lets said 'type unknown'; their type is the checked value's."""
+    text = "param k = 2\nsignal w: vec2\nlet v = w * k\nspec a = always (v.x > 0)\n"
+    hover = analyse("t.stl", text).hover(text.index("v.x"))
+    assert hover is not None and "**let** `v`: vec2" in hover[0] and "dimension: 2" in hover[0]
