@@ -57,7 +57,6 @@ class CMAES(Optimizer):
     local_jump: float = 5.0
     local_sigma: float = 0.05
     local_patience: int = 2
-    max_generations: int | None = None
 
     def __post_init__(self) -> None:
         check_int("population", self.population, 2, optional=True)
@@ -93,7 +92,6 @@ class CMAES(Optimizer):
                 "verbose": -9,
                 "verb_disp": 0,
                 "verb_log": 0,
-                **({"maxiter": self.max_generations} if self.max_generations else {}),
             }
 
         best = math.inf
