@@ -39,7 +39,7 @@ class _OnlyRecipes:
         pass
 
 
-def _run(spec: str, tmp: Path, executor: Any = None) -> CheckResult:
+def _run(spec: str | Path, tmp: Path, executor: Any = None) -> CheckResult:
     path = str(HERE / spec)
     program: Any = load_checked(path, "concise")
     (check,) = program.checks.values()
@@ -80,6 +80,23 @@ def test_process_and_dask_workers_give_the_in_process_check(tmp_path: Path) -> N
         dashboard_address=None, silence_logs=40,
     ) as cluster, DaskExecutor(cluster.scheduler_address) as dask:  # fmt: skip
         assert _summary(_run("unsafe.stl", tmp_path / "c", _OnlyRecipes(dask))) == _summary(local)
+
+
+def test_a_check_assuming_an_assumption_runs_in_the_workers_too(toy_dir: Path) -> None:
+    """`assuming NAME` learns nothing: the workers project onto the written assumption."""
+    spec = toy_dir / "assuming.stl"
+    spec.write_text(
+        'import unsafe_toy from "toy.stl"\nimport drift from "toy.stl"\n'
+        "assume leaning on unsafe_toy = always (d <= 1.2 - 0.5 * x and d >= -1)\n"
+        "check drift on unsafe_toy assuming leaning {\n"
+        "  falsifier cross_entropy(budget = 200, control_points = 4)\n}\n"
+    )
+    local = _run(spec, toy_dir / "a")
+    assert local.verdict == "unsafe"
+    with ProcessExecutor(2) as pool:
+        sent = _OnlyRecipes(pool)
+        assert _summary(_run(spec, toy_dir / "b", sent)) == _summary(local)
+    assert sent.calls >= 1
 
 
 def test_check_cli_with_workers_reports_what_it_reports_in_process(tmp_path: Path) -> None:
