@@ -88,7 +88,7 @@ def test_file_level_enum_types_and_members(tmp_path: Any, capsys: Any) -> None:
     spec = tmp_path / "g.stl"
     spec.write_text(
         'import Gear from "lib.stl"\nparam dt = 0.1 s\nsignal g: Gear\n'
-        "let lo = g == low\nspec s = always[0, 0.1 s] (g == low)\n"
+        "let lo = if g == low then 1 else 0\nspec s = always[0, 0.1 s] (g == low and lo > 0)\n"
     )
     trace = tmp_path / "t.csv"
     trace.write_text("time,g\n0,0\n0.1,1\n")
