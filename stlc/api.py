@@ -22,6 +22,14 @@ from stlc.ir.program import CheckedSpec, Program
 AMBIGUOUS_SPEC = code(
     "ambiguous-spec", "a file with several specs and no choice of one (--spec, or a name)"
 )
+UNKNOWN_SPEC = code("unknown-spec", "a spec name the file does not declare")
+
+
+class UnknownSpecError(StlcError, KeyError):
+    """``specs[name]`` or ``specs.spec(name)`` for a name the file does not declare: the
+    ``unknown-spec`` diagnostic, and a ``KeyError`` (``name in specs`` is False)."""
+
+    __str__ = Exception.__str__  # the message, not KeyError's quoted repr
 
 
 class CompiledSpec:
@@ -149,7 +157,16 @@ class Specs(Mapping[str, CompiledSpec]):
 
         spec = self.program.specs.get(name) or self.program.assumes.get(name)
         if spec is None:
-            raise KeyError(name)
+            from stlc.passes.typecheck import suggest
+
+            names = list(self)
+            raise UnknownSpecError(
+                diagnostic(
+                    UNKNOWN_SPEC,
+                    f"no spec or assumption named `{name}`",
+                    help=suggest(str(name), names) or "names: " + (", ".join(names) or "none"),
+                )
+            )
         if dt is not None and not (
             isinstance(dt, int | float) and not isinstance(dt, bool) and 0 < dt < float("inf")
         ):

@@ -481,6 +481,13 @@ def test_api_iterates_over_specs_and_assumptions(tmp_path: Path) -> None:
         specs.robustness({"x": np.zeros(3), "u": np.zeros(3)})
     assert [d.code for d in err.value.diagnostics] == ["ambiguous-spec"]
     assert "`s`, `calm`" in str(err.value)
+    # an unknown name is the coded unknown-spec, and still the KeyError of a Mapping
+    with pytest.raises(stlc.api.UnknownSpecError) as unknown:
+        specs["clam"]
+    assert isinstance(unknown.value, KeyError) and "nope" not in specs
+    assert unknown.value.diagnostics[0].code == "unknown-spec"
+    assert unknown.value.diagnostics[0].help == "did you mean `calm`?"
+    assert str(unknown.value) == "[unknown-spec] no spec or assumption named `clam`"
 
 
 def test_api_spec_without_signals_takes_the_shape_of_those_passed(tmp_path: Path) -> None:
