@@ -111,9 +111,10 @@ repository:
     comment: >-
       A temporal operator followed by a bracket with a comma or colon inside: the bracket is
       its interval (the lexer's INTERVAL terminal). Bounds are numbers with optional time
-      units, params or inf.
+      units, params or inf. An interval may span lines: a bracket whose line ends before its
+      comma, or before its closing bracket after the comma, opens one too.
     name: meta.interval.stl-spec
-    begin: (?:\b(always|alw|eventually|ev|historically|once|until|release|since|G|F|H|O|U|R|S)|([□◇■◆]))\s*(\[)(?=[^\[\]\n,:]*[,:][^\[\]\n]*\])
+    begin: (?:\b(always|alw|eventually|ev|historically|once|until|release|since|G|F|H|O|U|R|S)|([□◇■◆]))\s*(\[)(?=[^\[\]\n,:]*[,:][^\[\]\n]*(?:\]|$)|[^\[\]\n,:]*$)
     end: \]
     beginCaptures:
       "1": { name: keyword.operator.temporal.stl-spec }
