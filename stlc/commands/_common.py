@@ -147,6 +147,9 @@ def write_atomic(path: str, data: str | bytes) -> None:
     as it was. A symbolic link is followed: its target is replaced and the link kept."""
     path = os.path.realpath(path)
     directory = os.path.dirname(path)
+    if os.path.exists(path) and not os.access(path, os.W_OK):
+        # a rename would replace it all the same: respect the file's own permission
+        raise _cannot_write(path, PermissionError(13, "the file is read-only"))
     try:
         os.makedirs(directory, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=".stlc-", suffix=".tmp", dir=directory)

@@ -88,6 +88,12 @@ def run(args: argparse.Namespace) -> int:
     from stlc.diagnostics import StlcError
 
     status = 0
+    collected: list[Any] = []  # a JSON run prints them as one object at the end
+
+    def emit(diags: Any, sources: dict[str, str]) -> None:
+        collected.extend(diags)
+        emit_diagnostics(diags, args.format, sources)
+
     for path in expand(args.files):
         newline = "\n"
         if path == "-":  # read as a file is: universal newlines, the ending kept
@@ -99,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
             except UnicodeDecodeError as exc:
                 from stlc.passes.resolve import read_error
 
-                emit_diagnostics([read_error("<stdin>", exc)], args.format, {})
+                emit([read_error("<stdin>", exc)], {})
                 status = 2
                 continue
             finally:
@@ -111,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
             except (OSError, UnicodeDecodeError) as exc:
                 from stlc.passes.resolve import read_error
 
-                emit_diagnostics([read_error(path, exc)], args.format, {})
+                emit([read_error(path, exc)], {})
                 status = 2
                 continue
         # a byte-order mark (some editors write one) is not part of the program: format the
@@ -121,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
         name = path if path != "-" else "<stdin>"
         out, diags = format_text(text, name)
         if out is None:
-            emit_diagnostics(diags, args.format, {name: text})
+            emit(diags, {name: text})
             internal = any(d.code == "internal-error" for d in diags)
             status = max(status, 3 if internal else 2)
             continue
@@ -146,8 +152,13 @@ def run(args: argparse.Namespace) -> int:
             try:
                 write_atomic(path, bom + out.replace("\n", newline))
             except StlcError as exc:  # cannot-write: the file is left as it was
-                emit_diagnostics(exc.diagnostics, args.format, {})
+                emit(exc.diagnostics, {})
                 status = max(status, 2)
                 continue
             sys.stderr.write(f"formatted {path}\n")
+    if args.format == "json" and collected:
+        import json
+
+        sys.stdout.write(json.dumps({"diagnostics": [d.to_json() for d in collected]}, indent=2))
+        sys.stdout.write("\n")
     return status

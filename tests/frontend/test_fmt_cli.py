@@ -321,3 +321,41 @@ def test_fmt_of_standard_input_keeps_its_line_endings(end: str) -> None:
     messy = text.replace("always[0, 1]", "always[0,1]")
     done = subprocess.run([*run, "-"], input=messy.encode(), capture_output=True)
     assert done.returncode == 0 and done.stdout == text.encode()
+
+
+def test_fmt_respects_a_read_only_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The rename replaced a file the user may not write (only the folder's permission
+    counted). os.access is patched: root may write anything, so chmod alone proves nothing."""
+    import stlc.commands._common as common
+
+    locked = tmp_path / "locked.stl"
+    locked.write_text("spec   a = true\n", encoding="utf-8")
+    real_access = os.access
+
+    def access(path: str, mode: int) -> bool:
+        return False if os.path.basename(path) == "locked.stl" else real_access(path, mode)
+
+    monkeypatch.setattr(common.os, "access", access)
+    assert main(["fmt", str(locked)]) == 2
+    assert "read-only" in capsys.readouterr().err
+    assert locked.read_text(encoding="utf-8") == "spec   a = true\n"
+
+
+@pytest.mark.parametrize("case", ["missing", "syntax", "stdin"])
+def test_fmt_json_prints_its_diagnostics_on_standard_output(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], case: str
+) -> None:
+    """`fmt --format json` printed nothing at all for a file it could not read or parse."""
+    import io
+    import json
+
+    bad = tmp_path / "bad.stl"
+    bad.write_text("spec a = (x\n", encoding="utf-8")
+    target = {"missing": str(tmp_path / "nope.stl"), "syntax": str(bad), "stdin": "-"}[case]
+    if case == "stdin":
+        monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(b"spec a = (x\n")))
+    assert main(["fmt", "--format", "json", target]) == 2
+    diagnostics = json.loads(capsys.readouterr().out)["diagnostics"]
+    assert diagnostics and diagnostics[0]["severity"] == "error"
