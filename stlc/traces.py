@@ -245,6 +245,7 @@ def read_csv(
             )
         step = float((time[-1] - time[0]) / (len(time) - 1))
         _check_uniform(path, time, steps, step)
+        step = _snap_step(time, step)
     else:
         step = dt if dt is not None else 1.0
     # with a declared period, every sample lies on its grid (so a small error in the period
@@ -295,6 +296,24 @@ def _check_uniform(
             f" {time[r] - time[0] - r * step:+.3g} s off the grid of step {step:.6g} s",
             help="resample the trace on a uniform grid",
         )
+
+
+def _snap_step(time: NDArray[np.float64], step: float) -> float:
+    """The shortest decimal step that explains the timestamps as well as the estimated
+    ``step`` does: rounded to 1, 2, ... significant digits, the first whose grid
+    ``time[0] + k * s`` stays within the estimate's own residual (doubled) or the timestamps'
+    floating-point resolution. Absolute timestamps (Unix time, 1.7e9 s written as %.1f) make
+    the estimate 0.100000005 s, which no 0.5 s interval bound is a multiple of; the step they
+    stand for is 0.1 s. A true step of 0.1000001 s is kept: 0.1 would move the samples."""
+    k = np.arange(time.shape[0])
+    residual = float(np.max(np.abs(time - (time[0] + k * step))))
+    resolution = 4.0 * float(np.spacing(np.max(np.abs(time))))
+    allowed = max(2.0 * residual, resolution)
+    for digits in range(1, 16):
+        candidate = float(f"{step:.{digits}g}")
+        if candidate > 0 and np.max(np.abs(time - (time[0] + k * candidate))) <= allowed:
+            return candidate
+    return step
 
 
 def check_values(trace: Trace, types: Mapping[str, object]) -> None:

@@ -731,3 +731,20 @@ def test_a_file_level_let_of_a_condition_is_refused(
     assert main(["compile", str(spec)]) == 2
     err = capsys.readouterr().err
     assert "error[type-mismatch]: let `e` is a condition" in err and "l.stl:3:9" in err
+
+
+def test_absolute_timestamps_give_the_period_they_stand_for(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Unix-time stamps (1.7e9 s, written as %.1f) made the inferred dt 0.100000005 s, so a
+    0.5 s bound was interval-off-grid; a true period of 0.1000001 s is kept as it is."""
+    spec = tmp_path / "a.stl"
+    spec.write_text("signal x: real\nspec a = always[0, 0.5 s] (x > 0)\n")
+    unix = tmp_path / "unix.csv"
+    unix.write_text("time,x\n" + "".join(f"{1_700_000_000.0 + 0.1 * k:.1f},1\n" for k in range(20)))
+    assert main(["monitor", str(spec), "--trace", str(unix), "--format", "json"]) == 0
+    assert json.loads(capsys.readouterr().out)["dt"] == 0.1
+    odd = tmp_path / "odd.csv"
+    odd.write_text("time,x\n" + "".join(f"{k * 0.1000001!r},1\n" for k in range(20)))
+    assert main(["monitor", str(spec), "--trace", str(odd)]) == 2
+    assert "not a multiple of dt = 0.1000001 s" in capsys.readouterr().err
