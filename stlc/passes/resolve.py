@@ -35,7 +35,16 @@ RESERVED_WORDS = frozenset((*OPERATOR_WORDS, "if", "then", "else", "in"))
 
 
 def reserved_name(name: str, span: Span | None, what: str) -> Diagnostic | None:
-    """``reserved-name`` when ``name`` is a reserved word, else None."""
+    """``reserved-name`` when ``name`` is a reserved word or ``time`` (the first column of
+    every trace and robustness CSV: a signal or spec of that name could never be read back),
+    else None."""
+    if name == "time":
+        return diagnostic(
+            RESERVED_NAME,
+            f"`time` is the time column of traces and cannot name {what}",
+            span,
+            help="choose another name, e.g. `t_` or `clock`",
+        )
     if name not in RESERVED_WORDS:
         return None
     return diagnostic(
