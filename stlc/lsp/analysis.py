@@ -581,8 +581,9 @@ class Analysis:
                 unit_text = f" {unit}" if unit else ""
                 lines = [f"**param** `{d.name}`{where}: {ty or 'a constant'}"]
                 lines.append(f"value: `{value}{unit_text}`")
-                if unit == "s" and info is not None and isinstance(info.value, float):
-                    samples = self._samples(info.value, d.system)
+                seconds = info.value if info is not None else self._file_param_value(d)
+                if unit == "s" and isinstance(seconds, float):
+                    samples = self._samples(seconds, d.system)
                     if samples is not None:
                         lines.append(f"= {samples}")
                 return "\n\n".join(lines)
@@ -621,6 +622,19 @@ class Analysis:
             if sym is not None and isinstance(sym.expr, C.Const):
                 return _number(sym.expr.value), sym.unit
         return print_expr(decl.value), None
+
+    def _file_param_value(self, d: Definition) -> object:
+        """The folded value of a file-level param (None inside a system or when unknown)."""
+        if d.system is not None or d.span is None:
+            return None
+        scope = self.checker.module_scopes.get(d.span.file or "")
+        sym = scope.symbols.get(d.name) if scope is not None else None
+        expr = getattr(sym, "expr", None)
+        return (
+            float(expr.value)
+            if isinstance(expr, C.Const) and not isinstance(expr.value, tuple)
+            else None
+        )
 
     def _samples(self, seconds: float, system: str | None) -> str | None:
         checked = self._checked_system(system, None)

@@ -233,3 +233,10 @@ def test_hover_gives_a_file_level_let_its_checked_type() -> None:
     text = "param k = 2\nsignal w: vec2\nlet v = w * k\nspec a = always (v.x > 0)\n"
     hover = analyse("t.stl", text).hover(text.index("v.x"))
     assert hover is not None and "**let** `v`: vec2" in hover[0] and "dimension: 2" in hover[0]
+
+
+def test_hover_counts_the_samples_of_a_file_level_duration() -> None:
+    """docs/editor.md: a duration param's hover gives its samples; file-level ones did not."""
+    text = "param dt = 0.1 s\nparam W = 1 s\nsignal x: real\nspec a = always[0, W] (x > 0)\n"
+    hover = analyse("t.stl", text).hover(text.index("W]"))
+    assert hover is not None and "= 10 samples of dt = 0.1 s" in hover[0]
