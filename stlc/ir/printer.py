@@ -278,21 +278,43 @@ class _Out:
             self.lines.append(indent + c.text)
             self.last_end = c.span.end
 
-    def trailing(self, end_line: int | None, until: int | None, indent: str = "") -> None:
+    def trailing(
+        self,
+        end_line: int | None,
+        until: int | None,
+        indent: str = "",
+        first_line: int | None = None,
+        count: int = 1,
+    ) -> None:
         """Append comments that start on ``end_line`` (or inside the statement) to its last line.
+        When the statement's ``count`` printed lines are its source lines one for one (source
+        lines ``first_line`` to ``end_line``), a comment inside it stays on its own line
+        instead, so that the comments of a statement kept on several lines are not joined.
         A comment that spans lines cannot trail: it follows on its own lines, at ``indent``, as
         an own-line comment there would be printed, so that formatting again changes nothing."""
-        extra: list[str] = []
+        extra: dict[int, list[str]] = {}
         blocks: list[str] = []
+        same_layout = (
+            first_line is not None and end_line is not None and end_line - first_line + 1 == count
+        )
         while self.comments and (
             (until is not None and self.comments[0].span.start < until)
             or (end_line is not None and self.comments[0].span.line == end_line)
         ):
             c = self.comments.pop(0)
-            (blocks if "\n" in c.text else extra).append(c.text)
-        if extra and self.lines:
-            self.trailing_at[len(self.lines) - 1] = len(self.lines[-1])
-            self.lines[-1] = self.lines[-1] + "  " + " ".join(extra)
+            if "\n" in c.text:
+                blocks.append(c.text)
+                continue
+            row = count - 1
+            if same_layout and c.span.line is not None:
+                assert first_line is not None
+                row = min(max(c.span.line - first_line, 0), count - 1)
+            extra.setdefault(row, []).append(c.text)
+        for row, texts in extra.items():
+            at = len(self.lines) - count + row
+            if 0 <= at < len(self.lines):
+                self.trailing_at[at] = len(self.lines[at])
+                self.lines[at] = self.lines[at] + "  " + " ".join(texts)
         self.lines.extend(indent + text for text in blocks)
 
     def aligned(self) -> list[str]:
@@ -337,7 +359,7 @@ class _Out:
         if span is not None:
             # after a block's header (`... {`) a comment on its own line is inside the block
             inner = indent + INDENT if lines and lines[-1].endswith("{") else indent
-            self.trailing(span.end_line, span.end, inner)
+            self.trailing(span.end_line, span.end, inner, span.line, max(len(lines), 1))
             self.last_end = span.end
 
 

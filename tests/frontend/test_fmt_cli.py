@@ -359,3 +359,24 @@ def test_fmt_json_prints_its_diagnostics_on_standard_output(
     assert main(["fmt", "--format", "json", target]) == 2
     diagnostics = json.loads(capsys.readouterr().out)["diagnostics"]
     assert diagnostics and diagnostics[0]["severity"] == "error"
+
+
+def test_a_statement_kept_on_several_lines_keeps_each_comment_on_its_line() -> None:
+    """The comments of a multi-line statement were all joined onto its last line, so a second
+    fmt could not tell them apart; when the printed lines are the source lines one for one,
+    each comment stays on its own line."""
+    text = (
+        "signal x: real\nsignal y: real\n"
+        "spec u5 = (x > 0) until[0, 0.3 s] (y < 0)  // first part\n"
+        "  and (x > 0) release[0, 0.3 s] (y < 0)    // second part\n"
+        "  and always[0, 1 s] (x <= 100)            // third part\n"
+    )
+    out, diags = format_text(text, "c.stl")
+    assert out is not None and not diags
+    lines = out.splitlines()
+    assert [line.split("//")[1].strip() for line in lines[2:]] == [
+        "first part",
+        "second part",
+        "third part",
+    ]
+    assert format_text(out, "c.stl")[0] == out
