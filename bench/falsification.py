@@ -1,8 +1,8 @@
 """Falsification benchmarks (not tests): ARCH-COMP chasing cars and simulator throughput.
 
-    python bench/falsification.py cc [--seeds 10] [--budget 300] [--optimizers a,b|file]
-                                     [--specs CC1,..] [--control-points K] [--population N]
-                                     [--snap F]
+    python bench/falsification.py cc [--seeds 10] [--first-seed 0] [--budget 300]
+                                     [--optimizers a,b|file] [--specs CC1,..]
+                                     [--control-points K] [--population N] [--snap F]
     python bench/falsification.py throughput [--batch 1000] [--repeat 5]
 
 ``cc`` runs each requirement CC1-CC5 and CCx with ``--seeds`` seeds per optimiser (``file``:
@@ -77,7 +77,7 @@ def bench_cc(args: argparse.Namespace) -> None:
             firsts: list[int] = []
             hits = 0
             started = time.process_time()
-            for seed in range(args.seeds):
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
                 search = pb.search()
                 opt = make_optimizer(settings.optimizer, **optimizer_options(settings))
                 res = opt.minimize(search, args.budget, np.random.default_rng(seed))
@@ -208,6 +208,9 @@ def main() -> None:
     sub = p.add_subparsers(dest="what", required=True)
     cc = sub.add_parser("cc")
     cc.add_argument("--seeds", type=int, default=10)
+    cc.add_argument(
+        "--first-seed", type=int, default=0, help="run seeds FIRST..FIRST+SEEDS-1 (0: the table's)"
+    )
     cc.add_argument("--budget", type=int, default=300)
     cc.add_argument("--population", type=int, default=None)
     cc.add_argument("--control-points", type=int, default=None)
