@@ -17,12 +17,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.diagnostics import StlcError, code, diagnostic
-from stlc.ir.program import CheckedSpec, Program
+from stlc.ir.program import UNKNOWN_SPEC, CheckedSpec, Program
 
 AMBIGUOUS_SPEC = code(
     "ambiguous-spec", "a file with several specs and no choice of one (--spec, or a name)"
 )
-UNKNOWN_SPEC = code("unknown-spec", "a spec name the file does not declare")
 
 
 class UnknownSpecError(StlcError, KeyError):

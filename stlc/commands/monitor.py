@@ -14,7 +14,6 @@ from typing import Any
 
 from stlc.diagnostics import code, plural
 
-UNKNOWN_SPEC = code("unknown-spec", "a spec name the file does not declare")
 UNDEFINED_ROBUSTNESS = code(
     "undefined-robustness",
     "a spec whose robustness is NaN on the trace (a predicate undefined there)",
@@ -61,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
     from stlc.commands._common import CANNOT_WRITE, load_checked, same_file
     from stlc.diagnostics import StlcError, diagnostic, fail
     from stlc.ir import types as T
+    from stlc.ir.program import UNKNOWN_SPEC
     from stlc.passes.check import lower_spec
     from stlc.passes.typecheck import suggest
     from stlc.robustness.compile import Robustness

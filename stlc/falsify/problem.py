@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from stlc.api import AMBIGUOUS_SPEC
 from stlc.diagnostics import code, fail
 from stlc.ir import core as C
-from stlc.ir.program import CheckedSpec, CheckedSystem, Program, SetSpec
+from stlc.ir.program import UNKNOWN_SPEC, CheckedSpec, CheckedSystem, Program, SetSpec
 from stlc.robustness.compile import Robustness
 from stlc.system.initial import InitialSet
 from stlc.system.inputs import InputParameterisation
@@ -32,7 +32,6 @@ if TYPE_CHECKING:  # the optimisers' package imports scipy: only search() needs 
 
 Array = NDArray[np.float64]
 
-UNKNOWN_SPEC = code("unknown-spec", "a spec name the file does not declare")
 SPEC_WITHOUT_SYSTEM = code("spec-without-system", "a spec that is not about a system")
 UNBOUNDED_HORIZON = code("unbounded-horizon", "a spec without a finite horizon to simulate")
 UNSIMULATED_SIGNAL = code(

@@ -11,10 +11,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from stlc.diagnostics import Diagnostic, Span
+from stlc.diagnostics import Diagnostic, Span, code
 from stlc.ir import core as C
 from stlc.ir import surface as S
 from stlc.ir.types import Type
+
+#: the one registration of the code every command and the API raise for an undeclared name
+UNKNOWN_SPEC = code("unknown-spec", "a spec name the file does not declare")
 
 
 @dataclass(frozen=True)
