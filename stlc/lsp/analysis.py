@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 from stlc.diagnostics import Diagnostic, Span, plural
 from stlc.ir import core as C
 from stlc.ir import surface as S
-from stlc.ir import types as T
 from stlc.ir.printer import print_expr, print_interval, print_type
 from stlc.ir.program import CheckedSpec, CheckedSystem, Program
 from stlc.lsp import docs
@@ -34,7 +33,7 @@ from stlc.lsp.positions import front_end_text
 from stlc.passes.check import BOUND_OPTIONS, CHECK_OPTIONS, FALSIFIER_OPTIONS, Checker
 from stlc.passes.normalise import nnf
 from stlc.passes.resolve import LoadedModule, Loader, Reader, read_file
-from stlc.passes.typecheck import FUNCTIONS, Elaborator
+from stlc.passes.typecheck import FUNCTIONS, Elaborator, Symbol
 from stlc.syntax.parser import (
     ALIASES,
     BINARY_TEMPORAL,
@@ -617,24 +616,25 @@ class Analysis:
         info = checked.params.get(d.name) if checked is not None else None
         if info is not None:
             return _number(info.value), info.unit
-        if d.system is None and d.span is not None and d.span.file in self.checker.module_scopes:
-            sym = self.checker.module_scopes[d.span.file].symbols.get(d.name)
-            if sym is not None and isinstance(sym.expr, C.Const):
-                return _number(sym.expr.value), sym.unit
+        sym = self._file_symbol(d)
+        if sym is not None and isinstance(sym.expr, C.Const):
+            return _number(sym.expr.value), sym.unit
         return print_expr(decl.value), None
 
-    def _file_param_value(self, d: Definition) -> object:
-        """The folded value of a file-level param (None inside a system or when unknown)."""
+    def _file_symbol(self, d: Definition) -> Symbol | None:
+        """The checked symbol of a file-level definition (None inside a system or unknown)."""
         if d.system is not None or d.span is None:
             return None
         scope = self.checker.module_scopes.get(d.span.file or "")
-        sym = scope.symbols.get(d.name) if scope is not None else None
-        expr = getattr(sym, "expr", None)
-        return (
-            float(expr.value)
-            if isinstance(expr, C.Const) and not isinstance(expr.value, tuple)
-            else None
-        )
+        return scope.symbols.get(d.name) if scope is not None else None
+
+    def _file_param_value(self, d: Definition) -> float | None:
+        """The folded value of a file-level scalar param (None inside a system or unknown)."""
+        sym = self._file_symbol(d)
+        expr = sym.expr if sym is not None else None
+        if isinstance(expr, C.Const) and not isinstance(expr.value, tuple):
+            return float(expr.value)
+        return None
 
     def _samples(self, seconds: float, system: str | None) -> str | None:
         checked = self._checked_system(system, None)
@@ -654,7 +654,8 @@ class Analysis:
             info = self.program.signals.get(d.name)
         ty: str | None = None
         dim = 1
-        file_let = self._file_let_type(d) if info is None and d.kind == "let" else None
+        sym = self._file_symbol(d) if info is None and d.kind == "let" else None
+        file_let = sym.type if sym is not None else None
         if info is not None:
             ty = str(info.type)
             shape = _dimension(info.type)
@@ -683,14 +684,6 @@ class Analysis:
         if isinstance(decl, S.Control):
             lines.append(f'computed by `extern "{decl.target}"`')
         return "\n\n".join(lines)
-
-    def _file_let_type(self, d: Definition) -> T.Type | None:
-        """The checked type of a file-level ``let`` (None inside a system or when unknown)."""
-        if d.system is not None or d.span is None:
-            return None
-        scope = self.checker.module_scopes.get(d.span.file or "")
-        sym = scope.symbols.get(d.name) if scope is not None else None
-        return getattr(sym, "type", None)
 
     def _spec(self, d: Definition) -> CheckedSpec | None:
         table = self.program.specs if d.kind == "spec" else self.program.assumes
