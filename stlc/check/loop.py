@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.diagnostics import code, fail
+from stlc.falsify.executors import CachedFactory, ExecutorBase, InProcessExecutor
 from stlc.falsify.problem import FalsificationProblem, Settings, trace_length, witness
 from stlc.ir import core as C
 from stlc.ir import types as T
@@ -424,7 +425,6 @@ class CheckLoop:
         """Run the optimiser; return the result and the falsifying parameter rows found
         (best first, at most ``counterexamples``) with their robustness."""
         from stlc.commands.falsify import optimizer_options
-        from stlc.falsify.executors import CachedFactory, InProcessExecutor
         from stlc.falsify.optimizers import make_optimizer
 
         found_params: list[Array] = []
@@ -789,9 +789,10 @@ class CheckLoop:
         return state
 
 
-class _Recording:
+class _Recording(ExecutorBase):
     """An executor that keeps the falsifying rows (negative robustness) of every chunk it
-    runs, with their robustness; otherwise the executor it wraps."""
+    runs, with their robustness; otherwise the executor it wraps (which whoever made it
+    closes: ``close`` here releases nothing)."""
 
     def __init__(self, inner: Any, params: list[Array], rho: list[Array]) -> None:
         self.inner = inner
@@ -810,15 +811,6 @@ class _Recording:
                 self.params.append(params[bad])
                 self.rho.append(rho[bad])
         return results
-
-    def close(self) -> None:
-        """The wrapped executor is closed by whoever made it."""
-
-    def __enter__(self) -> _Recording:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
 
 def build_objective(

@@ -221,7 +221,7 @@ def run(args: argparse.Namespace) -> int:
             on_iteration=live.iteration,
             on_progress=live.on_progress,
             overrides=overrides,
-            executor=executor if remote else None,
+            executor=executor,
             recipe=recipe,
         )
         if args.iterations is not None:

@@ -71,7 +71,10 @@ class Executor(Protocol):
     ) -> None: ...
 
 
-class _ContextManaged:
+class ExecutorBase:
+    """What every executor shares: a context manager whose ``close`` releases nothing unless
+    the executor overrides it."""
+
     def close(self) -> None:
         """Nothing to release."""
 
@@ -87,7 +90,7 @@ class _ContextManaged:
         self.close()
 
 
-class InProcessExecutor(_ContextManaged):
+class InProcessExecutor(ExecutorBase):
     """Runs chunks one after another in this process (vectorised inside each chunk)."""
 
     @property
@@ -98,7 +101,7 @@ class InProcessExecutor(_ContextManaged):
         return [fn(b) for b in batches]
 
 
-class ProcessExecutor(_ContextManaged):
+class ProcessExecutor(ExecutorBase):
     """A pool of ``workers`` local processes (``concurrent.futures``).
 
     Workers start with ``forkserver`` where available, else ``spawn``: never plain ``fork``,
@@ -141,7 +144,7 @@ class ProcessExecutor(_ContextManaged):
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
-class DaskExecutor(_ContextManaged):
+class DaskExecutor(ExecutorBase):
     """Sends chunks to a Dask distributed cluster at ``address`` (``tcp://host:port``).
 
     ``dask.distributed`` is an optional extra, imported here only. Tasks are submitted with
