@@ -481,10 +481,13 @@ def _counterexample_names(name: str) -> Any:
 
 
 def _remove_stale(out_dir: str, name: str, files: dict[str, Any]) -> None:
-    """Remove the counterexample files an earlier run of check ``name`` left in ``out_dir``
-    and this one did not write (its unsafe trace after a verified rerun, iterations past this
-    run's last, a PNG where this run wrote only the CSV): the folder then holds one run,
-    the one report.json describes. Only files named by stlc's own pattern are touched."""
+    """Remove the outputs an earlier run of check ``name`` left in ``out_dir`` and this one
+    did not write: counterexamples (its unsafe trace after a verified rerun, iterations past
+    this run's last, a PNG where this run wrote only the CSV) and, when this run learned no
+    bound, the old ``NAME.assume.stl``, ``NAME.bound.png`` and ``positives.csv`` (which
+    `stlc monitor` and imports would otherwise go on reading as if it were this run's). The
+    folder then holds one run, the one report.json describes. Only files with the names stlc
+    gives them are touched."""
     import contextlib
     import glob
 
@@ -492,9 +495,15 @@ def _remove_stale(out_dir: str, name: str, files: dict[str, Any]) -> None:
     for entry in [files.get("counterexample"), *files.get("iterations", [])]:
         if entry:
             kept.update(os.path.abspath(p) for p in entry.values() if p)
+    kept.update(os.path.abspath(files[k]) for k in ("positives", "bound_plot") if k in files)
+    if "positives" in files:  # a bound was learned: this run wrote its assume file
+        kept.add(os.path.abspath(os.path.join(out_dir, f"{name}.assume.stl")))
     pattern = _counterexample_names(name)
-    for path in glob.glob(os.path.join(glob.escape(out_dir), f"{glob.escape(name)}.*")):
-        if pattern.fullmatch(os.path.basename(path)) and os.path.abspath(path) not in kept:
+    fixed = {f"{name}.assume.stl", f"{name}.bound.png", "positives.csv"}
+    for path in glob.glob(os.path.join(glob.escape(out_dir), "*")):
+        base = os.path.basename(path)
+        ours = base in fixed or pattern.fullmatch(base)
+        if ours and os.path.abspath(path) not in kept and os.path.isfile(path):
             with contextlib.suppress(OSError):  # the report lists only this run's files
                 os.unlink(path)
 
@@ -590,7 +599,8 @@ def _summary(report: dict[str, Any], result: Any) -> None:
     if report.get("final_falsification"):
         f = report["final_falsification"]
         console.print(
-            f"  the falsifier's final budget of {f['budget']} simulations found no violation"
+            f"  the falsifier's final budget of {plural(f['budget'], 'simulation')} found no"
+            " violation"
         )
     given = {k: c for k, c in (report["certificates"] or {}).items() if c is not None}
     if given:
@@ -617,8 +627,10 @@ def _summary(report: dict[str, Any], result: Any) -> None:
             console.print("  kappa was tuned on the training positives: paper, a_priori and")
             console.print("  wait_and_judge hold with kappa fixed at its value; holdout regardless")
     if report["assume"]:
-        console.print(f"  bound: {report['assume']}")
+        console.print(f"  bound: {report['assume']}", soft_wrap=True)
     elif verdict == "verified" and result.state.bound is None and result.feature_map is not None:
-        console.print("  no input in the physical sets violated the spec: no bound is written")
+        console.print("  no run inside the physical sets violated the spec: no bound is written")
     if report["files"].get("counterexample"):
-        console.print(f"  counterexample: {report['files']['counterexample']['csv']}")
+        console.print(
+            f"  counterexample: {report['files']['counterexample']['csv']}", soft_wrap=True
+        )

@@ -216,6 +216,7 @@ def run(args: argparse.Namespace) -> int:
         counterexample = None
         if result.falsified:
             counterexample = write_counterexample(problem, result.best_params, out_dir, spec.name)
+        _remove_stale(out_dir, spec.name, counterexample)
     report = {
         "spec": spec.name,
         "system": spec.system,
@@ -355,6 +356,20 @@ def write_counterexample(
         reason = err.diagnostics[0].message if err.diagnostics else "cannot be written"
         sys.stderr.write(f"stlc: warning: no plot of the counterexample: {reason}\n")
     return {"csv": csv_path, "plot": png_path}
+
+
+def _remove_stale(out_dir: str, name: str, written: dict[str, Any] | None) -> None:
+    """Remove ``NAME.counterexample.csv`` / ``.png`` that an earlier run left in ``out_dir``
+    and this run did not write (it found no violation, or wrote no plot): the folder then
+    shows only this run's counterexample, the one its report names."""
+    import contextlib
+
+    kept = {os.path.abspath(p) for p in (written or {}).values() if p}
+    for suffix in ("csv", "png"):
+        path = os.path.join(out_dir, f"{name}.counterexample.{suffix}")
+        if os.path.isfile(path) and os.path.abspath(path) not in kept:
+            with contextlib.suppress(OSError):
+                os.unlink(path)
 
 
 def replay(problem: Any, params: Any) -> dict[str, Any]:

@@ -143,9 +143,10 @@ def test_a_split_outside_kappas_range_is_warned_about(
 def test_verified_before_anything_is_learned_writes_no_bound(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """The first falsification (no bound yet) finds nothing: verified for every input in its
-    physical set; no assume file, no positives.csv, null certificates, and the summary says
-    why (docs/cli.md)."""
+    """The first falsification (no bound yet) finds nothing: verified as far as its budget
+    reaches; no assume file, no positives.csv, null certificates, and the summary says why
+    (docs/cli.md). An earlier run's bound in the folder goes too: `stlc monitor` and imports
+    would otherwise go on reading a bound the report says does not exist."""
     rng = np.random.default_rng(0)
     rows = "".join(
         f"{k / 10},{a},{b}\n" for k, (a, b) in enumerate(rng.uniform(-0.1, 0.1, (50, 2)))
@@ -160,8 +161,14 @@ def test_verified_before_anything_is_learned_writes_no_bound(
         "  }\n  falsifier uniform(budget = 20, control_points = 3)\n}\n"
     )
     out = tmp_path / "o"
+    out.mkdir()
+    earlier = ["safe.assume.stl", "safe.bound.png", "positives.csv"]
+    for name in [*earlier, "other.assume.stl"]:
+        (out / name).write_text("an earlier run's\n")
     code, report = run_cli(["check", str(spec), "--out", str(out), "--format", "json"], capsys)
     assert report is not None and code == 0
+    assert not any((out / name).exists() for name in earlier)
+    assert (out / "other.assume.stl").exists()  # another check's bound is not this run's
     assert (report["verdict"], len(report["iterations"]), report["assume"]) == ("verified", 1, None)
     assert set(report["certificates"].values()) == {None}
     assert not (out / "safe.assume.stl").exists() and not (out / "positives.csv").exists()

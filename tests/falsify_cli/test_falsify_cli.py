@@ -62,6 +62,22 @@ def test_not_falsified_exits_0_with_null_counterexample(tmp_path: Path, capsys: 
     assert report["simulations"] == 120  # the whole budget, exactly
 
 
+def test_a_run_that_finds_nothing_removes_an_earlier_counterexample(
+    tmp_path: Path, capsys: Any
+) -> None:
+    """An earlier run's `never.counterexample.csv` stayed beside a report saying there is
+    none; another spec's counterexample and other files are not this run's to remove."""
+    earlier = [tmp_path / "never.counterexample.csv", tmp_path / "never.counterexample.png"]
+    others = [tmp_path / "low.counterexample.csv", tmp_path / "never.notes.csv"]
+    for path in earlier + others:
+        path.write_text("an earlier run's\n")
+    rc, report = _json_run(
+        capsys, str(PLANTED), "--spec", "never", "--budget", "5", "--out", str(tmp_path)
+    )
+    assert rc == 0 and report["counterexample"] is None
+    assert not any(p.exists() for p in earlier) and all(p.exists() for p in others)
+
+
 @pytest.mark.parametrize("optimizer", ["uniform", "cross-entropy", "annealing", "cmaes"])
 def test_each_optimiser_finds_the_planted_violation(optimizer: str) -> None:
     prog = load_checked(str(PLANTED), "concise")
