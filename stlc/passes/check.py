@@ -129,7 +129,8 @@ def _seconds(value: float | None) -> float | None:
 
 # ------------------------------------------------------------------ option schemas
 
-# name -> (kind, description); kinds: int+, int0, prob, real+, real, duration, bool, name:<choices>
+# name -> (kind, description); kinds: int+, int0, prob, real+, real0, real, duration, bool,
+# name:<choices>
 FALSIFIER_OPTIONS: dict[str, tuple[str, str]] = {
     "budget": ("int+", "simulations to spend"),
     "samples": ("int+", "simulations to spend (alias of budget)"),
@@ -160,9 +161,9 @@ BOUND_OPTIONS: dict[str, tuple[str, str]] = {
     "features": ("expr", "the feature vector phi(x, d), linear in the bounded input"),
     "hyperplanes": ("int+", "how many hyperplanes (h = min over them)"),
     "gamma": ("real+", "sigmoid sharpness of the region blend"),
-    "reward": ("real", "weight of the negatives' part below zero"),
+    "reward": ("real0", "weight of the negatives' part below zero (at most `penalty`)"),
     "penalty": ("real+", "weight of the negatives' part above zero"),
-    "worst": ("real", "weight of the worst negative"),
+    "worst": ("real0", "weight of the worst negative"),
     "norm": ("real+", "bound on the norm of each region's weights (constant excluded)"),
     "bias": ("real+", "bound on each region's bias"),
     "scan": ("int0", "split points tried over the split's range before tuning it (0: none)"),
@@ -893,7 +894,9 @@ class Checker:
                 problem = "a number strictly between 0 and 1"
         elif kind == "real+" and not number > 0:
             problem = "a positive number"
-        elif kind in ("real", "real+") and math.isinf(number):
+        elif kind == "real0" and not number >= 0:
+            problem = "a number >= 0"
+        elif kind in ("real", "real+", "real0") and math.isinf(number):
             problem = "a finite number"
         if problem is not None:
             self.error(
@@ -1103,6 +1106,18 @@ class Checker:
                 "`kappa` is the threshold of a two-region split, and this bound has one region",
                 spans["kappa"],
                 help="write `regions 2 split EXPR` with it, or drop `kappa`",
+            )
+            return None
+        reward, penalty = options.get("reward", 1.0), options.get("penalty", 50.0)
+        if reward > penalty:  # type: ignore[operator]
+            # the SVM's objective is unbounded below when rewarding beats penalising
+            which = "reward" if "reward" in options else "penalty"
+            self.error(
+                BAD_OPTION_VALUE,
+                f"`reward` ({reward:g}) must not exceed `penalty` ({penalty:g}): the learner's"
+                " program would be unbounded",
+                spans[which],
+                help="the defaults are reward 1 and penalty 50",
             )
             return None
         if "kappa" in options and options.get("scan"):  # scan 0 is no scan

@@ -289,6 +289,45 @@ def test_a_fixed_split_needs_two_regions_and_no_scan(
     assert "error[" in err and message in err
 
 
+@pytest.mark.parametrize(
+    ("options", "line", "message"),
+    [
+        ("    reward 60\n", "reward 60", "`reward` (60) must not exceed `penalty` (50)"),
+        ("    reward 2\n    penalty 1\n", "reward 2", "`reward` (2) must not exceed"),
+        ("    penalty 0.5\n", "penalty 0.5", "`reward` (1) must not exceed `penalty` (0.5)"),
+        ("    reward -1\n", "reward -1", "`reward` must be a number >= 0, not -1"),
+        ("    worst -1\n", "worst -1", "`worst` must be a number >= 0, not -1"),
+    ],
+)
+def test_learner_weights_are_checked_where_they_are_written(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str], options: str, line: str, message: str
+) -> None:
+    """They were the API's `bad-learner-options` (no location, LearnerOptions' field names)
+    when the check ran; they are the spec's values, refused at their line by compile."""
+    safe = (toy_dir / "safe.stl").read_text()
+    text = safe.replace("    hyperplanes 2\n", "    hyperplanes 2\n" + options)
+    (toy_dir / "bad.stl").write_text(text)
+    from stlc.cli import main
+
+    assert main(["compile", str(toy_dir / "bad.stl")]) == 2
+    err = capsys.readouterr().err
+    row = 1 + text[: text.index(line)].count("\n")
+    assert "error[bad-option-value]" in err and message in err and f"bad.stl:{row}:" in err
+    assert "LearnerOptions" not in err
+
+
+def test_zero_learner_weights_are_allowed(toy_dir: Path) -> None:
+    from stlc.passes.check import load
+
+    safe = (toy_dir / "safe.stl").read_text()
+    options = "    reward 0\n    worst 0\n"
+    (toy_dir / "ok.stl").write_text(
+        safe.replace("    hyperplanes 2\n", "    hyperplanes 2\n" + options)
+    )
+    diagnostics = load(str(toy_dir / "ok.stl")).diagnostics
+    assert diagnostics is not None and not [d for d in diagnostics if d.severity.value == "error"]
+
+
 def test_a_fixed_split_with_scan_0_is_no_scan(toy_dir: Path) -> None:
     """`scan 0` means no scan (docs), so it goes with a fixed kappa."""
     from stlc.passes.check import load
