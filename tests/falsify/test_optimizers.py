@@ -241,6 +241,21 @@ def test_batch_size_overrides_population(name: str) -> None:
     assert result.batch_sizes[:3] == (7, 7, 7)
 
 
+@pytest.mark.parametrize("name", NAMES)
+def test_a_population_beyond_the_budget_draws_only_what_is_simulated(name: str) -> None:
+    """A population of 10^12 asked for ~10^13 numbers before the budget cut the batch
+    (MemoryError, exit 3, from `stlc falsify --population 100000000`): the batch is the
+    budget, with the result of a population equal to the budget."""
+    huge = make_optimizer(name, population=10**12).minimize(
+        sines_problem(obj.sines), 30, np.random.default_rng(0), False
+    )
+    assert huge.batch_sizes == (30,)
+    exact = make_optimizer(name, population=30).minimize(
+        sines_problem(obj.sines), 30, np.random.default_rng(0), False
+    )
+    assert huge == exact
+
+
 # ---- budgets are exact, whatever the budget and batch size ---------------------------------------
 
 

@@ -62,7 +62,7 @@ class Annealing(Optimizer):
         check_int("patience", self.patience, 1)
 
     def _search(self, budget: Budget, rng: np.random.Generator, batch_size: int | None) -> None:
-        size = self._population(batch_size, self.population)
+        size = self._population(batch_size, self.population, budget)
         dim = budget.problem.dimension
         first = True
         while True:

@@ -380,10 +380,14 @@ class Optimizer(abc.ABC):
     def _search(self, budget: Budget, rng: np.random.Generator, batch_size: int | None) -> None:
         """Evaluate batches through ``budget`` forever (the budget raises to stop)."""
 
-    def _population(self, batch_size: int | None, option: int | None) -> int:
-        if batch_size is not None:
-            return batch_size
-        return option if option is not None else self.default_population
+    def _population(self, batch_size: int | None, option: int | None, budget: Budget) -> int:
+        """Rows per batch: ``batch_size``, else the ``population`` option, else the default;
+        never more than the budget has left when the search starts (at least
+        ``min_population``): rows past it would be drawn and never simulated, and a
+        population of 10^8 would ask for gigabytes first."""
+        size = batch_size if batch_size is not None else option
+        size = self.default_population if size is None else size
+        return min(size, max(budget.remaining, self.min_population))
 
 
 class OptimizerLike(Protocol):

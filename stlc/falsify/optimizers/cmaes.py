@@ -77,6 +77,8 @@ class CMAES(Optimizer):
         width = max(dim, 2)
         default = 4 + int(3 * math.log(width))
         size = batch_size or self.population or max(2, default)
+        # rows past the budget would never be simulated (and cma would still draw them)
+        size = min(size, max(budget.remaining, self.min_population))
         normal = np.random.default_rng(rng.integers(2**63))
 
         def randn(*shape: int) -> FloatArray:

@@ -61,7 +61,7 @@ class CrossEntropy(Optimizer):
         check_float("min_std", self.min_std, 0.0, 1.0, low_open=True)
 
     def _search(self, budget: Budget, rng: np.random.Generator, batch_size: int | None) -> None:
-        size = self._population(batch_size, self.population)
+        size = self._population(batch_size, self.population, budget)
         dim = budget.problem.dimension
         n_elite = min(size, max(2, math.ceil(self.elite_fraction * size)))
         a = self.smoothing

@@ -28,7 +28,7 @@ class UniformRandom(Optimizer):
         check_int("population", self.population, 1)
 
     def _search(self, budget: Budget, rng: np.random.Generator, batch_size: int | None) -> None:
-        size = self._population(batch_size, self.population)
+        size = self._population(batch_size, self.population, budget)
         dim = budget.problem.dimension
         while True:
             budget.evaluate(rng.random((size, dim)))
