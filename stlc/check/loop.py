@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.diagnostics import code, fail
+from stlc.diagnostics import Severity, code, fail
 from stlc.falsify.executors import CachedFactory, ExecutorBase, InProcessExecutor
 from stlc.falsify.problem import FalsificationProblem, Settings, trace_length, witness
 from stlc.ir import core as C
@@ -46,6 +46,11 @@ Array = NDArray[np.float64]
 CHECK_NOT_FOUND = code("unknown-check", "a check name the file does not declare")
 NOTHING_TO_LEARN = code("nothing-to-learn", "a check without `bound` or `assuming`")
 BAD_CHECKPOINT = code("bad-checkpoint", "a checkpoint that belongs to another run")
+SPLIT_OUT_OF_RANGE = code(
+    "split-out-of-range",
+    "a bound's split lies mostly outside the range its threshold kappa is tuned in",
+    Severity.WARNING,
+)
 
 PURPOSE_DATA, PURPOSE_FALSIFY, PURPOSE_LEARN, PURPOSE_SUPPORT = 1, 2, 3, 4
 
@@ -381,7 +386,8 @@ class CheckLoop:
         inside = float(np.mean((g >= lo) & (g <= hi)))
         if inside < 0.5:
             self.announce(
-                f"stlc: warning: the split of check `{self.check.name}` ranges over"
+                f"stlc: warning[{SPLIT_OUT_OF_RANGE}]: the split of check `{self.check.name}`"
+                " ranges over"
                 f" [{a:.3g}, {b:.3g}] on the positives, but kappa is searched in [{lo:g}, {hi:g}]"
                 f" ({inside:.0%} of the positives inside): normalise the split (as `p2.x / 5`)"
             )
@@ -781,11 +787,16 @@ class CheckLoop:
             raise fail(
                 BAD_CHECKPOINT,
                 f"checkpoint `{path}` belongs to a different run (other sources, data, extern"
-                " modules, check or seed)",
+                " modules, check, seed or falsifier settings such as --budget)",
                 help="run without --resume to start afresh",
             )
-        state = payload["state"]
-        assert isinstance(state, LoopState)
+        state = payload.get("state")
+        if not isinstance(state, LoopState):  # the right fingerprint on a foreign payload
+            raise fail(
+                BAD_CHECKPOINT,
+                f"cannot read checkpoint `{path}` (it holds no loop state)",
+                help="the file is damaged; run without --resume to start afresh",
+            )
         return state
 
 

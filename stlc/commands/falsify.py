@@ -16,7 +16,13 @@ from typing import Any
 import numpy as np
 
 from stlc.commands._common import positive_int_arg, seed_arg
-from stlc.diagnostics import StlcError
+from stlc.diagnostics import Severity, StlcError, code
+
+NO_PLOT = code(
+    "no-plot",
+    "the counterexample's plot could not be written (its CSV and the verdict stand)",
+    Severity.WARNING,
+)
 
 OPTIMIZER_NAMES = ("uniform", "cross-entropy", "annealing", "cmaes")
 
@@ -354,7 +360,7 @@ def write_counterexample(
     except StlcError as err:  # the trace is written and the verdict stands: only say so
         png_path = None
         reason = err.diagnostics[0].message if err.diagnostics else "cannot be written"
-        sys.stderr.write(f"stlc: warning: no plot of the counterexample: {reason}\n")
+        sys.stderr.write(f"stlc: warning[{NO_PLOT}]: no plot of the counterexample: {reason}\n")
     return {"csv": csv_path, "plot": png_path}
 
 

@@ -137,7 +137,8 @@ def test_a_split_outside_kappas_range_is_warned_about(
     from stlc.cli import main
 
     main(["check", str(tmp_path / "s.stl"), "--out", str(tmp_path / "o"), "--format", "json"])
-    assert "kappa is searched in [-1.1, 1.1]" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "warning[split-out-of-range]" in err and "kappa is searched in [-1.1, 1.1]" in err
 
 
 def test_verified_before_anything_is_learned_writes_no_bound(

@@ -111,6 +111,25 @@ def test_a_damaged_checkpoint_is_bad_checkpoint(
     assert report["diagnostics"][0]["code"] == "bad-checkpoint"
 
 
+def test_a_checkpoint_with_the_right_fingerprint_but_no_state_is_bad_checkpoint(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A hand-edited checkpoint (this run's fingerprint, no loop state) was an internal
+    error (an AssertionError, exit 3)."""
+    import pickle
+
+    argv = ["check", str(HERE / "safe.stl"), "--out", str(tmp_path), "--format", "json"]
+    code, report = run_cli([*argv, "--iterations", "1"], capsys)
+    assert report is not None and code in (0, 1)
+    path = tmp_path / ".stay.checkpoint.pkl"
+    payload = pickle.loads(path.read_bytes())
+    path.write_bytes(pickle.dumps({**payload, "state": None}))
+    code, report = run_cli([*argv, "--iterations", "1", "--resume"], capsys)
+    assert code == 2 and report is not None, report
+    assert report["diagnostics"][0]["code"] == "bad-checkpoint"
+    assert "holds no loop state" in report["diagnostics"][0]["message"]
+
+
 def test_a_changed_extern_module_invalidates_the_checkpoint(
     toy_dir: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

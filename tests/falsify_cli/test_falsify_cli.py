@@ -339,7 +339,10 @@ def test_a_plot_that_cannot_be_written_keeps_the_verdict(tmp_path: Path, capsys:
     """A folder where the PNG goes: the run falsified the spec and wrote the CSV, so it ends
     in exit 1 with `plot: null` and a warning, not in cannot-write with no result."""
     (tmp_path / "low.counterexample.png").mkdir()
-    rc, report = _json_run(capsys, *PIECEWISE_CONSTANT, "--out", str(tmp_path))
+    rc = main(["falsify", *PIECEWISE_CONSTANT, "--out", str(tmp_path), "--format", "json"])
+    out, err = capsys.readouterr()
+    report = json.loads(out)
+    assert "warning[no-plot]: no plot of the counterexample" in err
     assert rc == 1 and report["falsified"]
     assert report["counterexample"]["plot"] is None
     assert Path(report["counterexample"]["csv"]).exists()
