@@ -91,19 +91,23 @@ def register(subparsers: Any) -> None:
 
 class _Count:
     """An argparse type for a count: an integer, also written as 1e7 or 36180.0. A number that
-    is not whole is kept as a float, for :func:`_validate` to report as ``certify-bad-count``
-    (exit 2), as docs/certificates.md says; text that is no number is a usage error."""
+    is not whole is kept as a float, and text that is no number as the text, for
+    :func:`_validate` to report as ``certify-bad-count`` (exit 2), as docs/certificates.md
+    says."""
 
     def __init__(self, flag: str) -> None:
         self.flag = flag
         self.__name__ = "count"  # argparse names the type in its messages
 
-    def __call__(self, text: str) -> int | float:
+    def __call__(self, text: str) -> int | float | str:
         try:
             return int(text)
         except ValueError:
             pass
-        value = float(text)  # ValueError: argparse's usage error
+        try:
+            value = float(text)
+        except ValueError:
+            return text
         return int(value) if math.isfinite(value) and value.is_integer() else value
 
 
@@ -113,19 +117,14 @@ def _validate(args: argparse.Namespace) -> None:
 
     for flag in ("samples", "dim", "support", "holdout_violations", "holdout_samples"):
         value = getattr(args, flag)
-        if isinstance(value, float):
+        if isinstance(value, float | str):
+            shown = f"{value:g}" if isinstance(value, float) else repr(value)
             raise fail(
                 BAD_COUNT,
-                f"--{flag.replace('_', '-')} must be a whole number, not {value:g}",
+                f"--{flag.replace('_', '-')} must be a whole number, not {shown}",
                 help="counts of samples, dimensions and constraints are integers",
             )
 
-    if args.samples is None and args.eps is None and args.holdout_samples is None:
-        raise fail(
-            BAD_OPTIONS,
-            "nothing to certify: give --samples, --eps or the hold-out options",
-            help="e.g. `stlc certify --samples 1000 --dim 10 --beta 1e-6`",
-        )
     if (args.holdout_violations is None) != (args.holdout_samples is None):
         given, missing = (
             ("--holdout-violations", "--holdout-samples")
@@ -137,6 +136,14 @@ def _validate(args: argparse.Namespace) -> None:
             f"{given} needs {missing}",
             help="the hold-out bound needs both the violation count and the hold-out size",
         )
+    if args.support is not None and args.samples is None:
+        raise fail(BAD_OPTIONS, "--support needs --samples", help="pass the N the program used")
+    if args.samples is None and args.eps is None and args.holdout_samples is None:
+        raise fail(
+            BAD_OPTIONS,
+            "nothing to certify: give --samples, --eps or the hold-out options",
+            help="e.g. `stlc certify --samples 1000 --dim 10 --beta 1e-6`",
+        )
     if args.dim is None and (args.samples is not None or args.eps is not None):
         raise fail(
             BAD_OPTIONS,
@@ -144,8 +151,6 @@ def _validate(args: argparse.Namespace) -> None:
             help="the a priori bound and Theorem 1 depend on the program's dimension D;"
             " the hold-out bound alone needs no --dim",
         )
-    if args.support is not None and args.samples is None:
-        raise fail(BAD_OPTIONS, "--support needs --samples", help="pass the N the program used")
     if not (0.0 < args.beta < 1.0):
         raise fail(
             BAD_BETA,

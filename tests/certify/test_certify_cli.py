@@ -132,6 +132,22 @@ def test_bad_input_raises(argv: list[str], code: str) -> None:
     assert info.value.diagnostics[0].message
 
 
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--beta", "0.1", "--holdout-violations", "1"], "--holdout-violations needs"),
+        (["--beta", "0.1", "--holdout-samples", "50"], "--holdout-samples needs"),
+        (["--beta", "0.1", "--support", "3", "--dim", "3"], "--support needs --samples"),
+    ],
+)
+def test_a_half_given_option_says_what_it_misses_even_alone(argv: list[str], message: str) -> None:
+    """Alone, these were "nothing to certify", not the message docs/certificates.md lists."""
+    args = _parse(argv)
+    with pytest.raises(StlcError) as info:
+        args.run(args)
+    assert info.value.diagnostics[0].message.startswith(message)
+
+
 # ----------------------------------------------------------------- through stlc.cli.main
 
 
@@ -196,6 +212,11 @@ def test_counts_are_whole_numbers_and_may_be_written_1e4(
     certify-bad-count; `--samples 1e4` is the count 10000."""
     assert main(["certify", "--samples", "10.5", "--dim", "3", "--beta", "1e-6"]) == 2
     assert "error[certify-bad-count]" in capsys.readouterr().err
+    # text that is no number at all is the same error (it was argparse's usage-error)
+    assert main(["certify", "--samples", "100", "--dim", "abc", "--beta", "1e-6"]) == 2
+    assert "error[certify-bad-count]: --dim must be a whole number, not 'abc'" in (
+        capsys.readouterr().err
+    )
     argv = ["certify", "--dim", "3", "--beta", "1e-6", "--format", "json"]
     assert main([*argv, "--samples", "1e4"]) == 0
     assert json.loads(capsys.readouterr().out)["inputs"]["samples"] == 10000
