@@ -103,10 +103,10 @@ def test_file_level_enum_types_and_members(tmp_path: Any, capsys: Any) -> None:
 
 def test_a_usage_error_honours_format_concise(capsys: Any) -> None:
     with pytest.raises(SystemExit) as info:
-        main(["certify", "--dim", "x", "--beta", "0.1", "--format", "concise"])
+        main(["certify", "--dim", "3", "--beta", "x", "--format", "concise"])
     assert info.value.code == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith("stlc: error[usage-error] argument --dim")
+    assert err.count("\n") == 1 and err.startswith("stlc: error[usage-error] argument --beta")
 
 
 def test_an_import_cycle_through_a_symbolic_link(tmp_path: Any, capsys: Any) -> None:
@@ -177,3 +177,36 @@ def test_an_unknown_flag_of_a_command_points_at_that_command_s_help(capsys: Any)
     err = capsys.readouterr().err
     assert "unrecognized arguments: --frobnicate" in err
     assert "run `stlc compile --help`" in err
+
+
+def test_the_help_states_the_defaults_the_run_uses(
+    capsys: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`stlc falsify --help` and `stlc check --help` gave no defaults; the ones they now give
+    are stlc.falsify.problem's and the check loop's."""
+    import re
+
+    from stlc.falsify.problem import OPTIMIZER_DEFAULTS
+
+    monkeypatch.setenv("COLUMNS", "1000")  # argparse wraps at the terminal's width
+    for command in ("falsify", "check"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        text = " ".join(capsys.readouterr().out.split())
+        assert "--seed S an integer >= 0 (default: 0)" in text
+        assert f"SPEC.{command}/ beside the spec" in text
+        assert "(default: full)" in text
+        assert "else 1000)" in text and str(OPTIMIZER_DEFAULTS["budget"]) == "1000"
+        if command == "check":
+            assert "`iterations`, else 10)" in text
+            continue
+        for flag, key in (
+            ("--optimizer", "optimizer"),
+            ("--control-points", "control_points"),
+            ("--interpolation", "interpolation"),
+        ):
+            options = text.split("options:", 1)[1]
+            shown = re.search(
+                rf"{flag} \S+ [^(]*\(default: the file's falsifier, else (\S+)\)", options
+            )
+            assert shown is not None and shown[1] == str(OPTIMIZER_DEFAULTS[key]), flag

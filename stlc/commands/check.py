@@ -35,7 +35,9 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--check", default=None, metavar="NAME", help="the check (default: the only one)"
     )
-    p.add_argument("--seed", type=seed_arg, default=0, metavar="S")
+    p.add_argument(
+        "--seed", type=seed_arg, default=0, metavar="S", help="an integer >= 0 (default: 0)"
+    )
     p.add_argument(
         "--workers", type=int, default=None, metavar="N", help="falsify in N local processes"
     )
@@ -43,14 +45,30 @@ def register(sub: Any) -> None:
         "--scheduler", default=None, metavar="ADDRESS", help="falsify on a Dask scheduler"
     )
     p.add_argument(
-        "--out", default=None, metavar="DIR", help="output folder (default: beside the spec)"
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="output folder (default: SPEC.check/ beside the spec)",
     )
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
-    p.add_argument("--format", choices=("full", "concise", "json"), default="full")
     p.add_argument(
-        "--budget", type=int, default=None, metavar="N", help="simulations per falsification"
+        "--format", choices=("full", "concise", "json"), default="full", help="(default: full)"
     )
-    p.add_argument("--iterations", type=positive_int_arg, default=None, metavar="N")
+    p.add_argument(
+        "--budget",
+        type=int,
+        default=None,
+        metavar="N",
+        help="simulations per falsification (default: the check's falsifier, else the"
+        " file's, else 1000)",
+    )
+    p.add_argument(
+        "--iterations",
+        type=positive_int_arg,
+        default=None,
+        metavar="N",
+        help="the most falsify-learn rounds (default: the check's `iterations`, else 10)",
+    )
     p.add_argument(
         "--plot-all",
         action="store_true",

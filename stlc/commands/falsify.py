@@ -25,6 +25,9 @@ NO_PLOT = code(
 )
 
 OPTIMIZER_NAMES = ("uniform", "cross-entropy", "annealing", "cmaes")
+#: the help's defaults: a flag overrides the spec file's falsifier blocks, which override
+#: stlc.falsify.problem.OPTIMIZER_DEFAULTS (not imported here: registering stays cheap)
+FILE_OR = "the file's falsifier, else"
 
 
 def register(sub: Any) -> None:
@@ -41,36 +44,78 @@ def register(sub: Any) -> None:
         action=_Once,
         help="the spec (default: the only one)",
     )
-    p.add_argument("--budget", type=int, default=None, metavar="N", help="simulations to spend")
+    p.add_argument(
+        "--budget",
+        type=int,
+        default=None,
+        metavar="N",
+        help=f"simulations to spend (default: {FILE_OR} 1000)",
+    )
     p.add_argument(
         "--optimizer",
         choices=OPTIMIZER_NAMES,
         default=None,
         type=lambda name: name.replace("_", "-"),  # the file's spelling, cross_entropy, too
+        help=f"the search (default: {FILE_OR} cross-entropy)",
     )
     p.add_argument(
-        "--population", type=positive_int_arg, default=None, metavar="N", help="batch size"
+        "--population",
+        type=positive_int_arg,
+        default=None,
+        metavar="N",
+        help=f"rows per batch (default: {FILE_OR} the optimiser's own)",
     )
-    p.add_argument("--control-points", type=int, default=None, metavar="K")
     p.add_argument(
-        "--interpolation", choices=("piecewise_constant", "piecewise_linear", "pchip"), default=None
+        "--control-points",
+        type=int,
+        default=None,
+        metavar="K",
+        help=f"control points per input (default: {FILE_OR} 10)",
     )
-    p.add_argument("--dwell", type=float, default=None, metavar="S", help="minimum dwell (s)")
+    p.add_argument(
+        "--interpolation",
+        choices=("piecewise_constant", "piecewise_linear", "pchip"),
+        default=None,
+        help=f"between control points (default: {FILE_OR} piecewise_linear)",
+    )
+    p.add_argument(
+        "--dwell",
+        type=float,
+        default=None,
+        metavar="S",
+        help=f"minimum dwell (s) of piecewise-constant inputs (default: {FILE_OR} none)",
+    )
     p.add_argument(
         "--snap",
         type=float,
         default=None,
         metavar="F",
-        help="share of each end of a parameter's range that lands on it (0 <= F < 0.5)",
+        help="share of each end of a parameter's range that lands on it (0 <= F < 0.5;"
+        f" default: {FILE_OR} 0)",
     )
     p.add_argument(
         "--minimize", action="store_true", default=None, help="spend the whole budget minimising"
     )
-    p.add_argument("--seed", type=seed_arg, default=0, metavar="S")
-    p.add_argument("--out", default=None, metavar="DIR", help="where counterexamples are written")
-    p.add_argument("--workers", type=int, default=None, metavar="N", help="local processes")
+    p.add_argument(
+        "--seed", type=seed_arg, default=0, metavar="S", help="an integer >= 0 (default: 0)"
+    )
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="where counterexamples are written (default: SPEC.falsify/ beside the spec)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="simulate in N local processes (default: in this one)",
+    )
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler")
-    p.add_argument("--format", choices=("full", "concise", "json"), default="full")
+    p.add_argument(
+        "--format", choices=("full", "concise", "json"), default="full", help="(default: full)"
+    )
     p.set_defaults(run=run)
 
 
