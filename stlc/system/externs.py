@@ -55,10 +55,13 @@ def load_callable(
             else:
                 mod = importlib.import_module(module)
         except (Exception, SystemExit) as exc:  # user code (sys.exit too): a diagnostic
+            line = _raised_at(exc)
+            how = f"python {module_path}" if module_path else f"python -c 'import {module}'"
             raise fail(
                 EXTERN_IMPORT_FAILED,
-                f"extern module `{where}` failed to import: {type(exc).__name__}: {exc}",
-                help="run `python -c 'import ...'` on the module to see the full error",
+                f"extern module `{where}` failed to import: {type(exc).__name__}: {exc}"
+                + (f" (raised at {line})" if line else ""),
+                help=f"run `{how}` to see the full traceback",
             ) from None
         _LOADED[key] = mod
     fn = getattr(mod, function, None)
@@ -70,3 +73,16 @@ def load_callable(
             help="it defines " + ", ".join(names[:10]) if names else None,
         )
     return fn  # type: ignore[no-any-return]
+
+
+def _raised_at(exc: BaseException) -> str | None:
+    """``file:line`` of the innermost traceback frame outside stlc and importlib (the user
+    code that raised), or None."""
+    import traceback
+
+    frames = traceback.extract_tb(exc.__traceback__)
+    for frame in reversed(frames):
+        name = frame.filename.replace("\\", "/")
+        if "importlib" not in name and "/stlc/" not in name and not name.startswith("<"):
+            return f"{frame.filename}:{frame.lineno}"
+    return None

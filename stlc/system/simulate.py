@@ -255,15 +255,7 @@ class Simulator:
                 help="return a tuple with one array per output, in the order of `control (...)`",
             )
         for info, value in zip(ctrl.outputs, outs, strict=True):
-            try:
-                arr = np.asarray(value, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise fail(
-                    EXTERN_BAD_OUTPUT,
-                    f"controller `{ctrl.name}` returned a non-numeric `{info.name}`",
-                    ctrl.span,
-                    help="return numbers: one array per output, [B] for a real output",
-                ) from None
+            arr = _numeric_output(ctrl, info, value)
             want = (batch, *T.shape(info.type))
             if arr.shape != want:
                 if arr.size == int(np.prod(want)) and arr.ndim >= 1 and arr.shape[0] == batch:
@@ -614,6 +606,27 @@ def _as_tuple(result: Any) -> tuple[Any, ...]:
     return (result,)
 
 
+def _numeric_output(ctrl: _Control, info: Any, value: object) -> Array:
+    """``value``, a controller's output ``info``, as a float array; ``extern-bad-output`` for
+    None (which asarray would make a NaN of shape ()) or a non-numeric value."""
+    if value is None:
+        raise fail(
+            EXTERN_BAD_OUTPUT,
+            f"controller `{ctrl.name}` returned None for `{info.name}`",
+            ctrl.span,
+            help="return its values (a function without `return` returns None)",
+        )
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise fail(
+            EXTERN_BAD_OUTPUT,
+            f"controller `{ctrl.name}` returned a non-numeric `{info.name}`",
+            ctrl.span,
+            help="return numbers: one array per output, [B] for a real output",
+        ) from None
+
+
 def _stack_members(per: list[tuple[Any, ...]], ctrl: _Control) -> tuple[Array, ...]:
     """Per-member results (``B = 1`` each) stacked into batched outputs."""
     if not per:
@@ -626,10 +639,26 @@ def _stack_members(per: list[tuple[Any, ...]], ctrl: _Control) -> tuple[Array, .
             ctrl.span,
             help="return the same number of values for every batch member",
         )
-    return tuple(
-        np.concatenate([np.asarray(p[i], dtype=np.float64).reshape(1, -1) for p in per])
-        for i in range(n)
-    )
+    if n != len(ctrl.outputs):  # the caller reports the count
+        return per[0]
+    out = []
+    for i, info in enumerate(ctrl.outputs):
+        want = int(np.prod(T.shape(info.type)))
+        rows = []
+        for p in per:
+            arr = _numeric_output(ctrl, info, p[i])
+            if arr.size != want:  # a batched shape check would show the stacked shape
+                raise fail(
+                    EXTERN_BAD_OUTPUT,
+                    f"controller `{ctrl.name}` (called once per batch member) returned output"
+                    f" `{info.name}` of shape {arr.shape}; expected"
+                    f" {(1, *T.shape(info.type))} for its one member",
+                    ctrl.span,
+                    help="return one value per call for a real output, as [1] or a number",
+                )
+            rows.append(arr.reshape(1, -1))
+        out.append(np.concatenate(rows))
+    return tuple(out)
 
 
 def _hermite_rows(

@@ -335,6 +335,50 @@ def test_the_counterexample_never_replaces_the_spec_file(tmp_path: Path, capsys:
     assert spec.read_text() == PLANTED.read_text()
 
 
+@pytest.mark.parametrize(
+    ("body", "batched", "message"),
+    [
+        ("return None", True, "controller `ctl:law` returned None for `a`"),
+        ("pass", False, "controller `ctl:law` returned None for `a`"),
+        (
+            "return (np.zeros(2),)",
+            False,
+            "(called once per batch member) returned output `a` of shape (2,); expected (1,)",
+        ),
+        ("return ('fast',)", False, "returned a non-numeric `a`"),
+    ],
+)
+def test_a_controller_s_bad_output_is_described_as_it_returned_it(
+    tmp_path: Path, capsys: Any, body: str, batched: bool, message: str
+) -> None:
+    """None was `of shape ()`, and a per-member controller's wrong shape was reported as the
+    stacked batch's shape, which it never returned."""
+    spec = (DATA / "ext_boom.stl").read_text().replace("externs:boom", "ctl:law")
+    (tmp_path / "s.stl").write_text(spec)
+    (tmp_path / "ctl.py").write_text(
+        f"import numpy as np\n\ndef law(t, signals):\n    {body}\n\nlaw.batched = {batched}\n"
+    )
+    rc, report = _json_run(capsys, str(tmp_path / "s.stl"), "--out", str(tmp_path / "o"))
+    assert rc == 2
+    (diag,) = report["diagnostics"]
+    assert diag["code"] == "extern-bad-output" and message in diag["message"], diag
+
+
+def test_an_extern_that_fails_to_import_names_its_line(tmp_path: Path, capsys: Any) -> None:
+    """The help said to run `python -c 'import ...'` literally; it names the module's file,
+    and the message the line of the module that raised."""
+    spec = (DATA / "ext_boom.stl").read_text().replace("externs:boom", "broken:boom")
+    (tmp_path / "s.stl").write_text(spec)
+    (tmp_path / "broken.py").write_text("import math\n\nX = math.sqrt(-1)\n")
+    rc, report = _json_run(capsys, str(tmp_path / "s.stl"), "--out", str(tmp_path / "o"))
+    assert rc == 2
+    (diag,) = report["diagnostics"]
+    broken = str(tmp_path / "broken.py")
+    assert diag["code"] == "extern-import-failed"
+    assert diag["message"].endswith(f"ValueError: math domain error (raised at {broken}:3)")
+    assert diag["help"] == f"run `python {broken}` to see the full traceback"
+
+
 def test_a_plot_that_cannot_be_written_keeps_the_verdict(tmp_path: Path, capsys: Any) -> None:
     """A folder where the PNG goes: the run falsified the spec and wrote the CSV, so it ends
     in exit 1 with `plot: null` and a warning, not in cannot-write with no result."""
