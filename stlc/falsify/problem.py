@@ -283,20 +283,33 @@ class FalsificationProblem:
         from stlc.commands.monitor import UNDEFINED_ROBUSTNESS
 
         one = {k: np.asarray(v)[row] for k, v in signals.items()}
-        diverged = any(np.isnan(v).any() for v in one.values())
-        why = (
-            "the simulation has NaN states (it diverged, or an extern returned NaN)"
-            if diverged
-            else "a predicate has no value on the simulated run"
-        )
+        # the signal that is NaN first (in time, then in declaration order) and when
+        first: tuple[int, str] | None = None
+        for name, v in one.items():
+            bad = np.isnan(v.reshape(v.shape[0], -1)).any(axis=1) if v.ndim else np.isnan(v)
+            if np.any(bad):
+                k = int(np.argmax(bad)) if np.ndim(bad) else 0
+                first = (k, name) if first is None or k < first[0] else first
+        if first is None:
+            why = "a predicate has no value on the simulated run"
+            help = (
+                "a predicate divides 0 by 0 or takes the log or square root of a negative"
+                " somewhere in the search; guard it, e.g. `log(max(x - 5, 1e-9))`"
+            )
+        else:
+            k, name = first
+            at = float(self.time()[k]) if k < len(self.time()) else float("nan")
+            why = f"the simulated signal `{name}` is NaN from t = {at:g} s"
+            help = (
+                "an equation or extern gives NaN there: 0/0, inf - inf, or the square root or"
+                " log of a negative (guard it, e.g. `sqrt(max(u, 0))`); a state that diverges"
+                " first can be bounded (`state x: real in [lo, hi]`)"
+            )
         raise fail(
             UNDEFINED_ROBUSTNESS,
             f"the robustness of spec `{self.spec.name}` is undefined (NaN): {why}",
             self.spec.span,
-            help="a predicate divides 0 by 0 or takes the log or square root of a negative"
-            " somewhere in the search; guard it, e.g. `log(max(x - 5, 1e-9))`"
-            if not diverged
-            else "bound the states (`state x: real in [lo, hi]`) or check the externs",
+            help=help,
         )
 
     def time(self) -> Array:

@@ -499,3 +499,19 @@ def test_a_predicate_without_a_value_is_undefined_robustness(tmp_path: Path, cap
     (diag,) = json.loads(capsys.readouterr().out)["diagnostics"]
     assert rc == 2 and diag["code"] == "undefined-robustness" and diag["line"] is not None
     assert "a predicate has no value" in diag["message"]
+
+
+def test_a_nan_state_names_the_signal_and_when(tmp_path: Path, capsys: Any) -> None:
+    """`sqrt(u)` of a negative input makes a bounded state NaN: the help said to bound the
+    states, which were bounded; it names the signal, the time and the likely causes."""
+    spec = tmp_path / "sq.stl"
+    spec.write_text(
+        "system p {\n  input u: real in [-1, 1]\n  state x: real in [-5, 5]\n"
+        "  dynamics discrete(0.1 s) { x' = x + 0.1 * sqrt(u) }\n  init { x == 0 }\n}\n"
+        "spec s = always[0, 1 s] (x <= 3)\n"
+    )
+    rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"))
+    (diag,) = report["diagnostics"]
+    assert rc == 2 and diag["code"] == "undefined-robustness"
+    assert "the simulated signal `x` is NaN from t = 0.1 s" in diag["message"], diag
+    assert "square root" in diag["help"]
