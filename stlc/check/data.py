@@ -82,6 +82,14 @@ def _read_file(path: str) -> dict[str, Array]:
     except OSError as exc:
         raise fail(BAD_DATA, f"{where} cannot be read: {exc.strerror or exc}") from None
     except Exception as exc:  # numpy's parse errors (ValueError, zipfile errors, ...)
+        if path.endswith(".npz"):
+            # np.load guesses a file that is no zip archive to be a pickle, and says so
+            raise fail(
+                BAD_DATA,
+                f"{where} is not a NumPy .npz archive of numeric arrays",
+                help="write it with numpy.savez(path, x=..., d=...): one numeric array per"
+                " column, all of one length",
+            ) from None
         reason = str(exc).split(";")[0].rstrip(".")
         # numpy's positions, as lines of the file: a bad number's data row counts from 0,
         # a row with the wrong number of columns from 1 (both after the header)

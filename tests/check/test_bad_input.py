@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tests.check.conftest import run_cli
@@ -199,6 +200,32 @@ def test_malformed_data_files_are_bad_data(
     assert code == 2 and report is not None, report
     (diag,) = report["diagnostics"]
     assert diag["code"] == "bad-data" and message in diag["message"], diag
+
+
+@pytest.mark.parametrize("kind", ["text", "strings"])
+def test_a_malformed_npz_file_is_bad_data_with_npz_help(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str], kind: str
+) -> None:
+    """A .npz that is no zip archive gave NumPy's "contains pickled (object) data", and
+    both it and an archive of strings got the CSV's help about header rows."""
+    path = toy_dir / "pos.npz"
+    if kind == "text":
+        path.write_bytes(b"x,d\n0,1\n")
+    else:
+        np.savez(path, x=np.array(["a", "b"]), d=np.array(["c", "d"]))
+    toy = (toy_dir / "toy.stl").read_text()
+    (toy_dir / "toy.stl").write_text(
+        toy.replace('data extern "toy_env:sample"(n = 400)', 'data "pos.npz"', 1)
+    )
+    spec = toy_dir / "bad.stl"
+    spec.write_text(HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]"))
+    code, report = run_cli(
+        ["check", str(spec), "--out", str(toy_dir / "out"), "--format", "json"], capsys
+    )
+    assert code == 2 and report is not None, report
+    (diag,) = report["diagnostics"]
+    assert diag["code"] == "bad-data" and "is not a NumPy .npz archive" in diag["message"]
+    assert "numpy.savez" in diag["help"] and "pickle" not in diag["message"]
 
 
 def test_count_support_and_no_support_exclude_each_other(
