@@ -61,6 +61,8 @@ def rng_for(seed: int, purpose: int, iteration: int = 0) -> np.random.Generator:
 
 @dataclass
 class IterationRecord:
+    """One row of the iteration table (and of report.json's ``iterations``)."""
+
     iteration: int
     negatives: int
     falsified: bool
@@ -76,6 +78,9 @@ class IterationRecord:
 
         d = dict(self.__dict__)
         d["robustness"] = json_number(self.robustness)
+        # wall-clock times to 0.1 ms, as in falsify's and the report's `seconds`
+        d["seconds"] = round(self.seconds, 4)
+        d["learn_seconds"] = round(self.learn_seconds, 4)
         return d
 
 

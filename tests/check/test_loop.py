@@ -172,6 +172,8 @@ def test_verified_before_anything_is_learned_writes_no_bound(
     assert (out / "other.assume.stl").exists()  # another check's bound is not this run's
     assert (report["verdict"], len(report["iterations"]), report["assume"]) == ("verified", 1, None)
     assert set(report["certificates"].values()) == {None}
+    (row,) = report["iterations"]  # times to 0.1 ms, as falsify's (they were full floats)
+    assert all(row[k] == round(row[k], 4) for k in ("seconds", "learn_seconds"))
     assert not (out / "safe.assume.stl").exists() and not (out / "positives.csv").exists()
     from stlc.cli import main
 
