@@ -276,7 +276,8 @@ def _announce(message: str) -> None:
 
 def _keep_inputs(program: Any, check: Any, out_dir: str) -> None:
     """Refuse (``cannot-write``) an output folder where the check's fixed-name outputs would
-    replace one of its inputs: a source file, the check's ``data`` file or the system's."""
+    replace one of its inputs (a source file, the check's ``data`` file or the system's) or
+    stand where a folder is."""
     from stlc.commands._common import CANNOT_WRITE, same_file
     from stlc.diagnostics import fail
 
@@ -287,6 +288,13 @@ def _keep_inputs(program: Any, check: Any, out_dir: str) -> None:
         *([str(data)] if data else []),
     ]
     fixed = ("positives.csv", "report.json", f"{check.name}.assume.stl", f"{check.name}.bound.png")
+    for name in fixed:  # else found after the whole loop, with the other outputs written
+        if os.path.isdir(os.path.join(out_dir, name)):
+            raise fail(
+                CANNOT_WRITE,
+                f"the check's `{name}` would be written where a folder is, in `{out_dir}`",
+                help="choose another folder with --out, or move that folder away",
+            )
     # the counterexamples' names depend on the run (iteration N): an input named like one,
     # in the out folder, would be replaced or removed as a stale output
     pattern = _counterexample_names(check.name)

@@ -158,12 +158,20 @@ class QuietObjective:
 
 def guard_outputs(program: Any, out_dir: str, name: str) -> None:
     """Refuse (``cannot-write``) an out folder where the counterexample's CSV or PNG would
-    replace one of the program's own sources (the spec file or a file it imports)."""
+    replace one of the program's own sources (the spec file or a file it imports), or where
+    a folder stands in the CSV's place."""
     from stlc.commands._common import CANNOT_WRITE, same_file
     from stlc.diagnostics import fail
 
     # data files and extern modules are read too
     inputs = [*program.sources, *(f for s in program.systems.values() for f in s.files)]
+    trace = os.path.join(out_dir, f"{name}.counterexample.csv")
+    if os.path.isdir(trace):  # found only after the search (a PNG there is a no-plot warning)
+        raise fail(
+            CANNOT_WRITE,
+            f"the counterexample `{trace}` would be written where a folder is",
+            help="choose another folder with --out, or move that folder away",
+        )
     for suffix in ("csv", "png"):
         target = os.path.join(out_dir, f"{name}.counterexample.{suffix}")
         for source in inputs:

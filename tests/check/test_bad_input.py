@@ -360,3 +360,18 @@ def test_a_check_refused_inside_the_loop_prints_no_table_header(
     assert main(["check", str(spec), "--out", str(toy_dir / "o")]) == 2
     err = capsys.readouterr().err
     assert "error[features-not-finite]" in err and "iteration" not in err
+
+
+def test_a_folder_where_report_json_goes_is_refused_before_the_loop(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The loop ran, wrote the bound, positives and counterexamples, and only then failed on
+    report.json: the folder held a run its report did not describe."""
+    out = toy_dir / "out"
+    (out / "report.json").mkdir(parents=True)
+    code, report = run_cli(
+        ["check", str(toy_dir / "safe.stl"), "--out", str(out), "--format", "json"], capsys
+    )
+    assert code == 2 and report is not None
+    assert report["diagnostics"][0]["code"] == "cannot-write"
+    assert sorted(p.name for p in out.iterdir()) == ["report.json"]

@@ -515,3 +515,13 @@ def test_a_nan_state_names_the_signal_and_when(tmp_path: Path, capsys: Any) -> N
     assert rc == 2 and diag["code"] == "undefined-robustness"
     assert "the simulated signal `x` is NaN from t = 0.1 s" in diag["message"], diag
     assert "square root" in diag["help"]
+
+
+def test_a_folder_where_the_trace_goes_is_refused_before_the_search(
+    tmp_path: Path, capsys: Any
+) -> None:
+    """It was found after the whole search, as cannot-write with no result."""
+    (tmp_path / "low.counterexample.csv").mkdir()
+    rc, report = _json_run(capsys, *PIECEWISE_CONSTANT, "--out", str(tmp_path))
+    (diag,) = report["diagnostics"]
+    assert rc == 2 and diag["code"] == "cannot-write" and "where a folder is" in diag["message"]
