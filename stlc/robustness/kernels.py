@@ -303,6 +303,41 @@ def until(p: npt.ArrayLike, q: npt.ArrayLike, a: int = 0, b: int | None = None) 
         return qa.copy()
     if a >= n:
         return np.full_like(qa, -_INF)
+    nan_p, nan_q = np.isnan(pa), np.isnan(qa)
+    if nan_p.any() or nan_q.any():
+        return _until_with_nan(pa, qa, a, b, nan_p, nan_q)
+    return _until_finite(pa, qa, a, b)
+
+
+def _until_with_nan(
+    p: FloatArray, q: FloatArray, a: int, b: int | None, nan_p: npt.NDArray[np.bool_],
+    nan_q: npt.NDArray[np.bool_],
+) -> FloatArray:  # fmt: skip
+    """:func:`until` where ``p`` or ``q`` holds NaN (a predicate undefined at a sample): NaN
+    exactly where the formula reads a NaN sample, as numpy's min and max propagate it, and
+    the formula's value elsewhere. Computing on the raw samples let a NaN leak into outputs
+    whose window never holds it (an empty window's ``-inf`` and the padding past the trace
+    end meet it in a ``min``): output ``t`` reads ``q`` on ``[t+a, min(t+b, T-1)]`` and ``p``
+    on ``[t, min(t+b, T-1) - 1]``, and nothing when ``t + a >= T``."""
+    n = p.shape[-1]
+    out = _until_finite(np.where(nan_p, 0.0, p), np.where(nan_q, 0.0, q), a, b)
+    reads_q = _future_reduce(nan_q.astype(np.float64), a, b, np.maximum, 0.0) > 0
+    p_read = nan_p.astype(np.float64)
+    p_read[..., n - 1] = 0.0  # right-open: p at the last sample is never read
+    if b is None:
+        reads_p = _future_reduce(p_read, 0, None, np.maximum, 0.0) > 0
+    elif b == 0:
+        reads_p = np.zeros_like(nan_p)
+    else:
+        reads_p = _future_reduce(p_read, 0, b - 1, np.maximum, 0.0) > 0
+    reads_p &= np.arange(n) + a <= n - 1  # an empty window reads no p
+    out[reads_q | reads_p] = np.nan
+    return out
+
+
+def _until_finite(p: FloatArray, q: FloatArray, a: int, b: int | None) -> FloatArray:
+    """:func:`until` on NaN-free ``p`` and ``q`` of one shape, ``0 <= a < T``."""
+    pa, qa, n = p, q, p.shape[-1]
     # For the bounded case a span c >= T-1 already reaches T-1 from every start.
     u = _suffix_until(pa, qa) if b is None else _bounded_until0(pa, qa, min(b - a, n - 1))
     if a == 0:

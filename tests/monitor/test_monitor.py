@@ -423,6 +423,28 @@ def test_an_undefined_predicate_is_a_diagnostic_not_nan(
     assert status == 2 and diag["code"] == "undefined-robustness" and not out.exists()
 
 
+def test_a_nan_the_spec_never_reads_leaves_the_verdict_alone(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`sqrt(x)` is NaN at t = 0, which `since[0, 1]` does not read at t = 0 (its left operand
+    holds on (t', t], empty there): monitor said `holds` (robustness 2) without --signal-out
+    and undefined-robustness with it."""
+    spec = tmp_path / "nu.stl"
+    spec.write_text(
+        "param dt = 1 s\nsignal x: real\nsignal y: real\n"
+        "spec s = (sqrt(x) > 0) since[0, 1 s] (y > 0)\n"
+    )
+    data = tmp_path / "t.csv"
+    data.write_text("time,x,y\n0,-1,2\n1,1,0\n2,1,0\n")
+    args = ["monitor", str(spec), "--trace", str(data), "--format", "json"]
+    out = tmp_path / "rho.csv"
+    for extra in ([], ["--signal-out", str(out)]):
+        assert main([*args, *extra]) == 0
+        (result,) = json.loads(capsys.readouterr().out)["results"]
+        assert result["robustness"] == 2.0
+    assert read_columns(str(out))["s"].tolist() == [2.0, 1.0, 0.0]
+
+
 def test_a_quoted_header_reads_like_a_plain_one(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

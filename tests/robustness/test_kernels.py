@@ -243,6 +243,57 @@ def test_binary_matches_brute_force(
     assert_exact(kernel(p, q, a, b), per_trace(ref, p, q, a=a, b=b))
 
 
+def _reads_nan(p: list[bool], q: list[bool], a: int, b: int | None, past: bool) -> list[bool]:
+    """Whether each output's formula reads a NaN sample: ``q`` at every ``t'`` of the window
+    and ``p`` between ``t`` and ``t'`` (``[t, t')`` for until/release, ``(t', t]`` for
+    since/trigger)."""
+    n = len(p)
+    out = []
+    for t in range(n):
+        window = _window_past(t, a, b) if past else _window_future(t, n, a, b)
+        guards = [p[tp + 1 : t + 1] if past else p[t:tp] for tp in window]
+        out.append(any(q[tp] for tp in window) or any(any(g) for g in guards))
+    return out
+
+
+@pytest.mark.parametrize(("kernel", "ref"), BINARY, ids=lambda v: getattr(v, "__name__", ""))
+@settings(max_examples=60, deadline=None)
+@given(
+    case=with_window(count=2),
+    holes=st.lists(st.tuples(st.booleans(), st.integers(0, 19)), min_size=1, max_size=3),
+)
+def test_binary_is_nan_exactly_where_its_formula_reads_a_nan(
+    kernel: Callable[..., FloatArray],
+    ref: Callable[..., list[float]],
+    case: tuple[tuple[FloatArray, ...], tuple[int, int | None]],
+    holes: list[tuple[bool, int]],
+) -> None:
+    """A NaN in an operand leaked into outputs whose window never holds it: `(sqrt(x) > 0)
+    since[0, 1] (y > 0)` with x < 0 at t = 0 was NaN at t = 0, where it reads only y, so
+    monitor's verdict depended on --signal-out. The outputs that read no NaN sample agree
+    with the reference."""
+    (p, q), (a, b) = case
+    p, q = p.copy(), q.copy()
+    for in_p, h in holes:
+        target = p if in_p else q
+        target[..., h % target.shape[-1]] = np.nan
+    got = kernel(p, q, a, b)
+    past = kernel in (K.since, K.trigger)
+    nan = np.array(
+        [
+            _reads_nan(list(pr), list(qr), a, b, past)
+            for pr, qr in zip(
+                np.isnan(p).reshape(-1, p.shape[-1]),
+                np.isnan(q).reshape(-1, q.shape[-1]),
+                strict=True,
+            )
+        ]
+    ).reshape(got.shape)
+    np.testing.assert_array_equal(np.isnan(got), nan)
+    clean = per_trace(ref, np.where(np.isnan(p), 0.0, p), np.where(np.isnan(q), 0.0, q), a=a, b=b)
+    np.testing.assert_array_equal(got[~nan], clean[~nan])
+
+
 def ref_until_closed(p: list[float], q: list[float], a: int, b: int | None) -> list[float]:
     """The paper's until: p must also hold at the instant t' where q is met."""
     n = len(p)
