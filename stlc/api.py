@@ -70,25 +70,54 @@ class CompiledSpec:
         (``bad-trace-shape``)."""
         lead = self._lead(signals)
         out = self._guarded(lambda sig: self._program(sig, lead=lead), signals)
-        self._program.check_length(int(out.shape[-1]))
+        self._program.check_length(int(out.shape[-1]), stacklevel=2)  # the caller's line
         return out
 
     def value(self, signals: Mapping[str, Any]) -> NDArray[np.float64]:
         """``rho(0)`` per batch member, from the horizon prefix only (warns, as
         :meth:`robustness` does, if the traces are shorter than the horizon)."""
+        from stlc.robustness.kernels import BAD_TRACE_SHAPE
+
         lead = self._lead(signals)
-        out = self._guarded(lambda sig: self._program.at_zero(sig, lead=lead), signals)
         samples = self._program.samples(signals) if lead is None else lead[-1]
+        if samples == 0:  # rho(0) needs a sample at t = 0 (robustness() gives [..., 0])
+            raise StlcError(
+                diagnostic(
+                    BAD_TRACE_SHAPE,
+                    f"signals for spec `{self.name}` have no samples, so rho(0) is undefined",
+                    help="pass traces with at least the sample at t = 0",
+                )
+            )
+        out = self._guarded(lambda sig: self._program.at_zero(sig, lead=lead), signals)
         if samples is not None:
-            self._program.check_length(samples)
+            self._program.check_length(samples, stacklevel=2)
         return out
 
     def _lead(self, signals: Mapping[str, Any]) -> tuple[int, ...] | None:
         """The shape ``[..., T]`` of the trace for a formula that reads no signal (from the
-        first signal passed, less its vector axis); None when the formula reads signals."""
-        if self.signals:
-            return None
+        first signal passed, less its vector axis); None when the formula reads signals,
+        after checking that they share one shape ``[..., T]`` (numpy would broadcast a
+        ``[1]`` against a ``[T]``, or a ``[T, 1]`` against a ``[T]`` into ``[T, T]``)."""
         from stlc.robustness.kernels import BAD_TRACE_SHAPE
+
+        if self.signals:
+            vector = dict(self._program.signals)
+            leads = {}
+            for name in self.signals:
+                if name in signals:
+                    shape = np.shape(signals[name])
+                    leads[name] = shape[: max(len(shape) - len(vector.get(name, ())), 0)]
+            if len(set(leads.values())) > 1:
+                shown = ", ".join(f"`{n}` {list(s)}" for n, s in leads.items())
+                raise StlcError(
+                    diagnostic(
+                        BAD_TRACE_SHAPE,
+                        f"signals for spec `{self.name}` differ in shape [..., T]: {shown}",
+                        help="pass every signal over the same samples (and batch axes);"
+                        " a vecN has one more axis, [..., T, n]",
+                    )
+                )
+            return None
 
         for name, values in signals.items():
             shape = np.shape(values)

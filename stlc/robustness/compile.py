@@ -183,14 +183,18 @@ class Robustness:
                 return int(arr[axis]) if axis >= 0 else None
         return None
 
-    def check_length(self, samples: int) -> bool:
-        """Warn (and return False) when ``samples`` do not cover the horizon."""
+    def check_length(self, samples: int, stacklevel: int = 2) -> bool:
+        """Warn (and return False) when ``samples`` do not cover the horizon: rho(0) reads
+        ``horizon + 1`` samples (t = 0 to the horizon). ``stacklevel`` as for
+        :func:`warnings.warn`, counted from this method."""
         if self.horizon is not None and samples < self.horizon + 1:
+            need = self.horizon + 1
             warnings.warn(
-                f"the trace has {samples} samples but the formula looks {self.horizon} samples"
-                " ahead; values near t = 0 use the end-of-trace convention",
+                f"the trace has {samples} sample{'s' if samples != 1 else ''} but rho(0) reads"
+                f" {need} (t = 0 to the horizon, {self.horizon} samples ahead); values near"
+                " t = 0 use the end-of-trace convention",
                 TraceTooShortWarning,
-                stacklevel=2,
+                stacklevel=stacklevel + 1,
             )
             return False
         return True

@@ -344,14 +344,26 @@ def test_api_bad_signals_are_coded_and_short_traces_warn(tmp_path: Path) -> None
     path.write_text("param dt = 0.1 s\nsignal x: real\nsignal y: real\n"
                     "spec Both = always[0, 1 s] (x <= y)\n")  # fmt: skip
     spec = stlc.api.load(str(path))["Both"]
-    for signals in ({"x": np.zeros(20)}, {"x": np.zeros(20), "y": np.zeros(7)}):
+    for signals in (
+        {"x": np.zeros(20)},
+        {"x": np.zeros(20), "y": np.zeros(7)},
+        # numpy broadcast these silently: y stretched to T = 20, or a [20, 20] result
+        {"x": np.zeros(20), "y": np.zeros(1)},
+        {"x": np.zeros(20), "y": np.zeros((20, 1))},
+    ):
         for method in (spec.robustness, spec.value):
             with pytest.raises(stlc.api.StlcError) as err:
                 method(signals)
             assert [d.code for d in err.value.diagnostics] == ["bad-trace-shape"]
     short = {"x": np.zeros((3, 5)), "y": np.ones((3, 5))}
-    with pytest.warns(TraceTooShortWarning):
+    with pytest.warns(TraceTooShortWarning, match="has 5 samples but rho\\(0\\) reads 11") as rec:
         assert spec.value(short).shape == (3,)
+    assert rec[0].filename == __file__  # the caller's line, not stlc's
+    empty = {"x": np.zeros(0), "y": np.zeros(0)}
+    with pytest.warns(TraceTooShortWarning, match="has 0 samples"):
+        assert spec.robustness(empty).shape == (0,)
+    with pytest.raises(stlc.api.StlcError, match="no samples, so rho"):
+        spec.value(empty)  # was +-inf for some formulas and numpy's IndexError for others
 
 
 def test_index_by_a_call_is_not_an_interval(tmp_path: Path) -> None:
