@@ -129,12 +129,13 @@ def run(args: argparse.Namespace) -> int:
                 raise StlcError(diags or [diagnostic("internal-error", "cannot lower spec")])
         check_length(trace, lowered.horizon_samples, f"spec `{sp.name}`")
         prog = Robustness(lowered.formula)
+        # + 0.0 turns the -0.0 of an exact `==` (-|a - b|) into 0: it printed `-0`
         if args.signal_out:
-            rho = prog(trace.signals, lead=trace.time.shape)
+            rho = prog(trace.signals, lead=trace.time.shape) + 0.0
             robustness_signals[sp.name] = rho
             value = float(rho[0])
         else:
-            value = float(prog.at_zero(trace.signals, lead=trace.time.shape))
+            value = float(prog.at_zero(trace.signals, lead=trace.time.shape)) + 0.0
         if math.isnan(value):
             t = prog.first_undefined(trace.signals)
             where = "" if t is None else f" from t = {trace.time[t]:g} s (sample {t})"

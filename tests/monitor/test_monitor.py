@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import subprocess
 import sys
@@ -455,6 +456,24 @@ def test_a_nan_the_spec_never_reads_leaves_the_verdict_alone(
         (result,) = json.loads(capsys.readouterr().out)["results"]
         assert result["robustness"] == 2.0
     assert read_columns(str(out))["s"].tolist() == [2.0, 1.0, 0.0]
+
+
+def test_an_exact_equality_scores_zero_not_minus_zero(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`k == 2` where k is 2 scores -|k - 2| = -0.0, which printed as `-0` and `-0.0`."""
+    spec = tmp_path / "eq.stl"
+    spec.write_text("param dt = 1 s\nsignal k: int\nspec e = k == 2\n")
+    data = tmp_path / "t.csv"
+    data.write_text("time,k\n0,2\n1,3\n")
+    out = tmp_path / "rho.csv"
+    assert main(["monitor", str(spec), "--trace", str(data), "--format", "concise"]) == 0
+    assert "robustness +0  holds" in capsys.readouterr().out
+    argv = ["monitor", str(spec), "--trace", str(data), "--signal-out", str(out)]
+    assert main([*argv, "--format", "json"]) == 0
+    value = json.loads(capsys.readouterr().out)["results"][0]["robustness"]
+    assert value == 0.0 and math.copysign(1.0, value) == 1.0
+    assert out.read_text().splitlines()[1] == "0,0.0"
 
 
 def test_a_quoted_header_reads_like_a_plain_one(
