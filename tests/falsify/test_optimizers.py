@@ -190,8 +190,61 @@ def test_cmaes_refines_an_isolated_find_locally() -> None:
     assert np.max(np.abs(xs_global[found + 1] - centre)) > 0.25  # global: sigma ~0.3
 
 
+def _cma_starts(
+    monkeypatch: pytest.MonkeyPatch, fn: Callable[[FloatArray], FloatArray], budget: int
+) -> list[tuple[FloatArray, float]]:
+    """``(x0, sigma0)`` of every CMA-ES the optimiser starts, in order, on ``fn``."""
+    import cma
+
+    starts: list[tuple[FloatArray, float]] = []
+    original = cma.CMAEvolutionStrategy
+
+    def recording(x0: FloatArray, sigma0: float, options: object) -> object:
+        starts.append((np.array(x0, dtype=np.float64), float(sigma0)))
+        return original(x0, sigma0, options)
+
+    monkeypatch.setattr(cma, "CMAEvolutionStrategy", recording)
+    problem = SearchProblem(np.zeros(4), np.ones(4), fn)
+    make_optimizer("cmaes").minimize(problem, budget, np.random.default_rng(0), False)
+    return starts
+
+
+def test_cmaes_refinement_halves_its_step_until_two_rounds_find_nothing(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A find on a flat shelf that nothing nearby beats: a round at step 0.05 from the find,
+    one at 0.025 from it, then the global search again (a restart, if any, at 0.3)."""
+
+    def shelf(x: FloatArray) -> FloatArray:
+        out: FloatArray = np.where((x[:, 0] > 0.8) & (x[:, 1] > 0.8), 0.5, 2.0)
+        return out
+
+    starts = _cma_starts(monkeypatch, shelf, 600)
+    sigmas = [s for _, s in starts]
+    k = next(i for i, s in enumerate(sigmas) if s < 0.3)  # the first local round
+    assert sigmas[k : k + 2] == [0.05, 0.025] and set(sigmas[k + 2 :]) <= {0.3}
+    assert np.array_equal(starts[k][0], starts[k + 1][0])  # both from the find
+
+
+def test_cmaes_refinement_goes_on_from_a_new_best_with_the_same_step(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A round that found a better point is followed by one from that point at the same
+    step: one round at 0.05 scatters over a narrow basin's rim and stopped there."""
+
+    def slope(x: FloatArray) -> FloatArray:
+        inside = (x[:, 0] > 0.8) & (x[:, 1] > 0.8)
+        out: FloatArray = np.where(inside, 0.5 + np.abs(x[:, 2] - 0.37), 2.0)
+        return out
+
+    starts = _cma_starts(monkeypatch, slope, 600)
+    k = next(i for i, (_, s) in enumerate(starts) if s < 0.3)
+    assert [s for _, s in starts[k : k + 2]] == [0.05, 0.05]
+    assert abs(starts[k + 1][0][2] - 0.37) < abs(starts[k][0][2] - 0.37)  # the better point
+
+
 def test_cmaes_refinement_falsifies_more_needles() -> None:
-    """Over 20 seeds and 400 simulations the needle is falsified in 12 runs with local
+    """Over 20 seeds and 400 simulations the needle is falsified in 13 runs with local
     refinement and in 8 without it (fixed seeds, so the counts are exact)."""
     problem = SearchProblem(np.zeros(4), np.ones(4), obj.needle)
 
@@ -204,7 +257,7 @@ def test_cmaes_refinement_falsifies_more_needles() -> None:
         ]
         return sum(r.falsified for r in runs)
 
-    assert falsified(5.0) == 12 and falsified(math.inf) == 8
+    assert falsified(5.0) == 13 and falsified(math.inf) == 8
 
 
 @pytest.mark.parametrize("name", NAMES)

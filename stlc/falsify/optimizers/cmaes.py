@@ -19,9 +19,13 @@ that only a precise manoeuvre violates). A global population that lands one cand
 a basin moves its mean a third of the way there and keeps its step size, so the next batches
 mostly miss the basin again. So when a batch's best beats the best so far by more than
 ``local_jump`` times the batch's interquartile range (an isolated find, not a drift along the
-plateau), a local CMA-ES starts at that point with step ``local_sigma`` and the same
-population, and runs until ``local_patience`` generations in a row bring no new best (or cma
-stops it); then the global search continues where it was. ``local_jump = inf`` turns this off.
+plateau), a local search refines it in rounds: each round is a local CMA-ES from the best
+point so far with the same population, run until ``local_patience`` generations in a row
+bring no new best (or cma stops it). The first round's step is ``local_sigma``; a round that
+found a new best is followed by another from it with the same step (a narrow basin is seldom
+descended in one round: its samples scatter over the rim), and one that found none halves
+the step. After ``local_rounds`` rounds in a row without a new best the global search
+continues where it was. ``local_jump = inf`` turns this off.
 
 ``cma`` takes about two seconds to import, so it is imported when a search starts.
 """
@@ -44,8 +48,10 @@ class CMAES(Optimizer):
     Options: ``population`` (initial popsize = rows per batch, default None = cma's
     ``4 + floor(3 ln P)``), ``sigma0`` (initial unit-cube step, default 0.3), ``ipop_factor``
     (population growth per restart, default 2.0), ``max_population`` (default 1000), and the
-    local refinement's ``local_jump`` (default 5.0; ``inf``: off), ``local_sigma`` (default
-    0.05) and ``local_patience`` (generations without a new best, default 2).
+    local refinement's ``local_jump`` (default 5.0; ``inf``: off), ``local_sigma`` (first
+    round's step, default 0.05), ``local_patience`` (generations without a new best that end
+    a round, default 2) and ``local_rounds`` (rounds without a new best that end the
+    refinement, default 2).
     """
 
     name: ClassVar[str] = "cmaes"
@@ -57,6 +63,7 @@ class CMAES(Optimizer):
     local_jump: float = 5.0
     local_sigma: float = 0.05
     local_patience: int = 2
+    local_rounds: int = 2
 
     def __post_init__(self) -> None:
         check_int("population", self.population, 2, optional=True)
@@ -67,6 +74,7 @@ class CMAES(Optimizer):
             check_float("local_jump", self.local_jump, 0.0, 1e12)
         check_float("local_sigma", self.local_sigma, 0.0, 1.0, low_open=True)
         check_int("local_patience", self.local_patience, 1)
+        check_int("local_rounds", self.local_rounds, 1)
 
     def _search(self, budget: Budget, rng: np.random.Generator, batch_size: int | None) -> None:
         import cma  # deferred: slow import
@@ -125,16 +133,27 @@ class CMAES(Optimizer):
     def _refine(
         self, cma: Any, budget: Budget, x0: FloatArray, value: float, options: dict[str, object]
     ) -> float:
-        """A local CMA-ES from ``x0`` (robustness ``value``) with step ``local_sigma``, until
-        ``local_patience`` generations in a row find nothing better; returns its best value."""
-        es = cma.CMAEvolutionStrategy(x0, self.local_sigma, options)
-        best, stale = value, 0
-        while not es.stop() and stale < self.local_patience:
-            asked = np.asarray(es.ask(), dtype=np.float64)
-            values = budget.evaluate(asked[:, : budget.problem.dimension])
-            es.tell(list(asked), _finite_for_ranking(values).tolist())
-            low = float(np.min(values))
-            best, stale = (low, 0) if low < best else (best, stale + 1)
+        """Local CMA-ES rounds from ``x0`` (robustness ``value``), each from the best point so
+        far and ended by ``local_patience`` generations without a new best; the step starts
+        at ``local_sigma`` and halves after a round without one, and ``local_rounds`` such
+        rounds in a row end the refinement. Returns the best value found."""
+        best, x_best, sigma, failed = value, np.asarray(x0, dtype=np.float64), self.local_sigma, 0
+        while failed < self.local_rounds:
+            es = cma.CMAEvolutionStrategy(x_best, sigma, options)
+            start, stale = best, 0
+            while not es.stop() and stale < self.local_patience:
+                asked = np.asarray(es.ask(), dtype=np.float64)
+                values = budget.evaluate(asked[:, : budget.problem.dimension])
+                es.tell(list(asked), _finite_for_ranking(values).tolist())
+                i = int(np.argmin(values))
+                if values[i] < best:
+                    best, x_best, stale = float(values[i]), asked[i].copy(), 0
+                else:
+                    stale += 1
+            if best < start:
+                failed = 0
+            else:
+                failed, sigma = failed + 1, sigma / 2.0
         return best
 
 
