@@ -213,6 +213,8 @@ class Specs(Mapping[str, CompiledSpec]):
                     diagnostic(
                         TRACE_DT_MISMATCH,
                         f"spec `{name}` has no declared sampling period; pass dt=...",
+                        help=f"specs.spec({name!r}, dt=0.1) for a 0.1 s period, or declare"
+                        " `param dt = 0.1 s` in the file",
                     )
                 )
             if spec.formula is None or spec.dt != use_dt:
