@@ -423,7 +423,7 @@ def write_outputs(
         "negatives": int(next(iter(state.negatives.values())).shape[0]) if state.negatives else 0,
         "assume": assume_path,
         "certificates": certs,
-        "seconds": round(time.perf_counter() - started, 3),
+        "seconds": round(time.perf_counter() - started, 4),
         "kappa": None if state.bound is None else float(state.bound.kappa),
         "support_constraints": support,
         "assume_check": assume_check,
