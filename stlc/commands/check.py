@@ -525,13 +525,33 @@ def _remove_stale(out_dir: str, name: str, files: dict[str, Any]) -> None:
     if "positives" in files:  # a bound was learned: this run wrote its assume file
         kept.add(os.path.abspath(os.path.join(out_dir, f"{name}.assume.stl")))
     pattern = _counterexample_names(name)
-    fixed = {f"{name}.assume.stl", f"{name}.bound.png", "positives.csv"}
+    fixed = {f"{name}.assume.stl", f"{name}.bound.png"}
+    # positives.csv has no check's name in it: it is this check's only if the folder's last
+    # report (not yet replaced) is this check's and lists it; another check's stays
+    if _last_report_lists(out_dir, name, "positives"):
+        fixed.add("positives.csv")
     for path in glob.glob(os.path.join(glob.escape(out_dir), "*")):
         base = os.path.basename(path)
         ours = base in fixed or pattern.fullmatch(base)
         if ours and os.path.abspath(path) not in kept and os.path.isfile(path):
             with contextlib.suppress(OSError):  # the report lists only this run's files
                 os.unlink(path)
+
+
+def _last_report_lists(out_dir: str, name: str, key: str) -> bool:
+    """Whether ``out_dir/report.json`` (the previous run's, read before this run writes its
+    own) is check ``name``'s and lists ``files[key]`` in ``out_dir``."""
+    import json
+
+    try:
+        with open(os.path.join(out_dir, "report.json"), encoding="utf-8") as fh:
+            last = json.load(fh)
+        listed = last["files"][key] if last.get("check") == name else None
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return False
+    return isinstance(listed, str) and os.path.dirname(os.path.abspath(listed)) == (
+        os.path.abspath(out_dir)
+    )
 
 
 #: why a certificate of the report is null (its theorem's condition that failed)

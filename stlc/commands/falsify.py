@@ -163,8 +163,7 @@ def guard_outputs(program: Any, out_dir: str, name: str) -> None:
     from stlc.commands._common import CANNOT_WRITE, same_file
     from stlc.diagnostics import fail
 
-    # data files and extern modules are read too
-    inputs = [*program.sources, *(f for s in program.systems.values() for f in s.files)]
+    inputs = _inputs(program)  # data files and extern modules are read too
     trace = os.path.join(out_dir, f"{name}.counterexample.csv")
     if os.path.isdir(trace):  # found only after the search (a PNG there is a no-plot warning)
         raise fail(
@@ -420,7 +419,8 @@ def write_counterexample(
 def _remove_stale(out_dir: str, name: str, written: dict[str, Any] | None) -> None:
     """Remove ``NAME.counterexample.csv`` / ``.png`` that an earlier run left in ``out_dir``
     and this run did not write (it found no violation, or wrote no plot): the folder then
-    shows only this run's counterexample, the one its report names."""
+    shows only this run's counterexample, the one its report names. (A file the program
+    reads cannot be under those names: :func:`guard_outputs` refused the folder.)"""
     import contextlib
 
     kept = {os.path.abspath(p) for p in (written or {}).values() if p}
@@ -429,6 +429,13 @@ def _remove_stale(out_dir: str, name: str, written: dict[str, Any] | None) -> No
         if os.path.isfile(path) and os.path.abspath(path) not in kept:
             with contextlib.suppress(OSError):
                 os.unlink(path)
+
+
+def _inputs(program: Any) -> list[str]:
+    """The files the program reads: its sources, its systems' data files and extern modules,
+    and its checks' ``data`` files."""
+    checks = [str(c.get("data")) for c in program.checks.values() if c.get("data")]
+    return [*program.sources, *(f for s in program.systems.values() for f in s.files), *checks]
 
 
 def replay(problem: Any, params: Any) -> dict[str, Any]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -166,15 +167,23 @@ def test_verified_before_anything_is_learned_writes_no_bound(
     earlier = ["safe.assume.stl", "safe.bound.png", "positives.csv"]
     for name in [*earlier, "other.assume.stl"]:
         (out / name).write_text("an earlier run's\n")
-    code, report = run_cli(["check", str(spec), "--out", str(out), "--format", "json"], capsys)
+    last = {"check": "safe", "files": {"positives": str(out / "positives.csv")}}
+    (out / "report.json").write_text(json.dumps(last))
+    argv = ["check", str(spec), "--out", str(out), "--format", "json"]
+    code, report = run_cli(argv, capsys)
     assert report is not None and code == 0
     assert not any((out / name).exists() for name in earlier)
     assert (out / "other.assume.stl").exists()  # another check's bound is not this run's
+    # positives.csv bears no check's name: it goes only when the last report was this check's
+    (out / "positives.csv").write_text("another check's\n")
+    (out / "report.json").write_text(json.dumps({**last, "check": "other"}))
+    code, report = run_cli(argv, capsys)
+    assert report is not None and code == 0 and (out / "positives.csv").exists()
     assert (report["verdict"], len(report["iterations"]), report["assume"]) == ("verified", 1, None)
     assert set(report["certificates"].values()) == {None}
     (row,) = report["iterations"]  # times to 0.1 ms, as falsify's (they were full floats)
     assert all(row[k] == round(row[k], 4) for k in ("seconds", "learn_seconds"))
-    assert not (out / "safe.assume.stl").exists() and not (out / "positives.csv").exists()
+    assert not (out / "safe.assume.stl").exists()
     from stlc.cli import main
 
     assert main(["check", str(spec), "--out", str(out)]) == 0

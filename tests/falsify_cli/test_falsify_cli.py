@@ -76,6 +76,18 @@ def test_a_run_that_finds_nothing_removes_an_earlier_counterexample(
     )
     assert rc == 0 and report["counterexample"] is None
     assert not any(p.exists() for p in earlier) and all(p.exists() for p in others)
+    # a file a check reads under that name is refused before the run (not removed after it)
+    spec = tmp_path / "planted.stl"
+    spec.write_text(
+        PLANTED.read_text()
+        + "check never on tank {\n  bound u { features [1, x] * [1, u] }\n"
+        + '  data "never.counterexample.csv"\n}\n'
+    )
+    (tmp_path / "never.counterexample.csv").write_text("x,u\n0.5,0\n")
+    argv = [str(spec), "--spec", "never", "--budget", "5", "--out", str(tmp_path)]
+    rc, report = _json_run(capsys, *argv)
+    assert rc == 2 and report["diagnostics"][0]["code"] == "cannot-write"
+    assert (tmp_path / "never.counterexample.csv").read_text() == "x,u\n0.5,0\n"
 
 
 @pytest.mark.parametrize("optimizer", ["uniform", "cross-entropy", "annealing", "cmaes"])
