@@ -104,9 +104,26 @@ class CompiledSpec:
             vector = dict(self._program.signals)
             leads = {}
             for name in self.signals:
-                if name in signals:
+                if name not in signals:
+                    continue  # missing: reported by the evaluation, with the names it needs
+                vec = vector.get(name, ())
+                try:
                     shape = np.shape(signals[name])
-                    leads[name] = shape[: max(len(shape) - len(vector.get(name, ())), 0)]
+                except ValueError:  # a ragged nested list
+                    shape = None
+                wrong_vec = bool(vec) and shape is not None and tuple(shape[-len(vec) :]) != vec
+                if shape is None or len(shape) < 1 + len(vec) or wrong_vec:
+                    want = f"[..., T, {', '.join(map(str, vec))}]" if vec else "[..., T]"
+                    got = "a ragged sequence" if shape is None else f"of shape {list(shape)}"
+                    raise StlcError(
+                        diagnostic(
+                            BAD_TRACE_SHAPE,
+                            f"signal `{name}` for spec `{self.name}` is {got}; it needs {want}",
+                            help="time runs along the last axis (after it, a vector's"
+                            " components); leading axes are batch axes",
+                        )
+                    )
+                leads[name] = shape[: len(shape) - len(vec)]
             if len(set(leads.values())) > 1:
                 shown = ", ".join(f"`{n}` {list(s)}" for n, s in leads.items())
                 raise StlcError(

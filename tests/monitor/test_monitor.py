@@ -351,6 +351,9 @@ def test_api_bad_signals_are_coded_and_short_traces_warn(tmp_path: Path) -> None
         # numpy broadcast these silently: y stretched to T = 20, or a [20, 20] result
         {"x": np.zeros(20), "y": np.zeros(1)},
         {"x": np.zeros(20), "y": np.zeros((20, 1))},
+        # numpy's own ValueError and IndexError
+        {"x": [[0.0, 1.0, 2.0], [0.0, 1.0]], "y": np.zeros((2, 3))},
+        {"x": np.float64(1.0), "y": 2.0},
     ):
         for method in (spec.robustness, spec.value):
             with pytest.raises(stlc.api.StlcError) as err:
@@ -365,6 +368,20 @@ def test_api_bad_signals_are_coded_and_short_traces_warn(tmp_path: Path) -> None
         assert spec.robustness(empty).shape == (0,)
     with pytest.raises(stlc.api.StlcError, match="no samples, so rho"):
         spec.value(empty)  # was +-inf for some formulas and numpy's IndexError for others
+
+
+def test_api_a_vector_signal_needs_its_component_axis(tmp_path: Path) -> None:
+    """A vec2 passed as [T] was reported as a shape mismatch with the other signals."""
+    path = tmp_path / "vec.stl"
+    path.write_text("param dt = 1 s\nsignal x: real\nsignal p: vec2\n"
+                    "spec v = always (norm(p) < 3 and x < 2)\n")  # fmt: skip
+    spec = stlc.api.load(str(path))["v"]
+    with pytest.raises(
+        stlc.api.StlcError, match=r"`p` .* of shape \[3\]; it needs \[\.\.\., T, 2\]"
+    ):
+        spec.robustness({"x": np.ones(3), "p": np.ones(3)})
+    rho = spec.robustness({"x": [1.0, 2.0, 3.0], "p": [[1.0, 1.0]] * 3})  # lists are arrays
+    assert rho.tolist() == [-1.0, -1.0, -1.0]
 
 
 def test_index_by_a_call_is_not_an_interval(tmp_path: Path) -> None:
