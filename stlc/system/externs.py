@@ -55,7 +55,7 @@ def load_callable(
             else:
                 mod = importlib.import_module(module)
         except (Exception, SystemExit) as exc:  # user code (sys.exit too): a diagnostic
-            line = _raised_at(exc)
+            line = _raised_at(exc, module_path)
             how = f"python {module_path}" if module_path else f"python -c 'import {module}'"
             raise fail(
                 EXTERN_IMPORT_FAILED,
@@ -75,14 +75,23 @@ def load_callable(
     return fn  # type: ignore[no-any-return]
 
 
-def _raised_at(exc: BaseException) -> str | None:
-    """``file:line`` of the innermost traceback frame outside stlc and importlib (the user
-    code that raised), or None."""
+def _raised_at(exc: BaseException, module_path: str | None) -> str | None:
+    """``file:line`` where the import failed in user code: the innermost frame in the
+    module's own file if it has one (a library it calls may have raised deeper), else the
+    innermost frame outside stlc and the import machinery; None if there is none."""
+    import os
     import traceback
 
     frames = traceback.extract_tb(exc.__traceback__)
+    if module_path is not None:
+        own = os.path.realpath(module_path)
+        for frame in reversed(frames):
+            if os.path.realpath(frame.filename) == own:
+                return f"{frame.filename}:{frame.lineno}"
+    package = os.path.dirname(os.path.realpath(__file__)).rsplit(os.sep, 1)[0] + os.sep
     for frame in reversed(frames):
-        name = frame.filename.replace("\\", "/")
-        if "importlib" not in name and "/stlc/" not in name and not name.startswith("<"):
-            return f"{frame.filename}:{frame.lineno}"
+        name = frame.filename
+        if name.startswith("<") or os.path.realpath(name).startswith(package):
+            continue  # <frozen importlib._bootstrap>, stlc's own loader
+        return f"{name}:{frame.lineno}"
     return None

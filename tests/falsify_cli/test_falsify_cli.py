@@ -381,13 +381,15 @@ def test_an_extern_that_fails_to_import_names_its_line(tmp_path: Path, capsys: A
     and the message the line of the module that raised."""
     spec = (DATA / "ext_boom.stl").read_text().replace("externs:boom", "broken:boom")
     (tmp_path / "s.stl").write_text(spec)
-    (tmp_path / "broken.py").write_text("import math\n\nX = math.sqrt(-1)\n")
+    # the library call raises inside the library: the line meant is the module's own
+    (tmp_path / "broken.py").write_text("import json\n\nX = json.loads('{')\n")
     rc, report = _json_run(capsys, str(tmp_path / "s.stl"), "--out", str(tmp_path / "o"))
     assert rc == 2
     (diag,) = report["diagnostics"]
     broken = str(tmp_path / "broken.py")
     assert diag["code"] == "extern-import-failed"
-    assert diag["message"].endswith(f"ValueError: math domain error (raised at {broken}:3)")
+    assert diag["message"].startswith("extern module")
+    assert diag["message"].endswith(f"(raised at {broken}:3)"), diag["message"]
     assert diag["help"] == f"run `python {broken}` to see the full traceback"
 
 
