@@ -18,7 +18,7 @@ traces, so its cost does not depend on trace length for bounded formulas.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -120,15 +120,84 @@ class Robustness:
         return np.array(self._at0(self.formula, ev, memo, lead))
 
     def first_undefined(self, signals: Mapping[str, Any]) -> int | None:
-        """The first sample at which some predicate is NaN (undefined there: ``0 / 0``, the log
-        or square root of a negative) in any batch member; None when every value is defined."""
+        """The sample of a NaN predicate value (undefined there: ``0 / 0``, the log or square
+        root of a negative) that ``rho(0)`` reads, the earliest one the trace back from t = 0
+        meets, in the first batch member whose ``rho(0)`` is NaN; when ``rho(0)`` is defined,
+        the first sample at which any predicate is NaN; None when every value is defined."""
+        arrays = self._arrays(signals)
+        ev = self._predicates(arrays)
         first: int | None = None
-        for value in self._predicates(self._arrays(signals)).values():
+        for value in ev.values():
             bad = np.isnan(np.asarray(value))
             if bad.ndim and bad.any():
                 t = int(np.flatnonzero(bad.reshape(-1, bad.shape[-1]).any(axis=0))[0])
                 first = t if first is None else min(first, t)
-        return first
+        if first is None or not arrays:
+            return first
+        lead = _lead_shape(arrays, self._shapes())
+        memo: dict[int, Array] = {}
+        top = self._eval(self.formula, ev, memo, lead)
+        rows = np.flatnonzero(np.isnan(np.broadcast_to(top, lead).reshape(-1, lead[-1])[:, 0]))
+        if rows.size == 0:
+            return first
+        row = int(rows[0])
+
+        def rho(g: C.Formula) -> Array:
+            values: Array = np.broadcast_to(memo[id(g)], lead).reshape(-1, lead[-1])[row]
+            return values
+
+        found = self._trace_nan(self.formula, 0, rho, lead[-1])
+        return first if found is None else found
+
+    def _trace_nan(
+        self, f: C.Formula, t: int, rho: Callable[[C.Formula], Array], n: int
+    ) -> int | None:
+        """Follow a NaN of ``rho(f)`` at ``t`` down to the predicate sample it comes from:
+        at each operator, the earliest sample of the samples it reads there that is NaN."""
+        while True:
+            match f:
+                case C.Pred():
+                    return t
+                case C.Not(arg=a):
+                    f = a
+                    continue
+                case C.And(args=args) | C.Or(args=args):
+                    nxt = next((a for a in args if np.isnan(rho(a)[t])), None)
+                    if nxt is None:
+                        return None
+                    f = nxt
+                    continue
+                case C.Unary(op=op, window=w, arg=a):
+                    if op in ("next", "next_strong", "prev", "prev_strong"):
+                        t = t + 1 if op.startswith("next") else t - 1
+                        reads = [t] if 0 <= t < n else []
+                    elif op in ("always", "eventually"):
+                        hi = n - 1 if w.hi is None else min(t + w.hi, n - 1)
+                        reads = list(range(t + w.lo, hi + 1))
+                    else:  # historically, once
+                        lo = 0 if w.hi is None else max(t - w.hi, 0)
+                        reads = list(range(lo, t - w.lo + 1))
+                    at = next((u for u in reads if np.isnan(rho(a)[u])), None)
+                    if at is None:
+                        return None
+                    f, t = a, at
+                    continue
+                case C.Binary(op=op, window=w, left=p, right=q):
+                    if op in ("until", "release"):  # q on the window, p on [t, t')
+                        hi = n - 1 if w.hi is None else min(t + w.hi, n - 1)
+                        q_reads = range(t + w.lo, hi + 1)
+                        p_reads = range(t, hi) if t + w.lo <= n - 1 else range(0)
+                    else:  # since, trigger: q on the past window, p on (t', t]
+                        lo = 0 if w.hi is None else max(t - w.hi, 0)
+                        q_reads = range(lo, t - w.lo + 1)
+                        p_reads = range(lo + 1, t + 1) if t - w.lo >= 0 else range(0)
+                    options = [(u, q) for u in q_reads if np.isnan(rho(q)[u])]
+                    options += [(u, p) for u in p_reads if np.isnan(rho(p)[u])]
+                    if not options:
+                        return None
+                    t, f = min(options, key=lambda o: o[0])
+                    continue
+            return None
 
     def _predicates(self, arrays: Mapping[str, Array]) -> dict[str, Array]:
         return {} if self._preds is None else self._preds(arrays)

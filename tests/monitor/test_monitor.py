@@ -453,6 +453,29 @@ def test_an_undefined_predicate_is_a_diagnostic_not_nan(
     assert status == 2 and diag["code"] == "undefined-robustness" and not out.exists()
 
 
+@pytest.mark.parametrize(
+    ("formula", "sample"),
+    [
+        ("eventually[2, 3 s] (log(y) > 0)", 3),  # log(y) is NaN at 1 (unread) and 3
+        ("(x > -5) until[0, 4 s] (log(y) > 0 and x > 0)", 1),
+        ("always[0, 4 s] (x > 0 or log(y) > 5)", 1),
+        ("(sqrt(x) > 0) since[0, 1 s] (y > 0) or eventually[3, 4 s] (log(y) > 0)", 3),
+    ],
+)
+def test_an_undefined_robustness_names_a_sample_the_spec_reads(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], formula: str, sample: int
+) -> None:
+    """It named the first NaN predicate sample, which the spec may never read."""
+    spec = tmp_path / "u.stl"
+    spec.write_text(f"param dt = 1 s\nsignal x: real\nsignal y: real\nspec u = {formula}\n")
+    data = tmp_path / "t.csv"
+    data.write_text("time,x,y\n0,-1,2\n1,-1,-1\n2,1,0\n3,-1,-2\n4,1,1\n")
+    assert main(["monitor", str(spec), "--trace", str(data), "--format", "json"]) == 2
+    (diag,) = json.loads(capsys.readouterr().out)["diagnostics"]
+    assert diag["code"] == "undefined-robustness"
+    assert f"from t = {sample} s (sample {sample})" in diag["message"], diag["message"]
+
+
 def test_a_nan_the_spec_never_reads_leaves_the_verdict_alone(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
