@@ -55,7 +55,7 @@ def load_callable(
             else:
                 mod = importlib.import_module(module)
         except (Exception, SystemExit) as exc:  # user code (sys.exit too): a diagnostic
-            line = _raised_at(exc, module_path)
+            line = _raised_at(exc, module, module_path)
             how = f"python {module_path}" if module_path else f"python -c 'import {module}'"
             raise fail(
                 EXTERN_IMPORT_FAILED,
@@ -75,23 +75,36 @@ def load_callable(
     return fn  # type: ignore[no-any-return]
 
 
-def _raised_at(exc: BaseException, module_path: str | None) -> str | None:
+def _raised_at(exc: BaseException, module: str, module_path: str | None) -> str | None:
     """``file:line`` where the import failed in user code: the innermost frame in the
     module's own file if it has one (a library it calls may have raised deeper), else the
-    innermost frame outside stlc and the import machinery; None if there is none."""
+    innermost frame outside stlc and the import machinery; None if there is none, and for a
+    syntax error (its message names the file and line already)."""
+    import importlib.util
     import os
     import traceback
 
+    if isinstance(exc, SyntaxError):
+        return None
     frames = traceback.extract_tb(exc.__traceback__)
-    if module_path is not None:
-        own = os.path.realpath(module_path)
+    own = module_path
+    if own is None:
+        try:
+            found = importlib.util.find_spec(module)
+            own = found.origin if found is not None else None
+        except (Exception, SystemExit):  # a parent package that fails too
+            own = None
+    if own is not None:
+        own = os.path.realpath(own)
         for frame in reversed(frames):
             if os.path.realpath(frame.filename) == own:
                 return f"{frame.filename}:{frame.lineno}"
     package = os.path.dirname(os.path.realpath(__file__)).rsplit(os.sep, 1)[0] + os.sep
+    machinery = os.path.dirname(os.path.realpath(importlib.util.__file__)) + os.sep
     for frame in reversed(frames):
         name = frame.filename
-        if name.startswith("<") or os.path.realpath(name).startswith(package):
-            continue  # <frozen importlib._bootstrap>, stlc's own loader
+        real = os.path.realpath(name)
+        if name.startswith("<") or real.startswith(package) or real.startswith(machinery):
+            continue  # <frozen importlib._bootstrap>, importlib itself, stlc's own loader
         return f"{name}:{frame.lineno}"
     return None

@@ -393,6 +393,29 @@ def test_an_extern_that_fails_to_import_names_its_line(tmp_path: Path, capsys: A
     assert diag["help"] == f"run `python {broken}` to see the full traceback"
 
 
+def test_a_named_extern_that_fails_to_import_names_its_line(
+    tmp_path: Path, capsys: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A module found on the Python path (not beside the spec) was blamed on the library it
+    called, or on importlib; a syntax error keeps its own file and line, said once."""
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    (lib / "stlc_test_named_bad.py").write_text("import json\n\nX = json.loads('{')\n")
+    (lib / "stlc_test_named_syntax.py").write_text("def f(:\n")
+    monkeypatch.syspath_prepend(str(lib))
+    for module, ending in (
+        ("stlc_test_named_bad", f"(raised at {lib / 'stlc_test_named_bad.py'}:3)"),
+        ("stlc_test_named_syntax", "(stlc_test_named_syntax.py, line 1)"),
+    ):
+        spec = (DATA / "ext_boom.stl").read_text().replace("externs:boom", f"{module}:boom")
+        (tmp_path / "s.stl").write_text(spec)
+        rc, report = _json_run(capsys, str(tmp_path / "s.stl"), "--out", str(tmp_path / "o"))
+        (diag,) = report["diagnostics"]
+        assert rc == 2 and diag["code"] == "extern-import-failed"
+        assert diag["message"].endswith(ending) and "importlib" not in diag["message"], diag
+        assert diag["help"] == f"run `python -c 'import {module}'` to see the full traceback"
+
+
 def test_a_plot_that_cannot_be_written_keeps_the_verdict(tmp_path: Path, capsys: Any) -> None:
     """A folder where the PNG goes: the run falsified the spec and wrote the CSV, so it ends
     in exit 1 with `plot: null` and a warning, not in cannot-write with no result."""
