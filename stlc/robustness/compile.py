@@ -153,51 +153,54 @@ class Robustness:
         self, f: C.Formula, t: int, rho: Callable[[C.Formula], Array], n: int
     ) -> int | None:
         """Follow a NaN of ``rho(f)`` at ``t`` down to the predicate sample it comes from:
-        at each operator, the earliest sample of the samples it reads there that is NaN."""
+        at each operator, the earliest sample of the samples it reads there that is NaN (one
+        vectorised search per level: the error path of a long trace stays fast)."""
+
+        def earliest(g: C.Formula, lo: int, hi: int) -> int | None:
+            """The first sample in ``[lo, hi]`` where ``rho(g)`` is NaN, or None."""
+            lo, hi = max(lo, 0), min(hi, n - 1)
+            if lo > hi:
+                return None
+            hits = np.flatnonzero(np.isnan(rho(g)[lo : hi + 1]))
+            return lo + int(hits[0]) if hits.size else None
+
         while True:
             match f:
                 case C.Pred():
                     return t
                 case C.Not(arg=a):
                     f = a
-                    continue
                 case C.And(args=args) | C.Or(args=args):
                     nxt = next((a for a in args if np.isnan(rho(a)[t])), None)
                     if nxt is None:
                         return None
                     f = nxt
-                    continue
                 case C.Unary(op=op, window=w, arg=a):
                     if op in ("next", "next_strong", "prev", "prev_strong"):
-                        t = t + 1 if op.startswith("next") else t - 1
-                        reads = [t] if 0 <= t < n else []
+                        u = t + 1 if op.startswith("next") else t - 1
+                        at = earliest(a, u, u)
                     elif op in ("always", "eventually"):
-                        hi = n - 1 if w.hi is None else min(t + w.hi, n - 1)
-                        reads = list(range(t + w.lo, hi + 1))
+                        at = earliest(a, t + w.lo, n - 1 if w.hi is None else t + w.hi)
                     else:  # historically, once
-                        lo = 0 if w.hi is None else max(t - w.hi, 0)
-                        reads = list(range(lo, t - w.lo + 1))
-                    at = next((u for u in reads if np.isnan(rho(a)[u])), None)
+                        at = earliest(a, 0 if w.hi is None else t - w.hi, t - w.lo)
                     if at is None:
                         return None
                     f, t = a, at
-                    continue
                 case C.Binary(op=op, window=w, left=p, right=q):
                     if op in ("until", "release"):  # q on the window, p on [t, t')
                         hi = n - 1 if w.hi is None else min(t + w.hi, n - 1)
-                        q_reads = range(t + w.lo, hi + 1)
-                        p_reads = range(t, hi) if t + w.lo <= n - 1 else range(0)
+                        at_q = earliest(q, t + w.lo, hi)
+                        at_p = earliest(p, t, hi - 1) if t + w.lo <= n - 1 else None
                     else:  # since, trigger: q on the past window, p on (t', t]
                         lo = 0 if w.hi is None else max(t - w.hi, 0)
-                        q_reads = range(lo, t - w.lo + 1)
-                        p_reads = range(lo + 1, t + 1) if t - w.lo >= 0 else range(0)
-                    options = [(u, q) for u in q_reads if np.isnan(rho(q)[u])]
-                    options += [(u, p) for u in p_reads if np.isnan(rho(p)[u])]
+                        at_q = earliest(q, lo, t - w.lo)
+                        at_p = earliest(p, lo + 1, t) if t - w.lo >= 0 else None
+                    options = [(u, g) for u, g in ((at_q, q), (at_p, p)) if u is not None]
                     if not options:
                         return None
                     t, f = min(options, key=lambda o: o[0])
-                    continue
-            return None
+                case _:
+                    return None
 
     def _predicates(self, arrays: Mapping[str, Array]) -> dict[str, Array]:
         return {} if self._preds is None else self._preds(arrays)
