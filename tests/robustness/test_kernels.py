@@ -260,13 +260,15 @@ def _reads_nan(p: list[bool], q: list[bool], a: int, b: int | None, past: bool) 
 @settings(max_examples=60, deadline=None)
 @given(
     case=with_window(count=2),
-    holes=st.lists(st.tuples(st.booleans(), st.integers(0, 19)), min_size=1, max_size=3),
+    holes=st.lists(
+        st.tuples(st.booleans(), st.integers(0, 7), st.integers(0, 19)), min_size=1, max_size=4
+    ),
 )
 def test_binary_is_nan_exactly_where_its_formula_reads_a_nan(
     kernel: Callable[..., FloatArray],
     ref: Callable[..., list[float]],
     case: tuple[tuple[FloatArray, ...], tuple[int, int | None]],
-    holes: list[tuple[bool, int]],
+    holes: list[tuple[bool, int, int]],
 ) -> None:
     """A NaN in an operand leaked into outputs whose window never holds it: `(sqrt(x) > 0)
     since[0, 1] (y > 0)` with x < 0 at t = 0 was NaN at t = 0, where it reads only y, so
@@ -274,9 +276,9 @@ def test_binary_is_nan_exactly_where_its_formula_reads_a_nan(
     with the reference."""
     (p, q), (a, b) = case
     p, q = p.copy(), q.copy()
-    for in_p, h in holes:
-        target = p if in_p else q
-        target[..., h % target.shape[-1]] = np.nan
+    for in_p, row, h in holes:  # a hole in one batch row (rows differ), at one sample
+        flat = (p if in_p else q).reshape(-1, p.shape[-1])
+        flat[row % flat.shape[0], h % flat.shape[1]] = np.nan
     got = kernel(p, q, a, b)
     past = kernel in (K.since, K.trigger)
     nan = np.array(
