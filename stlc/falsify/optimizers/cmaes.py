@@ -84,9 +84,8 @@ class CMAES(Optimizer):
         # objective ignores (the first ``dim`` coordinates of every asked point are evaluated)
         width = max(dim, 2)
         default = 4 + int(3 * math.log(width))
-        size = batch_size or self.population or max(2, default)
-        # rows past the budget would never be simulated (and cma would still draw them)
-        size = min(size, max(budget.remaining, self.min_population))
+        option = self.population if self.population is not None else max(2, default)
+        size = self._population(batch_size, option, budget)  # within the budget left
         normal = np.random.default_rng(rng.integers(2**63))
 
         def randn(*shape: int) -> FloatArray:
