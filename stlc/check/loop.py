@@ -54,6 +54,18 @@ SPLIT_OUT_OF_RANGE = code(
 
 PURPOSE_DATA, PURPOSE_FALSIFY, PURPOSE_LEARN, PURPOSE_SUPPORT = 1, 2, 3, 4
 
+#: a bound's learner options (docs/language.md) -> the fields of stlc.learn.svm.LearnerOptions
+_LEARNER_FIELDS = {
+    "reward": "reward_weight",
+    "penalty": "penalty_weight",
+    "worst": "worst_weight",
+    "gamma": "gamma",
+    "norm": "norm_bound",
+    "bias": "bias_bound",
+    "scan": "kappa_scan",
+    "kappa": "kappa",
+}
+
 
 def rng_for(seed: int, purpose: int, iteration: int = 0) -> np.random.Generator:
     return np.random.default_rng([seed, purpose, iteration])
@@ -403,17 +415,11 @@ class CheckLoop:
         bound = self.check.bound
         assert bound is not None
         opts: dict[str, Any] = dict(bound.options)
+        given = {field: opts[name] for name, field in _LEARNER_FIELDS.items() if name in opts}
         return LearnerOptions(
             hyperplanes=bound.hyperplanes,
             regions=bound.regions if bound.split is not None else 1,
-            reward_weight=float(opts.get("reward", 1.0)),
-            penalty_weight=float(opts.get("penalty", 50.0)),
-            worst_weight=float(opts.get("worst", 300.0)),
-            gamma=float(opts.get("gamma", 100.0)),
-            norm_bound=float(opts.get("norm", 1.0)),
-            bias_bound=float(opts.get("bias", 10.0)),
-            kappa_scan=int(opts.get("scan", 0)),
-            kappa=float(opts["kappa"]) if "kappa" in opts else None,  # type: ignore[arg-type]
+            **given,  # the options the bound leaves out keep LearnerOptions' defaults
         )
 
     def snapshots(self, signals: Mapping[str, Array], params_rho: Array) -> dict[str, Array]:

@@ -157,6 +157,10 @@ CHECK_OPTIONS: dict[str, tuple[str, str]] = {
     "search": ("search", "`search INPUT in SET`: the falsifier's range for an input (repeatable)"),
     "data": ("path", "a CSV/NPZ file of positives used instead of the system's data"),
 }
+#: the learner's defaults for the two weights a bound's options are checked against
+#: (LearnerOptions' reward_weight and penalty_weight; not imported: compiling stays light,
+#: and tests/check/test_emit.py keeps the two equal)
+WEIGHT_DEFAULTS = {"reward": 1.0, "penalty": 50.0}
 BOUND_OPTIONS: dict[str, tuple[str, str]] = {
     "features": ("expr", "the feature vector phi(x, d), linear in the bounded input"),
     "hyperplanes": ("int+", "how many hyperplanes (h = min over them)"),
@@ -1108,7 +1112,8 @@ class Checker:
                 help="write `regions 2 split EXPR` with it, or drop `kappa`",
             )
             return None
-        reward, penalty = options.get("reward", 1.0), options.get("penalty", 50.0)
+        weights = {**WEIGHT_DEFAULTS, **options}
+        reward, penalty = weights["reward"], weights["penalty"]
         if reward > penalty:  # type: ignore[operator]
             # the SVM's objective is unbounded below when rewarding beats penalising
             which = "reward" if "reward" in options else "penalty"
@@ -1117,7 +1122,8 @@ class Checker:
                 f"`reward` ({reward:g}) must not exceed `penalty` ({penalty:g}): the learner's"
                 " program would be unbounded",
                 spans[which],
-                help="the defaults are reward 1 and penalty 50",
+                help="the defaults are "
+                + " and ".join(f"{k} {v:g}" for k, v in WEIGHT_DEFAULTS.items()),
             )
             return None
         if "kappa" in options and options.get("scan"):  # scan 0 is no scan

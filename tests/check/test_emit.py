@@ -316,6 +316,17 @@ def test_learner_weights_are_checked_where_they_are_written(
     assert "LearnerOptions" not in err
 
 
+def test_the_weights_checked_at_compile_time_are_the_learner_s_defaults() -> None:
+    from stlc.learn.svm import LearnerOptions
+    from stlc.passes.check import WEIGHT_DEFAULTS
+
+    defaults = LearnerOptions()
+    assert {
+        "reward": defaults.reward_weight,
+        "penalty": defaults.penalty_weight,
+    } == WEIGHT_DEFAULTS
+
+
 def test_zero_learner_weights_are_allowed(toy_dir: Path) -> None:
     from stlc.passes.check import load
 
