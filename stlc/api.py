@@ -96,45 +96,11 @@ class CompiledSpec:
     def _lead(self, signals: Mapping[str, Any]) -> tuple[int, ...] | None:
         """The shape ``[..., T]`` of the trace for a formula that reads no signal (from the
         first signal passed, less its vector axis); None when the formula reads signals,
-        after checking that they share one shape ``[..., T]`` (numpy would broadcast a
-        ``[1]`` against a ``[T]``, or a ``[T, 1]`` against a ``[T]`` into ``[T, T]``)."""
-        from stlc.robustness.kernels import BAD_TRACE_SHAPE
-
+        after :meth:`_check_shapes`."""
         if self.signals:
-            vector = dict(self._program.signals)
-            leads = {}
-            for name in self.signals:
-                if name not in signals:
-                    continue  # missing: reported by the evaluation, with the names it needs
-                vec = vector.get(name, ())
-                try:
-                    shape = np.shape(signals[name])
-                except ValueError:  # a ragged nested list
-                    shape = None
-                wrong_vec = bool(vec) and shape is not None and tuple(shape[-len(vec) :]) != vec
-                if shape is None or len(shape) < 1 + len(vec) or wrong_vec:
-                    want = f"[..., T, {', '.join(map(str, vec))}]" if vec else "[..., T]"
-                    got = "a ragged sequence" if shape is None else f"of shape {list(shape)}"
-                    raise StlcError(
-                        diagnostic(
-                            BAD_TRACE_SHAPE,
-                            f"signal `{name}` for spec `{self.name}` is {got}; it needs {want}",
-                            help="time runs along the last axis (after it, a vector's"
-                            " components); leading axes are batch axes",
-                        )
-                    )
-                leads[name] = shape[: len(shape) - len(vec)]
-            if len(set(leads.values())) > 1:
-                shown = ", ".join(f"`{n}` {list(s)}" for n, s in leads.items())
-                raise StlcError(
-                    diagnostic(
-                        BAD_TRACE_SHAPE,
-                        f"signals for spec `{self.name}` differ in shape [..., T]: {shown}",
-                        help="pass every signal over the same samples (and batch axes);"
-                        " a vecN has one more axis, [..., T, n]",
-                    )
-                )
+            self._check_shapes(signals)
             return None
+        from stlc.robustness.kernels import BAD_TRACE_SHAPE
 
         for name, values in signals.items():
             shape = np.shape(values)
@@ -149,6 +115,47 @@ class CompiledSpec:
                 help="pass any signal of the trace (an array [..., T]) to give its length",
             )
         )
+
+    def _check_shapes(self, signals: Mapping[str, Any]) -> None:
+        """``bad-trace-shape`` unless every signal the formula reads that is passed has a time
+        axis (and its vector axis) and all share one shape ``[..., T]``: numpy would broadcast
+        a ``[1]`` against a ``[T]``, or a ``[T, 1]`` against a ``[T]`` into ``[T, T]``. Missing
+        signals are left to the evaluation, which names the ones it needs."""
+        from stlc.robustness.kernels import BAD_TRACE_SHAPE
+
+        vector = dict(self._program.signals)
+        leads = {}
+        for name in self.signals:
+            if name not in signals:
+                continue
+            vec = vector.get(name, ())
+            try:
+                shape = np.shape(signals[name])
+            except ValueError:  # a ragged nested list
+                shape = None
+            wrong_vec = bool(vec) and shape is not None and tuple(shape[-len(vec) :]) != vec
+            if shape is None or len(shape) < 1 + len(vec) or wrong_vec:
+                want = f"[..., T, {', '.join(map(str, vec))}]" if vec else "[..., T]"
+                got = "a ragged sequence" if shape is None else f"of shape {list(shape)}"
+                raise StlcError(
+                    diagnostic(
+                        BAD_TRACE_SHAPE,
+                        f"signal `{name}` for spec `{self.name}` is {got}; it needs {want}",
+                        help="time runs along the last axis (after it, a vector's"
+                        " components); leading axes are batch axes",
+                    )
+                )
+            leads[name] = shape[: len(shape) - len(vec)]
+        if len(set(leads.values())) > 1:
+            shown = ", ".join(f"`{n}` {list(s)}" for n, s in leads.items())
+            raise StlcError(
+                diagnostic(
+                    BAD_TRACE_SHAPE,
+                    f"signals for spec `{self.name}` differ in shape [..., T]: {shown}",
+                    help="pass every signal over the same samples (and batch axes);"
+                    " a vecN has one more axis, [..., T, n]",
+                )
+            )
 
     def _guarded(self, fn: Any, signals: Mapping[str, Any]) -> NDArray[np.float64]:
         """``fn(signals)`` with Python's and numpy's complaints about the arrays turned into
