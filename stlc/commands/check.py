@@ -514,7 +514,6 @@ def _remove_stale(out_dir: str, name: str, files: dict[str, Any]) -> None:
     `stlc monitor` and imports would otherwise go on reading as if it were this run's). The
     folder then holds one run, the one report.json describes. Only files with the names stlc
     gives them are touched."""
-    import contextlib
     import glob
 
     kept: set[str] = set()

@@ -298,7 +298,8 @@ class FalsificationProblem:
             )
         else:
             k, name = first
-            at = float(self.time()[k]) if k < len(self.time()) else float("nan")
+            times = self.time()
+            at = float(times[k]) if k < len(times) else float("nan")
             why = f"the simulated signal `{name}` is NaN from t = {at:g} s"
             help = (
                 "an equation or extern gives NaN there: 0/0, inf - inf, or the square root or"

@@ -335,9 +335,9 @@ def _until_with_nan(
     return out
 
 
-def _until_finite(p: FloatArray, q: FloatArray, a: int, b: int | None) -> FloatArray:
-    """:func:`until` on NaN-free ``p`` and ``q`` of one shape, ``0 <= a < T``."""
-    pa, qa, n = p, q, p.shape[-1]
+def _until_finite(pa: FloatArray, qa: FloatArray, a: int, b: int | None) -> FloatArray:
+    """:func:`until` on NaN-free ``pa`` and ``qa`` of one shape, ``0 <= a < T``."""
+    n = pa.shape[-1]
     # For the bounded case a span c >= T-1 already reaches T-1 from every start.
     u = _suffix_until(pa, qa) if b is None else _bounded_until0(pa, qa, min(b - a, n - 1))
     if a == 0:
