@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -188,9 +189,16 @@ def test_malformed_data_files_are_bad_data(
     message: str,
 ) -> None:
     (toy_dir / "pos.csv").write_bytes(content)
+    diag = _bad_data(toy_dir, capsys, "pos.csv")
+    assert message in diag["message"], diag
+
+
+def _bad_data(toy_dir: Path, capsys: pytest.CaptureFixture[str], data: str) -> dict[str, Any]:
+    """Check the toy with its system's data read from ``data`` (in ``toy_dir``); the run's one
+    diagnostic, asserted to be `bad-data` with exit 2."""
     toy = (toy_dir / "toy.stl").read_text()
     (toy_dir / "toy.stl").write_text(
-        toy.replace('data extern "toy_env:sample"(n = 400)', 'data "pos.csv"', 1)
+        toy.replace('data extern "toy_env:sample"(n = 400)', f'data "{data}"', 1)
     )
     spec = toy_dir / "bad.stl"
     spec.write_text(HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]"))
@@ -199,7 +207,9 @@ def test_malformed_data_files_are_bad_data(
     )
     assert code == 2 and report is not None, report
     (diag,) = report["diagnostics"]
-    assert diag["code"] == "bad-data" and message in diag["message"], diag
+    assert diag["code"] == "bad-data", diag
+    result: dict[str, Any] = diag
+    return result
 
 
 @pytest.mark.parametrize("kind", ["text", "strings"])
@@ -213,18 +223,8 @@ def test_a_malformed_npz_file_is_bad_data_with_npz_help(
         path.write_bytes(b"x,d\n0,1\n")
     else:
         np.savez(path, x=np.array(["a", "b"]), d=np.array(["c", "d"]))
-    toy = (toy_dir / "toy.stl").read_text()
-    (toy_dir / "toy.stl").write_text(
-        toy.replace('data extern "toy_env:sample"(n = 400)', 'data "pos.npz"', 1)
-    )
-    spec = toy_dir / "bad.stl"
-    spec.write_text(HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]"))
-    code, report = run_cli(
-        ["check", str(spec), "--out", str(toy_dir / "out"), "--format", "json"], capsys
-    )
-    assert code == 2 and report is not None, report
-    (diag,) = report["diagnostics"]
-    assert diag["code"] == "bad-data" and "is not a NumPy .npz archive" in diag["message"]
+    diag = _bad_data(toy_dir, capsys, "pos.npz")
+    assert "is not a NumPy .npz archive" in diag["message"]
     assert "numpy.savez" in diag["help"] and "pickle" not in diag["message"]
 
 

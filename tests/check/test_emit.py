@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -265,6 +266,23 @@ def test_a_fixed_split_keeps_the_program_convex(
     assert "kappa = 0.25," in Path(report["assume"]).read_text()
 
 
+def _with_bound_options(toy_dir: Path, options: str, name: str) -> Path:
+    """tests/check/safe.stl with ``options`` (lines) added to its bound, written to ``name``."""
+    safe = (toy_dir / "safe.stl").read_text()
+    path = toy_dir / name
+    path.write_text(safe.replace("    hyperplanes 2\n", "    hyperplanes 2\n" + options))
+    return path
+
+
+def _errors(path: Path) -> list[Any]:
+    """The error diagnostics of loading and checking ``path``."""
+    from stlc.passes.check import load
+
+    diagnostics = load(str(path)).diagnostics
+    assert diagnostics is not None
+    return [d for d in diagnostics if d.severity.value == "error"]
+
+
 @pytest.mark.parametrize(
     ("options", "message"),
     [
@@ -278,13 +296,9 @@ def test_a_fixed_split_keeps_the_program_convex(
 def test_a_fixed_split_needs_two_regions_and_no_scan(
     toy_dir: Path, capsys: pytest.CaptureFixture[str], options: str, message: str
 ) -> None:
-    safe = (toy_dir / "safe.stl").read_text()
-    (toy_dir / "bad.stl").write_text(
-        safe.replace("    hyperplanes 2\n", "    hyperplanes 2\n" + options)
-    )
     from stlc.cli import main
 
-    assert main(["compile", str(toy_dir / "bad.stl")]) == 2
+    assert main(["compile", str(_with_bound_options(toy_dir, options, "bad.stl"))]) == 2
     err = capsys.readouterr().err
     assert "error[" in err and message in err
 
@@ -304,12 +318,11 @@ def test_learner_weights_are_checked_where_they_are_written(
 ) -> None:
     """They were the API's `bad-learner-options` (no location, LearnerOptions' field names)
     when the check ran; they are the spec's values, refused at their line by compile."""
-    safe = (toy_dir / "safe.stl").read_text()
-    text = safe.replace("    hyperplanes 2\n", "    hyperplanes 2\n" + options)
-    (toy_dir / "bad.stl").write_text(text)
     from stlc.cli import main
 
-    assert main(["compile", str(toy_dir / "bad.stl")]) == 2
+    path = _with_bound_options(toy_dir, options, "bad.stl")
+    text = path.read_text()
+    assert main(["compile", str(path)]) == 2
     err = capsys.readouterr().err
     row = 1 + text[: text.index(line)].count("\n")
     assert "error[bad-option-value]" in err and message in err and f"bad.stl:{row}:" in err
@@ -328,25 +341,10 @@ def test_the_weights_checked_at_compile_time_are_the_learner_s_defaults() -> Non
 
 
 def test_zero_learner_weights_are_allowed(toy_dir: Path) -> None:
-    from stlc.passes.check import load
-
-    safe = (toy_dir / "safe.stl").read_text()
-    options = "    reward 0\n    worst 0\n"
-    (toy_dir / "ok.stl").write_text(
-        safe.replace("    hyperplanes 2\n", "    hyperplanes 2\n" + options)
-    )
-    diagnostics = load(str(toy_dir / "ok.stl")).diagnostics
-    assert diagnostics is not None and not [d for d in diagnostics if d.severity.value == "error"]
+    assert not _errors(_with_bound_options(toy_dir, "    reward 0\n    worst 0\n", "ok.stl"))
 
 
 def test_a_fixed_split_with_scan_0_is_no_scan(toy_dir: Path) -> None:
     """`scan 0` means no scan (docs), so it goes with a fixed kappa."""
-    from stlc.passes.check import load
-
-    safe = (toy_dir / "safe.stl").read_text()
     options = "    regions 2 split x\n    kappa 0.25\n    scan 0\n"
-    (toy_dir / "ok.stl").write_text(
-        safe.replace("    hyperplanes 2\n", "    hyperplanes 2\n" + options)
-    )
-    diagnostics = load(str(toy_dir / "ok.stl")).diagnostics
-    assert diagnostics is not None and not [d for d in diagnostics if d.severity.value == "error"]
+    assert not _errors(_with_bound_options(toy_dir, options, "ok.stl"))
