@@ -288,16 +288,24 @@ def _keep_inputs(program: Any, check: Any, out_dir: str) -> None:
         *([str(data)] if data else []),
     ]
     fixed = ("positives.csv", "report.json", f"{check.name}.assume.stl", f"{check.name}.bound.png")
-    for name in fixed:  # else found after the whole loop, with the other outputs written
-        if os.path.isdir(os.path.join(out_dir, name)):
-            raise fail(
-                CANNOT_WRITE,
-                f"the check's `{name}` would be written where a folder is, in `{out_dir}`",
-                help="choose another folder with --out, or move that folder away",
-            )
-    # the counterexamples' names depend on the run (iteration N): an input named like one,
-    # in the out folder, would be replaced or removed as a stale output
+    # the counterexamples' names depend on the run (iteration N): a folder named like one
+    # would stop the run after its whole loop, and an input named like one, in the out
+    # folder, would be replaced or removed as a stale output
     pattern = _counterexample_names(check.name)
+    plotted = fixed if _plots_bound(program, check) else fixed[:3]
+    taken = [n for n in plotted if os.path.isdir(os.path.join(out_dir, n))]
+    with contextlib.suppress(OSError):
+        taken += sorted(
+            n
+            for n in os.listdir(out_dir)
+            if pattern.fullmatch(n) and os.path.isdir(os.path.join(out_dir, n))
+        )
+    if taken:  # else found after the whole loop, with the other outputs written
+        raise fail(
+            CANNOT_WRITE,
+            f"the check's `{taken[0]}` would be written where a folder is, in `{out_dir}`",
+            help="choose another folder with --out, or move that folder away",
+        )
     for source in inputs:
         in_folder = os.path.dirname(os.path.abspath(source)) == os.path.abspath(out_dir)
         named = os.path.basename(source) in fixed or pattern.fullmatch(os.path.basename(source))
@@ -308,6 +316,18 @@ def _keep_inputs(program: Any, check: Any, out_dir: str) -> None:
                 f"the check would write over its own input `{source}` in `{out_dir}`",
                 help="choose another folder with --out",
             )
+
+
+def _plots_bound(program: Any, check: Any) -> bool:
+    """Whether the check may write ``NAME.bound.png``: its bound is on a 2-D input."""
+    from stlc.ir import types as T
+
+    bound = check.bound
+    if bound is None:
+        return False
+    system = program.systems[check.system]
+    kinds = [s.type for s in system.signals if s.name == bound.input]
+    return bool(kinds) and T.dim(kinds[0]) == 2
 
 
 def write_outputs(

@@ -362,16 +362,33 @@ def test_a_check_refused_inside_the_loop_prints_no_table_header(
     assert "error[features-not-finite]" in err and "iteration" not in err
 
 
-def test_a_folder_where_report_json_goes_is_refused_before_the_loop(
-    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+@pytest.mark.parametrize("name", ["report.json", "stay.iteration2.counterexample.csv"])
+def test_a_folder_where_an_output_goes_is_refused_before_the_loop(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str], name: str
 ) -> None:
     """The loop ran, wrote the bound, positives and counterexamples, and only then failed on
-    report.json: the folder held a run its report did not describe."""
+    the folder: the out folder held a run its report did not describe (report.json, or an
+    iteration's counterexample, whose number depends on the run)."""
     out = toy_dir / "out"
-    (out / "report.json").mkdir(parents=True)
+    (out / name).mkdir(parents=True)
     code, report = run_cli(
         ["check", str(toy_dir / "safe.stl"), "--out", str(out), "--format", "json"], capsys
     )
     assert code == 2 and report is not None
-    assert report["diagnostics"][0]["code"] == "cannot-write"
-    assert sorted(p.name for p in out.iterdir()) == ["report.json"]
+    diag = report["diagnostics"][0]
+    assert diag["code"] == "cannot-write" and f"`{name}`" in diag["message"]
+    assert sorted(p.name for p in out.iterdir()) == [name]
+
+
+def test_a_folder_named_like_the_bound_plot_of_a_1d_input_is_no_obstacle(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`NAME.bound.png` is written only for a 2-D input: the toy's `d` is 1-D, so a folder
+    of that name does not stop its check."""
+    out = toy_dir / "out"
+    (out / "stay.bound.png").mkdir(parents=True)
+    code, report = run_cli(
+        ["check", str(toy_dir / "safe.stl"), "--out", str(out), "--format", "json"], capsys
+    )
+    assert code == 0 and report is not None and report["verdict"] == "verified"
+    assert (out / "stay.bound.png").is_dir() and report["files"].get("bound_plot") is None
