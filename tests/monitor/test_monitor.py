@@ -16,6 +16,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -841,3 +842,24 @@ def test_absolute_timestamps_give_the_period_they_stand_for(
     odd.write_text("time,x\n" + "".join(f"{k * 0.1000001!r},1\n" for k in range(20)))
     assert main(["monitor", str(spec), "--trace", str(odd)]) == 2
     assert "not a multiple of dt = 0.1000001 s" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "write", [lambda k: f"{k / 30:.3f}", lambda k: repr(float(np.float32(k / 30)))]
+)
+def test_a_30_hz_trace_written_rounded_has_the_period_one_thirtieth(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], write: Any
+) -> None:
+    """30 Hz timestamps in milliseconds (0.033, 0.067, ...) or as float32 were read as
+    0.03333 s, of which a 1 s bound is not a whole multiple (interval-off-grid); they stand
+    for 1/30 s. Exact timestamps 0.0333 s apart keep 0.0333 s."""
+    spec = tmp_path / "a.stl"
+    spec.write_text("signal x: real\nspec a = always[0, 1] (x > 0)\n")
+    hz = tmp_path / "hz.csv"
+    hz.write_text("time,x\n" + "".join(f"{write(k)},1\n" for k in range(61)))
+    assert main(["monitor", str(spec), "--trace", str(hz), "--format", "json"]) == 0
+    assert json.loads(capsys.readouterr().out)["dt"] == 1 / 30
+    exact = tmp_path / "exact.csv"
+    exact.write_text("time,x\n" + "".join(f"{k * 0.0333:.4f},1\n" for k in range(61)))
+    assert main(["monitor", str(spec), "--trace", str(exact)]) == 2
+    assert "not a multiple of dt = 0.0333 s" in capsys.readouterr().err
