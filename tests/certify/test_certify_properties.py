@@ -118,16 +118,15 @@ def test_min_samples_matches_a_linear_scan() -> None:
 
 
 def test_design_doc_saving_range() -> None:
-    """CERTIFICATES.md quotes 30-55 % savings; measured at beta = 1e-6 it is 28.7-55.6 %.
-
-    The saving is largest for d = 1 and smallest near d = 50; pin the documented example too.
-    """
+    """CERTIFICATES.md quotes 30-55 % savings; measured at beta = 1e-6 it is 27.5-55.6 %
+    (docs/certificates.md). The saving is largest for d = 1 and smallest near d = 25-30;
+    pin the documented example too."""
     savings = []
     for eps in (0.1, 0.01, 0.001):
-        for d in (1, 5, 10, 50, 92, 200):
+        for d in (1, 5, 10, 25, 50, 92, 200):
             exact = certify.min_samples(eps, d, 1e-6)
             explicit = certify.explicit_samples(eps, d, 1e-6)
             savings.append((explicit - exact) / explicit)
-    assert min(savings) >= 0.28 and max(savings) <= 0.56
+    assert min(savings) >= 0.27 and max(savings) <= 0.56
     assert certify.min_samples(0.01, 92, 1e-6) == 14472
     assert certify.explicit_samples(0.01, 92, 1e-6) == 21164
