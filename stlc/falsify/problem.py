@@ -283,28 +283,42 @@ class FalsificationProblem:
         from stlc.commands.monitor import UNDEFINED_ROBUSTNESS
 
         one = {k: np.asarray(v)[row] for k, v in signals.items()}
-        # the signal that is NaN first (in time, then in declaration order) and when
-        first: tuple[int, str] | None = None
-        for name, v in one.items():
-            bad = np.isnan(v.reshape(v.shape[0], -1)).any(axis=1) if v.ndim else np.isnan(v)
-            if np.any(bad):
-                k = int(np.argmax(bad)) if np.ndim(bad) else 0
-                first = (k, name) if first is None or k < first[0] else first
-        if first is None:
-            why = "a predicate has no value on the simulated run"
-            help = (
-                "a predicate divides 0 by 0 or takes the log or square root of a negative"
-                " somewhere in the search; guard it, e.g. `log(max(x - 5, 1e-9))`"
-            )
-        else:
-            k, name = first
-            times = self.time()
-            at = float(times[k]) if k < len(times) else float("nan")
-            why = f"the simulated signal `{name}` is NaN from t = {at:g} s"
+        times = self.time()
+
+        def first(test: Callable[[Array], Array]) -> tuple[str, float] | None:
+            """The signal for which ``test`` holds first (in time, then in declaration
+            order), and when."""
+            found: tuple[int, str] | None = None
+            for name, v in one.items():
+                bad = test(v.reshape(v.shape[0], -1)).any(axis=1) if v.ndim else test(v)
+                if np.any(bad):
+                    k = int(np.argmax(bad)) if np.ndim(bad) else 0
+                    found = (k, name) if found is None or k < found[0] else found
+            if found is None:
+                return None
+            k, name = found
+            return name, float(times[k]) if k < len(times) else float("nan")
+
+        nan, inf = first(np.isnan), first(np.isinf)
+        if nan is not None:
+            why = f"the simulated signal `{nan[0]}` is NaN from t = {nan[1]:g} s"
             help = (
                 "an equation or extern gives NaN there: 0/0, inf - inf, or the square root or"
                 " log of a negative (guard it, e.g. `sqrt(max(u, 0))`); a state that diverges"
                 " first can be bounded (`state x: real in [lo, hi]`)"
+            )
+        elif inf is not None:
+            why = f"the simulated signal `{inf[0]}` is infinite from t = {inf[1]:g} s"
+            help = (
+                "the simulation diverges: the signal outgrows the largest float, and a predicate"
+                " such as `x - x` or `0 * x` has no value at infinity; bound the state"
+                " (`state x: real in [lo, hi]`) or check the dynamics' scale"
+            )
+        else:
+            why = "a predicate has no value on the simulated run"
+            help = (
+                "a predicate divides 0 by 0 or takes the log or square root of a negative"
+                " somewhere in the search; guard it, e.g. `log(max(x - 5, 1e-9))`"
             )
         raise fail(
             UNDEFINED_ROBUSTNESS,

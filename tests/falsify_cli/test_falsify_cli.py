@@ -554,6 +554,22 @@ def test_a_nan_state_names_the_signal_and_when(tmp_path: Path, capsys: Any) -> N
     assert "square root" in diag["help"]
 
 
+def test_a_diverging_state_is_named_as_infinite(tmp_path: Path, capsys: Any) -> None:
+    """`x' = x * 1e200` overflows to inf and `x - x` is then NaN: the message blamed a
+    predicate's log or square root; it names the infinite signal and when it overflowed."""
+    spec = tmp_path / "dv.stl"
+    spec.write_text(
+        "system p {\n  input u: real in [1, 2]\n  state x: real\n"
+        "  dynamics discrete(0.1 s) { x' = x * 1e200 + u }\n  init { x == 1 }\n}\n"
+        "spec s = always[0, 1 s] (x - x < 1)\n"
+    )
+    rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"))
+    (diag,) = report["diagnostics"]
+    assert rc == 2 and diag["code"] == "undefined-robustness"
+    assert "the simulated signal `x` is infinite from t = 0.2 s" in diag["message"], diag
+    assert "diverges" in diag["help"]
+
+
 def test_a_folder_where_the_trace_goes_is_refused_before_the_search(
     tmp_path: Path, capsys: Any
 ) -> None:
