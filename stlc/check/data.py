@@ -90,7 +90,7 @@ def _read_file(path: str) -> dict[str, Array]:
                 help="write it with numpy.savez(path, x=..., d=...): one numeric array per"
                 " column, all of one length",
             ) from None
-        reason = str(exc).split(";")[0].rstrip(".")
+        reason = str(exc).split("; ")[0].rstrip(".")  # not at a `;` inside a quoted cell
         # numpy's positions, as lines of the file: a bad number's data row counts from 0,
         # a row with the wrong number of columns from 1 (both after the header)
         at = re.search(r" at row (\d+), column (\d+)$", reason)
@@ -113,7 +113,16 @@ def _read_columns(path: str) -> dict[str, Array]:
     from stlc.traces import header_cell, read_csv
 
     with open(path, encoding="utf-8-sig") as fh:
-        header = [header_cell(h.strip()) for h in fh.readline().strip().split(",")]
+        first = fh.readline().strip()
+    header = [header_cell(h.strip()) for h in first.split(",")]
+    other = next((sep for sep in ";\t|" if sep in first), None)
+    if len(header) == 1 and other is not None:  # a spreadsheet's export in another locale
+        raise fail(
+            BAD_DATA,
+            f"data file `{path}` has one column, `{header[0]}`",
+            help=f"the columns look separated by {other!r}; stlc reads comma-separated values"
+            " (`x,d,...`, with . as decimal point)",
+        )
     expected: dict[str, tuple[int, ...]] = {h.split("[")[0]: () for h in header}
     comps: dict[str, int] = {}
     for h in header:

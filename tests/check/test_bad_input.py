@@ -180,6 +180,8 @@ def test_outputs_never_replace_the_systems_own_data(
         (b"x,d\n0.1,\xff\n", "is not UTF-8 text"),
         (b"x,d\n0.1,0\n0.2\n", "the number of columns changed from 2 to 1 (line 3)"),
         (b"x,d\n0.1,0,3\n", "has 3 columns of numbers under 2 names"),
+        (b"x;d\n0.1;0\n", "has one column, `x;d`"),
+        (b"x,d\n0.1,0;5\n", "could not convert string '0;5' to float64 (line 2, column 2)"),
     ],
 )
 def test_malformed_data_files_are_bad_data(
@@ -191,6 +193,16 @@ def test_malformed_data_files_are_bad_data(
     (toy_dir / "pos.csv").write_bytes(content)
     diag = _bad_data(toy_dir, capsys, "pos.csv")
     assert message in diag["message"], diag
+
+
+def test_a_semicolon_separated_data_file_gets_the_separator_hint(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A spreadsheet's `;` export was cut at its first `;` ("could not convert string
+    '0.1") with no hint; monitor's traces already name the separator."""
+    (toy_dir / "pos.csv").write_bytes(b"x;d\n0.1;0\n0.2;1\n")
+    diag = _bad_data(toy_dir, capsys, "pos.csv")
+    assert "separated by ';'" in diag["help"], diag
 
 
 def _bad_data(toy_dir: Path, capsys: pytest.CaptureFixture[str], data: str) -> dict[str, Any]:
