@@ -161,6 +161,12 @@ def normalise_columns(
         )
     for key, value in raw.items():
         try:
+            if np.iscomplexobj(value):  # float64 would drop the imaginary part with a warning
+                raise fail(
+                    BAD_DATA,
+                    f"{where}: column `{key}` holds complex numbers",
+                    help="each column is an array of real numbers [N] (or [N, n] for a vector)",
+                )
             arr = np.asarray(value, dtype=np.float64)
         except (TypeError, ValueError):
             raise fail(

@@ -617,6 +617,14 @@ def _numeric_output(ctrl: _Control, info: Any, value: object) -> Array:
             help="return its values (a function without `return` returns None)",
         )
     try:
+        # float64 would drop the imaginary part with a warning
+        if np.iscomplexobj(value):  # type: ignore[arg-type]
+            raise fail(
+                EXTERN_BAD_OUTPUT,
+                f"controller `{ctrl.name}` returned complex numbers for `{info.name}`",
+                ctrl.span,
+                help="return real numbers (`.real` if the imaginary part is rounding error)",
+            )
         return np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
         raise fail(

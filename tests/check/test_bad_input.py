@@ -290,7 +290,8 @@ def test_a_refused_check_prints_no_table_header(
 @pytest.mark.parametrize(
     ("returns", "fragment"),
     [("[1, 2]", "gave a list"), ("None", "gave a NoneType"),
-     ("{'x': 1.0, 'd': 2.0}", "a single value"), ("{'x': ['a'], 'd': ['b']}", "not numbers")],
+     ("{'x': 1.0, 'd': 2.0}", "a single value"), ("{'x': ['a'], 'd': ['b']}", "not numbers"),
+     ("{'x': [1j, 2], 'd': [0, 1]}", "column `x` holds complex numbers")],
 )  # fmt: skip
 def test_a_generator_returning_no_columns_is_bad_data(
     toy_dir: Path, capsys: pytest.CaptureFixture[str], returns: str, fragment: str

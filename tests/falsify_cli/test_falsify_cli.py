@@ -358,6 +358,8 @@ def test_the_counterexample_never_replaces_the_spec_file(tmp_path: Path, capsys:
             "(called once per batch member) returned output `a` of shape (2,); expected (1,)",
         ),
         ("return ('fast',)", False, "returned a non-numeric `a`"),
+        ("return (1j,)", True, "returned complex numbers for `a`"),
+        ("return (np.array([1 + 0j]),)", False, "returned complex numbers for `a`"),
     ],
 )
 def test_a_controller_s_bad_output_is_described_as_it_returned_it(
