@@ -339,6 +339,18 @@ def test_api_dt_must_be_a_positive_duration(tmp_path: Path, dt: object) -> None:
     assert [d.code for d in err.value.diagnostics] == ["bad-period"]
 
 
+@pytest.mark.parametrize("tau", [0.0, -1.0, float("inf"), float("nan")])
+def test_api_a_bad_smoothing_temperature_is_refused_when_compiling(
+    tmp_path: Path, tau: float
+) -> None:
+    """It was refused only at the first evaluation, away from the call that gave it."""
+    path = tmp_path / "s.stl"
+    path.write_text("signal x: real\nspec Low = always[0, 0.5] (x <= 1)\n")
+    with pytest.raises(stlc.api.StlcError) as err:
+        stlc.api.load(str(path)).spec("Low", dt=0.1, smooth=True, temperature=tau)
+    assert [d.code for d in err.value.diagnostics] == ["bad-temperature"]
+
+
 def test_api_bad_signals_are_coded_and_short_traces_warn(tmp_path: Path) -> None:
     from stlc.robustness.compile import TraceTooShortWarning
 
