@@ -450,6 +450,18 @@ class _Builder:
                     self.span_of(ch[1]),
                     help="time units are s, ms, us, min and h; other quantities take no unit",
                 )
+            elif (
+                name in TIME_UNITS
+                and isinstance(left, S.Number | S.Arith | S.Neg | S.Call)  # not `(p) s (q)`
+                and self.after_parenthesis(ch[1])
+            ):
+                message, help = _UNIT_AFTER_PARENTHESIS
+                self.error(
+                    UNKNOWN_OPERATOR,
+                    message.format(unit=name),
+                    self.span_of(ch[1]),
+                    help=help.format(unit=name),
+                )
             else:
                 self.error(
                     UNKNOWN_OPERATOR,
@@ -462,6 +474,11 @@ class _Builder:
         return S.BinTemporal(
             BINARY_TEMPORAL[name], self.interval(ch[2]), left, right, span=self.span_of(node)
         )
+
+    def after_parenthesis(self, tok: Any) -> bool:
+        """True when a closing parenthesis, then only blanks, stand before ``tok``."""
+        start = self.span_of(tok)
+        return start is not None and self.source.text[: start.start].rstrip().endswith(")")
 
     def is_adjacent(self, left: Any, tok: Any) -> bool:
         """True when only spaces separate ``left`` and ``tok`` (a unit-like juxtaposition)."""
@@ -730,6 +747,9 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
         literal = _bad_literal(stack, tok, source, base)
         if literal is not None:
             return literal
+        unit = _unit_after_parenthesis(stack, source, base)
+        if unit is not None:
+            return unit
         if tok.type == "$END" or tok.start_pos is None:
             last = _end_of(stack[-1]) if stack else None
             stop = base + (last if last is not None else len(source.text[base:end].rstrip()))
@@ -848,6 +868,33 @@ def _bad_literal(stack: list[Any], tok: Any, source: Source, base: int) -> Diagn
             help="a number has at most one decimal point",
         )
     return None
+
+
+def _unit_after_parenthesis(stack: list[Any], source: Source, base: int) -> Diagnostic | None:
+    """``(1 / 30) s``: a time unit read as a name after a closing parenthesis (a unit
+    belongs to a number literal), which the parser reports later and elsewhere."""
+    from lark import Token
+
+    last = stack[-1] if stack else None
+    if not (isinstance(last, Token) and last.type == "NAME" and str(last) in TIME_UNITS):
+        return None
+    start = base + _at(last.start_pos)
+    if not source.text[:start].rstrip().endswith(")"):
+        return None
+    message, help = _UNIT_AFTER_PARENTHESIS
+    return diagnostic(
+        UNKNOWN_OPERATOR,
+        message.format(unit=last),
+        source.span(start, base + _at(last.end_pos)),
+        help=help.format(unit=last),
+    )
+
+
+#: ``(1 / 30) s``, reported where the parser fails and where it reads ``s`` as an operator
+_UNIT_AFTER_PARENTHESIS = (
+    "the time unit `{unit}` follows a parenthesis; a unit follows a number",
+    "multiply by the unit instead: `(...) * 1 {unit}`",
+)
 
 
 def _hint_for(tok: Any, expected: set[str]) -> str | None:
