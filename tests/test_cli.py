@@ -210,3 +210,22 @@ def test_the_help_states_the_defaults_the_run_uses(
                 rf"{flag} \S+ [^(]*\(default: the file's falsifier, else (\S+)\)", options
             )
             assert shown is not None and shown[1] == str(OPTIMIZER_DEFAULTS[key]), flag
+
+
+def test_compile_json_is_strict_json_with_sets_as_text(tmp_path: Any, capsys: Any) -> None:
+    """`param cap = inf` printed `Infinity`, which JSON parsers reject, and a check's
+    `search` set printed as a Python repr (`SetSpec(kind='interval', ...)`)."""
+    (tmp_path / "inf.stl").write_text(
+        "system s {\n  param dt = 0.1 s\n  param cap = inf\n  state z: real in [-inf, inf]\n"
+        "  input u: real in [0, cap]\n  dynamics discrete(dt) { z' = z + u }\n"
+        "  init { z == 0 }\n}\nspec p = always[0, 1] (z < 5)\n"
+        "check p on s {\n  search u in [0, 2]\n}\n"
+    )
+    assert main(["compile", str(tmp_path / "inf.stl"), "--format", "json"]) == 0
+
+    def strict(constant: str) -> None:
+        raise ValueError(f"not JSON: {constant}")
+
+    (entry,) = json.loads(capsys.readouterr().out, parse_constant=strict)["files"]
+    assert entry["systems"][0]["params"] == {"dt": 0.1, "cap": "inf"}
+    assert entry["checks"][0]["options"]["search"] == [["u", "[0, 2]"]]

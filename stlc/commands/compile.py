@@ -112,6 +112,26 @@ def summarise(program: Any) -> dict[str, Any]:
     return {"systems": systems, "specs": specs, "checks": checks, "signals": signals}
 
 
+def _json_safe(value: Any) -> Any:
+    """``value`` with what JSON has no literal for made text: infinities as "inf" / "-inf"
+    (as monitor and falsify print them; ``param cap = inf`` is a value), sets as the text
+    form (``[3, 4]``, ``ball(1)``), and anything else unknown as its ``str``."""
+    from stlc.commands.monitor import json_number
+    from stlc.ir.program import SetSpec
+
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, bool) or value is None or isinstance(value, str | int):
+        return value
+    if isinstance(value, float):
+        return "nan" if value != value else json_number(value)
+    if isinstance(value, SetSpec):
+        return value.describe()
+    return str(value)
+
+
 def _text(path: str, summary: dict[str, Any]) -> str:
     lines = [f"{path}: ok"]
     for s in summary["systems"]:
@@ -195,5 +215,5 @@ def run(args: argparse.Namespace) -> int:
             sys.stderr.write(f"{path}: {summary_line(program.diagnostics)}\n")
         results.append(entry)
     if args.format == "json":
-        sys.stdout.write(json.dumps({"files": results}, indent=2, default=str) + "\n")
+        sys.stdout.write(json.dumps(_json_safe({"files": results}), indent=2) + "\n")
     return 2 if failed else 0
