@@ -132,19 +132,12 @@ def run(args: argparse.Namespace) -> int:
             status = max(status, 3 if internal else 2)
             continue
         if path == "-" and not args.check and not args.diff:
-            sys.stdout.write(bom + out.replace("\n", newline))
+            _write_utf8(bom + out.replace("\n", newline))
             continue
         if out == text:
             continue
         if args.diff:
-            sys.stdout.writelines(
-                difflib.unified_diff(
-                    text.splitlines(keepends=True),
-                    out.splitlines(keepends=True),
-                    fromfile=path,
-                    tofile=path + " (formatted)",
-                )
-            )
+            _write_utf8(_unified_diff(text, out, path))
         if args.check:
             sys.stderr.write(f"would reformat {path}\n")
             status = max(status, 1)
@@ -162,3 +155,31 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(json.dumps({"diagnostics": [d.to_json() for d in collected]}, indent=2))
         sys.stdout.write("\n")
     return status
+
+
+def _unified_diff(text: str, out: str, path: str) -> str:
+    """A unified diff of ``text`` to ``out`` that ``patch`` reads: a last line without a
+    newline gets the ``\\ No newline at end of file`` marker (difflib leaves it out, and
+    glues the next line to it)."""
+    lines = difflib.unified_diff(
+        text.splitlines(keepends=True),
+        out.splitlines(keepends=True),
+        fromfile=path,
+        tofile=path + " (formatted)",
+    )
+    return "".join(
+        line if line.endswith("\n") else line + "\n\\ No newline at end of file\n" for line in lines
+    )
+
+
+def _write_utf8(text: str) -> None:
+    """Write ``text`` to standard output as UTF-8, whatever the locale's encoding: it is the
+    text of a .stl file (a cp1252 console would fail on `≥`, or write `é` as one byte)."""
+    stream = sys.stdout
+    buffer = getattr(stream, "buffer", None)
+    if buffer is None:  # a text-only stream (an embedding's): it encodes
+        stream.write(text)
+        return
+    stream.flush()
+    buffer.write(text.encode("utf-8"))
+    buffer.flush()

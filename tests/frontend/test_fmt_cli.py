@@ -380,3 +380,31 @@ def test_a_statement_kept_on_several_lines_keeps_each_comment_on_its_line() -> N
         "third part",
     ]
     assert format_text(out, "c.stl")[0] == out
+
+
+def test_fmt_of_stdin_writes_utf8_whatever_the_locale() -> None:
+    """Under a cp1252 console `≥` in a comment was internal-error (UnicodeEncodeError, exit 3)
+    and `é` came out as the single byte 0xE9: an editor saving it corrupted the file."""
+    text = "signal x:real // ≥ é\n".encode()
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONIOENCODING": "cp1252"}
+    done = subprocess.run(
+        [sys.executable, "-m", "stlc", "fmt", "-"], input=text, env=env, capture_output=True
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == "signal x: real  // ≥ é\n".encode()
+
+
+def test_fmt_diff_of_a_file_without_a_final_newline_is_a_patch(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """difflib glued the old last line to the next (`-spec a=x>0+signal x: real`): `patch`
+    called it malformed. The marker line is there now."""
+    path = tmp_path / "nonl.stl"
+    path.write_text("signal x:real\nspec a=x>0")
+    assert main(["fmt", "--diff", str(path)]) == 0
+    diff = capsys.readouterr().out
+    assert "-spec a=x>0\n\\ No newline at end of file\n+signal x: real\n" in diff
+    if shutil.which("patch"):
+        (tmp_path / "d.patch").write_text(diff)
+        subprocess.run(["patch", "-s", str(path), str(tmp_path / "d.patch")], check=True)
+        assert path.read_text() == "signal x: real\nspec a = x > 0\n"
