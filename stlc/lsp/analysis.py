@@ -644,8 +644,7 @@ class Analysis:
         k = seconds / dt
         if abs(k - round(k)) > 1e-9 * max(1.0, abs(k)):
             return f"{k:.6g} samples of dt = {dt:g} s (not a whole number)"
-        n = round(k)
-        return f"{n} sample{'s' if n != 1 else ''} of dt = {dt:g} s"
+        return f"{plural(round(k), 'sample')} of dt = {dt:g} s"
 
     def _signal_hover(self, d: Definition, checked: CheckedSystem | None, where: str) -> str:
         decl = d.decl
@@ -984,7 +983,7 @@ def _horizon_text(seconds: float | None, samples: int | None, dt: float | None) 
         return "horizon: unbounded (the formula looks arbitrarily far ahead)"
     text = f"horizon: {seconds:g} s"
     if samples is not None and dt is not None:
-        text += f" = {samples} samples of dt = {dt:g} s"
+        text += f" = {plural(samples, 'sample')} of dt = {dt:g} s"
     elif dt is None:
         text += " (samples unknown: no sampling period dt in scope)"
     return text

@@ -240,3 +240,10 @@ def test_hover_counts_the_samples_of_a_file_level_duration() -> None:
     text = "param dt = 0.1 s\nparam W = 1 s\nsignal x: real\nspec a = always[0, W] (x > 0)\n"
     hover = analyse("t.stl", text).hover(text.index("W]"))
     assert hover is not None and "= 10 samples of dt = 0.1 s" in hover[0]
+
+
+def test_a_one_sample_horizon_reads_in_the_singular() -> None:
+    """Hover on `next (x > 0)` said "= 1 samples"; the CLI says "1 sample"."""
+    text = "param dt = 0.1 s\nsignal x: real\nspec a = next (x > 0)\n"
+    hover = analyse("/tmp/one.stl", text).hover(text.index("a = next"))
+    assert hover is not None and "horizon: 0.1 s = 1 sample of dt = 0.1 s" in hover[0], hover
