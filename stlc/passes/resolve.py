@@ -208,14 +208,17 @@ class Loader:
         if prior is not None:
             if prior.decl is entry.decl:
                 return
+            first, again = prior.span, span
+            if first and again and first.file == again.file and first.start > again.start:
+                first, again = again, first  # a file's own names are bound before its imports
             self.diagnostics.append(
                 diagnostic(
                     DUPLICATE_NAME,
                     f"check `{name.removeprefix('check:')}` is declared twice"
                     if name.startswith("check:")
                     else f"`{name}` is declared twice",
-                    span,
-                    secondary=[(prior.span, "first declared here")] if prior.span else (),
+                    again,
+                    secondary=[(first, "first declared here")] if first else (),
                     help="every top-level name in a file (with the names it imports) is unique",
                 )
             )
