@@ -68,10 +68,10 @@ def _full(d: Diagnostic, sources: Mapping[str, str], cache: dict[str, list[str]]
         for lab in by_line[n]:
             start = lab.span.column - 1
             end = lab.span.end_column - 1 if lab.span.end_line == n else len(text)
-            width = max(1, end - start)
+            width = max(1, _cells(text[start:end]))
             mark = ("^" if lab.primary else "-") * width
             msg = f" {lab.message}" if lab.message else ""
-            out.append(f"{pad} | {' ' * start}{mark}{msg}")
+            out.append(f"{pad} | {' ' * _cells(text[:start])}{mark}{msg}")
         last = n
     for lab in labels:
         if lab.span.file != primary.file:
@@ -84,6 +84,19 @@ def _full(d: Diagnostic, sources: Mapping[str, str], cache: dict[str, list[str]]
         out.append(f"{pad} = help: {d.help}")
     out.extend(f"{pad} = note: {n}" for n in d.notes)
     return "\n".join(out) + "\n"
+
+
+def _cells(text: str) -> int:
+    """How many terminal columns ``text`` takes: two for a wide character (CJK, most emoji),
+    none for a combining mark, one for the rest; the carets line up under the source."""
+    import unicodedata
+
+    if text.isascii():
+        return len(text)
+    return sum(
+        0 if unicodedata.combining(c) else 2 if unicodedata.east_asian_width(c) in "WF" else 1
+        for c in text
+    )
 
 
 def _concise(d: Diagnostic) -> str:
