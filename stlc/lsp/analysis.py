@@ -17,6 +17,7 @@ Nothing here runs user code (the front end never does), and nothing raises on an
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import math
 import os
 import re
@@ -302,6 +303,13 @@ def partial_module(text: str, path: str | None, *, known_bad: bool = False) -> S
         module, _ = parse(text, path)
         if module is not None:
             return module
+    module, _ = parse(parsable_part(text, path), path)
+    return module
+
+
+def parsable_part(text: str, path: str | None) -> str:
+    """``text`` with each top-level declaration that does not parse blanked out (offsets
+    kept)."""
     kept = text
     for start, end in top_level_chunks(text):
         # whether a declaration parses does not depend on where it stands, so each one is
@@ -309,8 +317,7 @@ def partial_module(text: str, path: str | None, *, known_bad: bool = False) -> S
         chunk_module, _ = parse(text[start:end], path)
         if chunk_module is None:
             kept = blank(kept, start, end)
-    module, _ = parse(kept, path)
-    return module
+    return kept
 
 
 # ------------------------------------------------------------------ the analysis
@@ -1126,7 +1133,21 @@ def analyse(
     root: LoadedModule = loader.load(path, text)
     checker = Checker(loader)
     program = checker.program(root)
-    module = root.module if root.module is not None else partial_module(text, path, known_bad=True)
+    module = root.module
+    if module is None:
+        # a declaration being typed stops the whole document from parsing: the rest of it
+        # (with its imports) is loaded and checked without it, for hover, definitions and
+        # completion, while its diagnostics stay the document's own, the syntax errors (the
+        # rest would name what the blanked declaration declares as unknown)
+        kept = parsable_part(text, path)
+        partial_loader = Loader(reader)
+        partial_root = partial_loader.load(path, kept)
+        module = partial_root.module
+        if module is not None:
+            checker = Checker(partial_loader)
+            partial = checker.program(partial_root)
+            program = dataclasses.replace(partial, diagnostics=program.diagnostics)
+            loader = partial_loader
     analysis = Analysis(path, text, program, loader, checker, module, docs_url=docs_url)
 
     def spec_system(scope_of: str) -> Callable[[S.Spec | S.Assume], str | None]:

@@ -247,3 +247,22 @@ def test_a_one_sample_horizon_reads_in_the_singular() -> None:
     text = "param dt = 0.1 s\nsignal x: real\nspec a = next (x > 0)\n"
     hover = analyse("/tmp/one.stl", text).hover(text.index("a = next"))
     assert hover is not None and "horizon: 0.1 s = 1 sample of dt = 0.1 s" in hover[0], hover
+
+
+def test_a_syntax_error_leaves_the_imported_names_navigable() -> None:
+    """A line being typed (`spec b on robots =`) made the whole document unparsed, so its
+    imports were never read: hover and definition of the imported `p1` were None, completion
+    lacked it and the valid spec's horizon was "unknown". The rest of the document is now
+    checked without the broken declaration, and only the syntax error is reported."""
+    path = ROOT / "specs" / "robots.stl"
+    text = path.read_text("utf-8") + "\nspec b on robots =\n"
+    analysis = analyse(str(path), text)
+    assert [d.code for d, _, _ in analysis.diagnostics()] == ["unexpected-end"]
+    use = text.index("p1", text.index("spec connected"))
+    found = analysis.definition_at(use)
+    assert found is not None and found.span is not None and found.span.file != str(path)
+    hover = analysis.hover(use)
+    assert hover is not None and "`p1`" in hover[0]
+    spec = analysis.hover(text.index("connected ="))
+    assert spec is not None and "horizon: 10 s = 100 samples of dt = 0.1 s" in spec[0]
+    assert "p1" in [i.label for i in analysis.completions(len(text) - 1)]
