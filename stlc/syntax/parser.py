@@ -455,13 +455,9 @@ class _Builder:
                 and isinstance(left, S.Number | S.Arith | S.Neg | S.Call)  # not `(p) s (q)`
                 and self.after_parenthesis(ch[1])
             ):
-                message, help = _UNIT_AFTER_PARENTHESIS
-                self.error(
-                    UNKNOWN_OPERATOR,
-                    message.format(unit=name),
-                    self.span_of(ch[1]),
-                    help=help.format(unit=name),
-                )
+                misplaced = _misplaced_unit(name, ")")
+                assert misplaced is not None  # a unit after a parenthesis
+                self.error(UNKNOWN_OPERATOR, misplaced[0], self.span_of(ch[1]), help=misplaced[1])
             else:
                 self.error(
                     UNKNOWN_OPERATOR,
@@ -871,30 +867,45 @@ def _bad_literal(stack: list[Any], tok: Any, source: Source, base: int) -> Diagn
 
 
 def _unit_after_parenthesis(stack: list[Any], source: Source, base: int) -> Diagnostic | None:
-    """``(1 / 30) s``: a time unit read as a name after a closing parenthesis (a unit
-    belongs to a number literal), which the parser reports later and elsewhere."""
+    """A time unit read as a name where no number stands before it (``(1 / 30) s``,
+    ``x > k s``, ``0.1 s s``: a unit belongs to a number literal), which the parser would
+    report later and elsewhere, as an unfinished declaration."""
     from lark import Token
 
     last = stack[-1] if stack else None
     if not (isinstance(last, Token) and last.type == "NAME" and str(last) in TIME_UNITS):
         return None
     start = base + _at(last.start_pos)
-    if not source.text[:start].rstrip().endswith(")"):
+    misplaced = _misplaced_unit(str(last), source.text[:start].rstrip())
+    if misplaced is None:
         return None
-    message, help = _UNIT_AFTER_PARENTHESIS
+    message, help = misplaced
     return diagnostic(
-        UNKNOWN_OPERATOR,
-        message.format(unit=last),
-        source.span(start, base + _at(last.end_pos)),
-        help=help.format(unit=last),
+        UNKNOWN_OPERATOR, message, source.span(start, base + _at(last.end_pos)), help=help
     )
 
 
-#: ``(1 / 30) s``, reported where the parser fails and where it reads ``s`` as an operator
-_UNIT_AFTER_PARENTHESIS = (
-    "the time unit `{unit}` follows a parenthesis; a unit follows a number",
-    "multiply by the unit instead: `(...) * 1 {unit}`",
-)
+def _misplaced_unit(unit: str, before: str) -> tuple[str, str] | None:
+    """The message and help for time unit ``unit`` after the text ``before`` (stripped),
+    when what ends there is not a number: a parenthesis, another unit or a name."""
+    if before.endswith(")"):
+        return (
+            f"the time unit `{unit}` follows a parenthesis; a unit follows a number",
+            f"where a duration is meant, multiply: `(...) * 1 {unit}`; elsewhere drop the unit",
+        )
+    if re.search(r"[\d.]\s*(ms|us|µs|s|min|h)$", before):
+        return (
+            f"the time unit `{unit}` follows another unit",
+            "give a number one unit, as in `0.1 s`",
+        )
+    name = re.search(r"[A-Za-z_][\w']*$", before)
+    if name and name.group() not in TIME_UNITS:
+        return (
+            f"the time unit `{unit}` follows the name `{name.group()}`; a unit follows a number",
+            f"where a duration is meant, multiply: `{name.group()} * 1 {unit}`; elsewhere drop"
+            " the unit",
+        )
+    return None
 
 
 def _hint_for(tok: Any, expected: set[str]) -> str | None:
