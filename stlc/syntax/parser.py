@@ -789,6 +789,22 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
                 "the line ends before its bracket is closed" + _describe_expected(expected),
                 span,
             )
+        opened = _unclosed_bracket(source.text, base, start)
+        # an expression's bracket whose line ended unclosed (a block's `{` spans lines)
+        bracket = source.text[opened] if opened is not None else ""
+        if (
+            opened is not None
+            and _CLOSER_TOKEN.get(bracket) in expected
+            and "\n" in source.text[opened:start]
+        ):
+            return diagnostic(
+                UNCLOSED_DELIMITER,
+                f"this `{bracket}` is never closed: the next lines were read inside it up to"
+                f" {_token_text(tok)}",
+                source.span(opened, opened + 1),
+                help=f"close it with `{_CLOSER[bracket]}`; an expression in brackets may go on"
+                " over several lines",
+            )
         return diagnostic(
             SYNTAX_ERROR,
             f"unexpected {_token_text(tok)}" + _describe_expected(expected),
@@ -796,6 +812,24 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
             help=_hint_for(tok, expected),
         )
     raise exc  # pragma: no cover - lark only raises the three above
+
+
+_CLOSER = {"(": ")", "[": "]", "{": "}"}
+_CLOSER_TOKEN = {"(": "RPAR", "[": "RSQB"}  # expressions' brackets
+_BRACKETS = re.compile(r'//[^\n]*|#[^\n]*|/\*.*?(?:\*/|$)|"(?:[^"\\\n]|\\.)*"?|[(\[{)\]}]', re.S)
+
+
+def _unclosed_bracket(text: str, start: int, stop: int) -> int | None:
+    """The offset of the innermost bracket opened in ``text[start:stop]`` and not closed
+    there (strings and comments skipped); None when all are closed."""
+    stack: list[int] = []
+    for m in _BRACKETS.finditer(text, start, stop):
+        ch = m.group()
+        if ch in _CLOSER:
+            stack.append(m.start())
+        elif ch in ")]}" and stack:
+            stack.pop()
+    return stack[-1] if stack else None
 
 
 def _value_stack(exc: Any) -> list[Any]:
