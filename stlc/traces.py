@@ -301,25 +301,34 @@ def _check_uniform(
 def _snap_step(time: NDArray[np.float64], step: float) -> float:
     """The simplest step that explains the timestamps as well as the estimated ``step``
     does, that is whose grid ``time[0] + k * s`` stays within the estimate's own residual
-    (doubled) or the timestamps' floating-point resolution: first the period of a whole
-    sample rate, ``1 / round(1 / step)`` Hz, then ``step`` rounded to 1, 2, ... significant
-    digits. Absolute timestamps (Unix time, 1.7e9 s written as %.1f) make the estimate
-    0.100000005 s, which no 0.5 s interval bound is a multiple of; the step they stand for
-    is 0.1 s. Timestamps of a 30 Hz trace written in milliseconds (0.033, 0.067, 0.1, ...)
-    stand for 1/30 s, of which 1 s is 30 steps (0.03333 s would make it 30.003). A true
-    step of 0.1000001 s, or exact timestamps 0.0333 s apart, are kept: 0.1 (1/30) would
-    move the samples."""
+    (doubled) or the timestamps' floating-point resolution: ``step`` rounded to 1, 2, ...
+    significant digits, the first that fits, unless the period of a whole sample rate,
+    ``1 / round(1 / step)``, fits with at least two significant digits fewer (in its rate).
+    Absolute timestamps (Unix time, 1.7e9 s written as %.1f) make the estimate 0.100000005 s,
+    which no 0.5 s interval bound is a multiple of; the step they stand for is 0.1 s.
+    Timestamps of a 30 Hz trace written in milliseconds (0.033, 0.067, 0.1, ...) fit 0.03333
+    s, but stand for 1/30 s, of which 1 s is 30 steps. A 0.0055 s step written in
+    milliseconds stays 0.0055 s (not 1/182 s), a true step of 0.1000001 s stays as it is
+    (0.1 would move the samples), and exact timestamps 0.0333 s apart stay 0.0333 s."""
     k = np.arange(time.shape[0])
     residual = float(np.max(np.abs(time - (time[0] + k * step))))
     resolution = 4.0 * float(np.spacing(np.max(np.abs(time))))
     allowed = max(2.0 * residual, resolution)
-    rate = round(1.0 / step) if step < 1.0 else 0
-    candidates = [1.0 / rate] if rate >= 1 else []
-    candidates += [float(f"{step:.{digits}g}") for digits in range(1, 16)]
-    for candidate in candidates:
-        if candidate > 0 and np.max(np.abs(time - (time[0] + k * candidate))) <= allowed:
-            return candidate
-    return step
+
+    def fits(candidate: float) -> bool:
+        return candidate > 0 and bool(np.max(np.abs(time - (time[0] + k * candidate))) <= allowed)
+
+    decimal, digits = step, 16
+    for d in range(1, 16):
+        candidate = float(f"{step:.{d}g}")
+        if fits(candidate):
+            decimal, digits = candidate, d
+            break
+    inverse = 1.0 / step
+    rate = round(inverse) if 1.0 < inverse < 1e12 else 0  # a subnormal step has no rate
+    if rate >= 1 and len(str(rate).rstrip("0")) + 2 <= digits and fits(1.0 / rate):
+        return 1.0 / rate
+    return decimal
 
 
 def check_values(trace: Trace, types: Mapping[str, object]) -> None:

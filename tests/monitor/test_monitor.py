@@ -875,3 +875,20 @@ def test_a_30_hz_trace_written_rounded_has_the_period_one_thirtieth(
     exact.write_text("time,x\n" + "".join(f"{k * 0.0333:.4f},1\n" for k in range(61)))
     assert main(["monitor", str(spec), "--trace", str(exact)]) == 2
     assert "not a multiple of dt = 0.0333 s" in capsys.readouterr().err
+
+
+def test_a_decimal_step_in_milliseconds_is_not_taken_for_a_rate(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """0.0055 s steps written as %.3f fit 1/182 s too; the decimal, with fewer digits than
+    the rate, is the period. A subnormal step (1e-310 s) has no rate (it overflowed)."""
+    spec = tmp_path / "a.stl"
+    spec.write_text("signal x: real\nspec a = always[0, 0.11] (x > 0)\n")
+    ms = tmp_path / "ms.csv"
+    ms.write_text("time,x\n" + "".join(f"{k * 0.0055:.3f},1\n" for k in range(61)))
+    assert main(["monitor", str(spec), "--trace", str(ms), "--format", "json"]) == 0
+    assert json.loads(capsys.readouterr().out)["dt"] == 0.0055
+    spec.write_text("signal x: real\nspec a = always (x > 0)\n")
+    tiny = tmp_path / "tiny.csv"
+    tiny.write_text("time,x\n0,1\n1e-310,1\n2e-310,1\n")
+    assert main(["monitor", str(spec), "--trace", str(tiny), "--format", "json"]) == 0
