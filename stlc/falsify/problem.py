@@ -278,44 +278,59 @@ class FalsificationProblem:
         return out
 
     def _undefined(self, signals: Mapping[str, Array], row: int) -> None:
-        """Raise ``undefined-robustness`` for a run whose robustness is NaN: a predicate with
-        no value on it (``log`` of a negative) or signals that are themselves NaN."""
+        """Raise ``undefined-robustness`` for a run whose robustness is NaN, naming why: a
+        simulated signal that is NaN (the first in time), else a signal that is infinite
+        where the formula reads its NaN predicate sample (``x - x`` of a diverged ``x``),
+        else a predicate with no value there (``log`` of a negative)."""
         from stlc.commands.monitor import UNDEFINED_ROBUSTNESS
 
         one = {k: np.asarray(v)[row] for k, v in signals.items()}
         times = self.time()
 
-        def first(test: Callable[[Array], Array]) -> tuple[str, float] | None:
+        def at(k: int) -> float:
+            return float(times[k]) if k < len(times) else float("nan")
+
+        def first(test: Callable[[Array], Array], alive: int | None = None) -> tuple[str, int]:
             """The signal for which ``test`` holds first (in time, then in declaration
-            order), and when."""
+            order; only signals for which it still holds at sample ``alive``), and when."""
             found: tuple[int, str] | None = None
             for name, v in one.items():
-                bad = test(v.reshape(v.shape[0], -1)).any(axis=1) if v.ndim else test(v)
+                bad = np.atleast_1d(
+                    test(v.reshape(v.shape[0], -1)).any(axis=1) if v.ndim else test(v)
+                )
+                if alive is not None and not (alive < bad.shape[0] and bad[alive]):
+                    continue
                 if np.any(bad):
-                    k = int(np.argmax(bad)) if np.ndim(bad) else 0
+                    k = int(np.argmax(bad))
                     found = (k, name) if found is None or k < found[0] else found
-            if found is None:
-                return None
-            k, name = found
-            return name, float(times[k]) if k < len(times) else float("nan")
+            return ("", -1) if found is None else (found[1], found[0])
 
-        nan, inf = first(np.isnan), first(np.isinf)
-        if nan is not None:
-            why = f"the simulated signal `{nan[0]}` is NaN from t = {nan[1]:g} s"
+        nan = first(np.isnan)
+        read = (
+            None
+            if nan[0]
+            else self.robustness.first_undefined(
+                {k: np.asarray(v)[row : row + 1] for k, v in signals.items()}
+            )
+        )
+        inf = first(np.isinf, alive=read) if read is not None else ("", -1)
+        if nan[0]:
+            why = f"the simulated signal `{nan[0]}` is NaN from t = {at(nan[1]):g} s"
             help = (
                 "an equation or extern gives NaN there: 0/0, inf - inf, or the square root or"
                 " log of a negative (guard it, e.g. `sqrt(max(u, 0))`); a state that diverges"
                 " first can be bounded (`state x: real in [lo, hi]`)"
             )
-        elif inf is not None:
-            why = f"the simulated signal `{inf[0]}` is infinite from t = {inf[1]:g} s"
+        elif inf[0]:
+            why = f"the simulated signal `{inf[0]}` is infinite from t = {at(inf[1]):g} s"
             help = (
                 "the simulation diverges: the signal outgrows the largest float, and a predicate"
                 " such as `x - x` or `0 * x` has no value at infinity; bound the state"
                 " (`state x: real in [lo, hi]`) or check the dynamics' scale"
             )
         else:
-            why = "a predicate has no value on the simulated run"
+            when = f" at t = {at(read):g} s" if read is not None else ""
+            why = f"a predicate has no value on the simulated run{when}"
             help = (
                 "a predicate divides 0 by 0 or takes the log or square root of a negative"
                 " somewhere in the search; guard it, e.g. `log(max(x - 5, 1e-9))`"

@@ -570,6 +570,19 @@ def test_a_diverging_state_is_named_as_infinite(tmp_path: Path, capsys: Any) -> 
     assert rc == 2 and diag["code"] == "undefined-robustness"
     assert "the simulated signal `x` is infinite from t = 0.2 s" in diag["message"], diag
     assert "diverges" in diag["help"]
+    # the NaN comes from log(y) of a negative y at 0.1 s, not from the infinite x (x > 0 holds)
+    spec.write_text(
+        "system p {\n  input u: real in [1, 2]\n  state x: real\n  state y: real\n"
+        "  dynamics discrete(0.1 s) {\n    x' = x * 1e200 + u\n    y' = y - 2\n  }\n"
+        "  init {\n    x == 1\n    y == 1\n  }\n}\n"
+        "spec s = always[0, 1 s] (x > 0 and log(y) > -100)\n"
+    )
+    rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"))
+    (diag,) = report["diagnostics"]
+    assert (
+        rc == 2
+        and "a predicate has no value on the simulated run at t = 0.1 s" in (diag["message"])
+    ), diag
 
 
 def test_a_folder_where_the_trace_goes_is_refused_before_the_search(
