@@ -109,7 +109,11 @@ def _read_file(path: str) -> dict[str, Array]:
 def _read_columns(path: str) -> dict[str, Array]:
     if path.endswith(".npz"):
         with np.load(path) as npz:
-            return {k: np.asarray(npz[k], dtype=np.float64) for k in npz.files}
+            columns = {k: npz[k] for k in npz.files}
+        for key, column in columns.items():
+            if np.iscomplexobj(column):  # float64 would drop the imaginary part
+                raise _complex_column(f"data file `{path}`", key)
+        return {k: np.asarray(v, dtype=np.float64) for k, v in columns.items()}
     from stlc.traces import header_cell, read_csv
 
     with open(path, encoding="utf-8-sig") as fh:
@@ -146,6 +150,15 @@ def _read_columns(path: str) -> dict[str, Array]:
     return {h: data[:, i] for i, h in enumerate(header)}
 
 
+def _complex_column(where: str, key: str) -> Exception:
+    """``bad-data`` for a column of complex numbers (never silently made real)."""
+    return fail(
+        BAD_DATA,
+        f"{where}: column `{key}` holds complex numbers",
+        help="each column is an array of real numbers [N] (or [N, n] for a vector)",
+    )
+
+
 def normalise_columns(
     system: CheckedSystem, raw: Mapping[str, Any], where: str
 ) -> dict[str, Array]:
@@ -162,11 +175,7 @@ def normalise_columns(
     for key, value in raw.items():
         try:
             if np.iscomplexobj(value):  # float64 would drop the imaginary part with a warning
-                raise fail(
-                    BAD_DATA,
-                    f"{where}: column `{key}` holds complex numbers",
-                    help="each column is an array of real numbers [N] (or [N, n] for a vector)",
-                )
+                raise _complex_column(where, key)
             arr = np.asarray(value, dtype=np.float64)
         except (TypeError, ValueError):
             raise fail(

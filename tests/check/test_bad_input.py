@@ -240,6 +240,17 @@ def test_a_malformed_npz_file_is_bad_data_with_npz_help(
     assert "numpy.savez" in diag["help"] and "pickle" not in diag["message"]
 
 
+def test_a_complex_npz_column_is_bad_data(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """An archive's complex column was made real with only numpy's ComplexWarning."""
+    rng = np.random.default_rng(0)
+    x = rng.uniform(-0.5, 0.5, 50)
+    np.savez(toy_dir / "pos.npz", x=x + 1j, d=np.zeros(50))
+    diag = _bad_data(toy_dir, capsys, "pos.npz")
+    assert "column `x` holds complex numbers" in diag["message"], diag
+
+
 def test_count_support_and_no_support_exclude_each_other(
     toy_dir: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
