@@ -10,8 +10,7 @@ from __future__ import annotations
 
 from stlc.ir import surface as S
 from stlc.ir.printer import print_expr
-from stlc.passes.resolve import OPERATOR_WORDS
-from stlc.syntax.parser import ALIASES, BINARY_TEMPORAL, BOOL_OPS, UNARY_TEMPORAL
+from stlc.syntax.parser import ALIASES, BINARY_TEMPORAL, BOOL_OPS, OPERATOR_WORDS, UNARY_TEMPORAL
 
 #: where each diagnostic code is documented: a section of docs/language.md whose heading is the
 #: code itself, so that the heading's anchor is the code (override with the `docsUrl`
@@ -32,7 +31,7 @@ DECLARATION_KEYWORDS = (
     "falsifier", "for", "state", "input", "control", "extern", "dynamics", "der", "init", "data",
     "on", "assuming", "bound", "regions", "split", "enum", "in", "if", "then", "else",
 )  # fmt: skip
-OPERATOR_KEYWORDS = OPERATOR_WORDS  # the language's own list (stlc.passes.resolve)
+OPERATOR_KEYWORDS = OPERATOR_WORDS  # the language's own list (stlc.syntax.parser)
 KEYWORDS = DECLARATION_KEYWORDS + OPERATOR_KEYWORDS
 TIME_UNIT_WORDS = ("ms", "us", "µs", "s", "min", "h")
 TYPE_NAMES = ("real", "bool", "int", "vec2", "vec3")

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from stlc.diagnostics import Diagnostic, Span, code, diagnostic
 from stlc.ir import surface as S
 from stlc.passes.typecheck import suggest
-from stlc.syntax.parser import parse
+from stlc.syntax.parser import RESERVED_WORDS, parse
 
 FILE_NOT_FOUND = code("file-not-found", "a file that does not exist or cannot be read")
 IMPORT_NOT_FOUND = code("import-not-found", "an imported file that does not exist")
@@ -22,16 +22,6 @@ IMPORT_CYCLE = code("import-cycle", "files that import each other in a cycle")
 UNKNOWN_IMPORT = code("unknown-import", "an imported name the file does not declare")
 DUPLICATE_NAME = code("duplicate-name", "two declarations with the same name in one scope")
 RESERVED_NAME = code("reserved-name", "a declaration named with a reserved word")
-
-#: the operator words: an expression reads them as operators, never as names
-OPERATOR_WORDS = (
-    "always", "alw", "eventually", "ev", "next", "historically", "once", "prev", "until",
-    "release", "since", "not", "and", "or", "xor", "implies", "iff", "true", "false", "inf",
-)  # fmt: skip
-#: the words no declaration may take: the operator words and those of `if ... then ... else`
-#: and `in`, so a declaration named so could never be used (`signal inf` would be shadowed
-#: by the literal)
-RESERVED_WORDS = frozenset((*OPERATOR_WORDS, "if", "then", "else", "in"))
 
 
 def reserved_name(name: str, span: Span | None, what: str) -> Diagnostic | None:

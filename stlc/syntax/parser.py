@@ -81,6 +81,16 @@ _CONTINUE_BEFORE = {
 _OPEN = {"LPAR": "RPAR", "LSQB": "RSQB", "LBRACE": "RBRACE"}
 _CLOSE = {v: k for k, v in _OPEN.items()}
 
+#: the operator words: an expression reads them as operators, never as names
+OPERATOR_WORDS = (
+    "always", "alw", "eventually", "ev", "next", "historically", "once", "prev", "until",
+    "release", "since", "not", "and", "or", "xor", "implies", "iff", "true", "false", "inf",
+)  # fmt: skip
+#: the words no declaration may take: the operator words and those of `if ... then ... else`
+#: and `in`, so a declaration named so could never be used (`signal inf` would be shadowed
+#: by the literal)
+RESERVED_WORDS = frozenset((*OPERATOR_WORDS, "if", "then", "else", "in"))
+
 #: top-level keywords: a line starting with one begins a new declaration (for recovery)
 TOP_LEVEL_KEYWORDS = (
     "import", "system", "spec", "check", "assume", "signal", "param", "let", "type", "falsifier",
@@ -743,7 +753,7 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
         literal = _bad_literal(stack, tok, source, base)
         if literal is not None:
             return literal
-        unit = _unit_after_parenthesis(stack, source, base)
+        unit = _misplaced_unit_error(stack, source, base)
         if unit is not None:
             return unit
         if tok.type == "$END" or tok.start_pos is None:
@@ -900,7 +910,7 @@ def _bad_literal(stack: list[Any], tok: Any, source: Source, base: int) -> Diagn
     return None
 
 
-def _unit_after_parenthesis(stack: list[Any], source: Source, base: int) -> Diagnostic | None:
+def _misplaced_unit_error(stack: list[Any], source: Source, base: int) -> Diagnostic | None:
     """A time unit read as a name where no number stands before it (``(1 / 30) s``,
     ``x > k s``, ``0.1 s s``: a unit belongs to a number literal), which the parser would
     report later and elsewhere, as an unfinished declaration."""
@@ -933,7 +943,7 @@ def _misplaced_unit(unit: str, before: str) -> tuple[str, str] | None:
             "give a number one unit, as in `0.1 s`",
         )
     name = re.search(r"[A-Za-z_][\w']*$", before)
-    if name and name.group() not in TIME_UNITS:
+    if name and name.group() not in TIME_UNITS and name.group() not in RESERVED_WORDS:
         return (
             f"the time unit `{unit}` follows the name `{name.group()}`; a unit follows a number",
             f"where a duration is meant, multiply: `{name.group()} * 1 {unit}`; elsewhere drop"
