@@ -806,6 +806,7 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
             opened is not None
             and _CLOSER_TOKEN.get(bracket) in expected
             and "\n" in source.text[opened:start]
+            and not _closed(source.text, opened, end)
         ):
             return diagnostic(
                 UNCLOSED_DELIMITER,
@@ -827,6 +828,24 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
 _CLOSER = {"(": ")", "[": "]", "{": "}"}
 _CLOSER_TOKEN = {"(": "RPAR", "[": "RSQB"}  # expressions' brackets
 _BRACKETS = re.compile(r'//[^\n]*|#[^\n]*|/\*.*?(?:\*/|$)|"(?:[^"\\\n]|\\.)*"?|[(\[{)\]}]', re.S)
+
+
+def _closed(text: str, opened: int, stop: int) -> bool:
+    """Whether the bracket at ``opened`` is closed by its own kind before ``stop`` (strings
+    and comments skipped; a closer of another kind at its level ends the search: the
+    enclosing block closes there)."""
+    stack = [text[opened]]
+    for m in _BRACKETS.finditer(text, opened + 1, stop):
+        ch = m.group()
+        if ch in _CLOSER:
+            stack.append(ch)
+        elif ch in ")]}":
+            if _CLOSER[stack[-1]] != ch:
+                return False
+            stack.pop()
+            if not stack:
+                return True
+    return False
 
 
 def _unclosed_bracket(text: str, start: int, stop: int) -> int | None:
