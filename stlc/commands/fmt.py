@@ -162,14 +162,21 @@ def _unified_diff(text: str, out: str, path: str) -> str:
     newline gets the ``\\ No newline at end of file`` marker (difflib leaves it out, and
     glues the next line to it)."""
     lines = difflib.unified_diff(
-        text.splitlines(keepends=True),
-        out.splitlines(keepends=True),
+        _lines(text),
+        _lines(out),
         fromfile=path,
         tofile=path + " (formatted)",
     )
     return "".join(
         line if line.endswith("\n") else line + "\n\\ No newline at end of file\n" for line in lines
     )
+
+
+def _lines(text: str) -> list[str]:
+    """``text`` split after each ``\\n`` only (``str.splitlines`` also splits at U+2028,
+    form feeds and the like, which a comment may hold and ``patch`` does not)."""
+    parts = text.split("\n")
+    return [p + "\n" for p in parts[:-1]] + ([parts[-1]] if parts[-1] else [])
 
 
 def _write_utf8(text: str) -> None:

@@ -408,3 +408,15 @@ def test_fmt_diff_of_a_file_without_a_final_newline_is_a_patch(
         (tmp_path / "d.patch").write_text(diff)
         subprocess.run(["patch", "-s", str(path), str(tmp_path / "d.patch")], check=True)
         assert path.read_text() == "signal x: real\nspec a = x > 0\n"
+
+
+def test_fmt_diff_splits_lines_at_newlines_only(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A U+2028 in a comment made str.splitlines split the line there, and the diff got a
+    "No newline at end of file" marker in the middle of the file."""
+    path = tmp_path / "ls.stl"
+    path.write_text("signal x:real // a\u2028b\nspec a=x>0\n", encoding="utf-8")
+    assert main(["fmt", "--diff", str(path)]) == 0
+    diff = capsys.readouterr().out
+    assert "No newline" not in diff and "-signal x:real // a\u2028b\n" in diff
