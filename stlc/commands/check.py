@@ -215,7 +215,7 @@ def run(args: argparse.Namespace) -> int:
         user_code_output(args.format),
         contextlib.ExitStack() as stack,
     ):
-        _keep_inputs(program, check, out_dir)
+        _keep_inputs(program, check, out_dir, args.iterations)
         overrides = {"budget": args.budget}
         executor = make_executor(args.workers, args.scheduler)
         stack.callback(executor.close)
@@ -274,10 +274,10 @@ def _announce(message: str) -> None:
     sys.stderr.write(message + "\n")
 
 
-def _keep_inputs(program: Any, check: Any, out_dir: str) -> None:
-    """Refuse (``cannot-write``) an output folder where the check's fixed-name outputs would
-    replace one of its inputs (a source file, the check's ``data`` file or the system's) or
-    stand where a folder is."""
+def _keep_inputs(program: Any, check: Any, out_dir: str, iterations: int | None) -> None:
+    """Refuse (``cannot-write``) an output folder where the check's outputs would replace
+    one of its inputs (a source file, the check's ``data`` file or the system's) or stand
+    where a folder is (``iterations``: the run's limit, default the check's)."""
     from stlc.commands._common import CANNOT_WRITE, same_file
     from stlc.diagnostics import fail
 
@@ -287,19 +287,21 @@ def _keep_inputs(program: Any, check: Any, out_dir: str) -> None:
         *program.systems[check.system].files,
         *([str(data)] if data else []),
     ]
-    fixed = ("positives.csv", "report.json", f"{check.name}.assume.stl", f"{check.name}.bound.png")
-    # the counterexamples' names depend on the run (iteration N): a folder named like one
-    # would stop the run after its whole loop, and an input named like one, in the out
-    # folder, would be replaced or removed as a stale output
+    plot = f"{check.name}.bound.png"
+    fixed = ("positives.csv", "report.json", f"{check.name}.assume.stl", plot)
+    # the counterexamples' names depend on the run (iteration N, up to the limit): a folder
+    # named like one would stop the run after its whole loop, and an input named like one,
+    # in the out folder, would be replaced or removed as a stale output
     pattern = _counterexample_names(check.name)
-    plotted = fixed if _plots_bound(program, check) else fixed[:3]
-    taken = [n for n in plotted if os.path.isdir(os.path.join(out_dir, n))]
+    limit = iterations if iterations is not None else int(check.get("iterations", 10))
+    written = [n for n in fixed if n != plot or _plots_bound(program, check)]
+    taken = [n for n in written if os.path.isdir(os.path.join(out_dir, n))]
     with contextlib.suppress(OSError):
-        taken += sorted(
-            n
-            for n in os.listdir(out_dir)
-            if pattern.fullmatch(n) and os.path.isdir(os.path.join(out_dir, n))
-        )
+        for n in sorted(os.listdir(out_dir)):
+            m = pattern.fullmatch(n)
+            run = m is not None and (m[1] == "unsafe" or int(m[1][len("iteration") :]) <= limit)
+            if run and os.path.isdir(os.path.join(out_dir, n)):
+                taken.append(n)
     if taken:  # else found after the whole loop, with the other outputs written
         raise fail(
             CANNOT_WRITE,
@@ -319,15 +321,12 @@ def _keep_inputs(program: Any, check: Any, out_dir: str) -> None:
 
 
 def _plots_bound(program: Any, check: Any) -> bool:
-    """Whether the check may write ``NAME.bound.png``: its bound is on a 2-D input."""
+    """Whether the check may write ``NAME.bound.png``: its bound is on a 2-D input (the
+    condition of :func:`stlc.check.emit.plot_bound_slices`, known before the run)."""
     from stlc.ir import types as T
 
-    bound = check.bound
-    if bound is None:
-        return False
-    system = program.systems[check.system]
-    kinds = [s.type for s in system.signals if s.name == bound.input]
-    return bool(kinds) and T.dim(kinds[0]) == 2
+    info = program.systems[check.system].signal(check.bound.input) if check.bound else None
+    return info is not None and T.dim(info.type) == 2
 
 
 def write_outputs(

@@ -404,13 +404,14 @@ def test_a_folder_where_an_output_goes_is_refused_before_the_loop(
     assert sorted(p.name for p in out.iterdir()) == [name]
 
 
-def test_a_folder_named_like_the_bound_plot_of_a_1d_input_is_no_obstacle(
+def test_folders_named_like_outputs_the_run_never_writes_are_no_obstacle(
     toy_dir: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """`NAME.bound.png` is written only for a 2-D input: the toy's `d` is 1-D, so a folder
-    of that name does not stop its check."""
+    of that name does not stop its check; nor does an iteration past the check's limit (6)."""
     out = toy_dir / "out"
     (out / "stay.bound.png").mkdir(parents=True)
+    (out / "stay.iteration7.counterexample.png").mkdir()
     code, report = run_cli(
         ["check", str(toy_dir / "safe.stl"), "--out", str(out), "--format", "json"], capsys
     )
