@@ -88,13 +88,19 @@ def _full(d: Diagnostic, sources: Mapping[str, str], cache: dict[str, list[str]]
 
 def _cells(text: str) -> int:
     """How many terminal columns ``text`` takes: two for a wide character (CJK, most emoji),
-    none for a combining mark, one for the rest; the carets line up under the source."""
+    none for a mark or a format character (accents, zero-width space and joiner, ...), one
+    for the rest; the carets line up under the source (ZWJ emoji sequences may still be
+    drawn narrower than this, as terminals differ)."""
     import unicodedata
 
     if text.isascii():
         return len(text)
     return sum(
-        0 if unicodedata.combining(c) else 2 if unicodedata.east_asian_width(c) in "WF" else 1
+        0
+        if unicodedata.category(c) in ("Mn", "Me", "Cf")
+        else 2
+        if unicodedata.east_asian_width(c) in "WF"
+        else 1
         for c in text
     )
 
