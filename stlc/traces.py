@@ -63,6 +63,18 @@ class Trace:
         return int(self.time.shape[0])
 
 
+def separator_help(header: str, example: str) -> str | None:
+    """The help for a header line separated by ``;``, a tab or ``|`` (a spreadsheet's export
+    in a locale with decimal commas), naming the separator; None when it has none of them."""
+    other = next((sep for sep in ";\t|" if sep in header), None)
+    if other is None:
+        return None
+    return (
+        f"the columns look separated by {other!r}; stlc reads comma-separated values"
+        f" (`{example}`, with . as decimal point)"
+    )
+
+
 def header_cell(name: str) -> str:
     """A header cell without the double quotes a spreadsheet may put around it."""
     if len(name) >= 2 and name[0] == name[-1] == '"':
@@ -155,12 +167,11 @@ def read_csv(
             help="remove the trailing comma from the header line",
         )
     if header[0] != "time":
-        other = next((sep for sep in ";\t|" if sep in lines[0]), None)
+        other = separator_help(lines[0], "time,x,y,...")
         raise fail(
             TRACE_NO_TIME,
             f"{path}: the first column is `{header[0]}`, not `time`",
-            help=f"the columns look separated by {other!r}; stlc reads comma-separated values"
-            " (`time,x,y,...`, with . as decimal point)"
+            help=other
             if other is not None and header[0].startswith("time")
             else "write the header as `time,x,y,...`",
         )

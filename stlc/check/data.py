@@ -114,19 +114,14 @@ def _read_columns(path: str) -> dict[str, Array]:
             if np.iscomplexobj(column):  # float64 would drop the imaginary part
                 raise _complex_column(f"data file `{path}`", key)
         return {k: np.asarray(v, dtype=np.float64) for k, v in columns.items()}
-    from stlc.traces import header_cell, read_csv
+    from stlc.traces import header_cell, read_csv, separator_help
 
     with open(path, encoding="utf-8-sig") as fh:
         first = fh.readline().strip()
     header = [header_cell(h.strip()) for h in first.split(",")]
-    other = next((sep for sep in ";\t|" if sep in first), None)
+    other = separator_help(first, "x,d,...")
     if len(header) == 1 and other is not None:  # a spreadsheet's export in another locale
-        raise fail(
-            BAD_DATA,
-            f"data file `{path}` has one column, `{header[0]}`",
-            help=f"the columns look separated by {other!r}; stlc reads comma-separated values"
-            " (`x,d,...`, with . as decimal point)",
-        )
+        raise fail(BAD_DATA, f"data file `{path}` has one column, `{header[0]}`", help=other)
     expected: dict[str, tuple[int, ...]] = {h.split("[")[0]: () for h in header}
     comps: dict[str, int] = {}
     for h in header:

@@ -295,18 +295,6 @@ def top_level_chunks(text: str) -> list[tuple[int, int]]:
     return [(bounds[k], bounds[k + 1]) for k in range(len(starts))]
 
 
-def partial_module(text: str, path: str | None, *, known_bad: bool = False) -> S.Module | None:
-    """The module of ``text``; when it does not parse, the module of the declarations that do
-    (each failing top-level declaration blanked out), or None. ``known_bad``: the caller has
-    just seen ``text`` fail to parse, so it is not parsed whole again first."""
-    if not known_bad:
-        module, _ = parse(text, path)
-        if module is not None:
-            return module
-    module, _ = parse(parsable_part(text, path), path)
-    return module
-
-
 def parsable_part(text: str, path: str | None) -> str:
     """``text`` with each top-level declaration that does not parse blanked out (offsets
     kept)."""

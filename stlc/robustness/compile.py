@@ -66,7 +66,7 @@ class Robustness:
         self.horizon = C.horizon(formula)
         self.smooth = smooth
         # a bad temperature is refused here, not at the first evaluation
-        self.temperature = K._check_temperature(temperature) if smooth else float(temperature)
+        self.temperature = K.check_temperature(temperature) if smooth else float(temperature)
         self.signals = _signals(formula)
         # every predicate of the formula in one generated numpy function (shared
         # subexpressions once); predicates are found again by node identity when evaluating

@@ -52,6 +52,7 @@ __all__ = [
     "BAD_TRACE_SHAPE",
     "BAD_WINDOW",
     "FloatArray",
+    "check_temperature",
     "next_",
     "past_sliding_max",
     "past_sliding_min",
@@ -98,7 +99,8 @@ def _check_window(a: int, b: int | None) -> tuple[int, int | None]:
     return int(a), (None if b is None else int(b))
 
 
-def _check_temperature(temperature: float) -> float:
+def check_temperature(temperature: float) -> float:
+    """``temperature`` as a float; ``bad-temperature`` unless it is finite and > 0."""
     tau = float(temperature)
     if not (np.isfinite(tau) and tau > 0.0):
         raise diagnostics.fail(
@@ -412,7 +414,7 @@ def soft_max(x: npt.ArrayLike, axis: int = -1, temperature: float = 1.0) -> Floa
     contribute nothing; any ``+inf`` gives ``+inf``; an all ``-inf`` (or empty) axis gives
     ``-inf``. Computed stably with the maximum shifted out.
     """
-    tau = _check_temperature(temperature)
+    tau = check_temperature(temperature)
     arr = _as_float(x)
     if arr.shape[axis] == 0:
         ax = axis % arr.ndim
@@ -470,7 +472,7 @@ def smooth_sliding_max(
     ``O(T)`` for any window width (block prefix/suffix ``logaddexp.accumulate``).
     """
     a, b = _check_window(a, b)
-    tau = _check_temperature(temperature)
+    tau = check_temperature(temperature)
     arr = _as_float(x) / tau
     n = arr.shape[-1]
     if n == 0:

@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stlc.lsp import docs
-from stlc.lsp.analysis import analyse, blank, partial_module, top_level_chunks
+from stlc.lsp.analysis import analyse, blank, parsable_part, top_level_chunks
 from stlc.lsp.positions import UTF8, UTF16, UTF32, LineIndex
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -106,9 +106,11 @@ def test_no_operator_or_unit_hover_in_comments() -> None:
     assert code is not None and "temporal operator" in code[0]
 
 
-def test_partial_module_keeps_the_declarations_that_parse() -> None:
+def test_the_parsable_part_keeps_the_declarations_that_parse() -> None:
+    from stlc.syntax.parser import parse
+
     text = "signal x: real\nspec broken = = 1\nspec ok = always (x >= 0)\n"
-    module = partial_module(text, "t.stl")
+    module, _ = parse(parsable_part(text, "t.stl"), "t.stl")
     assert module is not None
     assert [getattr(d, "name", None) for d in module.items] == ["x", "ok"]
     ok = module.items[1]
