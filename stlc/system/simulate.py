@@ -222,14 +222,17 @@ class Simulator:
 
     def _call_control(self, ctrl: _Control, t: float, cur: dict[str, Array], batch: int) -> None:
         started = time.perf_counter()
+        # read-only views in a dict of its own: a controller that writes `signals["x"] -= 1`
+        # or replaces a key must not change the simulated state (numpy refuses the write)
+        seen = {k: _read_only(v) for k, v in cur.items()}
         try:
             if ctrl.batched:
-                result = ctrl.fn(t, cur)
+                result = ctrl.fn(t, seen)
                 self.stats.extern_calls += 1
             else:
                 per = []
                 for b in range(batch):
-                    member = {k: v[b : b + 1] for k, v in cur.items()}
+                    member = {k: v[b : b + 1] for k, v in seen.items()}
                     per.append(_as_tuple(ctrl.fn(t, member)))
                     self.stats.per_member_calls += 1
                 result = _stack_members(per, ctrl)
@@ -604,6 +607,13 @@ def _as_tuple(result: Any) -> tuple[Any, ...]:
     if isinstance(result, tuple | list):
         return tuple(result)
     return (result,)
+
+
+def _read_only(value: Array) -> Array:
+    """A view of ``value`` that numpy refuses to write through."""
+    view = value.view()
+    view.flags.writeable = False
+    return view
 
 
 def _numeric_output(ctrl: _Control, info: Any, value: object) -> Array:

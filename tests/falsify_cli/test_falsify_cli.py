@@ -378,6 +378,23 @@ def test_a_controller_s_bad_output_is_described_as_it_returned_it(
     assert diag["code"] == "extern-bad-output" and message in diag["message"], diag
 
 
+@pytest.mark.parametrize("batched", [True, False])
+def test_a_controller_cannot_write_the_simulated_state(
+    tmp_path: Path, capsys: Any, batched: bool
+) -> None:
+    """`x = signals["x"]; x -= 1` moved the simulated state itself: the run started outside
+    its initial set and falsified a spec that holds. The arrays are read-only views now."""
+    spec = (DATA / "ext_boom.stl").read_text().replace("externs:boom", "ctl:law")
+    (tmp_path / "s.stl").write_text(spec)
+    (tmp_path / "ctl.py").write_text(
+        f"def law(t, signals):\n    x = signals['x']\n    x -= 1.0\n    return (-0.5 * x,)\n"
+        f"\nlaw.batched = {batched}\n"
+    )
+    rc, report = _json_run(capsys, str(tmp_path / "s.stl"), "--out", str(tmp_path / "o"))
+    (diag,) = report["diagnostics"]
+    assert rc == 2 and diag["code"] == "extern-failed" and "read-only" in diag["message"], diag
+
+
 def test_an_extern_that_fails_to_import_names_its_line(tmp_path: Path, capsys: Any) -> None:
     """The help said to run `python -c 'import ...'` literally; it names the module's file,
     and the message the line of the module that raised."""
