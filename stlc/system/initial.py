@@ -18,6 +18,7 @@ thousand draws is ``init-too-thin``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -269,9 +270,15 @@ class InitialSet:
             lo, hi = self.lo[s.name], self.hi[s.name]
             base = np.where(np.isfinite(lo), lo, 0.0)
             out[s.name] = np.broadcast_to(base, (batch, T.dim(s.type))).copy()
+        ints = {s.name for s in self.system.states if isinstance(s.type, T.IntT)}
         for j, (name, i) in enumerate(self.free):
             lo, hi = self.lo[name][i], self.hi[name][i]
-            out[name][:, i] = lo + u[:, j] * (hi - lo)
+            first, last = math.ceil(lo), math.floor(hi)
+            if name in ints and first <= last:  # an int state starts at an integer of its range
+                count = last - first + 1
+                out[name][:, i] = first + np.minimum(np.floor(u[:, j] * count), count - 1)
+            else:
+                out[name][:, i] = lo + u[:, j] * (hi - lo)
         for c in self._order:
             if c.anchor is not None:
                 base = out[c.anchor]

@@ -183,7 +183,12 @@ class Simulator:
             defs[let.name] = inline(let.expr, defs)
         self.defs = defs
         self._lets = compile_exprs(defs) if defs else None
-        self.updates = tuple((n, inline(e, defs)) for n, e in dyn.updates)
+        # an int state holds integers: its update is rounded to the nearest one (halves up)
+        ints = {st.name for st in sysm.states if isinstance(st.type, T.IntT)}
+        self.updates = tuple(
+            (n, _nearest_integer(inline(e, defs)) if n in ints else inline(e, defs))
+            for n, e in dyn.updates
+        )
         self.derivs = tuple((n, inline(e, defs)) for n, e in dyn.derivatives)
         self.input_sets = {i.name: saturator(i.set) for i in sysm.inputs}
         # a state's declared set is its physical range: the simulator keeps it inside
@@ -607,6 +612,12 @@ def _as_tuple(result: Any) -> tuple[Any, ...]:
     if isinstance(result, tuple | list):
         return tuple(result)
     return (result,)
+
+
+def _nearest_integer(e: C.CExpr) -> C.CExpr:
+    """``floor(e + 0.5)``: ``e`` rounded to the nearest integer, halves up (exact for the
+    integers an int state's update usually computes)."""
+    return C.Op("floor", (C.Op("add", (e, C.Const(0.5)), e.shape),), e.shape)
 
 
 def _read_only(value: Array) -> Array:

@@ -395,6 +395,28 @@ def test_a_controller_cannot_write_the_simulated_state(
     assert rc == 2 and diag["code"] == "extern-failed" and "read-only" in diag["message"], diag
 
 
+def test_an_int_state_holds_integers_and_its_counterexample_reads_back(
+    tmp_path: Path, capsys: Any
+) -> None:
+    """`n in [0, 3]` was sampled as a real (1.5 from the centre) and `n' = n + u` kept the
+    fraction, so the CSV held n = 1.5 and `stlc monitor` refused it (trace-bad-value)."""
+    spec = tmp_path / "n.stl"
+    spec.write_text(
+        "system c {\n  param dt = 0.1 s\n  state n: int\n  state x: real\n"
+        "  input u: real in [0, 0.7]\n  dynamics discrete(dt) {\n    n' = n + u\n"
+        "    x' = x + dt * u * n\n  }\n  init {\n    n in [0, 3]\n    x in [0, 1]\n  }\n}\n"
+        "spec s = always[0, 1 s] (x <= 1.2)\n"
+    )
+    rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"), "--budget", "40")
+    assert rc == 1, report
+    csv = report["counterexample"]["csv"]
+    rows = np.genfromtxt(csv, delimiter=",", names=True)
+    assert np.array_equal(rows["n"], np.round(rows["n"])) and rows["n"][0] in (0, 1, 2, 3)
+    assert main(["monitor", str(spec), "--trace", csv, "--format", "json"]) == 1
+    (result,) = json.loads(capsys.readouterr().out)["results"]
+    assert result["robustness"] == report["robustness"]
+
+
 def test_an_extern_that_fails_to_import_names_its_line(tmp_path: Path, capsys: Any) -> None:
     """The help said to run `python -c 'import ...'` literally; it names the module's file,
     and the message the line of the module that raised."""
