@@ -155,6 +155,23 @@ class InitialSet:
                 u[c.offset] = 0.0
         return u
 
+    def feasible_centre(self, tries: int = 1024) -> Array:
+        """The unit-cube row nearest :meth:`centre` that decodes into the set: the centre
+        when the constraints hold there, else the nearest of ``tries`` fixed pseudo-random
+        rows that satisfies them (the same rows in every run, whatever its seed); the centre
+        when none does. ``x + y <= 1`` over ``[0, 2]^2`` cuts the box's centre (1, 1) out,
+        and a run from there is infeasible (robustness +inf) before it starts."""
+        u0 = self.centre()
+        if not self.constraints or self.size == 0:
+            return u0
+        rows = np.vstack([u0, np.random.default_rng(0).random((tries, self.size))])
+        ok = self.feasible(self.decode(rows))
+        if ok[0] or not ok.any():
+            return u0
+        inside = rows[ok]
+        best: Array = inside[int(np.argmin(((inside - u0) ** 2).sum(axis=1)))]
+        return best
+
     # ---------------------------------------------------------------- analysis
     def _absorb(self, f: C.Formula, shapes: dict[str, tuple[int, ...]], boxed: set[str]) -> bool:
         """Fold a bound or a fixed value on one component into the box; True if absorbed."""

@@ -122,6 +122,29 @@ def test_corners_are_on_by_default_and_can_be_switched_off() -> None:
     assert make_problem(prog, "low", off, 0, None).corners() is None
 
 
+def test_corners_start_inside_an_initial_set_whose_centre_constraints_cut_out(
+    tmp_path: Path, capsys: Any
+) -> None:
+    """`x, y in [0, 2]` with `x + y <= 1` cuts the box's centre (1, 1) out: every corner run
+    started there was infeasible (+inf), so `--budget 2` reported "not falsified", exit 0,
+    without one feasible simulation; the corners now start at a point inside the set."""
+    spec = tmp_path / "c.stl"
+    spec.write_text(
+        "system lin {\n  param dt = 0.1 s\n  state x: real in [-5, 5]\n"
+        "  state y: real in [-5, 5]\n  input u: real in [-1, 1]\n"
+        "  dynamics discrete(dt) {\n    x' = x + dt * u\n    y' = y\n  }\n"
+        "  init {\n    x in [0, 2]\n    y in [0, 2]\n    x + y <= 1\n  }\n}\n"
+        "spec s on lin = always[0, 1 s] (x + y <= 1.9)\n"
+    )
+    prog = load_checked(str(spec), "concise")
+    pb = make_problem(prog, "s", Settings.resolve(prog, prog.specs["s"], {}), 0, None)
+    corners = pb.corners()
+    assert corners is not None
+    assert pb.decode(corners)[2].all()  # every corner run starts in the initial set
+    rc, report = _json_run(capsys, str(spec), "--budget", "2", "--out", str(tmp_path / "o"))
+    assert rc == 1 and report["robustness"] < 0, report
+
+
 def test_executors_agree(tmp_path: Path) -> None:
     prog = load_checked(str(PLANTED), "concise")
     settings = Settings.resolve(prog, prog.specs["low"], {"budget": 150, "minimize": True})
