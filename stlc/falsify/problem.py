@@ -10,6 +10,7 @@ counts as a simulation.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -18,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.api import AMBIGUOUS_SPEC
-from stlc.diagnostics import code, fail
+from stlc.diagnostics import Label, Span, StlcError, code, fail
 from stlc.ir import core as C
 from stlc.ir.program import UNKNOWN_SPEC, CheckedSpec, CheckedSystem, Program, SetSpec
 from stlc.robustness.compile import Robustness
@@ -63,6 +64,9 @@ class Settings:
     #: whether `control_points` was given (by a falsifier or the command line): the default
     #: 10 is capped at the run's number of samples, a given number is not
     control_points_given: bool = False
+    #: the falsifier declaration that last set how inputs are parameterised (None: the
+    #: defaults or the command line), where a bad-parameterisation points
+    parameterised_at: Span | None = field(default=None, compare=False)
 
     @staticmethod
     def resolve(
@@ -77,8 +81,12 @@ class Settings:
         search: dict[str, SetSpec] = {}
 
         given: set[str] = set()  # the options some layer names
+        shaped = ("control_points", "interpolation", "dwell", "horizon")
+        at: list[Span | None] = [None]  # the last layer that named one of them
 
-        def layer(options: Mapping[str, Any]) -> None:
+        def layer(options: Mapping[str, Any], span: Span | None = None) -> None:
+            if any(k in options for k in shaped):
+                at[0] = span
             # a dwell belongs to piecewise-constant inputs: a layer that switches to another
             # interpolation without a dwell of its own drops the one it inherits (the CLI's
             # --interpolation pchip over a file's piecewise_constant with dwell = 5 s)
@@ -92,12 +100,12 @@ class Settings:
             cfg = program.falsifiers.get(target) if target is not None else None
             if cfg is not None:
                 merged["optimizer"] = cfg.optimizer
-                layer(dict(cfg.options))
+                layer(dict(cfg.options), cfg.span)
         check = program.checks.get(spec.name)
         if check is not None:
             if check.falsifier is not None:
                 merged["optimizer"] = check.falsifier.optimizer
-                layer(dict(check.falsifier.options))
+                layer(dict(check.falsifier.options), check.falsifier.span)
             search.update(dict(check.get("search", ())))  # type: ignore[call-overload]
         layer({k: v for k, v in (overrides or {}).items() if v is not None})
         extra = {
@@ -127,7 +135,21 @@ class Settings:
             options=tuple(sorted(extra.items())),
             search=tuple(sorted(search.items())),
             control_points_given="control_points" in given,
+            parameterised_at=at[0],
         )
+
+
+def _located(err: StlcError, span: Span | None) -> StlcError:
+    """``err`` with its unlocated diagnostics placed at ``span`` (when there is one)."""
+    if span is None:
+        return err
+    return StlcError(
+        [
+            d if d.primary is not None else dataclasses.replace(d, labels=(Label(span),))
+            for d in err.diagnostics
+        ],
+        exit_code=err.exit_code,
+    )
 
 
 def choose_spec(program: Program, name: str | None, path: str) -> CheckedSpec:
@@ -186,17 +208,20 @@ class FalsificationProblem:
         self.dt = dt
         self.initial = InitialSet(self.system)
         self.initial.check_not_thin(np.random.default_rng(self.rng_seed))
-        self.inputs = InputParameterisation(
-            self.system.inputs,
-            self.steps,
-            dt,
-            points=self.settings.control_points
-            if self.settings.control_points_given
-            else min(self.settings.control_points, self.steps),
-            interpolation=self.settings.interpolation,
-            dwell=self.settings.dwell,
-            search=dict(self.settings.search),
-        )
+        try:
+            self.inputs = InputParameterisation(
+                self.system.inputs,
+                self.steps,
+                dt,
+                points=self.settings.control_points
+                if self.settings.control_points_given
+                else min(self.settings.control_points, self.steps),
+                interpolation=self.settings.interpolation,
+                dwell=self.settings.dwell,
+                search=dict(self.settings.search),
+            )
+        except StlcError as err:  # point at the falsifier declaration that asked for it
+            raise _located(err, self.settings.parameterised_at) from None
         self.simulator = Simulator(self.system, announce=self.announce)
         assert spec.formula is not None
         self.robustness = Robustness(spec.formula)

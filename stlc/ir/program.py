@@ -162,6 +162,8 @@ class CheckedSpec:
 class FalsifierConfig:
     optimizer: str  # uniform | cross-entropy | annealing | cmaes
     options: tuple[tuple[str, object], ...]
+    #: where it is written: a run's bad-parameterisation it causes points there
+    span: Span | None = field(default=None, compare=False)
 
     def get(self, key: str, default: object = None) -> object:
         return dict(self.options).get(key, default)

@@ -975,7 +975,7 @@ class Checker:
                 f" not {population:g}",
                 value.span,
             )
-        return FalsifierConfig(value.func.replace("_", "-"), tuple(options.items()))
+        return FalsifierConfig(value.func.replace("_", "-"), tuple(options.items()), value.span)
 
     def falsifier_decl(
         self, decl: S.FalsifierDecl, root: LoadedModule, program: Program

@@ -145,6 +145,28 @@ def test_corners_start_inside_an_initial_set_whose_centre_constraints_cut_out(
     assert rc == 1 and report["robustness"] < 0, report
 
 
+def test_a_parameterisation_that_does_not_fit_points_at_its_falsifier(
+    tmp_path: Path, capsys: Any
+) -> None:
+    """`falsifier for never = cmaes(control_points = 5, ..., dwell = 1 s)` on a 2 s spec was
+    an unlocated bad-parameterisation; the declaration that asked for it is now marked (a
+    command-line override that causes it stays unlocated: no line of the file did)."""
+    spec = tmp_path / "bp.stl"
+    spec.write_text(
+        "system s {\n  param dt = 0.1 s\n  input u: real in [0, 1]\n  state x: real\n"
+        "  dynamics discrete(dt) { x' = x + dt * u }\n  init { x == 0 }\n}\n"
+        "spec never = always[0, 2] (x < 5)\n"
+        "falsifier for never = cmaes(control_points = 5, interpolation = piecewise_constant,"
+        " dwell = 1 s)\n"
+    )
+    rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"))
+    (diag,) = report["diagnostics"]
+    assert rc == 2 and diag["code"] == "bad-parameterisation" and diag["line"] == 9, diag
+    rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"), "--dwell", "3")
+    (diag,) = report["diagnostics"]
+    assert rc == 2 and diag["code"] == "bad-parameterisation" and diag["line"] is None, diag
+
+
 def test_executors_agree(tmp_path: Path) -> None:
     prog = load_checked(str(PLANTED), "concise")
     settings = Settings.resolve(prog, prog.specs["low"], {"budget": 150, "minimize": True})
