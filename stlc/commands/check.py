@@ -320,6 +320,32 @@ def _keep_inputs(program: Any, check: Any, out_dir: str, iterations: int | None)
             )
 
 
+def _with_lets(system: Any, columns: dict[str, Any]) -> dict[str, Any]:
+    """``columns`` (states and inputs of the positives) with the system's lets that they
+    determine: the emitted bound may read a let (``features [1, x, u, d]``), and `stlc
+    monitor` reads a let from its column. A let of a control output is left out."""
+    from stlc.ir import core as C
+    from stlc.ir import types as T
+    from stlc.ir.codegen import inline
+    from stlc.ir.evaluate import Evaluator
+
+    out = dict(columns)
+    if not columns:
+        return out
+    n = int(next(iter(columns.values())).shape[0])
+    ev = Evaluator(columns)
+    defs: dict[str, Any] = {}
+    for let in system.lets:
+        if let.expr is None:
+            continue
+        defs[let.name] = inline(let.expr, defs)
+        if let.name in out or not C.signals_of(defs[let.name]) <= set(columns):
+            continue
+        value = np.asarray(ev(defs[let.name]), dtype=np.float64)
+        out[let.name] = np.broadcast_to(value, (n, *T.shape(let.type))).copy()
+    return out
+
+
 def _plots_bound(program: Any, check: Any) -> bool:
     """Whether the check may write ``NAME.bound.png``: its bound is on a 2-D input (the
     condition of :func:`stlc.check.emit.plot_bound_slices`, known before the run)."""
@@ -351,7 +377,8 @@ def write_outputs(
         pos_path = os.path.join(out_dir, "positives.csv")
         dt = program.systems[check.system].dt or 1.0
         n_pos = int(next(iter(result.positives.values())).shape[0])
-        write_csv(pos_path, np.arange(n_pos) * dt, result.positives)
+        system = program.systems[check.system]
+        write_csv(pos_path, np.arange(n_pos) * dt, _with_lets(system, result.positives))
         files["positives"] = pos_path
         # the text must keep every training positive as `stlc monitor` evaluates it
         assume_check = _keep_positives(program, check, result, name, assume_path, pos_path, out_dir)

@@ -348,3 +348,27 @@ def test_a_fixed_split_with_scan_0_is_no_scan(toy_dir: Path) -> None:
     """`scan 0` means no scan (docs), so it goes with a fixed kappa."""
     options = "    regions 2 split x\n    kappa 0.25\n    scan 0\n"
     assert not _errors(_with_bound_options(toy_dir, options, "ok.stl"))
+
+
+def test_a_bound_over_a_let_is_emitted_with_its_column(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`features [1, x, u, d / 3]` reads the toy's `let u = -k * x`: the whole loop ran, then
+    the emitted text's read-back over positives.csv (which had no column `u`) was
+    trace-missing-column, exit 2, with no report. positives.csv now holds the lets it
+    determines, and `stlc monitor` reads the bound back over it."""
+    from stlc.cli import main
+
+    spec = toy_dir / "let.stl"
+    spec.write_text(
+        (toy_dir / "safe.stl").read_text().replace("features [1, x, d / 3, x * d / 3]",
+                                                    "features [1, x, u, d / 3]")
+    )  # fmt: skip
+    out = toy_dir / "out"
+    code, report = run_cli(["check", str(spec), "--out", str(out), "--format", "json"], capsys)
+    assert code == 0 and report is not None and "diagnostics" not in report, report
+    header = (out / "positives.csv").read_text().splitlines()[0].split(",")
+    assert "u" in header
+    rows = np.genfromtxt(out / "positives.csv", delimiter=",", names=True)
+    assert np.allclose(rows["u"], -2.0 * rows["x"])  # k = 2
+    assert main(["monitor", report["assume"], "--trace", str(out / "positives.csv")]) == 0
