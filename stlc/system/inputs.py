@@ -2,8 +2,8 @@
 
 Each input gets ``K`` control points per component over the horizon ``[0, H]``
 (``H = (T - 1) dt``), searched within the input's search range (``search u in SET`` in a check,
-else its physical set; a ball ``ball(r)`` is searched over its bounding box and saturated by the
-simulator):
+else its physical set; a ball ``ball(r)`` is searched over its bounding box and the signal projected
+onto it, by the simulator for the physical set and here for a searched ball):
 
 * ``piecewise_constant``: value ``v_j`` on the j-th of K segments. Without a dwell time the
   segments have equal length. With a minimum dwell ``d`` (ARCH-COMP instance 2) K more
@@ -69,6 +69,9 @@ class InputBlock:
     hi: Array
     offset: int
     dwell_offset: int | None
+    #: a searched ball that is not the physical set (``search w in ball(0.5)``): the signal
+    #: is projected onto it, as the simulator projects onto the physical set
+    ball: SetSpec | None = None
 
 
 class InputParameterisation:
@@ -140,9 +143,17 @@ class InputParameterisation:
             n_values = points * dim
             if self.free_dwell:
                 dwell_offset = offset + n_values
+            ball = spec if spec is not None and spec.kind == "ball" and spec != inp.set else None
             blocks.append(
                 InputBlock(
-                    inp.name, dim, isinstance(inp.type, T.VecT), lo, hi, offset, dwell_offset
+                    inp.name,
+                    dim,
+                    isinstance(inp.type, T.VecT),
+                    lo,
+                    hi,
+                    offset,
+                    dwell_offset,
+                    ball,
                 )
             )
             lo_parts.append(np.tile(lo, points))
@@ -153,6 +164,9 @@ class InputParameterisation:
                 hi_parts.append(np.ones(points))
                 offset += points
         self.blocks = tuple(blocks)
+        from stlc.system.simulate import saturator
+
+        self._balls = {b.name: saturator(b.ball) for b in blocks if b.ball is not None}
         self.size = offset
         self.lo = np.concatenate(lo_parts) if lo_parts else np.zeros(0)
         self.hi = np.concatenate(hi_parts) if hi_parts else np.zeros(0)
@@ -208,6 +222,8 @@ class InputParameterisation:
                 signal = np.minimum(np.maximum(signal, blk.lo), blk.hi)
             else:
                 signal = np.minimum(np.maximum(self._pchip(values), blk.lo), blk.hi)
+            if blk.name in self._balls:
+                signal = self._balls[blk.name](signal)
             out[blk.name] = signal if blk.vector else signal[:, :, 0]
         return out
 

@@ -167,6 +167,26 @@ def test_a_parameterisation_that_does_not_fit_points_at_its_falsifier(
     assert rc == 2 and diag["code"] == "bad-parameterisation" and diag["line"] is None, diag
 
 
+def test_a_searched_ball_bounds_the_input_signals(tmp_path: Path) -> None:
+    """`search w in ball(0.5)` was searched over its bounding box, unprojected: runs had
+    |w| up to 0.707, outside the set the check asked to search."""
+    spec = tmp_path / "b.stl"
+    spec.write_text(
+        "system rover {\n  param dt = 0.1 s\n  state p: vec2\n  input w: vec2 in ball(1.5)\n"
+        "  dynamics discrete(dt) { p' = p + dt * w }\n  init { p in ball(0.1) }\n}\n"
+        "spec far on rover = always[0, 3 s] (norm(p) <= 2.0)\n"
+        "check far on rover {\n  bound w { features [1, w.x, w.y] }\n"
+        "  search w in ball(0.5)\n}\n"
+    )
+    prog = load_checked(str(spec), "concise")
+    pb = make_problem(prog, "far", Settings.resolve(prog, prog.specs["far"], {}), 0, None)
+    corners = pb.corners()
+    assert corners is not None
+    unit = np.vstack([np.random.default_rng(0).random((200, pb.dimension)), corners])
+    _, inputs, _ = pb.decode(pb.lo + unit * (pb.hi - pb.lo))
+    assert np.linalg.norm(inputs["w"], axis=-1).max() <= 0.5 + 1e-12
+
+
 def test_executors_agree(tmp_path: Path) -> None:
     prog = load_checked(str(PLANTED), "concise")
     settings = Settings.resolve(prog, prog.specs["low"], {"budget": 150, "minimize": True})
