@@ -105,17 +105,35 @@ class InitialSet:
                 self.couplings.append(coupling)
             else:
                 self.constraints.append(f)
+        # a state in a ball that init does not mention starts anywhere in its ball (as one in
+        # a box starts anywhere in its box)
+        mentioned = _signals_read(preds)
+        for st in sysm.states:
+            ball = st.set
+            if ball is None or ball.kind != "ball" or st.name in mentioned:
+                continue
+            dim = T.dim(st.type)
+            centre = np.broadcast_to(np.asarray(ball.centre or (0.0,), dtype=np.float64), (dim,))
+            self.couplings.append(
+                _Coupling(st.name, None, float(ball.radius), dim, centre=centre.copy())
+            )
         coupled = {c.state for c in self.couplings}
         for s in sysm.states:
             if s.name in coupled:
                 continue
             lo, hi = self.lo[s.name], self.hi[s.name]
             if np.isinf(lo).any() or np.isinf(hi).any():
+                if isinstance(s.type, T.BoolT):
+                    how = f"add `{s.name}` (true) or `not {s.name}` (false) to `init`"
+                elif isinstance(s.type, T.EnumT):
+                    how = f"add `{s.name} == {s.type.members[0]}` (a member) to `init`"
+                else:
+                    how = f"add `{s.name} in [lo, hi]` (or `{s.name} == value`) to `init`"
                 raise fail(
                     INIT_UNBOUNDED,
                     f"state `{s.name}` has no bounded initial range",
                     _init_span(sysm) or s.span,
-                    help=f"add `{s.name} in [lo, hi]` (or `{s.name} == value`) to `init`",
+                    help=how,
                 )
             if (lo > hi).any():
                 raise fail(
@@ -198,6 +216,25 @@ class InitialSet:
                     self._tighten(comp, lo=c, hi=c)
                     boxed.add(comp[0])
                     return True
+            # a bool state: `b` (true) or `not b` (false), `ite(b, inf, -inf)` and its negation
+            case C.Op(
+                fn="ite", args=(C.Sig(name=name, shape=()), C.Const(value=yes), C.Const(value=no))
+            ) if name in shapes and yes == np.inf and no == -np.inf:
+                self._tighten((name, 0), lo=1.0, hi=1.0)
+                boxed.add(name)
+                return True
+            case C.Op(
+                fn="neg",
+                args=(
+                    C.Op(
+                        fn="ite",
+                        args=(C.Sig(name=name, shape=()), C.Const(value=yes), C.Const(value=no)),
+                    ),
+                ),
+            ) if name in shapes and yes == np.inf and no == -np.inf:
+                self._tighten((name, 0), lo=0.0, hi=0.0)
+                boxed.add(name)
+                return True
             case C.Op(fn="ite", args=(C.Op(fn="eq", args=(a, b)), C.Const(value=hi_v), _)):
                 comp, c = _component(a), _const(b)
                 if comp is not None and c is not None and hi_v == np.inf and comp[0] in shapes:
@@ -396,6 +433,18 @@ def _holds(f: C.Formula, ev: Evaluator, batch: int) -> NDArray[np.bool_]:
         case C.BoolConst(value=v):
             return np.full(batch, v)
     raise AssertionError(f)  # pragma: no cover
+
+
+def _signals_read(formulas: list[C.Formula]) -> set[str]:
+    """The signals the predicates of ``formulas`` read."""
+    found: set[str] = set()
+    stack = list(formulas)
+    while stack:
+        f = stack.pop()
+        if isinstance(f, C.Pred):
+            found |= C.signals_of(f.expr)
+        stack.extend(C.subformulas(f))
+    return found
 
 
 def _set_constraint(name: str, shape: tuple[int, ...], spec: object) -> C.Formula:

@@ -264,6 +264,52 @@ def test_a_let_of_states_in_init_is_its_definition(tmp_path: Path) -> None:
     np.testing.assert_array_equal(ok, states["x"] <= 0.5)
 
 
+@pytest.mark.parametrize(("init", "value"), [("b", 1.0), ("not b", 0.0)])
+def test_a_bool_state_starts_as_init_says(tmp_path: Path, init: str, value: float) -> None:
+    """`b` and `not b` in init were constraints only, so a bool state stayed init-unbounded
+    (and `b == false` or `b in [0, 1]` are type errors): no bool state could be simulated."""
+    path = tmp_path / "b.stl"
+    path.write_text(
+        "system s {\n  state x: real\n  state b: bool\n  input u: real in [0, 1]\n"
+        "  dynamics discrete(0.1 s) {\n    x' = x + 0.1 * u\n    b' = x > 0.5\n  }\n"
+        f"  init {{\n    x in [0, 1]\n    {init}\n  }}\n}}\n"
+    )
+    init_set = InitialSet(_program(path).systems["s"])
+    states = init_set.decode(np.random.default_rng(0).random((50, init_set.size)))
+    assert np.all(states["b"] == value) and init_set.feasible(states).all()
+
+
+def test_bool_and_enum_states_without_init_get_a_hint_they_can_follow(tmp_path: Path) -> None:
+    path = tmp_path / "h.stl"
+    path.write_text(
+        "system s {\n  type M = enum { off, on }\n  state x: real\n  state b: bool\n"
+        "  state m: M\n  input u: real in [0, 1]\n  dynamics discrete(0.1 s) {\n"
+        "    x' = x + 0.1 * u\n    b' = b\n    m' = m\n  }\n  init {\n    x in [0, 1]\n"
+        "  }\n}\n"
+    )
+    with pytest.raises(StlcError) as err:
+        InitialSet(_program(path).systems["s"])
+    assert err.value.diagnostics[0].help == "add `b` (true) or `not b` (false) to `init`"
+    path.write_text(path.read_text().replace("x in [0, 1]", "x in [0, 1]\n    b"))
+    with pytest.raises(StlcError) as err:
+        InitialSet(_program(path).systems["s"])
+    assert err.value.diagnostics[0].help == "add `m == off` (a member) to `init`"
+
+
+def test_a_state_in_a_ball_that_init_does_not_mention_starts_in_its_ball(tmp_path: Path) -> None:
+    """`state p: vec2 in ball(0.5)` with no init entry was init-unbounded, while a box set
+    is the initial range; it is drawn uniformly in its ball now."""
+    path = tmp_path / "p.stl"
+    path.write_text(
+        "system s {\n  state p: vec2 in ball(0.5, [1, 0])\n  input w: vec2 in ball(1)\n"
+        "  dynamics discrete(0.1 s) { p' = p + 0.1 * w }\n}\n"
+    )
+    init_set = InitialSet(_program(path).systems["s"])
+    states = init_set.decode(np.random.default_rng(0).random((2000, init_set.size)))
+    d = np.linalg.norm(states["p"] - np.array([1.0, 0.0]), axis=1)
+    assert d.max() <= 0.5 + 1e-12 and d.max() > 0.49 and init_set.feasible(states).all()
+
+
 def test_empty_initial_set_is_a_diagnostic() -> None:
     prog = _program(ROOT / "tests/falsify_cli/data/empty_init.stl")
     with pytest.raises(StlcError) as err:
