@@ -1687,7 +1687,10 @@ class SystemChecker:
         (an input or a control output has no value before the run: ``init-reads-input``)."""
         from stlc.ir.codegen import inline
 
-        defs = {let.name: let.expr for let in lets if let.expr is not None}
+        defs: dict[str, C.CExpr] = {}
+        for let in lets:  # each inlined down to states and inputs (a let of a let)
+            if let.expr is not None:
+                defs[let.name] = inline(let.expr, defs)
         own = {s.name for s in states}
         out: list[C.Formula] = []
         for block in blocks:

@@ -262,6 +262,14 @@ def test_a_let_of_states_in_init_is_its_definition(tmp_path: Path) -> None:
     states = init.decode(np.random.default_rng(0).random((500, init.size)))
     ok = init.feasible(states)
     np.testing.assert_array_equal(ok, states["x"] <= 0.5)
+    # a let of a let (`z = y + 1`) was init-reads-input: `y` is not a state
+    path.write_text(
+        path.read_text().replace("let y = 2 * x\n", "let y = 2 * x\n  let z = y + 1\n")
+        .replace("y <= 1", "z <= 2")
+    )  # fmt: skip
+    init = InitialSet(_program(path).systems["s"])
+    states = init.decode(np.random.default_rng(0).random((500, init.size)))
+    np.testing.assert_array_equal(init.feasible(states), states["x"] <= 0.5)
 
 
 @pytest.mark.parametrize(("init", "value"), [("b", 1.0), ("not b", 0.0)])
