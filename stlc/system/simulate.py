@@ -274,7 +274,8 @@ class Simulator:
                         f"controller `{ctrl.name}` returned output `{info.name}` of shape"
                         f" {arr.shape}; expected {want}",
                         ctrl.span,
-                        help="return one value per batch member ([B] for a real output)",
+                        help="return one value per batch member: [B] for a real output,"
+                        " [B, n] for a vecN",
                     )
             if not np.isfinite(arr).all():
                 raise fail(
@@ -683,7 +684,8 @@ def _stack_members(per: list[tuple[Any, ...]], ctrl: _Control) -> tuple[Array, .
                     f" `{info.name}` of shape {arr.shape}; expected"
                     f" {(1, *T.shape(info.type))} for its one member",
                     ctrl.span,
-                    help="return one value per call for a real output, as [1] or a number",
+                    help="return one value per call: [1] or a number for a real output,"
+                    " [1, n] or [n] for a vecN",
                 )
             rows.append(arr.reshape(1, -1))
         out.append(np.concatenate(rows))
