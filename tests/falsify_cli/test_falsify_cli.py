@@ -647,15 +647,13 @@ def test_a_predicate_without_a_value_is_undefined_robustness(tmp_path: Path, cap
 def test_a_nan_state_names_the_signal_and_when(tmp_path: Path, capsys: Any) -> None:
     """`sqrt(u)` of a negative input makes a bounded state NaN: the help said to bound the
     states, which were bounded; it names the signal, the time and the likely causes."""
-    spec = tmp_path / "sq.stl"
-    spec.write_text(
+    diag = _undefined(
+        tmp_path,
+        capsys,
         "system p {\n  input u: real in [-1, 1]\n  state x: real in [-5, 5]\n"
         "  dynamics discrete(0.1 s) { x' = x + 0.1 * sqrt(u) }\n  init { x == 0 }\n}\n"
-        "spec s = always[0, 1 s] (x <= 3)\n"
+        "spec s = always[0, 1 s] (x <= 3)\n",
     )
-    rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"))
-    (diag,) = report["diagnostics"]
-    assert rc == 2 and diag["code"] == "undefined-robustness"
     assert "the simulated signal `x` is NaN from t = 0.1 s" in diag["message"], diag
     assert "square root" in diag["help"]
 
@@ -663,30 +661,36 @@ def test_a_nan_state_names_the_signal_and_when(tmp_path: Path, capsys: Any) -> N
 def test_a_diverging_state_is_named_as_infinite(tmp_path: Path, capsys: Any) -> None:
     """`x' = x * 1e200` overflows to inf and `x - x` is then NaN: the message blamed a
     predicate's log or square root; it names the infinite signal and when it overflowed."""
-    spec = tmp_path / "dv.stl"
-    spec.write_text(
+    diag = _undefined(
+        tmp_path,
+        capsys,
         "system p {\n  input u: real in [1, 2]\n  state x: real\n"
         "  dynamics discrete(0.1 s) { x' = x * 1e200 + u }\n  init { x == 1 }\n}\n"
-        "spec s = always[0, 1 s] (x - x < 1)\n"
+        "spec s = always[0, 1 s] (x - x < 1)\n",
     )
-    rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"))
-    (diag,) = report["diagnostics"]
-    assert rc == 2 and diag["code"] == "undefined-robustness"
     assert "the simulated signal `x` is infinite from t = 0.2 s" in diag["message"], diag
     assert "diverges" in diag["help"]
     # the NaN comes from log(y) of a negative y at 0.1 s, not from the infinite x (x > 0 holds)
-    spec.write_text(
+    diag = _undefined(
+        tmp_path,
+        capsys,
         "system p {\n  input u: real in [1, 2]\n  state x: real\n  state y: real\n"
         "  dynamics discrete(0.1 s) {\n    x' = x * 1e200 + u\n    y' = y - 2\n  }\n"
         "  init {\n    x == 1\n    y == 1\n  }\n}\n"
-        "spec s = always[0, 1 s] (x > 0 and log(y) > -100)\n"
+        "spec s = always[0, 1 s] (x > 0 and log(y) > -100)\n",
     )
+    assert "a predicate has no value on the simulated run at t = 0.1 s" in diag["message"], diag
+
+
+def _undefined(tmp_path: Path, capsys: Any, text: str) -> dict[str, Any]:
+    """Falsify the spec file ``text``; its one diagnostic, asserted `undefined-robustness`."""
+    spec = tmp_path / "u.stl"
+    spec.write_text(text)
     rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"))
     (diag,) = report["diagnostics"]
-    assert (
-        rc == 2
-        and "a predicate has no value on the simulated run at t = 0.1 s" in (diag["message"])
-    ), diag
+    assert rc == 2 and diag["code"] == "undefined-robustness", diag
+    result: dict[str, Any] = diag
+    return result
 
 
 def test_a_folder_where_the_trace_goes_is_refused_before_the_search(

@@ -839,21 +839,27 @@ def test_a_file_level_let_of_a_condition_is_refused(
     assert "error[type-mismatch]: let `e` is a condition" in err and "l.stl:3:9" in err
 
 
+def _period(tmp_path: Path, capsys: pytest.CaptureFixture[str], spec: str, times: Any) -> Any:
+    """Monitor ``spec`` over a trace of x = 1 at ``times`` (written as given): the inferred
+    ``dt``, or the message of the one diagnostic."""
+    (tmp_path / "p.stl").write_text(spec)
+    (tmp_path / "p.csv").write_text("time,x\n" + "".join(f"{t},1\n" for t in times))
+    main(["monitor", str(tmp_path / "p.stl"), "--trace", str(tmp_path / "p.csv"), "--format",
+          "json"])  # fmt: skip
+    out = json.loads(capsys.readouterr().out)
+    return out["dt"] if "dt" in out else out["diagnostics"][0]["message"]
+
+
 def test_absolute_timestamps_give_the_period_they_stand_for(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """Unix-time stamps (1.7e9 s, written as %.1f) made the inferred dt 0.100000005 s, so a
     0.5 s bound was interval-off-grid; a true period of 0.1000001 s is kept as it is."""
-    spec = tmp_path / "a.stl"
-    spec.write_text("signal x: real\nspec a = always[0, 0.5 s] (x > 0)\n")
-    unix = tmp_path / "unix.csv"
-    unix.write_text("time,x\n" + "".join(f"{1_700_000_000.0 + 0.1 * k:.1f},1\n" for k in range(20)))
-    assert main(["monitor", str(spec), "--trace", str(unix), "--format", "json"]) == 0
-    assert json.loads(capsys.readouterr().out)["dt"] == 0.1
-    odd = tmp_path / "odd.csv"
-    odd.write_text("time,x\n" + "".join(f"{k * 0.1000001!r},1\n" for k in range(20)))
-    assert main(["monitor", str(spec), "--trace", str(odd)]) == 2
-    assert "not a multiple of dt = 0.1000001 s" in capsys.readouterr().err
+    spec = "signal x: real\nspec a = always[0, 0.5 s] (x > 0)\n"
+    unix = [f"{1_700_000_000.0 + 0.1 * k:.1f}" for k in range(20)]
+    assert _period(tmp_path, capsys, spec, unix) == 0.1
+    odd = [repr(k * 0.1000001) for k in range(20)]
+    assert "not a multiple of dt = 0.1000001 s" in _period(tmp_path, capsys, spec, odd)
 
 
 @pytest.mark.parametrize(
@@ -865,16 +871,10 @@ def test_a_30_hz_trace_written_rounded_has_the_period_one_thirtieth(
     """30 Hz timestamps in milliseconds (0.033, 0.067, ...) or as float32 were read as
     0.03333 s, of which a 1 s bound is not a whole multiple (interval-off-grid); they stand
     for 1/30 s. Exact timestamps 0.0333 s apart keep 0.0333 s."""
-    spec = tmp_path / "a.stl"
-    spec.write_text("signal x: real\nspec a = always[0, 1] (x > 0)\n")
-    hz = tmp_path / "hz.csv"
-    hz.write_text("time,x\n" + "".join(f"{write(k)},1\n" for k in range(61)))
-    assert main(["monitor", str(spec), "--trace", str(hz), "--format", "json"]) == 0
-    assert json.loads(capsys.readouterr().out)["dt"] == 1 / 30
-    exact = tmp_path / "exact.csv"
-    exact.write_text("time,x\n" + "".join(f"{k * 0.0333:.4f},1\n" for k in range(61)))
-    assert main(["monitor", str(spec), "--trace", str(exact)]) == 2
-    assert "not a multiple of dt = 0.0333 s" in capsys.readouterr().err
+    spec = "signal x: real\nspec a = always[0, 1] (x > 0)\n"
+    assert _period(tmp_path, capsys, spec, map(write, range(61))) == 1 / 30
+    exact = [f"{k * 0.0333:.4f}" for k in range(61)]
+    assert "not a multiple of dt = 0.0333 s" in _period(tmp_path, capsys, spec, exact)
 
 
 def test_a_decimal_step_in_milliseconds_is_not_taken_for_a_rate(
@@ -882,13 +882,8 @@ def test_a_decimal_step_in_milliseconds_is_not_taken_for_a_rate(
 ) -> None:
     """0.0055 s steps written as %.3f fit 1/182 s too; the decimal, with fewer digits than
     the rate, is the period. A subnormal step (1e-310 s) has no rate (it overflowed)."""
-    spec = tmp_path / "a.stl"
-    spec.write_text("signal x: real\nspec a = always[0, 0.11] (x > 0)\n")
-    ms = tmp_path / "ms.csv"
-    ms.write_text("time,x\n" + "".join(f"{k * 0.0055:.3f},1\n" for k in range(61)))
-    assert main(["monitor", str(spec), "--trace", str(ms), "--format", "json"]) == 0
-    assert json.loads(capsys.readouterr().out)["dt"] == 0.0055
-    spec.write_text("signal x: real\nspec a = always (x > 0)\n")
-    tiny = tmp_path / "tiny.csv"
-    tiny.write_text("time,x\n0,1\n1e-310,1\n2e-310,1\n")
-    assert main(["monitor", str(spec), "--trace", str(tiny), "--format", "json"]) == 0
+    spec = "signal x: real\nspec a = always[0, 0.11] (x > 0)\n"
+    ms = [f"{k * 0.0055:.3f}" for k in range(61)]
+    assert _period(tmp_path, capsys, spec, ms) == 0.0055
+    spec = "signal x: real\nspec a = always (x > 0)\n"
+    assert _period(tmp_path, capsys, spec, ["0", "1e-310", "2e-310"]) == 1e-310
