@@ -128,19 +128,16 @@ def test_corners_start_inside_an_initial_set_whose_centre_constraints_cut_out(
     """`x, y in [0, 2]` with `x + y <= 1` cuts the box's centre (1, 1) out: every corner run
     started there was infeasible (+inf), so `--budget 2` reported "not falsified", exit 0,
     without one feasible simulation; the corners now start at a point inside the set."""
-    spec = tmp_path / "c.stl"
-    spec.write_text(
+    spec, pb, corners = _problem_of(
+        tmp_path,
         "system lin {\n  param dt = 0.1 s\n  state x: real in [-5, 5]\n"
         "  state y: real in [-5, 5]\n  input u: real in [-1, 1]\n"
         "  dynamics discrete(dt) {\n    x' = x + dt * u\n    y' = y\n  }\n"
         "  init {\n    x in [0, 2]\n    y in [0, 2]\n    x + y <= 1\n  }\n}\n"
-        "spec s on lin = always[0, 1 s] (x + y <= 1.9)\n"
+        "spec s on lin = always[0, 1 s] (x + y <= 1.9)\n",
+        "s",
     )
-    prog = load_checked(str(spec), "concise")
-    pb = make_problem(prog, "s", Settings.resolve(prog, prog.specs["s"], {}), 0, None)
-    corners = pb.corners()
-    assert corners is not None
-    assert pb.decode(corners)[2].all()  # every corner run starts in the initial set
+    assert pb.decode(pb.lo + corners * (pb.hi - pb.lo))[2].all()  # all start in the set
     rc, report = _json_run(capsys, str(spec), "--budget", "2", "--out", str(tmp_path / "o"))
     assert rc == 1 and report["robustness"] < 0, report
 
@@ -170,21 +167,30 @@ def test_a_parameterisation_that_does_not_fit_points_at_its_falsifier(
 def test_a_searched_ball_bounds_the_input_signals(tmp_path: Path) -> None:
     """`search w in ball(0.5)` was searched over its bounding box, unprojected: runs had
     |w| up to 0.707, outside the set the check asked to search."""
-    spec = tmp_path / "b.stl"
-    spec.write_text(
+    _, pb, corners = _problem_of(
+        tmp_path,
         "system rover {\n  param dt = 0.1 s\n  state p: vec2\n  input w: vec2 in ball(1.5)\n"
         "  dynamics discrete(dt) { p' = p + dt * w }\n  init { p in ball(0.1) }\n}\n"
         "spec far on rover = always[0, 3 s] (norm(p) <= 2.0)\n"
         "check far on rover {\n  bound w { features [1, w.x, w.y] }\n"
-        "  search w in ball(0.5)\n}\n"
+        "  search w in ball(0.5)\n}\n",
+        "far",
     )
-    prog = load_checked(str(spec), "concise")
-    pb = make_problem(prog, "far", Settings.resolve(prog, prog.specs["far"], {}), 0, None)
-    corners = pb.corners()
-    assert corners is not None
     unit = np.vstack([np.random.default_rng(0).random((200, pb.dimension)), corners])
     _, inputs, _ = pb.decode(pb.lo + unit * (pb.hi - pb.lo))
     assert np.linalg.norm(inputs["w"], axis=-1).max() <= 0.5 + 1e-12
+
+
+def _problem_of(tmp_path: Path, text: str, name: str) -> tuple[Path, Any, Any]:
+    """The spec file ``text`` (written in ``tmp_path``), the falsification problem of its
+    spec ``name`` on the file's settings, and its corner rows (unit cube)."""
+    spec = tmp_path / "p.stl"
+    spec.write_text(text)
+    prog = load_checked(str(spec), "concise")
+    pb = make_problem(prog, name, Settings.resolve(prog, prog.specs[name], {}), 0, None)
+    corners = pb.corners()
+    assert corners is not None
+    return spec, pb, corners
 
 
 def test_executors_agree(tmp_path: Path) -> None:
