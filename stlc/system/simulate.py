@@ -237,7 +237,10 @@ class Simulator:
             else:
                 per = []
                 for b in range(batch):
-                    member = {k: v[b : b + 1] for k, v in seen.items()}
+                    member = {
+                        k: v[b : b + 1] if isinstance(v, np.ndarray) and v.ndim else v
+                        for k, v in seen.items()
+                    }  # a constant (a let of params) stays a number
                     per.append(_as_tuple(ctrl.fn(t, member)))
                     self.stats.per_member_calls += 1
                 result = _stack_members(per, ctrl)
@@ -621,8 +624,11 @@ def _nearest_integer(e: C.CExpr) -> C.CExpr:
     return C.Op("floor", (C.Op("add", (e, C.Const(0.5)), e.shape),), e.shape)
 
 
-def _read_only(value: Array) -> Array:
-    """A view of ``value`` that numpy refuses to write through."""
+def _read_only(value: Any) -> Any:
+    """A view of array ``value`` that numpy refuses to write through; anything else (a
+    constant let is a Python float, which no one can write through) as it is."""
+    if not isinstance(value, np.ndarray) or value.ndim == 0:
+        return value
     view = value.view()
     view.flags.writeable = False
     return view

@@ -464,6 +464,19 @@ def test_a_controller_cannot_write_the_simulated_state(
     rc, report = _json_run(capsys, str(tmp_path / "s.stl"), "--out", str(tmp_path / "o"))
     (diag,) = report["diagnostics"]
     assert rc == 2 and diag["code"] == "extern-failed" and "read-only" in diag["message"], diag
+    # a let that is a constant reaches the controller as a number, as before (review fix:
+    # making a view of it was an internal error)
+    (tmp_path / "s.stl").write_text(
+        spec.replace("x' = x + dt * a", "x' = x + dt * a * c", 1)
+        .replace("  control (a)", "  let c = 2 * 1.5\n  control (a)")
+        .replace("ctl:law", "ctl_const:law")
+    )
+    (tmp_path / "ctl_const.py").write_text(
+        f"def law(t, signals):\n    return (0 * signals['x'] + signals['c'],)\n"
+        f"\nlaw.batched = {batched}\n"
+    )  # fmt: skip
+    rc, report = _json_run(capsys, str(tmp_path / "s.stl"), "--out", str(tmp_path / "o"))
+    assert rc == 1 and "diagnostics" not in report, report
 
 
 def test_an_int_state_holds_integers_and_its_counterexample_reads_back(
