@@ -66,7 +66,7 @@ class Settings:
     control_points_given: bool = False
     #: the falsifier declaration that last set how inputs are parameterised (None: the
     #: defaults or the command line), where a bad-parameterisation points
-    parameterised_at: Span | None = field(default=None, compare=False)
+    parameterised_at: Span | None = field(default=None, compare=False, repr=False)
 
     @staticmethod
     def resolve(
@@ -81,7 +81,7 @@ class Settings:
         search: dict[str, SetSpec] = {}
 
         given: set[str] = set()  # the options some layer names
-        shaped = ("control_points", "interpolation", "dwell", "horizon")
+        shaped = ("control_points", "dwell")  # what a parameterisation that does not fit sets
         at: list[Span | None] = [None]  # the last layer that named one of them
 
         def layer(options: Mapping[str, Any], span: Span | None = None) -> None:
@@ -140,12 +140,17 @@ class Settings:
 
 
 def _located(err: StlcError, span: Span | None) -> StlcError:
-    """``err`` with its unlocated diagnostics placed at ``span`` (when there is one)."""
+    """``err`` with its unlocated ``bad-parameterisation`` diagnostics placed at ``span``
+    (when there is one); the settings' other diagnostics are not the declaration's."""
+    from stlc.system.inputs import BAD_PARAMETERISATION
+
     if span is None:
         return err
     return StlcError(
         [
-            d if d.primary is not None else dataclasses.replace(d, labels=(Label(span),))
+            dataclasses.replace(d, labels=(Label(span),))
+            if d.primary is None and d.code == BAD_PARAMETERISATION
+            else d
             for d in err.diagnostics
         ],
         exit_code=err.exit_code,

@@ -163,7 +163,7 @@ class FalsifierConfig:
     optimizer: str  # uniform | cross-entropy | annealing | cmaes
     options: tuple[tuple[str, object], ...]
     #: where it is written: a run's bad-parameterisation it causes points there
-    span: Span | None = field(default=None, compare=False)
+    span: Span | None = field(default=None, compare=False, repr=False)
 
     def get(self, key: str, default: object = None) -> object:
         return dict(self.options).get(key, default)

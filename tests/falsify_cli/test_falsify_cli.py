@@ -162,6 +162,10 @@ def test_a_parameterisation_that_does_not_fit_points_at_its_falsifier(
     rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"), "--dwell", "3")
     (diag,) = report["diagnostics"]
     assert rc == 2 and diag["code"] == "bad-parameterisation" and diag["line"] is None, diag
+    # the span is not part of the settings' repr, which a check's checkpoint fingerprints
+    prog = load_checked(str(spec), "concise")
+    settings = Settings.resolve(prog, prog.specs["never"], {})
+    assert settings.parameterised_at is not None and "Span" not in repr(settings)
 
 
 def test_a_searched_ball_bounds_the_input_signals(tmp_path: Path) -> None:
