@@ -326,7 +326,7 @@ def _with_lets(system: Any, columns: dict[str, Any]) -> dict[str, Any]:
     monitor` reads a let from its column. A let of a control output is left out."""
     from stlc.ir import core as C
     from stlc.ir import types as T
-    from stlc.ir.codegen import inline
+    from stlc.ir.codegen import inline_lets
     from stlc.ir.evaluate import Evaluator
 
     out = dict(columns)
@@ -334,14 +334,12 @@ def _with_lets(system: Any, columns: dict[str, Any]) -> dict[str, Any]:
         return out
     n = int(next(iter(columns.values())).shape[0])
     ev = Evaluator(columns)
-    defs: dict[str, Any] = {}
+    defs = inline_lets(system.lets)
     for let in system.lets:
-        if let.expr is None:
+        e = defs.get(let.name)
+        if e is None or let.name in out or not C.signals_of(e) <= set(columns):
             continue
-        defs[let.name] = inline(let.expr, defs)
-        if let.name in out or not C.signals_of(defs[let.name]) <= set(columns):
-            continue
-        value = np.asarray(ev(defs[let.name]), dtype=np.float64)
+        value = np.asarray(ev(e), dtype=np.float64)
         out[let.name] = np.broadcast_to(value, (n, *T.shape(let.type))).copy()
     return out
 

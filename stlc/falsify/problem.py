@@ -253,8 +253,8 @@ class FalsificationProblem:
     def corners(self) -> Array | None:
         """The candidates simulated before the optimiser starts, in the unit cube of the
         search box: the inputs' constant corners (:meth:`InputParameterisation.corners`) with
-        the initial state at the centre of its parameterisation, or the nearest point inside
-        the set when constraints cut the centre out; None when switched off
+        the initial state at the centre of its parameterisation, or a point inside the set
+        near it when constraints cut the centre out; None when switched off
         (falsifier option ``corners = false``) or when there are too many."""
         if not dict(self.settings.options).get("corners", True):
             return None

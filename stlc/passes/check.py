@@ -1685,12 +1685,9 @@ class SystemChecker:
     ) -> list[C.Formula]:
         """The init constraints, with lets inlined: they constrain the initial states only
         (an input or a control output has no value before the run: ``init-reads-input``)."""
-        from stlc.ir.codegen import inline
+        from stlc.ir.codegen import inline, inline_lets
 
-        defs: dict[str, C.CExpr] = {}
-        for let in lets:  # each inlined down to states and inputs (a let of a let)
-            if let.expr is not None:
-                defs[let.name] = inline(let.expr, defs)
+        defs = inline_lets(lets)  # down to states and inputs (a let of a let too)
         own = {s.name for s in states}
         out: list[C.Formula] = []
         for block in blocks:

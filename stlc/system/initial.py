@@ -143,6 +143,14 @@ class InitialSet:
                     _init_span(sysm) or s.span,
                     help="the init constraints and the state's declared set do not overlap",
                 )
+            if isinstance(s.type, T.IntT) and (np.ceil(lo) > np.floor(hi)).any():
+                raise fail(
+                    INIT_EMPTY,
+                    f"the initial range of int state `{s.name}`, {lo[0]:g} to {hi[0]:g},"
+                    " holds no integer",
+                    _init_span(sysm) or s.span,
+                    help="an int state starts at an integer: widen its range or give one",
+                )
         # every state set stays a constraint too (couplings may leave it)
         for c in self.couplings:
             s = next(x for x in sysm.states if x.name == c.state)
@@ -162,6 +170,7 @@ class InitialSet:
             offset += max(1, c.dim)
         self.size = offset
         self._order = self._coupling_order()
+        self._ints = {s.name for s in sysm.states if isinstance(s.type, T.IntT)}
 
     def centre(self) -> Array:
         """The unit-cube row that decodes to the centre of the set: the middle of every box,
@@ -174,18 +183,22 @@ class InitialSet:
         return u
 
     def feasible_centre(self, tries: int = 1024) -> Array:
-        """The unit-cube row nearest :meth:`centre` that decodes into the set: the centre
-        when the constraints hold there, else the nearest of ``tries`` fixed pseudo-random
-        rows that satisfies them (the same rows in every run, whatever its seed); the centre
-        when none does. ``x + y <= 1`` over ``[0, 2]^2`` cuts the box's centre (1, 1) out,
-        and a run from there is infeasible (robustness +inf) before it starts."""
+        """A unit-cube row near :meth:`centre` that decodes into the set: the centre when the
+        constraints hold there, else the nearest of ``tries`` fixed pseudo-random rows that
+        satisfies them (the same rows in every run, whatever its seed), else one found by
+        seeded rejection sampling; the centre when none is found. ``x + y <= 1`` over
+        ``[0, 2]^2`` cuts the box's centre (1, 1) out, and a run from there is infeasible
+        (robustness +inf) before it starts."""
         u0 = self.centre()
         if not self.constraints or self.size == 0:
             return u0
         rows = np.vstack([u0, np.random.default_rng(0).random((tries, self.size))])
         ok = self.feasible(self.decode(rows))
-        if ok[0] or not ok.any():
+        if ok[0]:
             return u0
+        if not ok.any():  # a thin set: seeded rejection sampling, as the search's own
+            found = self._unit_sample(np.random.default_rng(0))
+            return u0 if found is None else found
         inside = rows[ok]
         best: Array = inside[int(np.argmin(((inside - u0) ** 2).sum(axis=1)))]
         return best
@@ -196,6 +209,11 @@ class InitialSet:
         if not isinstance(f, C.Pred):
             return False
         e = f.expr
+        literal = _bool_literal(e)  # a bool state: `b` (true) or `not b` (false)
+        if literal is not None and literal[0] in shapes:
+            self._tighten((literal[0], 0), lo=literal[1], hi=literal[1])
+            boxed.add(literal[0])
+            return True
         match e:
             case C.Op(fn="sub", args=(a, b)):
                 comp, c = _component(a), _const(b)
@@ -216,25 +234,6 @@ class InitialSet:
                     self._tighten(comp, lo=c, hi=c)
                     boxed.add(comp[0])
                     return True
-            # a bool state: `b` (true) or `not b` (false), `ite(b, inf, -inf)` and its negation
-            case C.Op(
-                fn="ite", args=(C.Sig(name=name, shape=()), C.Const(value=yes), C.Const(value=no))
-            ) if name in shapes and yes == np.inf and no == -np.inf:
-                self._tighten((name, 0), lo=1.0, hi=1.0)
-                boxed.add(name)
-                return True
-            case C.Op(
-                fn="neg",
-                args=(
-                    C.Op(
-                        fn="ite",
-                        args=(C.Sig(name=name, shape=()), C.Const(value=yes), C.Const(value=no)),
-                    ),
-                ),
-            ) if name in shapes and yes == np.inf and no == -np.inf:
-                self._tighten((name, 0), lo=0.0, hi=0.0)
-                boxed.add(name)
-                return True
             case C.Op(fn="ite", args=(C.Op(fn="eq", args=(a, b)), C.Const(value=hi_v), _)):
                 comp, c = _component(a), _const(b)
                 if comp is not None and c is not None and hi_v == np.inf and comp[0] in shapes:
@@ -324,7 +323,7 @@ class InitialSet:
             lo, hi = self.lo[s.name], self.hi[s.name]
             base = np.where(np.isfinite(lo), lo, 0.0)
             out[s.name] = np.broadcast_to(base, (batch, T.dim(s.type))).copy()
-        ints = {s.name for s in self.system.states if isinstance(s.type, T.IntT)}
+        ints = self._ints
         for j, (name, i) in enumerate(self.free):
             lo, hi = self.lo[name][i], self.hi[name][i]
             first, last = math.ceil(lo), math.floor(hi)
@@ -355,6 +354,17 @@ class InitialSet:
         for f in self.constraints:
             ok &= _holds(f, ev, batch)
         return ok
+
+    def _unit_sample(self, rng: np.random.Generator, rounds: int = 20) -> Array | None:
+        """A unit-cube row inside the set, by rejection (``rounds`` batches of 4096 rows);
+        None when none is found."""
+        for _ in range(rounds):
+            u = rng.random((4096, self.size))
+            ok = self.feasible(self.decode(u))
+            if ok.any():
+                found: Array = u[int(np.argmax(ok))]
+                return found
+        return None
 
     def sample(self, rng: np.random.Generator, n: int, max_rounds: int = 50) -> dict[str, Array]:
         """``n`` random initial states (uniform over boxes and balls, constraints enforced)."""
@@ -433,6 +443,20 @@ def _holds(f: C.Formula, ev: Evaluator, batch: int) -> NDArray[np.bool_]:
         case C.BoolConst(value=v):
             return np.full(batch, v)
     raise AssertionError(f)  # pragma: no cover
+
+
+def _bool_literal(e: C.CExpr) -> tuple[str, float] | None:
+    """``(b, 1.0)`` for a bool state's predicate ``ite(b, inf, -inf)`` (``b`` in init),
+    ``(b, 0.0)`` for its negation (``not b``); None otherwise."""
+    value = 1.0
+    if isinstance(e, C.Op) and e.fn == "neg" and len(e.args) == 1:
+        e, value = e.args[0], 0.0
+    match e:
+        case C.Op(
+            fn="ite", args=(C.Sig(name=name, shape=()), C.Const(value=yes), C.Const(value=no))
+        ) if yes == np.inf and no == -np.inf:
+            return name, value
+    return None
 
 
 def _signals_read(formulas: list[C.Formula]) -> set[str]:

@@ -42,7 +42,7 @@ from stlc.diagnostics import Span, fail
 from stlc.diagnostics import StlcError as StlcErrorType
 from stlc.ir import core as C
 from stlc.ir import types as T
-from stlc.ir.codegen import compile_exprs, inline
+from stlc.ir.codegen import compile_exprs, inline, inline_lets
 from stlc.ir.evaluate import sumsq
 from stlc.ir.program import CheckedSystem, SetSpec, SignalInfo
 from stlc.system import kernel as K
@@ -177,10 +177,7 @@ class Simulator:
                 pre.append(let)
         self.pre_lets = tuple(pre)
         # every let inlined down to states, inputs and control outputs
-        defs: dict[str, C.CExpr] = {}
-        for let in sysm.lets:
-            assert let.expr is not None
-            defs[let.name] = inline(let.expr, defs)
+        defs = inline_lets(sysm.lets)
         self.defs = defs
         self._lets = compile_exprs(defs) if defs else None
         # an int state holds integers: its update is rounded to the nearest one (halves up)

@@ -841,12 +841,13 @@ def test_a_file_level_let_of_a_condition_is_refused(
 
 def _period(tmp_path: Path, capsys: pytest.CaptureFixture[str], spec: str, times: Any) -> Any:
     """Monitor ``spec`` over a trace of x = 1 at ``times`` (written as given): the inferred
-    ``dt``, or the message of the one diagnostic."""
+    ``dt`` (the run holding, exit 0), or the message of the one diagnostic (exit 2)."""
     (tmp_path / "p.stl").write_text(spec)
     (tmp_path / "p.csv").write_text("time,x\n" + "".join(f"{t},1\n" for t in times))
-    main(["monitor", str(tmp_path / "p.stl"), "--trace", str(tmp_path / "p.csv"), "--format",
-          "json"])  # fmt: skip
+    status = main(["monitor", str(tmp_path / "p.stl"), "--trace", str(tmp_path / "p.csv"),
+                   "--format", "json"])  # fmt: skip
     out = json.loads(capsys.readouterr().out)
+    assert status == (0 if "dt" in out else 2), out
     return out["dt"] if "dt" in out else out["diagnostics"][0]["message"]
 
 

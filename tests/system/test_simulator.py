@@ -318,6 +318,21 @@ def test_a_state_in_a_ball_that_init_does_not_mention_starts_in_its_ball(tmp_pat
     assert d.max() <= 0.5 + 1e-12 and d.max() > 0.49 and init_set.feasible(states).all()
 
 
+def test_an_int_state_whose_range_holds_no_integer_is_an_empty_initial_set(
+    tmp_path: Path,
+) -> None:
+    """`n in [0.2, 0.8]` for an int state was sampled as a real (0.5 at the centre)."""
+    path = tmp_path / "n.stl"
+    path.write_text(
+        "system s {\n  state n: int\n  input u: real in [0, 1]\n"
+        "  dynamics discrete(0.1 s) { n' = n + u }\n  init { n in [0.2, 0.8] }\n}\n"
+    )
+    with pytest.raises(StlcError) as err:
+        InitialSet(_program(path).systems["s"])
+    assert err.value.diagnostics[0].code == "init-empty"
+    assert "holds no integer" in err.value.diagnostics[0].message
+
+
 def test_empty_initial_set_is_a_diagnostic() -> None:
     prog = _program(ROOT / "tests/falsify_cli/data/empty_init.stl")
     with pytest.raises(StlcError) as err:
