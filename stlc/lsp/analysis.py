@@ -38,6 +38,7 @@ from stlc.passes.typecheck import FUNCTIONS, Elaborator, Symbol
 from stlc.syntax.parser import (
     ALIASES,
     BINARY_TEMPORAL,
+    BRACKET_TOKENS,
     TOP_LEVEL_KEYWORDS,
     UNARY_TEMPORAL,
     parse,
@@ -269,11 +270,6 @@ def blank(text: str, start: int, end: int) -> str:
     return text[:start] + middle + text[end:]
 
 
-_TOKENS = re.compile(
-    r'//[^\n]*|#[^\n]*|/\*.*?(?:\*/|$)|"(?:[^"\\\n]|\\.)*"?|[(\[{]|[)\]}]|\n', re.S
-)
-
-
 def top_level_chunks(text: str) -> list[tuple[int, int]]:
     """Top-level declarations of ``text``: from a line that starts with a top-level keyword
     outside any bracket, string or comment, to the next such line (the same split as the
@@ -281,7 +277,7 @@ def top_level_chunks(text: str) -> list[tuple[int, int]]:
     keyword = re.compile(r"[ \t]*(?:" + "|".join(TOP_LEVEL_KEYWORDS) + r")\b")
     starts = [0] if keyword.match(text, 0) else []
     depth = 0
-    for m in _TOKENS.finditer(text):
+    for m in BRACKET_TOKENS.finditer(text):
         tok = m.group()
         if tok in "([{":
             depth += 1
@@ -526,7 +522,7 @@ class Analysis:
         if self._quoted is None:
             self._quoted = [
                 (m.start(), m.end())
-                for m in _TOKENS.finditer(self.text)
+                for m in BRACKET_TOKENS.finditer(self.text)
                 if m.group()[:1] in ('"', "#") or m.group()[:2] in ("//", "/*")
             ]
         starts = [a for a, _ in self._quoted]

@@ -80,6 +80,13 @@ _CONTINUE_BEFORE = {
 }  # fmt: skip
 _OPEN = {"LPAR": "RPAR", "LSQB": "RSQB", "LBRACE": "RBRACE"}
 _CLOSE = {v: k for k, v in _OPEN.items()}
+_CLOSER = {"(": ")", "[": "]", "{": "}"}
+_CLOSER_TOKEN = {"(": "RPAR", "[": "RSQB"}  # expressions' brackets
+#: brackets, newlines, and the comments and strings to skip over when matching brackets in
+#: raw text (for error messages here, and the language server's declaration chunks and hover)
+BRACKET_TOKENS = re.compile(
+    r'//[^\n]*|#[^\n]*|/\*.*?(?:\*/|$)|"(?:[^"\\\n]|\\.)*"?|[(\[{)\]}]|\n', re.S
+)
 
 #: the operator words: an expression reads them as operators, never as names
 OPERATOR_WORDS = (
@@ -825,17 +832,12 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
     raise exc  # pragma: no cover - lark only raises the three above
 
 
-_CLOSER = {"(": ")", "[": "]", "{": "}"}
-_CLOSER_TOKEN = {"(": "RPAR", "[": "RSQB"}  # expressions' brackets
-_BRACKETS = re.compile(r'//[^\n]*|#[^\n]*|/\*.*?(?:\*/|$)|"(?:[^"\\\n]|\\.)*"?|[(\[{)\]}]', re.S)
-
-
 def _closed(text: str, opened: int, stop: int) -> bool:
     """Whether the bracket at ``opened`` is closed by its own kind before ``stop`` (strings
     and comments skipped; a closer of another kind at its level ends the search: the
     enclosing block closes there)."""
     stack = [text[opened]]
-    for m in _BRACKETS.finditer(text, opened + 1, stop):
+    for m in BRACKET_TOKENS.finditer(text, opened + 1, stop):
         ch = m.group()
         if ch in _CLOSER:
             stack.append(ch)
@@ -852,7 +854,7 @@ def _unclosed_bracket(text: str, start: int, stop: int) -> int | None:
     """The offset of the innermost bracket opened in ``text[start:stop]`` and not closed
     there (strings and comments skipped); None when all are closed."""
     stack: list[int] = []
-    for m in _BRACKETS.finditer(text, start, stop):
+    for m in BRACKET_TOKENS.finditer(text, start, stop):
         ch = m.group()
         if ch in _CLOSER:
             stack.append(m.start())
