@@ -323,12 +323,10 @@ class InitialSet:
             lo, hi = self.lo[s.name], self.hi[s.name]
             base = np.where(np.isfinite(lo), lo, 0.0)
             out[s.name] = np.broadcast_to(base, (batch, T.dim(s.type))).copy()
-        ints = self._ints
         for j, (name, i) in enumerate(self.free):
             lo, hi = self.lo[name][i], self.hi[name][i]
-            first, last = math.ceil(lo), math.floor(hi)
-            if name in ints and first <= last:  # an int state starts at an integer of its range
-                count = last - first + 1
+            if name in self._ints:  # an integer of its range (one exists: see __post_init__)
+                first, count = math.ceil(lo), math.floor(hi) - math.ceil(lo) + 1
                 out[name][:, i] = first + np.minimum(np.floor(u[:, j] * count), count - 1)
             else:
                 out[name][:, i] = lo + u[:, j] * (hi - lo)
