@@ -44,6 +44,14 @@ def trace(name: str) -> str:
     return str(DATA / name)
 
 
+def _spec_and_trace(tmp_path: Path, spec: str, rows: str) -> tuple[str, str]:
+    """``spec`` and the CSV ``rows`` written as ``s.stl`` and ``t.csv`` in ``tmp_path``;
+    their paths."""
+    (tmp_path / "s.stl").write_text(spec)
+    (tmp_path / "t.csv").write_text(rows)
+    return str(tmp_path / "s.stl"), str(tmp_path / "t.csv")
+
+
 def read_columns(path: str) -> dict[str, FloatArray]:
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
@@ -449,18 +457,19 @@ def test_an_undefined_predicate_is_a_diagnostic_not_nan(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """`log(x - 5)` below x = 5 is NaN: monitor reports where (exit 2), never `NaN` in JSON."""
-    spec = tmp_path / "nan.stl"
-    spec.write_text("param dt = 0.1 s\nsignal x: real\nspec l = always[0, 0.2 s] log(x - 5) > 0\n")
-    data = tmp_path / "t.csv"
-    data.write_text("time,x\n0,6\n0.1,7\n0.2,4\n")
-    status = main(["monitor", str(spec), "--trace", str(data), "--format", "json"])
+    spec, data = _spec_and_trace(
+        tmp_path,
+        "param dt = 0.1 s\nsignal x: real\nspec l = always[0, 0.2 s] log(x - 5) > 0\n",
+        "time,x\n0,6\n0.1,7\n0.2,4\n",
+    )
+    status = main(["monitor", spec, "--trace", data, "--format", "json"])
     (diag,) = json.loads(capsys.readouterr().out)["diagnostics"]
     assert status == 2 and diag["code"] == "undefined-robustness"
     assert "from t = 0.2 s (sample 2)" in diag["message"] and diag["line"] == 3
     # the same verdict when the whole robustness signal is computed for --signal-out (the
     # bounded window's moving minimum must not skip the NaN)
     out = tmp_path / "rho.csv"
-    args = ["monitor", str(spec), "--trace", str(data), "--format", "json"]
+    args = ["monitor", spec, "--trace", data, "--format", "json"]
     status = main([*args, "--signal-out", str(out)])
     (diag,) = json.loads(capsys.readouterr().out)["diagnostics"]
     assert status == 2 and diag["code"] == "undefined-robustness" and not out.exists()
@@ -479,11 +488,12 @@ def test_an_undefined_robustness_names_a_sample_the_spec_reads(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], formula: str, sample: int
 ) -> None:
     """It named the first NaN predicate sample, which the spec may never read."""
-    spec = tmp_path / "u.stl"
-    spec.write_text(f"param dt = 1 s\nsignal x: real\nsignal y: real\nspec u = {formula}\n")
-    data = tmp_path / "t.csv"
-    data.write_text("time,x,y\n0,-1,2\n1,-1,-1\n2,1,0\n3,-1,-2\n4,1,1\n")
-    assert main(["monitor", str(spec), "--trace", str(data), "--format", "json"]) == 2
+    spec, data = _spec_and_trace(
+        tmp_path,
+        f"param dt = 1 s\nsignal x: real\nsignal y: real\nspec u = {formula}\n",
+        "time,x,y\n0,-1,2\n1,-1,-1\n2,1,0\n3,-1,-2\n4,1,1\n",
+    )
+    assert main(["monitor", spec, "--trace", data, "--format", "json"]) == 2
     (diag,) = json.loads(capsys.readouterr().out)["diagnostics"]
     assert diag["code"] == "undefined-robustness"
     assert f"from t = {sample} s (sample {sample})" in diag["message"], diag["message"]
@@ -495,14 +505,13 @@ def test_a_nan_the_spec_never_reads_leaves_the_verdict_alone(
     """`sqrt(x)` is NaN at t = 0, which `since[0, 1]` does not read at t = 0 (its left operand
     holds on (t', t], empty there): monitor said `holds` (robustness 2) without --signal-out
     and undefined-robustness with it."""
-    spec = tmp_path / "nu.stl"
-    spec.write_text(
+    spec, data = _spec_and_trace(
+        tmp_path,
         "param dt = 1 s\nsignal x: real\nsignal y: real\n"
-        "spec s = (sqrt(x) > 0) since[0, 1 s] (y > 0)\n"
+        "spec s = (sqrt(x) > 0) since[0, 1 s] (y > 0)\n",
+        "time,x,y\n0,-1,2\n1,1,0\n2,1,0\n",
     )
-    data = tmp_path / "t.csv"
-    data.write_text("time,x,y\n0,-1,2\n1,1,0\n2,1,0\n")
-    args = ["monitor", str(spec), "--trace", str(data), "--format", "json"]
+    args = ["monitor", spec, "--trace", data, "--format", "json"]
     out = tmp_path / "rho.csv"
     for extra in ([], ["--signal-out", str(out)]):
         assert main([*args, *extra]) == 0
@@ -515,14 +524,13 @@ def test_an_exact_equality_scores_zero_not_minus_zero(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """`k == 2` where k is 2 scores -|k - 2| = -0.0, which printed as `-0` and `-0.0`."""
-    spec = tmp_path / "eq.stl"
-    spec.write_text("param dt = 1 s\nsignal k: int\nspec e = k == 2\n")
-    data = tmp_path / "t.csv"
-    data.write_text("time,k\n0,2\n1,3\n")
+    spec, data = _spec_and_trace(
+        tmp_path, "param dt = 1 s\nsignal k: int\nspec e = k == 2\n", "time,k\n0,2\n1,3\n"
+    )
     out = tmp_path / "rho.csv"
-    assert main(["monitor", str(spec), "--trace", str(data), "--format", "concise"]) == 0
+    assert main(["monitor", spec, "--trace", data, "--format", "concise"]) == 0
     assert "robustness +0  holds" in capsys.readouterr().out
-    argv = ["monitor", str(spec), "--trace", str(data), "--signal-out", str(out)]
+    argv = ["monitor", spec, "--trace", data, "--signal-out", str(out)]
     assert main([*argv, "--format", "json"]) == 0
     value = json.loads(capsys.readouterr().out)["results"][0]["robustness"]
     assert value == 0.0 and math.copysign(1.0, value) == 1.0
@@ -842,10 +850,8 @@ def test_a_file_level_let_of_a_condition_is_refused(
 def _period(tmp_path: Path, capsys: pytest.CaptureFixture[str], spec: str, times: Any) -> Any:
     """Monitor ``spec`` over a trace of x = 1 at ``times`` (written as given): the inferred
     ``dt`` (the run holding, exit 0), or the message of the one diagnostic (exit 2)."""
-    (tmp_path / "p.stl").write_text(spec)
-    (tmp_path / "p.csv").write_text("time,x\n" + "".join(f"{t},1\n" for t in times))
-    status = main(["monitor", str(tmp_path / "p.stl"), "--trace", str(tmp_path / "p.csv"),
-                   "--format", "json"])  # fmt: skip
+    path, data = _spec_and_trace(tmp_path, spec, "time,x\n" + "".join(f"{t},1\n" for t in times))
+    status = main(["monitor", path, "--trace", data, "--format", "json"])
     out = json.loads(capsys.readouterr().out)
     assert status == (0 if "dt" in out else 2), out
     return out["dt"] if "dt" in out else out["diagnostics"][0]["message"]
