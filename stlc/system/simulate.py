@@ -224,9 +224,10 @@ class Simulator:
 
     def _call_control(self, ctrl: _Control, t: float, cur: dict[str, Array], batch: int) -> None:
         started = time.perf_counter()
-        # read-only views in a dict of its own: a controller that writes `signals["x"] -= 1`
-        # or replaces a key must not change the simulated state (numpy refuses the write)
-        seen = {k: _read_only(v) for k, v in cur.items()}
+        # a dict of its own, of read-only views (the generated loop makes them, and outputs
+        # are stored as such): a controller that writes `signals["x"] -= 1` or replaces a key
+        # must not change the simulation or what the next controller sees (numpy refuses)
+        seen = dict(cur)
         try:
             if ctrl.batched:
                 result = ctrl.fn(t, seen)
@@ -284,7 +285,7 @@ class Simulator:
                     ctrl.span,
                     help="return finite values (NaN or inf often come from a division by zero)",
                 )
-            cur[info.name] = arr
+            cur[info.name] = _read_only(arr)
 
     # ---------------------------------------------------------------- code generation
     def _loop(self, projected: bool) -> Callable[..., Any]:
@@ -306,14 +307,22 @@ class Simulator:
         em = K.LocalEmitter(consts, fallbacks)
         var: dict[str, str] = {}
         pro: list[str] = []
+        # controllers see sample k of read-only views made once per run (R*[k]: an index
+        # into a read-only array is read-only), so a write cannot change the simulation
+        recorded: dict[str, str] = {}  # signal -> its [T, B, ...] array's variable
         for i, s in enumerate(sysm.states):
             var[s.name] = f"s{i}"
+            recorded[s.name] = f"S{i}"
             pro += [f"S{i} = OUT[{s.name!r}]", f"s{i} = S{i}[0]", f"s{i}[...] = X[{s.name!r}]"]
         for i, u in enumerate(sysm.inputs):
             var[u.name] = f"u{i}"
             pro.append(f"U{i} = U[{u.name!r}]")
+            recorded[u.name] = f"U{i}"
             if projected:
                 pro.append(f"I{i} = OUT[{u.name!r}]")
+                recorded[u.name] = f"I{i}"
+        if sysm.controls:
+            pro += [f"R{a} = _ro({a})" for a in recorded.values()]
         for i, y in enumerate(sysm.control_outputs):
             var[y.name] = f"y{i}"
             pro.append(f"Y{i} = OUT[{y.name!r}]")
@@ -342,8 +351,8 @@ class Simulator:
             em.lines = []
             lets = {let.name: em.emit(self.defs[let.name]) for let in self.pre_lets}
             body += em.lines
-            cur = ", ".join(f"{n!r}: {var[n]}" for n in states_inputs)
-            cur += "".join(f", {n!r}: {v}" for n, v in lets.items())
+            cur = ", ".join(f"{n!r}: R{recorded[n]}[k]" for n in states_inputs)
+            cur += "".join(f", {n!r}: _ro({v})" for n, v in lets.items())
             body += [f"_cur = {{{cur}}}", "_ctrl(k, _cur)"]
             for i, y in enumerate(sysm.control_outputs):
                 body += [f"y{i} = _cur[{y.name!r}]", f"Y{i}[k] = y{i}"]
@@ -388,7 +397,7 @@ class Simulator:
         src.append("        for k in range(steps):")
         src += [f"            {line}" for line in body]
         self.source = "\n".join(src)
-        return K.build(self.source, K.namespace(consts, fallbacks), "_run")
+        return K.build(self.source, {**K.namespace(consts, fallbacks), "_ro": _read_only}, "_run")
 
     # ---------------------------------------------------------------- located events
     def _build_event_functions(self) -> None:

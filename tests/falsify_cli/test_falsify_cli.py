@@ -483,6 +483,28 @@ def test_a_controller_cannot_write_the_simulated_state(
     assert rc == 1 and "diagnostics" not in report, report
 
 
+@pytest.mark.parametrize("written", ["x", "u", "e", "a"])
+def test_no_signal_a_controller_sees_can_be_written(
+    tmp_path: Path, capsys: Any, written: str
+) -> None:
+    """States, inputs, lets and an earlier controller's outputs all reach a controller as
+    read-only arrays (the views are made once per run, no longer per call and signal)."""
+    (tmp_path / "s.stl").write_text(
+        "system p {\n  param dt = 0.1 s\n  input u: real in [-1, 1]\n  state x: real\n"
+        '  let e = x + u\n  control (a) = extern "first:law"\n'
+        f'  control (b) = extern "second_{written}:law"\n'
+        "  dynamics discrete(dt) {\n    x' = x + dt * (a + b)\n  }\n"
+        "  init {\n    x in [0, 1]\n  }\n}\n\nspec bounded = always[0, 1 s] (x <= 3)\n"
+    )
+    (tmp_path / "first.py").write_text("def law(t, s):\n    return (-0.5 * s['x'],)\n")
+    (tmp_path / f"second_{written}.py").write_text(
+        f"def law(t, s):\n    v = s[{written!r}]\n    v += 1.0\n    return (0.0 * v,)\n"
+    )
+    rc, report = _json_run(capsys, str(tmp_path / "s.stl"), "--out", str(tmp_path / "o"))
+    (diag,) = report["diagnostics"]
+    assert rc == 2 and diag["code"] == "extern-failed" and "read-only" in diag["message"], diag
+
+
 def test_an_int_state_holds_integers_and_its_counterexample_reads_back(
     tmp_path: Path, capsys: Any
 ) -> None:
