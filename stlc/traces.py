@@ -413,15 +413,22 @@ def write_csv(
     write_atomic(path, ",".join(names) + "\n" + body + "\n")
 
 
-def check_length(trace: Trace, horizon: int | None, what: str) -> None:
-    """Raise ``trace-too-short`` when the trace does not cover ``horizon`` samples."""
+def check_length(trace: Trace, horizon: int | None, what: str, *, unbounded: bool = False) -> None:
+    """Raise ``trace-too-short`` when the trace does not cover ``horizon`` samples; with
+    ``unbounded``, ``horizon`` is the least look-ahead of a spec with an unbounded window
+    (:func:`stlc.ir.core.reach`): a window that opens after the trace's end is empty."""
     if horizon is not None and trace.samples < horizon + 1:
+        ahead = "at least " if unbounded else ""
+        why = (
+            "since an unbounded window that opens after the last sample is empty"
+            if unbounded
+            else "so that the value at t = 0 does not depend on how the trace ends"
+        )
         raise StlcError(
             diagnostic(
                 TRACE_TOO_SHORT,
-                f"{trace.path}: {what} looks {horizon} samples ({horizon * trace.dt:g} s) ahead,"
-                f" but the trace has {plural(trace.samples, 'sample')}",
-                help=f"record at least {horizon + 1} samples, so that the value at t = 0 does"
-                " not depend on how the trace ends",
+                f"{trace.path}: {what} looks {ahead}{horizon} samples ({horizon * trace.dt:g} s)"
+                f" ahead, but the trace has {plural(trace.samples, 'sample')}",
+                help=f"record at least {horizon + 1} samples, {why}",
             )
         )

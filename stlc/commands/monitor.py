@@ -59,6 +59,7 @@ def json_number(x: float) -> float | str:
 def run(args: argparse.Namespace) -> int:
     from stlc.commands._common import CANNOT_WRITE, load_checked, same_file
     from stlc.diagnostics import StlcError, diagnostic, fail
+    from stlc.ir import core as C
     from stlc.ir import types as T
     from stlc.ir.program import UNKNOWN_SPEC
     from stlc.passes.check import lower_spec
@@ -127,7 +128,10 @@ def run(args: argparse.Namespace) -> int:
                 )
             if lowered is None:
                 raise StlcError(diags or [diagnostic("internal-error", "cannot lower spec")])
-        check_length(trace, lowered.horizon_samples, f"spec `{sp.name}`")
+        if lowered.horizon_samples is not None:
+            check_length(trace, lowered.horizon_samples, f"spec `{sp.name}`")
+        else:  # unbounded: the trace must still reach where its windows open
+            check_length(trace, C.reach(lowered.formula), f"spec `{sp.name}`", unbounded=True)
         prog = Robustness(lowered.formula)
         # + 0.0 turns the -0.0 of an exact `==` (-|a - b|) into 0: it printed `-0`
         if args.signal_out:

@@ -203,11 +203,14 @@ class FalsificationProblem:
         # the runs cover the spec's horizon whatever the option says: on a shorter run the
         # value at t = 0 would depend on where the trace is cut (a falsifier for a whole
         # system may name a horizon shorter than one of its specs looks ahead)
-        needed = None if spec.horizon_samples is None else spec.horizon_samples + 1
+        # (an unbounded spec's runs reach at least where its windows open: an empty window
+        # would score the run -inf or +inf whatever it did)
+        needed = (
+            C.reach(spec.formula) if spec.horizon_samples is None else spec.horizon_samples
+        ) + 1
         if self.settings.horizon is not None:
-            steps = max(round(self.settings.horizon / dt) + 1, needed or 0)
+            steps = max(round(self.settings.horizon / dt) + 1, needed)
         else:
-            assert needed is not None
             steps = needed
         self.steps = max(steps, 1)
         self.dt = dt

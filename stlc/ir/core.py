@@ -207,3 +207,29 @@ def horizon(f: Formula) -> int | None:
                 return max(hl, hr)
             return None if w.hi is None else w.hi + max(hl, hr)
     raise AssertionError(f)  # pragma: no cover
+
+
+def reach(f: Formula) -> int:
+    """Least look-ahead in samples: how far past t the trace must go for every window that
+    ``rho(f)(t)`` opens to hold a sample. It is :func:`horizon` with an unbounded window
+    ``[a, inf)`` counted as ``[a, a]``: ``eventually[5 s, inf] p`` needs the trace to reach
+    5 s, or its window is empty and its value the empty window's (-inf; +inf for always)."""
+    match f:
+        case Pred() | BoolConst():
+            return 0
+        case Not(arg=a):
+            return reach(a)
+        case And(args=args) | Or(args=args):
+            return max((reach(a) for a in args), default=0)
+        case Unary(op=op, window=w, arg=a):
+            if op in PAST_OPS:
+                return reach(a)
+            if op in ("next", "next_strong"):
+                return reach(a) + 1
+            return (w.lo if w.hi is None else w.hi) + reach(a)
+        case Binary(op=op, window=w, left=left, right=right):
+            inner = max(reach(left), reach(right))
+            if op in PAST_OPS:
+                return inner
+            return (w.lo if w.hi is None else w.hi) + inner
+    raise AssertionError(f)  # pragma: no cover

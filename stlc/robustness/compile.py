@@ -64,6 +64,7 @@ class Robustness:
         # evaluation computes each shared subformula once
         self.formula = _intern(formula, {})
         self.horizon = C.horizon(formula)
+        self.reach = C.reach(formula)  # the least look-ahead (unbounded windows' starts)
         self.smooth = smooth
         # a bad temperature is refused here, not at the first evaluation
         self.temperature = K.check_temperature(temperature) if smooth else float(temperature)
@@ -260,12 +261,20 @@ class Robustness:
         """Warn (and return False) when ``samples`` do not cover the horizon: rho(0) reads
         ``horizon + 1`` samples (t = 0 to the horizon). ``stacklevel`` as for
         :func:`warnings.warn`, counted from this method."""
+        many = f"the trace has {samples} sample{'s' if samples != 1 else ''}"
         if self.horizon is not None and samples < self.horizon + 1:
             need = self.horizon + 1
             warnings.warn(
-                f"the trace has {samples} sample{'s' if samples != 1 else ''} but rho(0) reads"
-                f" {need} (t = 0 to the horizon, {self.horizon} samples ahead); values near"
-                " t = 0 use the end-of-trace convention",
+                f"{many} but rho(0) reads {need} (t = 0 to the horizon, {self.horizon} samples"
+                " ahead); values near t = 0 use the end-of-trace convention",
+                TraceTooShortWarning,
+                stacklevel=stacklevel + 1,
+            )
+            return False
+        if self.horizon is None and samples < self.reach + 1:
+            warnings.warn(
+                f"{many} but rho(0) opens a window {self.reach} samples ahead (an unbounded"
+                " window's start); a window that opens after the last sample is empty",
                 TraceTooShortWarning,
                 stacklevel=stacklevel + 1,
             )

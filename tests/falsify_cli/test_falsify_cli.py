@@ -505,6 +505,24 @@ def test_no_signal_a_controller_sees_can_be_written(
     assert rc == 2 and diag["code"] == "extern-failed" and "read-only" in diag["message"], diag
 
 
+def test_runs_reach_where_an_unbounded_window_opens(tmp_path: Path, capsys: Any) -> None:
+    """With `horizon = 1 s`, `eventually[2 s, inf]` had an empty window: every run scored
+    -inf and was reported as a counterexample of a spec that holds."""
+    spec = tmp_path / "late.stl"
+    spec.write_text(
+        "system p {\n  param dt = 0.1 s\n  input u: real in [0, 1]\n  state x: real\n"
+        "  dynamics discrete(dt) {\n    x' = x + dt * (1 + u)\n  }\n"
+        "  init {\n    x in [0, 0.1]\n  }\n}\n\n"
+        "spec late = eventually[2 s, inf] (x >= 1)\n"
+        "falsifier for p = uniform(budget = 20, horizon = 1 s)\n"
+    )
+    rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"))
+    assert rc == 0 and not report["falsified"], report
+    assert (
+        1.0 <= report["robustness"] <= 1.05 + 1e-9
+    )  # x(2 s) - 1 >= 20 * 0.1 - 1 (the u = 0 corner)
+
+
 def test_an_int_state_holds_integers_and_its_counterexample_reads_back(
     tmp_path: Path, capsys: Any
 ) -> None:

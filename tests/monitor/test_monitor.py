@@ -15,6 +15,7 @@ import math
 import os
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -389,6 +390,28 @@ def test_api_bad_signals_are_coded_and_short_traces_warn(tmp_path: Path) -> None
         assert spec.robustness(empty).shape == (0,)
     with pytest.raises(stlc.api.StlcError, match="no samples, so rho"):
         spec.value(empty)  # was +-inf for some formulas and numpy's IndexError for others
+
+
+@pytest.mark.parametrize("op", ["eventually", "always"])
+def test_an_unbounded_window_that_opens_after_the_trace_is_too_short(
+    tmp_path: Path, capsys: Any, op: str
+) -> None:
+    """`eventually[5 s, inf]` on a 0.3 s trace was -inf without a word (and `always` +inf,
+    "holds"): the window is empty. Unbounded windows that open inside the trace are fine."""
+    spec = f"signal x: real\nspec late = {op}[5 s, inf] (x > 0)\nspec now = always (x > 0)\n"
+    rows = "time,x\n" + "".join(f"{k / 10},1\n" for k in range(4))
+    spec_file, trace = _spec_and_trace(tmp_path, spec, rows)
+    assert main(["monitor", spec_file, "--trace", trace, "--spec", "late"]) == 2
+    err = capsys.readouterr().err
+    assert "error[trace-too-short]" in err and "looks at least 50 samples (5 s) ahead" in err
+    assert main(["monitor", spec_file, "--trace", trace, "--spec", "now"]) == 0
+    capsys.readouterr()
+    late = stlc.api.load(spec_file).spec("late", dt=0.1)
+    with pytest.warns(UserWarning, match="opens a window 50 samples ahead"):
+        late.robustness({"x": np.ones(4)})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert late.value({"x": np.ones(51)}) == 1.0
 
 
 def test_api_a_vector_signal_needs_its_component_axis(tmp_path: Path) -> None:
