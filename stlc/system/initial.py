@@ -7,6 +7,9 @@ The constraints (and the states' declared sets) are analysed once:
 * a coupling ``norm(a - b) <= r`` (or ``abs(a - b) <= r``) where ``a`` has no box of its own
   from ``init`` is sampled as ``a = b + r * ball(u)``, exactly; so is a ball around a constant,
   ``a in ball(r)``, ``norm(a) <= r`` or ``norm(a - c) <= r``, as ``a = c + r * ball(u)``;
+* linear constraints (``x + y <= 1``, ``v <= dX / 2``) shrink the box to the bounds they
+  imply (two linear programs per component) and stay constraints; linear constraints with no
+  common point are ``init-empty``;
 * every other constraint is checked on the decoded state: a candidate that violates it is
   infeasible (the falsifier scores it +inf; random sampling draws again, a bounded number of
   times).
@@ -118,6 +121,7 @@ class InitialSet:
                 _Coupling(st.name, None, float(ball.radius), dim, centre=centre.copy())
             )
         coupled = {c.state for c in self.couplings}
+        self._tighten_linear(coupled)
         for s in sysm.states:
             if s.name in coupled:
                 continue
@@ -241,6 +245,75 @@ class InitialSet:
                     boxed.add(comp[0])
                     return True
         return False
+
+    def _tighten_linear(self, coupled: set[str]) -> None:
+        """Tighten the box to the bounds the linear constraints imply, by linear programs.
+
+        A constraint ``a . x + b >= 0`` over box components (``x + y <= 1``, ``v <= dX / 2``)
+        stays a constraint, checked on each decoded state, but the box it is sampled from
+        shrinks to ``[min x_j, max x_j]`` over the polytope (two LPs per component), so
+        ``v >= 0`` with ``v <= dX / 2`` bounds ``v`` (it was ``init-unbounded``), and a
+        corner of a box is sampled from its own corner, not rejected 99 times in 100.
+        Constraints that no point of the box satisfies are ``init-empty``. Affinity is
+        decided numerically (exact on a unit basis, verified on random points)."""
+        states = [s for s in self.system.states if s.name not in coupled]
+        comps = [(s.name, i) for s in states for i in range(T.dim(s.type))]
+        index = {c: j for j, c in enumerate(comps)}
+        shapes = {s.name: T.shape(s.type) for s in states}
+        rows: list[Array] = []
+        rhs: list[float] = []
+        for f in self.constraints:
+            if not isinstance(f, C.Pred):
+                continue
+            read = C.signals_of(f.expr)
+            if not read or not read <= shapes.keys():
+                continue
+            affine = _affine(f.expr, sorted(read), shapes)
+            if affine is None:
+                continue
+            coef, b = affine  # coef . x + b >= 0, over the components of `read`
+            row = np.zeros(len(comps))
+            for (name, i), a in coef.items():
+                row[index[(name, i)]] = a
+            rows.append(-row)
+            rhs.append(b)
+        if not rows:
+            return
+        from scipy.optimize import linprog  # deferred: only for linear init constraints
+
+        a_ub, b_ub = np.array(rows), np.array(rhs)
+        involved = np.flatnonzero(np.abs(a_ub).sum(axis=0) > 0)
+        bounds = [
+            (
+                None if np.isinf(self.lo[n][i]) else float(self.lo[n][i]),
+                None if np.isinf(self.hi[n][i]) else float(self.hi[n][i]),
+            )
+            for n, i in comps
+        ]
+        if any(lo is not None and hi is not None and lo > hi for lo, hi in bounds):
+            return  # an empty box: reported as such by the caller
+        for j in involved:
+            ends = []
+            for sign in (1.0, -1.0):
+                c = np.zeros(len(comps))
+                c[j] = sign
+                res = linprog(c, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
+                if res.status == 2:
+                    raise fail(
+                        INIT_EMPTY,
+                        "the initial set is empty: no state in the initial box satisfies the"
+                        " linear init constraints together",
+                        _init_span(self.system),
+                        help="the constraints (and the states' declared sets) exclude one"
+                        " another; check their directions and bounds",
+                    )
+                ends.append(float(res.x[j]) if res.status == 0 else sign * -np.inf)
+            name, i = comps[j]
+            lo = max(float(self.lo[name][i]), ends[0])
+            hi = min(float(self.hi[name][i]), ends[1])
+            if lo > hi:  # a point (solver tolerance): its middle
+                lo = hi = 0.5 * (lo + hi)
+            self.lo[name][i], self.hi[name][i] = lo, hi
 
     def _tighten(
         self, comp: tuple[str, int], lo: float | None = None, hi: float | None = None
@@ -422,6 +495,34 @@ def _ball(u: Array, dim: int) -> Array:
     v = 2.0 * u - 1.0
     n = np.linalg.norm(v, axis=1, keepdims=True)
     return np.where(n > 1.0, v / np.where(n > 0, n, 1.0), v)
+
+
+def _affine(
+    e: C.CExpr, names: list[str], shapes: dict[str, tuple[int, ...]]
+) -> tuple[dict[tuple[str, int], float], float] | None:
+    """``e`` as ``sum a_ci x_ci + b`` over the components of the states ``names``, or None
+    when it is not affine: the coefficients are read off at 0 and at the unit vectors, and
+    the form is verified at 8 fixed random points (relative error 1e-9)."""
+    widths = {n: shapes[n][0] if shapes[n] else 1 for n in names}
+    comps = [(n, i) for n in names for i in range(widths[n])]
+    d = len(comps)
+    pts = np.vstack([np.zeros(d), np.eye(d), np.random.default_rng(0).uniform(-10, 10, (8, d))])
+    signals: dict[str, Array] = {}
+    col = 0
+    for n in names:
+        block = pts[:, col : col + widths[n]]
+        signals[n] = block if shapes[n] else block[:, 0]
+        col += widths[n]
+    with np.errstate(all="ignore"):
+        values = np.broadcast_to(np.asarray(Evaluator(signals)(e), dtype=np.float64), (len(pts),))
+    if not np.isfinite(values).all():
+        return None
+    b = float(values[0])
+    coef = values[1 : d + 1] - b
+    check = pts[d + 1 :] @ coef + b
+    if not np.allclose(check, values[d + 1 :], rtol=1e-9, atol=1e-9 * (1 + abs(b))):
+        return None
+    return {c: float(a) for c, a in zip(comps, coef, strict=True) if a != 0.0}, b
 
 
 def _holds(f: C.Formula, ev: Evaluator, batch: int) -> NDArray[np.bool_]:

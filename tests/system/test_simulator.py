@@ -333,6 +333,56 @@ def test_an_int_state_whose_range_holds_no_integer_is_an_empty_initial_set(
     assert "holds no integer" in err.value.diagnostics[0].message
 
 
+def _linear_init(tmp_path: Path, init: str) -> InitialSet:
+    path = tmp_path / "lin.stl"
+    path.write_text(
+        "system s {\n  state x: real\n  state v: real\n  state p: vec2\n"
+        "  input u: real in [-1, 1]\n  dynamics discrete(0.1 s) {\n    x' = x + 0.1 * v\n"
+        "    v' = v + 0.1 * u\n    p' = p\n  }\n  init {\n    p in box([0, 1])\n"
+        f"    {init}\n  }}\n}}\n"
+    )
+    return InitialSet(_program(path).systems["s"])
+
+
+def test_linear_init_constraints_bound_the_box_they_are_sampled_from(tmp_path: Path) -> None:
+    """`v >= 0` and `v <= x / 2` left `v` init-unbounded, and `x + v <= 0.02` over a unit
+    box was init-too-thin (0.02 % of draws): linear constraints now tighten the box (by
+    linear programs) and stay constraints, so every state decoded from it that satisfies
+    them is a state of the set and the whole set is reached."""
+    init = _linear_init(tmp_path, "x in [10, 20]\n    v >= 0\n    v <= x / 2")
+    assert init.lo["v"][0] == pytest.approx(0.0) and init.hi["v"][0] == pytest.approx(10.0)
+    states = init.decode(np.random.default_rng(0).random((4000, init.size)))
+    ok = init.feasible(states)
+    np.testing.assert_array_equal(ok, (states["v"] >= 0) & (states["v"] <= states["x"] / 2))
+    assert 0.6 < ok.mean() < 0.9 and states["v"][ok].max() > 9.5  # 3/4 of the box, all of it
+    init = _linear_init(tmp_path, "x in [0, 1]\n    v in [0, 1]\n    x + v <= 0.02")
+    assert init.check_not_thin(np.random.default_rng(0)) > 0.4
+    assert init.hi["x"][0] == pytest.approx(0.02) and init.hi["v"][0] == pytest.approx(0.02)
+    # vector components, and a constraint over the vector and a scalar
+    init = _linear_init(tmp_path, "x in [0, 1]\n    v in [0, 1]\n    p[0] - p[1] >= 0.9 + x")
+    assert init.hi["x"][0] == pytest.approx(0.1) and init.hi["p"][1] == pytest.approx(0.1)
+    assert init.lo["p"][0] == pytest.approx(0.9)
+
+
+@pytest.mark.parametrize(
+    "init", ["x * v <= 0.01", "abs(x - 0.5) <= 0.001", "x <= 0.5 or v <= 0.5", "max(x, v) <= 0.3"]
+)
+def test_nonlinear_init_constraints_leave_the_box_alone(tmp_path: Path, init: str) -> None:
+    init_set = _linear_init(tmp_path, f"x in [0, 1]\n    v in [0, 1]\n    {init}")
+    assert init_set.lo["x"][0] == 0.0 and init_set.hi["x"][0] == 1.0
+    assert init_set.hi["v"][0] == 1.0
+
+
+def test_linear_init_constraints_that_exclude_one_another_are_init_empty(
+    tmp_path: Path,
+) -> None:
+    """The set was reported as thin (`only 0.00 % ... satisfy`), as if widening might help."""
+    with pytest.raises(StlcError) as err:
+        _linear_init(tmp_path, "x in [0, 1]\n    v in [0, 1]\n    x + v >= 2.5")
+    (diag,) = err.value.diagnostics
+    assert diag.code == "init-empty" and "linear init constraints" in diag.message
+
+
 def test_empty_initial_set_is_a_diagnostic() -> None:
     prog = _program(ROOT / "tests/falsify_cli/data/empty_init.stl")
     with pytest.raises(StlcError) as err:
