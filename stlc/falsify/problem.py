@@ -35,6 +35,9 @@ Array = NDArray[np.float64]
 
 SPEC_WITHOUT_SYSTEM = code("spec-without-system", "a spec that is not about a system")
 UNBOUNDED_HORIZON = code("unbounded-horizon", "a spec without a finite horizon to simulate")
+HORIZON_TOO_LONG = code("horizon-too-long", "runs longer than the simulator takes")
+#: the most samples one run may have (a [B, T] float array of one signal at B = 100 is 8 GB)
+MAX_STEPS = 10_000_000
 UNSIMULATED_SIGNAL = code(
     "unsimulated-signal", "a spec reads a signal that its system does not simulate"
 )
@@ -212,6 +215,15 @@ class FalsificationProblem:
             steps = max(round(self.settings.horizon / dt) + 1, needed)
         else:
             steps = needed
+        if steps > MAX_STEPS:
+            raise fail(
+                HORIZON_TOO_LONG,
+                f"spec `{spec.name}` needs runs of {steps} samples of dt = {dt:g} s; stlc"
+                f" simulates at most {MAX_STEPS:.0e}".replace("e+0", "e"),
+                spec.span,
+                help="shorten the spec's windows (or the falsifier's `horizon`), or lengthen"
+                " the period",
+            )
         self.steps = max(steps, 1)
         self.dt = dt
         self.initial = InitialSet(self.system)

@@ -15,6 +15,9 @@ INTERVAL_OFF_GRID = code("interval-off-grid", "an interval bound is not a multip
 INTERVAL_REVERSED = code("interval-reversed", "an interval whose lower bound exceeds its upper")
 INTERVAL_NEGATIVE = code("interval-negative", "an interval bound below zero")
 INTERVAL_UNBOUNDED_LOWER = code("interval-unbounded-lower", "an interval starting at inf")
+INTERVAL_TOO_LONG = code("interval-too-long", "an interval bound of more than 2^53 samples")
+#: the most samples a bound may count: beyond, floats do not hold every whole number
+MAX_SAMPLES = 2**53
 
 #: relative tolerance for "is a whole number of samples"
 GRID_TOLERANCE = 1e-9
@@ -67,6 +70,13 @@ def check_seconds(
 def to_samples(value: float, dt: float, span: Span | None) -> tuple[int, Diagnostic | None]:
     """``value`` seconds as a whole number of samples of ``dt`` (or a diagnostic)."""
     k = value / dt
+    if not math.isfinite(k) or abs(k) > MAX_SAMPLES:  # 1e308 s, or dt = 1e-320 s
+        return 0, diagnostic(
+            INTERVAL_TOO_LONG,
+            f"bound {fmt_seconds(value)} is more than 2^53 samples of dt = {fmt_seconds(dt)}",
+            span,
+            help="a bound counts samples of the period: shorten it, or lengthen the period",
+        )
     nearest = round(k)
     if abs(k - nearest) <= GRID_TOLERANCE * max(1.0, abs(k)):
         return int(nearest), None

@@ -523,6 +523,21 @@ def test_runs_reach_where_an_unbounded_window_opens(tmp_path: Path, capsys: Any)
     )  # x(2 s) - 1 >= 20 * 0.1 - 1 (the u = 0 corner)
 
 
+def test_a_run_longer_than_the_simulator_takes_is_a_diagnostic(tmp_path: Path, capsys: Any) -> None:
+    """`always[0, 1e9 s]` at dt = 0.1 s was an internal error (numpy's MemoryError for 74.5
+    GiB)."""
+    spec = tmp_path / "long.stl"
+    spec.write_text(
+        "system p {\n  param dt = 0.1 s\n  input u: real in [0, 1]\n  state x: real\n"
+        "  dynamics discrete(dt) {\n    x' = x + dt * u\n  }\n  init {\n    x in [0, 1]\n"
+        "  }\n}\n\nspec long = always[0, 1e9 s] (x >= -1)\n"
+    )
+    rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"))
+    (diag,) = report["diagnostics"]
+    assert rc == 2 and diag["code"] == "horizon-too-long" and diag["line"] == 13, diag
+    assert "10000000001 samples" in diag["message"]
+
+
 def test_an_int_state_holds_integers_and_its_counterexample_reads_back(
     tmp_path: Path, capsys: Any
 ) -> None:

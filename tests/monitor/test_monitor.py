@@ -414,6 +414,15 @@ def test_an_unbounded_window_that_opens_after_the_trace_is_too_short(
         assert late.value({"x": np.ones(51)}) == 1.0
 
 
+def test_api_a_period_too_small_for_a_bound_is_coded(tmp_path: Path) -> None:
+    """dt = 1e-320 made `1 s` an infinite number of samples: OverflowError from round()."""
+    path = tmp_path / "s.stl"
+    path.write_text("signal x: real\nspec a = always[0, 1 s] (x > 0)\n")
+    with pytest.raises(stlc.api.StlcError) as err:
+        stlc.api.load(str(path)).spec("a", dt=1e-320)
+    assert [d.code for d in err.value.diagnostics] == ["interval-too-long"]
+
+
 def test_api_a_vector_signal_needs_its_component_axis(tmp_path: Path) -> None:
     """A vec2 passed as [T] was reported as a shape mismatch with the other signals."""
     path = tmp_path / "vec.stl"
