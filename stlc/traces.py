@@ -39,7 +39,8 @@ TRACE_BAD_VALUE = code(
 #: step from the typical step: RTAMT's default sampling tolerance, a tenth of the period
 STEP_TOLERANCE = 0.1
 
-_COMPONENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")
+#: a vector component's column, `p[0]`: the signal and the index
+COMPONENT_COLUMN = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")
 
 
 @dataclass(frozen=True)
@@ -186,7 +187,7 @@ def read_csv(
     # map columns to signals
     columns: dict[str, dict[int, int]] = {}  # signal -> component -> column index
     for i, h in enumerate(header[1:], start=1):
-        m = _COMPONENT.match(h)
+        m = COMPONENT_COLUMN.match(h)
         name, comp = (m.group(1), int(m.group(2))) if m else (h, -1)
         shape = expected.get(name)
         if shape is None:

@@ -19,13 +19,12 @@ from stlc.diagnostics import code, fail
 from stlc.ir import types as T
 from stlc.ir.program import CheckedSystem
 from stlc.system.externs import EXTERN_FAILED, load_callable
+from stlc.traces import COMPONENT_COLUMN
 
 Array = NDArray[np.float64]
 
 NO_DATA = code("no-data", "a check of a system that declares no positive data")
 BAD_DATA = code("bad-data", "positive data with missing, malformed or non-finite columns")
-
-_COMPONENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")
 
 
 def load_positives(
@@ -125,7 +124,7 @@ def _read_columns(path: str) -> dict[str, Array]:
     expected: dict[str, tuple[int, ...]] = {h.split("[")[0]: () for h in header}
     comps: dict[str, int] = {}
     for h in header:
-        m = _COMPONENT.match(h)
+        m = COMPONENT_COLUMN.match(h)
         if m:
             comps[m.group(1)] = max(comps.get(m.group(1), 0), int(m.group(2)) + 1)
     expected.update({k: (n,) for k, n in comps.items()})
@@ -142,6 +141,15 @@ def _read_columns(path: str) -> dict[str, Array]:
             BAD_DATA,
             f"data file `{path}` has {data.shape[1]} columns of numbers under {len(header)} names",
         )
+    seen: dict[str, int] = {}
+    for i, h in enumerate(header):
+        if h in seen:  # a dict of columns would keep the last one
+            raise fail(
+                BAD_DATA,
+                f"data file `{path}`: column `{h}` appears twice (columns {seen[h] + 1} and"
+                f" {i + 1})",
+            )
+        seen[h] = i
     return {h: data[:, i] for i, h in enumerate(header)}
 
 
@@ -184,12 +192,24 @@ def normalise_columns(
                 f"{where}: column `{key}` is a single value, not one per sample",
                 help="each column is an array [N] (or [N, n] for a vector), one row per sample",
             )
-        m = _COMPONENT.match(key)
+        m = COMPONENT_COLUMN.match(key)
         if m:
             parts.setdefault(m.group(1), {})[int(m.group(2))] = arr
         else:
             out[key] = arr
     for name, comps in parts.items():
+        want = shapes.get(name)
+        if want is None:
+            continue  # columns the system does not declare are ignored
+        written = ", ".join(f"`{name}[{i}]`" for i in range(want[0])) if want else f"`{name}`"
+        if name in out or not want or sorted(comps) != list(range(want[0])):
+            given = ", ".join(f"`{name}[{i}]`" for i in sorted(comps))
+            also = f" and `{name}`" if name in out else ""
+            raise fail(
+                BAD_DATA,
+                f"{where}: columns {given}{also} do not make signal `{name}`",
+                help=f"`{name}` is written as {written}",
+            )
         out[name] = np.stack([comps[i] for i in sorted(comps)], axis=-1)
     rows = None
     for name, arr in list(out.items()):

@@ -9,7 +9,10 @@ from typing import Any
 import numpy as np
 import pytest
 
+from stlc.diagnostics import StlcError
 from tests.check.conftest import run_cli
+
+ROOT = Path(__file__).resolve().parents[2]
 
 HEAD = 'import safe_toy from "toy.stl"\nimport stay from "toy.stl"\n\n'
 BOUND = """check stay on safe_toy {
@@ -182,6 +185,7 @@ def test_outputs_never_replace_the_systems_own_data(
         (b"x,d\n0.1,0,3\n", "has 3 columns of numbers under 2 names"),
         (b"x;d\n0.1;0\n", "has one column, `x;d`"),
         (b"x,d\n0.1,0;5\n", "could not convert string '0;5' to float64 (line 2, column 2)"),
+        (b"x,x,d\n0.1,0.2,0\n", "column `x` appears twice (columns 1 and 2)"),
     ],
 )
 def test_malformed_data_files_are_bad_data(
@@ -193,6 +197,29 @@ def test_malformed_data_files_are_bad_data(
     (toy_dir / "pos.csv").write_bytes(content)
     diag = _bad_data(toy_dir, capsys, "pos.csv")
     assert message in diag["message"], diag
+
+
+@pytest.mark.parametrize(
+    ("columns", "fragment"),
+    [({"v2[1]": [0.0], "v2[2]": [0.0]}, "columns `v2[1]`, `v2[2]` do not make signal `v2`"),
+     ({"v2[0]": [0.0], "v2[7]": [0.0]}, "columns `v2[0]`, `v2[7]` do not make signal `v2`"),
+     ({"v2[0]": [0.0]}, "columns `v2[0]` do not make signal `v2`"),
+     ({"v2": [[0.0, 0.0]], "v2[0]": [0.0], "v2[1]": [0.0]}, "and `v2` do not make signal")],
+)  # fmt: skip
+def test_vector_components_must_be_the_vector_s_own(
+    columns: dict[str, list[float]], fragment: str
+) -> None:
+    """`v2[1], v2[2]` was read as `v2[0], v2[1]` and `v2[0], v2[7]` as a vec2 (monitor's
+    traces refuse both)."""
+    from stlc.check.data import normalise_columns
+    from stlc.commands._common import load_checked
+
+    system = load_checked(str(ROOT / "specs" / "robots.stl"), "concise").systems["robots"]
+    with pytest.raises(StlcError) as err:
+        normalise_columns(system, columns, "data")
+    (diag,) = err.value.diagnostics
+    assert diag.code == "bad-data" and fragment in diag.message, diag.message
+    assert diag.help == "`v2` is written as `v2[0]`, `v2[1]`"
 
 
 def test_a_semicolon_separated_data_file_gets_the_separator_hint(
