@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.diagnostics import Severity, code, fail
+from stlc.diagnostics import Severity, code, fail, plural
 from stlc.falsify.executors import CachedFactory, ExecutorBase, InProcessExecutor
 from stlc.falsify.problem import FalsificationProblem, Settings, trace_length, witness
 from stlc.ir import core as C
@@ -43,9 +43,11 @@ from stlc.system.simulate import saturator
 
 Array = NDArray[np.float64]
 
-CHECK_NOT_FOUND = code("unknown-check", "a check name the file does not declare")
 NOTHING_TO_LEARN = code("nothing-to-learn", "a check without `bound` or `assuming`")
 BAD_CHECKPOINT = code("bad-checkpoint", "a checkpoint that belongs to another run")
+NO_TRAINING_POSITIVES = code(
+    "no-training-positives", "a check whose hold-out leaves no positives to learn from"
+)
 SPLIT_OUT_OF_RANGE = code(
     "split-out-of-range",
     "a bound's split lies mostly outside the range its threshold kappa is tuned in",
@@ -498,6 +500,14 @@ class CheckLoop:
         fm = None
         options = None
         phi_pos = g_pos = None
+        if self.check.bound is not None and train_idx.size == 0:
+            raise fail(
+                NO_TRAINING_POSITIVES,
+                f"holding out {self.holdout_fraction:g} of the {plural(order.shape[0], 'positive')}"
+                f" leaves none to learn the bound from",
+                self.check.span,
+                help="lower `holdout` (the default is 0.1), or give more positive data",
+            )
         if self.check.bound is not None:
             fm = FeatureMap(self.system, self.check.bound)
             self.fm = fm

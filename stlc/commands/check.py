@@ -308,6 +308,15 @@ def _keep_inputs(program: Any, check: Any, out_dir: str, iterations: int | None)
             f"the check's `{taken[0]}` would be written where a folder is, in `{out_dir}`",
             help="choose another folder with --out, or move that folder away",
         )
+    other = _report_check(out_dir)
+    if other is not None and other != check.name:  # report.json, positives.csv are shared
+        raise fail(
+            CANNOT_WRITE,
+            f"`{out_dir}` holds the results of check `{other}` (its report.json and"
+            f" positives.csv), which check `{check.name}` would replace",
+            help="give this check a folder of its own, e.g. --out"
+            f" {_own_folder(out_dir, check.name)}",
+        )
     for source in inputs:
         in_folder = os.path.dirname(os.path.abspath(source)) == os.path.abspath(out_dir)
         named = os.path.basename(source) in fixed or pattern.fullmatch(os.path.basename(source))
@@ -579,6 +588,25 @@ def _remove_stale(out_dir: str, name: str, files: dict[str, Any]) -> None:
         if ours and os.path.abspath(path) not in kept and os.path.isfile(path):
             with contextlib.suppress(OSError):  # the report lists only this run's files
                 os.unlink(path)
+
+
+def _own_folder(out_dir: str, name: str) -> str:
+    """A folder beside ``out_dir`` for check ``name``: ``two.check`` -> ``two.NAME.check``."""
+    parent, base = os.path.split(os.path.normpath(out_dir))
+    stem = base.removesuffix(".check")
+    return os.path.join(parent, f"{stem}.{name}.check")
+
+
+def _report_check(out_dir: str) -> str | None:
+    """The check whose report ``out_dir/report.json`` is (None: no readable report)."""
+    import json
+
+    try:
+        with open(os.path.join(out_dir, "report.json"), encoding="utf-8") as fh:
+            name = json.load(fh).get("check")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return name if isinstance(name, str) else None
 
 
 def _last_report_lists(out_dir: str, name: str, key: str) -> bool:

@@ -42,6 +42,31 @@ def test_unknown_check(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> Non
     assert _code(toy_dir, text, capsys, "--check", "stya") == "unknown-check"
 
 
+def test_a_hold_out_that_leaves_no_training_positive(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`holdout 0.999` of 400 positives left none: numpy's ValueError, an internal error."""
+    text = HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]")
+    text = text.replace("iterations", "holdout 0.999\n  iterations", 1)
+    assert "holdout 0.999" in text
+    assert _code(toy_dir, text, capsys) == "no-training-positives"
+
+
+def test_a_folder_holding_another_check_s_results_is_refused(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Two checks of one file share `SPEC.check/`: the second replaced the first's report.json
+    and positives.csv without a word (its assume file still named them)."""
+    out = toy_dir / "out"
+    out.mkdir()
+    (out / "report.json").write_text(json.dumps({"check": "other", "files": {}}))
+    (out / "positives.csv").write_text("time,x,d\n0,0,0\n")
+    text = HEAD + BOUND.replace("FEATURES", "[1, x, d / 3, x * d / 3]")
+    assert _code(toy_dir, text, capsys) == "cannot-write"
+    assert json.loads((out / "report.json").read_text())["check"] == "other"
+    assert (out / "positives.csv").read_text() == "time,x,d\n0,0,0\n"
+
+
 def test_no_check_in_file(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert _code(toy_dir, HEAD, capsys) == "unknown-check"
 

@@ -174,11 +174,6 @@ def test_verified_before_anything_is_learned_writes_no_bound(
     assert report is not None and code == 0
     assert not any((out / name).exists() for name in earlier)
     assert (out / "other.assume.stl").exists()  # another check's bound is not this run's
-    # positives.csv bears no check's name: it goes only when the last report was this check's
-    (out / "positives.csv").write_text("another check's\n")
-    (out / "report.json").write_text(json.dumps({**last, "check": "other"}))
-    code, report = run_cli(argv, capsys)
-    assert report is not None and code == 0 and (out / "positives.csv").exists()
     assert (report["verdict"], len(report["iterations"]), report["assume"]) == ("verified", 1, None)
     assert set(report["certificates"].values()) == {None}
     (row,) = report["iterations"]  # times to 0.1 ms, as falsify's (they were full floats)
@@ -188,3 +183,9 @@ def test_verified_before_anything_is_learned_writes_no_bound(
 
     assert main(["check", str(spec), "--out", str(out)]) == 0
     assert "no bound is written" in capsys.readouterr().out
+    # positives.csv bears no check's name: a folder whose report is another check's is refused
+    (out / "positives.csv").write_text("another check's\n")
+    (out / "report.json").write_text(json.dumps({**last, "check": "other"}))
+    code, report = run_cli(argv, capsys)
+    assert report is not None and code == 2 and (out / "positives.csv").exists()
+    assert report["diagnostics"][0]["code"] == "cannot-write"
