@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import re
 import warnings
+import zipfile
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -80,7 +81,8 @@ def _read_file(path: str) -> dict[str, Array]:
         ) from None
     except OSError as exc:
         raise fail(BAD_DATA, f"{where} cannot be read: {exc.strerror or exc}") from None
-    except Exception as exc:  # numpy's parse errors (ValueError, zipfile errors, ...)
+    except (ValueError, zipfile.BadZipFile, EOFError) as exc:  # numpy's parse errors
+        # (not Exception: a bug of stlc's own must stay an internal error, not bad-data)
         if path.endswith(".npz"):
             # np.load guesses a file that is no zip archive to be a pickle, and says so
             raise fail(
