@@ -208,7 +208,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if getattr(args, "format", None) == "json":
             import json
 
-            sys.stdout.write(json.dumps({"diagnostics": [diag.to_json()]}, indent=2) + "\n")
+            listed = [*WARNED, diag]  # the warnings printed before it, as for any error
+            sys.stdout.write(
+                json.dumps({"diagnostics": [d.to_json() for d in listed]}, indent=2) + "\n"
+            )
         import os
 
         if os.environ.get("STLC_TRACEBACK"):

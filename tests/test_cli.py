@@ -36,6 +36,26 @@ def test_an_internal_error_is_exit_3_and_json_in_a_json_run(
     assert "error[internal-error]" in captured.err
 
 
+def test_an_internal_error_in_a_json_run_lists_the_warnings_before_it(
+    monkeypatch: pytest.MonkeyPatch, capsys: Any
+) -> None:
+    """An error lists the run's earlier warnings first (docs/cli.md); an internal error
+    listed itself only."""
+    import stlc.passes.check  # noqa: F401  # registers unbounded-input
+    from stlc.commands import _common, certify
+    from stlc.diagnostics import diagnostic
+
+    def broken(args: Any) -> int:
+        _common.WARNED.append(diagnostic("unbounded-input", "input `u` has no limits"))
+        raise RuntimeError("planted bug")
+
+    monkeypatch.setattr(certify, "run", broken)
+    argv = ["certify", "--samples", "100", "--dim", "3", "--beta", "0.1", "--format", "json"]
+    assert main(argv) == 3
+    codes = [d["code"] for d in json.loads(capsys.readouterr().out)["diagnostics"]]
+    assert codes == ["unbounded-input", "internal-error"]
+
+
 def test_counts_read_as_english(tmp_path: Any, capsys: Any) -> None:
     from stlc.diagnostics import plural
 

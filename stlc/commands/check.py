@@ -14,8 +14,6 @@ import sys
 import time
 from typing import Any
 
-import numpy as np
-
 from stlc.commands._common import positive_int_arg, seed_arg
 from stlc.diagnostics import code, plural
 
@@ -333,6 +331,8 @@ def _with_lets(system: Any, columns: dict[str, Any]) -> dict[str, Any]:
     """``columns`` (states and inputs of the positives) with the system's lets that they
     determine: the emitted bound may read a let (``features [1, x, u, d]``), and `stlc
     monitor` reads a let from its column. A let of a control output is left out."""
+    import numpy as np
+
     from stlc.ir import core as C
     from stlc.ir import types as T
     from stlc.ir.codegen import inline_lets
@@ -366,6 +366,8 @@ def write_outputs(
     program: Any, check: Any, result: Any, out_dir: str, args: Any, started: float
 ) -> dict[str, Any]:
     """Write the assume file, positives, counterexamples, plots and report.json."""
+    import numpy as np
+
     from stlc.check.emit import assume_text, certificates, plot_bound_slices, write_json
     from stlc.commands._common import write_atomic
     from stlc.commands.falsify import plot_trace
@@ -508,6 +510,8 @@ def _keep_positives(
     the deficit plus a margin and repeat, so the file provably keeps them. Updates the loop's
     bound to the shifted one and returns what was found (min h, the shift, and the largest
     difference between the text's h and the bound's on the positives)."""
+    import numpy as np
+
     from stlc.check.emit import assume_text, evaluate_assume, shift_bias
     from stlc.commands._common import write_atomic
 
@@ -682,6 +686,8 @@ def _support(result: Any, seed: int, *, exact: bool) -> tuple[int, str]:
     certificate from it is valid (slightly looser). ``exact`` re-solves without each active
     positive (:func:`stlc.learn.svm.count_support_constraints`), which on the robots costs
     about a fifth of the whole run."""
+    import numpy as np
+
     state = result.state
     active = np.unique(np.concatenate([p.active_positives for p in state.learn.planes]))
     if not exact:

@@ -13,8 +13,6 @@ import sys
 import time
 from typing import Any
 
-import numpy as np
-
 from stlc.commands._common import positive_int_arg, seed_arg
 from stlc.diagnostics import Severity, StlcError, code
 
@@ -215,6 +213,8 @@ def optimizer_options(settings: Any) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from stlc.commands._common import check_budget, load_checked, output_folder, user_code_output
     from stlc.falsify.executors import CachedFactory, make_executor
     from stlc.falsify.optimizers import make_optimizer
@@ -440,6 +440,8 @@ def _inputs(program: Any) -> list[str]:
 
 def replay(problem: Any, params: Any) -> dict[str, Any]:
     """Every signal ``[T(, n)]`` of the run of ``params``."""
+    import numpy as np
+
     signals = problem.simulate(np.asarray(params)[None])
     return {k: v[0] for k, v in signals.items()}
 
@@ -448,6 +450,7 @@ def plot_trace(problem: Any, signals: dict[str, Any], path: str, title: str) -> 
     """Plot the deciding predicate (with its threshold and the violation time) and every
     input and state of one trace."""
     import matplotlib
+    import numpy as np
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
