@@ -67,3 +67,16 @@ def test_probe_sees_imported_packages() -> None:
     """The probe is not blind: the packages the monitor does use (numpy, lark) show up."""
     report, _ = _probe(COMMANDS[3][0], ("numpy", "lark", "cvxpy"))
     assert report == {"status": 0, "loaded": ["lark", "numpy"]}
+
+
+def test_the_command_line_parser_loads_no_numpy() -> None:
+    """`stlc --help` (and every command's parsing) loaded numpy: commands/check.py and
+    falsify.py imported it at module level."""
+    code = (
+        "import sys\nfrom stlc.cli import build_parser\nbuild_parser(None)\n"
+        "print(sorted({'numpy', 'lark', 'scipy'} & set(sys.modules)))"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=60
+    )
+    assert proc.stdout.strip() == "[]", proc.stderr
