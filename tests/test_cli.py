@@ -249,3 +249,20 @@ def test_compile_json_is_strict_json_with_sets_as_text(tmp_path: Any, capsys: An
     (entry,) = json.loads(capsys.readouterr().out, parse_constant=strict)["files"]
     assert entry["systems"][0]["params"] == {"dt": 0.1, "cap": "inf"}
     assert entry["checks"][0]["options"]["search"] == [["u", "[0, 2]"]]
+
+
+def test_a_source_that_is_no_regular_file_is_refused_not_read_forever(
+    tmp_path: Any, capsys: Any
+) -> None:
+    """`import a from "/dev/zero"` read forever (compile, and the language server with it);
+    a FIFO's open blocked."""
+    import os
+
+    fifo = tmp_path / "pipe.stl"
+    os.mkfifo(fifo)
+    spec = tmp_path / "s.stl"
+    for target in ("/dev/zero", str(fifo)):
+        spec.write_text(f'import a from "{target}"\n')
+        assert main(["compile", str(spec), "--format", "concise"]) == 2
+        err = capsys.readouterr().err
+        assert "error[import-not-found]" in err and "not a regular file" in err, err

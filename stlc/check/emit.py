@@ -109,8 +109,8 @@ def assume_text(
 def evaluate_assume(path: str, name: str, trace_csv: str) -> Any:
     """The robustness signal of assumption ``name`` of the file ``path`` over ``trace_csv``, the
     way ``stlc monitor`` computes it (load and check the file, read the CSV with the system's
-    columns, lower at the trace's dt); for an emitted ``always (h >= 0)`` it is ``h`` per sample
-    followed by its running minimum from the end, so element 0 is ``min_i h(z_i)``."""
+    columns, lower at the trace's dt), without its outer ``always``: for an emitted
+    ``always (h >= 0)`` it is ``h`` at every sample (the caller takes the minimum)."""
     from stlc.commands._common import load_checked
     from stlc.diagnostics import StlcError, diagnostic
     from stlc.ir import types as T

@@ -2,8 +2,9 @@
 
 ``evaluate(e, signals)`` computes expression ``e`` for every sample at once: each signal is an
 array whose leading axes are batch/time axes and whose trailing axes are the signal's own shape
-(``()`` for scalars, ``(n,)`` for vecN). Shared subexpressions are computed once per call
-(nodes are hashable values, so structurally equal subtrees share a cache entry).
+(``()`` for scalars, ``(n,)`` for vecN). A subtree shared by several expressions (the same
+node object) is computed once per call; structurally equal but distinct nodes are computed
+each time (the cache is keyed on identity: hashing a frozen tree costs its size).
 """
 
 from __future__ import annotations

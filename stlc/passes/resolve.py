@@ -7,7 +7,9 @@ import cycles are reported here. Nothing is executed: only ``.stl`` text is read
 
 from __future__ import annotations
 
+import errno
 import os
+import stat
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -52,7 +54,10 @@ Reader = Callable[[str], str]
 
 def read_file(path: str) -> str:
     """Read a source file as UTF-8, without the byte-order mark some editors write first
-    (raises OSError / UnicodeDecodeError)."""
+    (raises OSError / UnicodeDecodeError). Only a regular file is read: `/dev/zero` or a
+    FIFO would be read forever."""
+    if not stat.S_ISREG(os.stat(path).st_mode):  # before open: a FIFO's open blocks
+        raise OSError(errno.EINVAL, "not a regular file", path)
     with open(path, encoding="utf-8-sig") as fh:
         return fh.read()
 
