@@ -418,9 +418,15 @@ class CheckLoop:
         assert bound is not None
         opts: dict[str, Any] = dict(bound.options)
         given = {field: opts[name] for name, field in _LEARNER_FIELDS.items() if name in opts}
+        # the depth that counts as cutting a negative off is in h's units, which scale with
+        # the weights' bound: at `norm 0.003` no consistent plane could reach h = -0.01, so
+        # every negative looked supported and the verdict blamed the controller
+        default = LearnerOptions()
+        cutoff = default.cutoff * float(given.get("norm_bound", default.norm_bound))
         return LearnerOptions(
             hyperplanes=bound.hyperplanes,
             regions=bound.regions if bound.split is not None else 1,
+            cutoff=cutoff,
             **given,  # the options the bound leaves out keep LearnerOptions' defaults
         )
 

@@ -189,3 +189,23 @@ def test_verified_before_anything_is_learned_writes_no_bound(
     code, report = run_cli(argv, capsys)
     assert report is not None and code == 2 and (out / "positives.csv").exists()
     assert report["diagnostics"][0]["code"] == "cannot-write"
+
+
+def test_a_small_weight_bound_does_not_turn_a_safe_system_unsafe(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The depth that counts as cutting a negative off was h <= -0.01 whatever `norm`: at
+    `norm 0.003` no bound of the class can reach it (|h| <= 0.003 |phi|), so every negative
+    looked supported by the positives and the safe toy was `unsafe`, the controller blamed.
+    The depth now scales with `norm` (unchanged at the default 1)."""
+    spec = toy_dir / "n.stl"
+    spec.write_text(
+        'import safe_toy from "toy.stl"\nimport stay from "toy.stl"\n\n'
+        "check stay on safe_toy {\n  bound d {\n    features [1, x, d / 3, x * d / 3]\n"
+        "    hyperplanes 1\n    norm 0.003\n  }\n"
+        "  falsifier cross_entropy(budget = 100, control_points = 4)\n  iterations 2\n}\n"
+    )
+    code, report = run_cli(
+        ["check", str(spec), "--out", str(toy_dir / "o"), "--format", "json"], capsys
+    )
+    assert report is not None and code == 0 and report["verdict"] == "verified", report
