@@ -505,16 +505,27 @@ def test_no_signal_a_controller_sees_can_be_written(
     assert rc == 2 and diag["code"] == "extern-failed" and "read-only" in diag["message"], diag
 
 
+def _plant(tmp_path: Path, update: str, init: str, rest: str) -> Path:
+    """``p.stl`` in ``tmp_path``: system ``p`` (``x' = UPDATE``, input ``u in [0, 1]``, dt =
+    0.1 s, ``init { INIT }``) followed by ``rest`` (its specs) from line 12 on."""
+    spec = tmp_path / "p.stl"
+    spec.write_text(
+        "system p {\n  param dt = 0.1 s\n  input u: real in [0, 1]\n  state x: real\n"
+        f"  dynamics discrete(dt) {{\n    x' = {update}\n  }}\n  init {{\n    {init}\n"
+        f"  }}\n}}\n\n{rest}"
+    )
+    return spec
+
+
 def test_runs_reach_where_an_unbounded_window_opens(tmp_path: Path, capsys: Any) -> None:
     """With `horizon = 1 s`, `eventually[2 s, inf]` had an empty window: every run scored
     -inf and was reported as a counterexample of a spec that holds."""
-    spec = tmp_path / "late.stl"
-    spec.write_text(
-        "system p {\n  param dt = 0.1 s\n  input u: real in [0, 1]\n  state x: real\n"
-        "  dynamics discrete(dt) {\n    x' = x + dt * (1 + u)\n  }\n"
-        "  init {\n    x in [0, 0.1]\n  }\n}\n\n"
+    spec = _plant(
+        tmp_path,
+        "x + dt * (1 + u)",
+        "x in [0, 0.1]",
         "spec late = eventually[2 s, inf] (x >= 1)\n"
-        "falsifier for p = uniform(budget = 20, horizon = 1 s)\n"
+        "falsifier for p = uniform(budget = 20, horizon = 1 s)\n",
     )
     rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"))
     assert rc == 0 and not report["falsified"], report
@@ -526,12 +537,7 @@ def test_runs_reach_where_an_unbounded_window_opens(tmp_path: Path, capsys: Any)
 def test_a_run_longer_than_the_simulator_takes_is_a_diagnostic(tmp_path: Path, capsys: Any) -> None:
     """`always[0, 1e9 s]` at dt = 0.1 s was an internal error (numpy's MemoryError for 74.5
     GiB)."""
-    spec = tmp_path / "long.stl"
-    spec.write_text(
-        "system p {\n  param dt = 0.1 s\n  input u: real in [0, 1]\n  state x: real\n"
-        "  dynamics discrete(dt) {\n    x' = x + dt * u\n  }\n  init {\n    x in [0, 1]\n"
-        "  }\n}\n\nspec long = always[0, 1e9 s] (x >= -1)\n"
-    )
+    spec = _plant(tmp_path, "x + dt * u", "x in [0, 1]", "spec long = always[0, 1e9 s] (x >= -1)\n")
     rc, report = _json_run(capsys, str(spec), "--out", str(tmp_path / "o"))
     (diag,) = report["diagnostics"]
     assert rc == 2 and diag["code"] == "horizon-too-long" and diag["line"] == 13, diag
