@@ -414,11 +414,11 @@ def write_csv(
     write_atomic(path, ",".join(names) + "\n" + body + "\n")
 
 
-def check_length(trace: Trace, horizon: int | None, what: str, *, unbounded: bool = False) -> None:
-    """Raise ``trace-too-short`` when the trace does not cover ``horizon`` samples; with
-    ``unbounded``, ``horizon`` is the least look-ahead of a spec with an unbounded window
-    (:func:`stlc.ir.core.reach`): a window that opens after the trace's end is empty."""
-    if horizon is not None and trace.samples < horizon + 1:
+def check_length(trace: Trace, horizon: int, what: str, *, unbounded: bool = False) -> None:
+    """Raise ``trace-too-short`` when the trace does not cover ``horizon`` samples
+    (:func:`stlc.ir.core.reach`); with ``unbounded``, ``horizon`` is the least look-ahead of
+    a spec with an unbounded window: a window that opens after the trace's end is empty."""
+    if trace.samples < horizon + 1:
         ahead = "at least " if unbounded else ""
         why = (
             "since an unbounded window that opens after the last sample is empty"

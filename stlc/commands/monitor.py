@@ -128,10 +128,9 @@ def run(args: argparse.Namespace) -> int:
                 )
             if lowered is None:
                 raise StlcError(diags or [diagnostic("internal-error", "cannot lower spec")])
-        if lowered.horizon_samples is not None:
-            check_length(trace, lowered.horizon_samples, f"spec `{sp.name}`")
-        else:  # unbounded: the trace must still reach where its windows open
-            check_length(trace, C.reach(lowered.formula), f"spec `{sp.name}`", unbounded=True)
+        # (an unbounded spec must still reach where its windows open)
+        unbounded = lowered.horizon_samples is None
+        check_length(trace, C.reach(lowered.formula), f"spec `{sp.name}`", unbounded=unbounded)
         prog = Robustness(lowered.formula)
         # + 0.0 turns the -0.0 of an exact `==` (-|a - b|) into 0: it printed `-0`
         if args.signal_out:

@@ -208,9 +208,7 @@ class FalsificationProblem:
         # system may name a horizon shorter than one of its specs looks ahead)
         # (an unbounded spec's runs reach at least where its windows open: an empty window
         # would score the run -inf or +inf whatever it did)
-        needed = (
-            C.reach(spec.formula) if spec.horizon_samples is None else spec.horizon_samples
-        ) + 1
+        needed = C.reach(spec.formula) + 1  # the horizon, when it is finite
         if self.settings.horizon is not None:
             steps = max(round(self.settings.horizon / dt) + 1, needed)
         else:

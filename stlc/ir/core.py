@@ -213,7 +213,8 @@ def reach(f: Formula) -> int:
     """Least look-ahead in samples: how far past t the trace must go for every window that
     ``rho(f)(t)`` opens to hold a sample. It is :func:`horizon` with an unbounded window
     ``[a, inf)`` counted as ``[a, a]``: ``eventually[5 s, inf] p`` needs the trace to reach
-    5 s, or its window is empty and its value the empty window's (-inf; +inf for always)."""
+    5 s, or its window is empty and its value the empty window's (-inf; +inf for always).
+    When :func:`horizon` is finite, the two are equal."""
     match f:
         case Pred() | BoolConst():
             return 0

@@ -261,25 +261,22 @@ class Robustness:
         """Warn (and return False) when ``samples`` do not cover the horizon: rho(0) reads
         ``horizon + 1`` samples (t = 0 to the horizon). ``stacklevel`` as for
         :func:`warnings.warn`, counted from this method."""
+        if samples >= self.reach + 1:  # the horizon, when it is finite
+            return True
         many = f"the trace has {samples} sample{'s' if samples != 1 else ''}"
-        if self.horizon is not None and samples < self.horizon + 1:
-            need = self.horizon + 1
-            warnings.warn(
-                f"{many} but rho(0) reads {need} (t = 0 to the horizon, {self.horizon} samples"
-                " ahead); values near t = 0 use the end-of-trace convention",
-                TraceTooShortWarning,
-                stacklevel=stacklevel + 1,
+        if self.horizon is not None:
+            why = (
+                f"{many} but rho(0) reads {self.horizon + 1} (t = 0 to the horizon,"
+                f" {self.horizon} samples ahead); values near t = 0 use the end-of-trace"
+                " convention"
             )
-            return False
-        if self.horizon is None and samples < self.reach + 1:
-            warnings.warn(
+        else:
+            why = (
                 f"{many} but rho(0) opens a window {self.reach} samples ahead (an unbounded"
-                " window's start); a window that opens after the last sample is empty",
-                TraceTooShortWarning,
-                stacklevel=stacklevel + 1,
+                " window's start); a window that opens after the last sample is empty"
             )
-            return False
-        return True
+        warnings.warn(why, TraceTooShortWarning, stacklevel=stacklevel + 1)
+        return False
 
     def _shapes(self) -> dict[str, tuple[int, ...]]:
         return dict(self.signals)
