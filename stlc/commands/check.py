@@ -601,29 +601,33 @@ def _own_folder(out_dir: str, name: str) -> str:
     return os.path.join(parent, f"{stem}.{name}.check")
 
 
-def _report_check(out_dir: str) -> str | None:
-    """The check whose report ``out_dir/report.json`` is (None: no readable report)."""
-    import json
-
-    try:
-        with open(os.path.join(out_dir, "report.json"), encoding="utf-8") as fh:
-            name = json.load(fh).get("check")
-    except (OSError, ValueError, AttributeError):
-        return None
-    return name if isinstance(name, str) else None
-
-
-def _last_report_lists(out_dir: str, name: str, key: str) -> bool:
-    """Whether ``out_dir/report.json`` (the previous run's, read before this run writes its
-    own) is check ``name``'s and lists ``files[key]`` in ``out_dir``."""
+def _last_report(out_dir: str) -> dict[str, Any] | None:
+    """The previous run's ``out_dir/report.json`` (read before this run writes its own), or
+    None when there is no readable report object."""
     import json
 
     try:
         with open(os.path.join(out_dir, "report.json"), encoding="utf-8") as fh:
             last = json.load(fh)
-        listed = last["files"][key] if last.get("check") == name else None
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+    except (OSError, ValueError):
+        return None
+    return last if isinstance(last, dict) else None
+
+
+def _report_check(out_dir: str) -> str | None:
+    """The check whose report ``out_dir/report.json`` is (None: no readable report)."""
+    name = (_last_report(out_dir) or {}).get("check")
+    return name if isinstance(name, str) else None
+
+
+def _last_report_lists(out_dir: str, name: str, key: str) -> bool:
+    """Whether ``out_dir/report.json`` (the previous run's) is check ``name``'s and lists
+    ``files[key]`` in ``out_dir``."""
+    last = _last_report(out_dir)
+    if last is None or last.get("check") != name:
         return False
+    files = last.get("files")
+    listed = files.get(key) if isinstance(files, dict) else None
     return isinstance(listed, str) and os.path.dirname(os.path.abspath(listed)) == (
         os.path.abspath(out_dir)
     )
