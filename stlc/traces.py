@@ -176,14 +176,9 @@ def read_csv(
             if other is not None and header[0].startswith("time")
             else "write the header as `time,x,y,...`",
         )
-    seen: dict[str, int] = {}
-    for i, h in enumerate(header):
-        if h in seen:
-            raise fail(
-                TRACE_DUPLICATE_COLUMN,
-                f"{path}: column `{h}` appears twice (columns {seen[h] + 1} and {i + 1})",
-            )
-        seen[h] = i
+    twice = repeated_column(header)
+    if twice is not None:
+        raise fail(TRACE_DUPLICATE_COLUMN, f"{path}: {twice}")
     # map columns to signals
     columns: dict[str, dict[int, int]] = {}  # signal -> component -> column index
     for i, h in enumerate(header[1:], start=1):
@@ -412,6 +407,17 @@ def write_csv(
             texts.extend(_format_column(flat[:, i]) for i in range(flat.shape[1]))
     body = "\n".join(map(",".join, zip(*texts, strict=True)))
     write_atomic(path, ",".join(names) + "\n" + body + "\n")
+
+
+def repeated_column(header: list[str]) -> str | None:
+    """``column `x` appears twice (columns 1 and 3)`` for the first name of ``header`` that
+    repeats (columns counted from 1), or None."""
+    seen: dict[str, int] = {}
+    for i, h in enumerate(header):
+        if h in seen:
+            return f"column `{h}` appears twice (columns {seen[h] + 1} and {i + 1})"
+        seen[h] = i
+    return None
 
 
 def check_length(trace: Trace, horizon: int, what: str, *, unbounded: bool = False) -> None:
