@@ -317,10 +317,9 @@ class Simulator:
         for i, u in enumerate(sysm.inputs):
             var[u.name] = f"u{i}"
             pro.append(f"U{i} = U[{u.name!r}]")
-            recorded[u.name] = f"U{i}"
-            if projected:
+            if projected:  # the inputs as applied are recorded apart from the searched ones
                 pro.append(f"I{i} = OUT[{u.name!r}]")
-                recorded[u.name] = f"I{i}"
+            recorded[u.name] = f"I{i}" if projected else f"U{i}"
         if sysm.controls:
             pro += [f"R{a} = _ro({a})" for a in recorded.values()]
         for i, y in enumerate(sysm.control_outputs):
