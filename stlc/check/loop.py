@@ -53,6 +53,11 @@ SPLIT_OUT_OF_RANGE = code(
     "a bound's split lies mostly outside the range its threshold kappa is tuned in",
     Severity.WARNING,
 )
+FLAT_PLANE = code(
+    "flat-plane",
+    "a plane of the learned bound is zero: it cuts off none of the negatives given to it",
+    Severity.WARNING,
+)
 
 PURPOSE_DATA, PURPOSE_FALSIFY, PURPOSE_LEARN, PURPOSE_SUPPORT = 1, 2, 3, 4
 
@@ -66,6 +71,7 @@ _LEARNER_FIELDS = {
     "bias": "bias_bound",
     "scan": "kappa_scan",
     "kappa": "kappa",
+    "assign": "assign_negatives",
 }
 
 
@@ -346,6 +352,7 @@ class CheckLoop:
         self.holdout_fraction = float(check.get("holdout", 0.1))  # type: ignore[arg-type]
         self.positives_limit = check.get("positives")
         self.fm: Any = None
+        self._warned_flat = False
         if check.bound is None and check.assuming is None:
             raise fail(
                 NOTHING_TO_LEARN,
@@ -410,6 +417,23 @@ class CheckLoop:
                 f" [{a:.3g}, {b:.3g}] on the positives, but kappa is searched in [{lo:g}, {hi:g}]"
                 f" ({inside:.0%} of the positives inside): normalise the split (as `p2.x / 5`)"
             )
+
+    def _warn_flat(self, learned: Any, it: int) -> None:
+        """Say so, once per run, when a learned plane is zero (``h_n = 0`` was its optimum):
+        it cuts off nothing, so the bound admits what that plane was to cut off, and the loop
+        meets the same counterexamples again."""
+        flat = sum(1 for p in learned.planes if p.flat)
+        if not flat or self._warned_flat or self.announce is None:
+            return
+        self._warned_flat = True
+        total = len(learned.planes)
+        which = "the plane" if total == 1 else f"{flat} of the {total} planes"
+        self.announce(
+            f"stlc: warning[{FLAT_PLANE}]: {which} learned at iteration {it + 1} of check"
+            f" `{self.check.name}` cut off nothing: no plane of the bound's class keeps every"
+            " positive and cuts off the negatives given to it; when the negatives lie on"
+            " several sides of the positives, raise `hyperplanes`, else add `features`"
+        )
 
     def learner_options(self) -> Any:
         from stlc.learn.svm import LearnerOptions
@@ -599,6 +623,7 @@ class CheckLoop:
                         state.traces.append(_member(signals, 0))
                         record.kappa = float(learned.kappa)
                         record.planes = int(learned.bound.planes)
+                        self._warn_flat(learned, it)
             record.negatives = (
                 0 if not state.negatives else int(next(iter(state.negatives.values())).shape[0])
             )

@@ -12,6 +12,21 @@ Planes are greedy: plane 1 sees all negatives; plane n the negatives not yet cut
 (``min_{m<n} h_m >= cutoff``, default -0.01), or, when fewer than ``round(0.2 n_neg) + 1`` remain,
 that many negatives with the largest ``min_{m<n} h_m``.
 
+Beyond the paper, when the greedy planes leave negatives uncut (``h > cutoff``) and there are
+two planes or more, the negatives are also assigned to planes (``assign_negatives``): negatives
+on several sides of the positives make plane 1's optimum ``h = 0`` (no plane cuts both sides
+while keeping the positives), so every later plane sees the same negatives and is zero too. The
+assignment groups the negatives by their direction from the positives' mean (spherical k-means),
+solves each group's plane, moves each negative to the plane that gives it the lowest ``h_n``,
+and repeats until none moves (``assignment_rounds``); it replaces the greedy planes when it
+leaves fewer negatives uncut. The case studies' greedy planes cut every negative, so this never
+changes them.
+
+A plane whose slopes and biases are all within ``flat_tol`` of zero (relative to the norm and
+bias bounds) is set to exactly zero and flagged ``flat``: the program is positively homogeneous,
+so an optimum is either on the bounds or exactly ``h = 0``, and the solver's ~1e-12 residue of the
+latter would cut the input space along a random direction.
+
 kappa tuning (R = 2, Algorithm 2 with the authors' numbers): kappa starts at 0; up to 20 rounds of
 (solve all planes at kappa; then up to 20 gradient steps on kappa with the weights and negative
 subsets fixed, until ``|dJ/dkappa| < 1e-3``); kappa is clamped to [-1.1, 1.1]; the rounds stop
@@ -128,6 +143,9 @@ class LearnerOptions:
     feasibility_rtol: float = 1e-7
     max_cg_rounds: int = 100
     solver_tol: float = 1e-8
+    assign_negatives: bool = True
+    assignment_rounds: int = 10
+    flat_tol: float = 1e-6
 
     def costs(self) -> PlaneCosts:
         return PlaneCosts(
@@ -161,6 +179,10 @@ class LearnerOptions:
             problems.append("working-set sizes must be >= 1")
         if not 0.0 <= self.min_active_fraction <= 1.0:
             problems.append("min_active_fraction must lie in [0, 1]")
+        if self.assignment_rounds < 1:
+            problems.append("assignment_rounds must be >= 1")
+        if not 0.0 <= self.flat_tol < 1.0:
+            problems.append("flat_tol must lie in [0, 1)")
         if problems:
             raise fail(
                 BAD_LEARNER_OPTIONS,
@@ -232,6 +254,7 @@ class PlaneInfo:
     bias_shift: float
     active_positives: IntArray
     cg_rounds: int
+    flat: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -275,6 +298,7 @@ class _Plane:
     negatives: IntArray
     bias_shift: float
     cg_rounds: int
+    flat: bool = False
 
 
 class _Problem:
@@ -368,16 +392,86 @@ class _Problem:
                 elif n == 0:
                     chosen = np.arange(n_neg)
                 else:
-                    chosen = np.flatnonzero(h_min >= opts.cutoff)
-                    if chosen.size < need:
-                        chosen = np.sort(np.argsort(-h_min, kind="stable")[:need])
-                sol, rounds = self.solve_plane_cg(pos_gated, neg_gated[chosen], self.working)
-                weights, shift = self._shift_bias(sol.weights, kappa)
-                plane = _Plane(sol, weights, chosen, shift, rounds)
+                    chosen = _greedy_subset(h_min, opts.cutoff, need)
+                plane = self._solve(pos_gated, neg_gated, chosen, kappa)
             planes.append(plane)
             h_neg = self._plane_values(self.phi_neg, self.g_neg, plane.weights, kappa)
             h_min = np.minimum(h_min, h_neg)
+        uncut = int(np.count_nonzero(h_min > opts.cutoff))
+        if (
+            fixed_negatives is None
+            and only_plane is None
+            and opts.hyperplanes > 1
+            and opts.assign_negatives
+            and uncut > 0
+        ):
+            assigned = self._assign(pos_gated, neg_gated, kappa, need)
+            if assigned is not None and assigned[1] < uncut:
+                return assigned[0]
         return planes
+
+    def _solve(
+        self, pos_gated: FloatArray, neg_gated: FloatArray, chosen: IntArray, kappa: float
+    ) -> _Plane:
+        """One plane from the negatives ``chosen``: solved, snapped to zero when flat, and
+        its bias raised over the positives."""
+        assert self.working is not None
+        sol, rounds = self.solve_plane_cg(pos_gated, neg_gated[chosen], self.working)
+        opts = self.options
+        w = sol.weights
+        flat = bool(
+            np.all(np.linalg.norm(w[:, 1:], axis=1) <= opts.flat_tol * opts.norm_bound)
+            and np.all(np.abs(w[:, 0]) <= opts.flat_tol * opts.bias_bound)
+        )
+        if flat:  # the optimum is h = 0: what the solver returns is residue (see the module)
+            w = np.zeros_like(w)
+        weights, shift = self._shift_bias(w, kappa)
+        return _Plane(sol, weights, chosen, shift, rounds, flat)
+
+    def _assign(
+        self, pos_gated: FloatArray, neg_gated: FloatArray, kappa: float, need: int
+    ) -> tuple[list[_Plane], int] | None:
+        """Planes from negatives assigned to them, and how many negatives they leave uncut.
+
+        Seeds: the negatives' directions from the positives' mean (per column, in units of
+        the positives' spread) clustered into ``hyperplanes`` groups by spherical k-means from
+        farthest-point centres; then, up to ``assignment_rounds`` times, each group's plane is
+        solved and every negative moves to the plane that gives it the lowest ``h_n`` (ties
+        keep their plane), until no negative moves. The best round (fewest uncut negatives,
+        then the lowest objective of ``h = min_n h_n`` over all negatives) is returned; None
+        when the negatives have too few distinct directions to form the groups.
+        """
+        opts = self.options
+        labels = _direction_groups(pos_gated, neg_gated, opts.hyperplanes)
+        if labels is None:
+            return None
+        n_neg = neg_gated.shape[0]
+        best: tuple[int, float, list[_Plane]] | None = None
+        for _ in range(opts.assignment_rounds):
+            planes: list[_Plane] = []
+            values = np.empty((n_neg, opts.hyperplanes))
+            for n in range(opts.hyperplanes):
+                chosen = np.flatnonzero(labels == n)
+                if chosen.size == 0:  # an emptied group takes the worst-cut negatives
+                    h_min = np.min(values[:, :n], axis=1, initial=np.inf)
+                    chosen = _greedy_subset(h_min, opts.cutoff, need)
+                plane = self._solve(pos_gated, neg_gated, chosen, kappa)
+                planes.append(plane)
+                values[:, n] = self._plane_values(self.phi_neg, self.g_neg, plane.weights, kappa)
+            h = values.min(axis=1)
+            uncut = int(np.count_nonzero(h > opts.cutoff))
+            score = plane_objective(h, self.costs)
+            if best is None or (uncut, score) < (best[0], best[1]):
+                best = (uncut, score, planes)
+            own = values[np.arange(n_neg), labels]
+            lowest = np.argmin(values, axis=1)
+            scale = 1.0 + np.abs(values).max(axis=1)
+            moved = (values[np.arange(n_neg), lowest] < own - 1e-9 * scale) & (lowest != labels)
+            if not moved.any():
+                break
+            labels = np.where(moved, lowest, labels)
+        assert best is not None
+        return best[2], best[0]
 
     def _shift_bias(self, weights: FloatArray, kappa: float) -> tuple[FloatArray, float]:
         """Raise every region's bias so that ``h_n >= 0`` on every included positive."""
@@ -406,6 +500,49 @@ class _Problem:
             h = self._plane_values(self.phi_neg[sel], g, plane.weights, kappa)
             total += plane_objective(h, self.costs)
         return total
+
+
+def _greedy_subset(h_min: FloatArray, cutoff: float, need: int) -> IntArray:
+    """The paper's negatives for the next plane: those not cut off by the planes so far
+    (``h_min >= cutoff``), or the ``need`` with the largest ``h_min`` when fewer remain."""
+    chosen = np.flatnonzero(h_min >= cutoff)
+    if chosen.size < need:
+        chosen = np.sort(np.argsort(-h_min, kind="stable")[:need])
+    return chosen
+
+
+def _direction_groups(pos: FloatArray, neg: FloatArray, k: int) -> IntArray | None:
+    """``[n_neg]`` group labels in ``0..k-1``: the negatives' directions from the positives'
+    mean, each column in units of the positives' spread (constant columns dropped), clustered
+    by spherical k-means; centres start at the farthest negative and then, each, the negative
+    least aligned with the centres so far. Deterministic. None when fewer than ``k`` distinct
+    directions exist."""
+    spread = pos.std(axis=0)
+    keep = spread > 1e-12 * (1.0 + np.abs(pos).max(axis=0))
+    if not keep.any():
+        return None
+    u = (neg[:, keep] - pos[:, keep].mean(axis=0)) / spread[keep]
+    length = np.linalg.norm(u, axis=1)
+    if np.count_nonzero(length > 0.0) < k:
+        return None
+    u = u / np.where(length > 0.0, length, 1.0)[:, None]
+    centres = [int(np.argmax(length))]
+    for _ in range(1, k):
+        closeness = (u @ u[centres].T).max(axis=1)
+        closeness[centres] = np.inf
+        centres.append(int(np.argmin(closeness)))
+    c = u[centres]
+    labels = np.argmax(u @ c.T, axis=1)
+    for _ in range(20):
+        c = np.stack(
+            [u[labels == n].sum(axis=0) if np.any(labels == n) else c[n] for n in range(k)]
+        )
+        c = c / np.maximum(np.linalg.norm(c, axis=1, keepdims=True), 1e-300)
+        new = np.argmax(u @ c.T, axis=1)
+        if np.array_equal(new, labels):
+            break
+        labels = new
+    return np.asarray(labels, dtype=np.intp)
 
 
 def _check_data(
@@ -622,6 +759,7 @@ def _result(
                 bias_shift=plane.bias_shift,
                 active_positives=active,
                 cg_rounds=plane.cg_rounds,
+                flat=plane.flat,
             )
         )
     return LearnResult(

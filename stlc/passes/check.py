@@ -172,6 +172,11 @@ BOUND_OPTIONS: dict[str, tuple[str, str]] = {
     "bias": ("real+", "bound on each region's bias"),
     "scan": ("int0", "split points tried over the split's range before tuning it (0: none)"),
     "kappa": ("real", "the split's threshold, fixed instead of tuned (the program stays convex)"),
+    "assign": (
+        "bool",
+        "when the paper's greedy planes leave negatives uncut, assign negatives to planes"
+        " (default true)",
+    ),
     "admits": ("set", "inputs every bound admits, wherever the state (e.g. braking)"),
 }
 

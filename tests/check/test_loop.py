@@ -209,3 +209,56 @@ def test_a_small_weight_bound_does_not_turn_a_safe_system_unsafe(
         ["check", str(spec), "--out", str(toy_dir / "o"), "--format", "json"], capsys
     )
     assert report is not None and code == 0 and report["verdict"] == "verified", report
+
+
+TWO_SIDED = """
+system plant {
+  param dt = 0.1 s
+  param k = 2.0
+  state x: real
+  input d: real in [-3, 3]  // both extremes push x out of |x| <= 1; the data has |d| <= 1
+  let u = -k * x
+  dynamics discrete(dt) {
+    x' = x + dt * (u + d)
+  }
+  init {
+    x in [-0.5, 0.5]
+  }
+  data extern "toy_env:sample"(n = 400)
+}
+spec stay on plant = always[0, 3 s] (abs(x) <= 1)
+check stay on plant {
+  bound d {
+    features [1, x, d / 3, x * d / 3]
+    hyperplanes PLANES
+    OPTION
+  }
+  falsifier cross_entropy(budget = 100, control_points = 4)
+  iterations 3
+}
+"""
+
+
+@pytest.mark.parametrize(
+    ("planes", "option", "verdict"),
+    [("2", "", "verified"), ("2", "assign false", "inconclusive"), ("1", "", "inconclusive")],
+)
+def test_negatives_on_both_sides_need_a_plane_each(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], planes: str, option: str, verdict: str
+) -> None:
+    """Both input extremes violate the spec: the paper's greedy planes (`assign false`)
+    collapse to h = 0, as each sees negatives on both sides of the positives, and the check
+    ends inconclusive; with the negatives assigned to planes it is verified. One plane cannot
+    cut both sides: it is zero, warned about, and the check is inconclusive."""
+    (tmp_path / "toy_env.py").write_text((HERE / "toy_env.py").read_text())
+    text = TWO_SIDED.replace("PLANES", planes).replace("OPTION", option)
+    (tmp_path / "plant.stl").write_text(text)
+    from stlc.cli import main
+
+    code = main(
+        ["check", str(tmp_path / "plant.stl"), "--out", str(tmp_path / "o"), "--format", "json"]
+    )
+    out, err = capsys.readouterr()
+    report = json.loads(out)
+    assert (code, report["verdict"]) == ((0, "verified") if verdict == "verified" else (1, verdict))
+    assert ("warning[flat-plane]" in err) == (verdict != "verified")

@@ -284,3 +284,57 @@ def test_errors_are_diagnostics() -> None:
     with pytest.raises(StlcError) as bad:
         fit_bound(pos, None, neg, None, LearnerOptions(regions=2), rng)
     assert bad.value.diagnostics[0].code == "bad-learner-data"
+
+
+def _sides(n_sides: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Positives filling [-1, 1]^2 and negatives beyond it on ``n_sides`` sides (x > 1.5,
+    x < -1.5, then y > 1.5): no single plane keeps the positives and cuts two sides off."""
+    pos = np.concatenate([np.ones((400, 1)), rng.uniform(-1.0, 1.0, (400, 2))], axis=1)
+    blocks = []
+    for side in range(n_sides):
+        near = rng.uniform(1.5, 2.5, 15) * (1.0 if side != 1 else -1.0)
+        along = rng.uniform(-1.0, 1.0, 15)
+        xy = np.stack([near, along], axis=1) if side < 2 else np.stack([along, near], axis=1)
+        blocks.append(np.concatenate([np.ones((15, 1)), xy], axis=1))
+    return pos, np.concatenate(blocks)
+
+
+@pytest.mark.parametrize("planes", [2, 3])
+def test_negatives_on_several_sides_are_assigned_to_planes(planes: int) -> None:
+    """The paper's greedy plane 1 sees negatives on every side, and its optimum is h = 0; so
+    every later plane sees the same negatives and is zero too. Assigning the negatives to
+    planes by their side cuts all of them off, with every positive kept."""
+    pos, neg = _sides(planes, np.random.default_rng(5))
+    greedy = fit_bound(
+        pos,
+        None,
+        neg,
+        None,
+        replace(ONE, hyperplanes=planes, assign_negatives=False),
+        np.random.default_rng(0),
+    )
+    assert all(p.flat for p in greedy.planes)
+    assert np.all(greedy.bound.evaluate(neg, None) > -0.01)
+    assigned = fit_bound(
+        pos, None, neg, None, replace(ONE, hyperplanes=planes), np.random.default_rng(0)
+    )
+    assert not any(p.flat for p in assigned.planes)
+    assert np.all(assigned.bound.evaluate(neg, None) <= -0.01)
+    assert np.all(assigned.bound.evaluate(pos, None) >= 0.0)
+    cutter = np.argmin(assigned.bound.plane_values(neg, None), axis=1).reshape(planes, 15)
+    assert np.all(cutter == cutter[:, :1])  # a plane per side
+    assert sorted(int(c[0]) for c in cutter) == list(range(planes))
+
+
+def test_a_zero_plane_is_exactly_zero() -> None:
+    """A plane whose optimum is h = 0 comes back from the solver as residue of ~1e-12, whose
+    sign pattern would admit a random half of the input space; it is set to exactly 0 (bias
+    raised to the feasibility margin) and flagged."""
+    pos, neg = _sides(2, np.random.default_rng(6))
+    res = fit_bound(pos, None, neg, None, ONE, np.random.default_rng(0))
+    (plane,) = res.planes
+    assert plane.flat
+    w = res.bound.weights[0, 0]
+    assert np.all(w[1:] == 0.0) and 0.0 < w[0] < 1e-9
+    x = np.random.default_rng(1).uniform(-10.0, 10.0, (50, 2))
+    assert np.all(res.bound.evaluate(np.concatenate([np.ones((50, 1)), x], axis=1), None) > 0.0)
