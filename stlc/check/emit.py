@@ -151,7 +151,9 @@ def certificates(result: Any, support: int | None, beta: float) -> dict[str, Any
     one when the Helly dimension exceeds N, wait-and-judge when its k would (support not
     counted and bounded by such a dimension), hold-out when no positive was held out. When
     the regions' split kappa was tuned on the training positives, the three convex ones hold
-    for the program with kappa fixed at its tuned value, and say so in a ``note``."""
+    for the program with kappa fixed at its tuned value, and say so in a ``note``; likewise
+    a priori and wait-and-judge, with the negatives' assignment to planes fixed, when the
+    learner assigned them (:mod:`stlc.learn.svm`)."""
     from stlc.certify import certify_all
     from stlc.learn.svm import helly_dimension
 
@@ -202,6 +204,14 @@ def certificates(result: Any, support: int | None, beta: float) -> dict[str, Any
                 f"the split kappa = {bound.kappa:.4g} was tuned on these positives, which makes"
                 " the program non-convex: this holds for the program with kappa fixed at that"
                 " value; the hold-out certificate holds regardless"
+            )
+    learned = result.state.learn
+    if learned is not None and learned.negatives_assigned:
+        for key in ("a_priori", "wait_and_judge"):
+            notes[key].append(
+                "the negatives were assigned to the planes by iterating fits to these"
+                " positives: this holds for the planes' programs with that assignment fixed;"
+                " the hold-out certificate holds regardless"
             )
     for key, said in notes.items():
         if said and out[key] is not None:

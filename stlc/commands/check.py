@@ -753,6 +753,9 @@ def _summary(report: dict[str, Any], result: Any) -> None:
         if any("was tuned on these positives" in c.get("note", "") for c in given.values()):
             console.print("  kappa was tuned on the training positives: paper, a_priori and")
             console.print("  wait_and_judge hold with kappa fixed at its value; holdout regardless")
+        if any("assignment fixed" in c.get("note", "") for c in given.values()):
+            console.print("  the negatives' assignment to planes was fitted to the positives:")
+            console.print("  a_priori and wait_and_judge hold with it fixed; holdout regardless")
     if report["assume"]:
         console.print(f"  bound: {report['assume']}", soft_wrap=True)
     elif verdict == "verified" and result.state.bound is None and result.feature_map is not None:

@@ -264,6 +264,8 @@ class LearnResult:
     ``objective`` is ``sum_n J_n`` at the returned weights (exact features); ``positive_indices``
     are the positives whose constraints the final program held (for certificates: N is their
     count); ``kappa_history`` lists ``(kappa, objective)`` after each solve round.
+    ``negatives_assigned``: the planes' negatives come from the assignment (see the module), an
+    iteration over fits to the positives, not from the greedy rule.
     """
 
     bound: ReactiveBound
@@ -279,6 +281,7 @@ class LearnResult:
     cg_rounds: int
     seconds: float
     helly_dimension: int = field(default=0)
+    negatives_assigned: bool = False
 
 
 def helly_dimension(options: LearnerOptions, n_features: int) -> int:
@@ -299,6 +302,7 @@ class _Plane:
     bias_shift: float
     cg_rounds: int
     flat: bool = False
+    assigned: bool = False  # its negatives come from the assignment, not the greedy rule
 
 
 class _Problem:
@@ -471,6 +475,8 @@ class _Problem:
                 break
             labels = np.where(moved, lowest, labels)
         assert best is not None
+        for plane in best[2]:
+            plane.assigned = True
         return best[2], best[0]
 
     def _shift_bias(self, weights: FloatArray, kappa: float) -> tuple[FloatArray, float]:
@@ -776,6 +782,7 @@ def _result(
         cg_rounds=working.rounds,
         seconds=time.perf_counter() - start,
         helly_dimension=helly_dimension(opts, problem.phi_pos.shape[1]),
+        negatives_assigned=any(p.assigned for p in planes),
     )
 
 

@@ -262,3 +262,7 @@ def test_negatives_on_both_sides_need_a_plane_each(
     report = json.loads(out)
     assert (code, report["verdict"]) == ((0, "verified") if verdict == "verified" else (1, verdict))
     assert ("warning[flat-plane]" in err) == (verdict != "verified")
+    if verdict == "verified":  # the certificates hold with the assignment fixed, and say so
+        for key in ("a_priori", "wait_and_judge"):
+            assert "assignment fixed" in report["certificates"][key]["note"]
+        assert "assignment" not in report["certificates"]["holdout"].get("note", "")
