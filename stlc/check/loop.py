@@ -59,6 +59,9 @@ FLAT_PLANE = code(
     Severity.WARNING,
 )
 
+#: the checkpoint's first line; the format changes whenever what it pickles does
+_CHECKPOINT_MAGIC, _CHECKPOINT_FORMAT = "stlc-checkpoint", 2
+
 PURPOSE_DATA, PURPOSE_FALSIFY, PURPOSE_LEARN, PURPOSE_SUPPORT = 1, 2, 3, 4
 
 #: a bound's learner options (docs/language.md) -> the fields of stlc.learn.svm.LearnerOptions
@@ -815,10 +818,12 @@ class CheckLoop:
         return os.path.join(self.out_dir, f".{self.check.name}.checkpoint.pkl")
 
     def _save_checkpoint(self, state: LoopState) -> None:
+        """One header line, ``stlc-checkpoint FORMAT FINGERPRINT``, then the pickled state:
+        :meth:`_load_checkpoint` compares the header before it unpickles anything."""
         from stlc.commands._common import write_atomic
 
-        payload = {"fingerprint": self.fingerprint(), "state": state}
-        write_atomic(self.checkpoint_path(), pickle.dumps(payload))
+        header = f"{_CHECKPOINT_MAGIC} {_CHECKPOINT_FORMAT} {self.fingerprint()}\n".encode()
+        write_atomic(self.checkpoint_path(), header + pickle.dumps(state))
 
     def _load_checkpoint(self) -> LoopState | None:
         path = self.checkpoint_path()
@@ -828,22 +833,42 @@ class CheckLoop:
             return None
         try:
             with open(path, "rb") as fh:
-                payload = pickle.load(fh)
-        except Exception as exc:  # a damaged pickle can raise almost anything
+                header = fh.readline(200).decode("ascii", errors="replace").split()
+                body = fh.read()
+        except OSError as exc:
             raise fail(
                 BAD_CHECKPOINT,
-                f"cannot read checkpoint `{path}` ({type(exc).__name__})",
-                help="the file is damaged; run without --resume to start afresh",
+                f"cannot read checkpoint `{path}` ({exc.strerror or type(exc).__name__})",
+                help="run without --resume to start afresh",
             ) from None
-        if not isinstance(payload, dict) or payload.get("fingerprint") != self.fingerprint():
+        if len(header) != 3 or header[0] != _CHECKPOINT_MAGIC:
+            raise fail(
+                BAD_CHECKPOINT,
+                f"cannot read checkpoint `{path}` (it is not an stlc checkpoint)",
+                help="the file is damaged; run without --resume to start afresh",
+            )
+        if header[1] != str(_CHECKPOINT_FORMAT):
+            raise fail(
+                BAD_CHECKPOINT,
+                f"checkpoint `{path}` was written by another version of stlc",
+                help="run without --resume to start afresh",
+            )
+        if header[2] != self.fingerprint():
             raise fail(
                 BAD_CHECKPOINT,
                 f"checkpoint `{path}` belongs to a different run (other sources, data, extern"
                 " modules, check, seed or falsifier settings such as --budget)",
                 help="run without --resume to start afresh",
             )
-        state = payload.get("state")
-        if not isinstance(state, LoopState):  # the right fingerprint on a foreign payload
+        try:
+            state = pickle.loads(body)
+        except Exception as exc:  # a damaged pickle can raise almost anything
+            raise fail(
+                BAD_CHECKPOINT,
+                f"cannot read checkpoint `{path}` ({type(exc).__name__})",
+                help="the file is damaged; run without --resume to start afresh",
+            ) from None
+        if not isinstance(state, LoopState):  # the right header on a foreign payload
             raise fail(
                 BAD_CHECKPOINT,
                 f"cannot read checkpoint `{path}` (it holds no loop state)",

@@ -60,7 +60,9 @@ def test_resume_after_a_crash(tmp_path: Path, capsys: pytest.CaptureFixture[str]
         loop.run()
     import pickle
 
-    saved = pickle.loads(Path(loop.checkpoint_path()).read_bytes())["state"]
+    header, body = Path(loop.checkpoint_path()).read_bytes().split(b"\n", 1)
+    assert header.split()[0] == b"stlc-checkpoint"
+    saved = pickle.loads(body)
     assert saved.iteration == 1 and saved.verdict is None  # iteration 1 was kept
     resumed = _full("unsafe.stl", tmp_path / "b", capsys, "--resume")
     assert _normalised(straight, tmp_path / "a") == _normalised(resumed, tmp_path / "b")
@@ -122,12 +124,40 @@ def test_a_checkpoint_with_the_right_fingerprint_but_no_state_is_bad_checkpoint(
     code, report = run_cli([*argv, "--iterations", "1"], capsys)
     assert report is not None and code in (0, 1)
     path = tmp_path / ".stay.checkpoint.pkl"
-    payload = pickle.loads(path.read_bytes())
-    path.write_bytes(pickle.dumps({**payload, "state": None}))
+    header, _ = path.read_bytes().split(b"\n", 1)
+    path.write_bytes(header + b"\n" + pickle.dumps(None))
     code, report = run_cli([*argv, "--iterations", "1", "--resume"], capsys)
     assert code == 2 and report is not None, report
     assert report["diagnostics"][0]["code"] == "bad-checkpoint"
     assert "holds no loop state" in report["diagnostics"][0]["message"]
+
+
+class _Trap:
+    """Unpickling this runs code: what a planted checkpoint could do."""
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (pytest.fail, ("the checkpoint was unpickled",))
+
+
+@pytest.mark.parametrize("header", [b"", b"stlc-checkpoint 1 ", b"stlc-checkpoint 2 0abc"])
+def test_a_checkpoint_is_only_unpickled_after_its_header_matches(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], header: bytes
+) -> None:
+    """The fingerprint was inside the pickle, so any file named like a checkpoint was
+    unpickled (which can run code) before it was compared. A file without this run's header
+    (none, an older format, another run's fingerprint) is refused before that."""
+    import pickle
+
+    argv = ["check", str(HERE / "safe.stl"), "--out", str(tmp_path), "--format", "json"]
+    code, report = run_cli([*argv, "--iterations", "1"], capsys)
+    assert report is not None and code in (0, 1)
+    path = tmp_path / ".stay.checkpoint.pkl"
+    fingerprint = path.read_bytes().split(b"\n", 1)[0].split()[2]
+    planted = header + (fingerprint if header.endswith(b"1 ") else b"")
+    path.write_bytes(planted + (b"\n" if header else b"") + pickle.dumps(_Trap()))
+    code, report = run_cli([*argv, "--iterations", "1", "--resume"], capsys)
+    assert code == 2 and report is not None, report
+    assert report["diagnostics"][0]["code"] == "bad-checkpoint"
 
 
 def test_a_changed_extern_module_invalidates_the_checkpoint(
