@@ -36,9 +36,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from stlc.commands._common import load_checked  # noqa: E402
-from stlc.commands.falsify import make_problem, optimizer_options  # noqa: E402
 from stlc.falsify.optimizers import make_optimizer  # noqa: E402
-from stlc.falsify.problem import Settings  # noqa: E402
+from stlc.falsify.problem import Settings, make_problem  # noqa: E402
 
 Array = NDArray[np.float64]
 VECTORS = ROOT.parent / "shared" / "vectors" / "arch_cc.json"
@@ -79,7 +78,7 @@ def bench_cc(args: argparse.Namespace) -> None:
             started = time.process_time()
             for seed in range(args.first_seed, args.first_seed + args.seeds):
                 search = pb.search()
-                opt = make_optimizer(settings.optimizer, **optimizer_options(settings))
+                opt = make_optimizer(settings.optimizer, **settings.optimizer_options())
                 res = opt.minimize(search, args.budget, np.random.default_rng(seed))
                 if res.falsified:
                     hits += 1

@@ -16,12 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.diagnostics import StlcError, code, diagnostic
-from stlc.ir.program import UNKNOWN_SPEC, CheckedSpec, Program
-
-AMBIGUOUS_SPEC = code(
-    "ambiguous-spec", "a file with several specs and no choice of one (--spec, or a name)"
-)
+from stlc.diagnostics import StlcError, diagnostic
+from stlc.ir.program import AMBIGUOUS_SPEC, UNKNOWN_SPEC, CheckedSpec, Program
 
 
 class UnknownSpecError(StlcError, KeyError):

@@ -392,7 +392,7 @@ def write_csv(
 ) -> None:
     """Write ``time`` and named columns (each ``[T]`` or ``[T, n]``) atomically, in the
     monitor convention; ``time_text`` reuses the time column as a trace spelled it."""
-    from stlc.commands._common import write_atomic
+    from stlc.output import write_atomic
 
     names = ["time"]
     texts = [time_text if time_text is not None else _format_column(np.asarray(time, float))]

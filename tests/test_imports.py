@@ -80,3 +80,24 @@ def test_the_command_line_parser_loads_no_numpy() -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=60
     )
     assert proc.stdout.strip() == "[]", proc.stderr
+
+
+def test_only_the_cli_imports_the_commands() -> None:
+    """The commands are the top layer: the library below them (front end, simulation,
+    falsification, learning, check, language server) must not import ``stlc.commands``, so
+    that each layer can be used, and tested, without the CLI."""
+    import ast
+
+    offenders = []
+    for path in sorted((ROOT / "stlc").rglob("*.py")):
+        rel = path.relative_to(ROOT / "stlc").as_posix()
+        if rel.startswith("commands/") or rel in ("cli.py", "__main__.py"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            names = []
+            if isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            offenders += [f"{rel}:{node.lineno}" for n in names if n.startswith("stlc.commands")]
+    assert not offenders, offenders

@@ -111,14 +111,13 @@ def evaluate_assume(path: str, name: str, trace_csv: str) -> Any:
     way ``stlc monitor`` computes it (load and check the file, read the CSV with the system's
     columns, lower at the trace's dt), without its outer ``always``: for an emitted
     ``always (h >= 0)`` it is ``h`` at every sample (the caller takes the minimum)."""
-    from stlc.commands._common import load_checked
     from stlc.diagnostics import StlcError, diagnostic
     from stlc.ir import types as T
-    from stlc.passes.check import lower_spec
+    from stlc.passes.check import load_valid, lower_spec
     from stlc.robustness.compile import Robustness
     from stlc.traces import read_csv
 
-    program: Any = load_checked(path, "concise")
+    program: Any = load_valid(path)
     spec = program.assumes[name]
     assert spec.system is not None
     expected = {sig.name: T.shape(sig.type) for sig in program.systems[spec.system].signals}
@@ -227,7 +226,7 @@ def kappa_tuned(options: Any) -> bool:
 
 
 def write_json(path: str, obj: Any) -> None:
-    from stlc.commands._common import write_atomic
+    from stlc.output import write_atomic
 
     write_atomic(path, json.dumps(obj, indent=2, default=_default) + "\n")
 
@@ -253,7 +252,7 @@ def plot_bound_slices(result: Any, path: str) -> bool:
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle, Rectangle
 
-    from stlc.commands._common import write_figure
+    from stlc.output import write_figure
 
     bound = result.state.bound
     pos = result.positives

@@ -22,7 +22,6 @@ finished iteration is checkpointed, so a resumed run ends exactly as an uninterr
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import pickle
 import time
@@ -97,7 +96,7 @@ class IterationRecord:
     learn_seconds: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
-        from stlc.commands.monitor import json_number
+        from stlc.output import json_number
 
         d = dict(self.__dict__)
         d["robustness"] = json_number(self.robustness)
@@ -476,7 +475,6 @@ class CheckLoop:
     ) -> tuple[Any, Array, Array]:
         """Run the optimiser; return the result and the falsifying parameter rows found
         (best first, at most ``counterexamples``) with their robustness."""
-        from stlc.commands.falsify import optimizer_options
         from stlc.falsify.optimizers import make_optimizer
 
         found_params: list[Array] = []
@@ -490,7 +488,7 @@ class CheckLoop:
             objective = CachedFactory(build_objective, (*self.recipe, blob))
         recording = _Recording(self.executor or InProcessExecutor(), found_params, found_rho)
         search = problem.search(objective, recording)
-        optimizer = make_optimizer(self.settings.optimizer, **optimizer_options(self.settings))
+        optimizer = make_optimizer(self.settings.optimizer, **self.settings.optimizer_options())
         result = optimizer.minimize(
             search,
             budget,
@@ -820,7 +818,7 @@ class CheckLoop:
     def _save_checkpoint(self, state: LoopState) -> None:
         """One header line, ``stlc-checkpoint FORMAT FINGERPRINT``, then the pickled state:
         :meth:`_load_checkpoint` compares the header before it unpickles anything."""
-        from stlc.commands._common import write_atomic
+        from stlc.output import write_atomic
 
         header = f"{_CHECKPOINT_MAGIC} {_CHECKPOINT_FORMAT} {self.fingerprint()}\n".encode()
         write_atomic(self.checkpoint_path(), header + pickle.dumps(state))
@@ -905,22 +903,16 @@ def build_objective(
     path: str, check_name: str, overrides: tuple[tuple[str, Any], ...], seed: int, bound: bytes
 ) -> Any:
     """The falsification objective of one iteration of check ``check_name`` in ``path``, rebuilt
-    in a worker process (``--workers``, ``--scheduler``): the program is loaded and checked
-    again, and ``bound`` is the pickled bound (empty: none yet). What the externs print goes to
-    standard error, as in the main process."""
-    from stlc.commands._common import load_checked, user_code_output
-    from stlc.commands.falsify import QuietObjective
+    in a worker process (``--workers``, ``--scheduler``; see
+    :func:`stlc.falsify.executors.worker_objective`): ``bound`` is the pickled bound (empty:
+    none yet)."""
+    from stlc.falsify.executors import worker_objective
     from stlc.learn.features import FeatureMap
 
-    with user_code_output("json"):
-        program: Program = load_checked(path, "concise")  # type: ignore[assignment]
-        loop = CheckLoop(
-            program, program.checks[check_name], seed=seed, out_dir="", overrides=dict(overrides)
-        )
-        fm = FeatureMap(loop.system, loop.check.bound) if loop.check.bound is not None else None
-        problem = loop._problem(pickle.loads(bound) if bound else None, fm)
-    return QuietObjective(problem.evaluate)
+    def make(program: Program) -> FalsificationProblem:
+        check = program.checks[check_name]
+        loop = CheckLoop(program, check, seed=seed, out_dir="", overrides=dict(overrides))
+        fm = FeatureMap(loop.system, check.bound) if check.bound is not None else None
+        return loop._problem(pickle.loads(bound) if bound else None, fm)
 
-
-def json_dump(obj: Any) -> str:
-    return json.dumps(obj, indent=2, default=float)
+    return worker_objective(path, make)

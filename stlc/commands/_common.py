@@ -1,4 +1,4 @@
-"""Helpers shared by the commands: loading with diagnostics, output formats, atomic writes."""
+"""Helpers shared by the commands: argument types, loading with diagnostics, output folders."""
 
 from __future__ import annotations
 
@@ -7,13 +7,11 @@ import sys
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from typing import Any
 
-from stlc.diagnostics import Diagnostic, StlcError, code, fail
+from stlc.diagnostics import Diagnostic, fail
+from stlc.output import CANNOT_WRITE
 
 FORMATS = ("full", "concise", "json")
-
-CANNOT_WRITE = code("cannot-write", "an output folder or file cannot be created or written")
 
 
 def int_at_least(low: int) -> Callable[[str], int]:
@@ -48,11 +46,9 @@ def emit_diagnostics(diagnostics: Sequence[Diagnostic], fmt: str, sources: dict[
 
 def load_checked(path: str, fmt: str) -> object:
     """Load and check ``path``; raise :class:`StlcError` (exit 2) when it has errors."""
-    from stlc.passes.check import load
+    from stlc.passes.check import load_valid
 
-    program = load(path)
-    if not program.ok:
-        raise StlcError([d for d in program.diagnostics], exit_code=2)
+    program = load_valid(path)
     warnings = [d for d in program.diagnostics if not d.is_error]
     emit_diagnostics(warnings, fmt if fmt != "json" else "concise", program.sources)
     if fmt == "json":
@@ -93,20 +89,6 @@ def prepare_out_dir(path: str) -> str:
 
 
 @contextmanager
-def user_code_output(fmt: str) -> Iterator[None]:
-    """While a command runs user code (extern modules), what that code prints goes to
-    standard error in a ``--format json`` run, so that standard output is the one JSON
-    object (an extern's ``print`` corrupted it); other formats are left alone."""
-    if fmt != "json":
-        yield
-        return
-    from contextlib import redirect_stdout
-
-    with redirect_stdout(sys.stderr):
-        yield
-
-
-@contextmanager
 def output_folder(path: str) -> Iterator[str]:
     """:func:`prepare_out_dir` for a command that may write nothing there: the folders it had
     to create (``path`` and missing parents) are removed again on leaving if still empty."""
@@ -127,65 +109,3 @@ def output_folder(path: str) -> Iterator[str]:
                 os.rmdir(folder)
             except OSError:
                 break
-
-
-def same_file(a: str, b: str) -> bool:
-    """Whether paths ``a`` and ``b`` name the same existing file (links resolved); ``-``
-    (standard input or output) is never a file."""
-    if "-" in (a, b):
-        return False
-    try:
-        return os.path.samefile(a, b)
-    except OSError:
-        return os.path.realpath(a) == os.path.realpath(b)
-
-
-def write_atomic(path: str, data: str | bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file renamed into place, so that an
-    interruption leaves either the old file or the new one, never half of one. An OS error
-    (no such folder, no permission, disk full) raises ``cannot-write`` and leaves ``path``
-    as it was. A symbolic link is followed: its target is replaced and the link kept."""
-    path = os.path.realpath(path)
-    directory = os.path.dirname(path)
-    if os.path.exists(path) and not os.access(path, os.W_OK):
-        # a rename would replace it all the same: respect the file's own permission
-        raise _cannot_write(path, PermissionError(13, "the file is read-only"))
-    try:
-        os.makedirs(directory, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".stlc-", suffix=".tmp", dir=directory)
-    except OSError as exc:
-        raise _cannot_write(path, exc) from None
-    try:
-        if isinstance(data, bytes):
-            with os.fdopen(fd, "wb") as fb:
-                fb.write(data)
-        else:
-            with os.fdopen(fd, "w", encoding="utf-8") as ft:
-                ft.write(data)
-        if os.path.exists(path):
-            os.chmod(tmp, os.stat(path).st_mode & 0o7777)
-        else:
-            os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException as exc:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        if isinstance(exc, OSError):
-            raise _cannot_write(path, exc) from None
-        raise
-
-
-def _cannot_write(path: str, exc: OSError) -> StlcError:
-    return fail(CANNOT_WRITE, f"cannot write `{path}`: {exc.strerror or exc}")
-
-
-def write_figure(fig: Any, path: str, dpi: int = 90) -> None:
-    """Render a matplotlib figure to PNG in memory, close it, and write it atomically."""
-    import io
-
-    import matplotlib.pyplot as plt
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
-    plt.close(fig)
-    write_atomic(path, buf.getvalue())

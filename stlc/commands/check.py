@@ -201,8 +201,9 @@ class _Live:
 
 def run(args: argparse.Namespace) -> int:
     from stlc.check.loop import CheckLoop
-    from stlc.commands._common import check_budget, load_checked, output_folder, user_code_output
+    from stlc.commands._common import check_budget, load_checked, output_folder
     from stlc.falsify.executors import make_executor
+    from stlc.output import user_code_output
 
     check_budget(args.budget)  # before anything is loaded or simulated
     program: Any = load_checked(args.spec_file, args.format)
@@ -276,8 +277,8 @@ def _keep_inputs(program: Any, check: Any, out_dir: str, iterations: int | None)
     """Refuse (``cannot-write``) an output folder where the check's outputs would replace
     one of its inputs (a source file, the check's ``data`` file or the system's) or stand
     where a folder is (``iterations``: the run's limit, default the check's)."""
-    from stlc.commands._common import CANNOT_WRITE, same_file
     from stlc.diagnostics import fail
+    from stlc.output import CANNOT_WRITE, same_file
 
     data = check.get("data")
     inputs = [
@@ -369,8 +370,8 @@ def write_outputs(
     import numpy as np
 
     from stlc.check.emit import assume_text, certificates, plot_bound_slices, write_json
-    from stlc.commands._common import write_atomic
     from stlc.commands.falsify import plot_trace
+    from stlc.output import write_atomic
     from stlc.traces import write_csv
 
     state = result.state
@@ -513,7 +514,7 @@ def _keep_positives(
     import numpy as np
 
     from stlc.check.emit import assume_text, evaluate_assume, shift_bias
-    from stlc.commands._common import write_atomic
+    from stlc.output import write_atomic
 
     state = result.state
     fm = result.feature_map

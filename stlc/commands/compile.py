@@ -116,8 +116,8 @@ def _json_safe(value: Any) -> Any:
     """``value`` with what JSON has no literal for made text: infinities as "inf" / "-inf"
     (as monitor and falsify print them; ``param cap = inf`` is a value), sets as the text
     form (``[3, 4]``, ``ball(1)``), and anything else unknown as its ``str``."""
-    from stlc.commands.monitor import json_number
     from stlc.ir.program import SetSpec
+    from stlc.output import json_number
 
     if isinstance(value, dict):
         return {str(k): _json_safe(v) for k, v in value.items()}

@@ -130,36 +130,12 @@ def _announce(message: str) -> None:
     sys.stderr.write(message + "\n")
 
 
-def build_objective(path: str, spec_name: str, settings: Any, seed: int) -> Any:
-    """Rebuild the objective in a worker process from its recipe (used by the executors);
-    what the externs print there goes to standard error, as in the main process."""
-    from stlc.commands._common import load_checked, user_code_output
-
-    with user_code_output("json"):
-        problem = make_problem(load_checked(path, "concise"), spec_name, settings, seed, None)
-    return QuietObjective(problem.evaluate)
-
-
-class QuietObjective:
-    """An objective whose user code prints to standard error (a worker shares the parent's
-    standard output, which carries a JSON run's one object)."""
-
-    def __init__(self, fn: Any) -> None:
-        self.fn = fn
-
-    def __call__(self, params: Any) -> Any:
-        from stlc.commands._common import user_code_output
-
-        with user_code_output("json"):
-            return self.fn(params)
-
-
 def guard_outputs(program: Any, out_dir: str, name: str) -> None:
     """Refuse (``cannot-write``) an out folder where the counterexample's CSV or PNG would
     replace one of the program's own sources (the spec file or a file it imports), or where
     a folder stands in the CSV's place."""
-    from stlc.commands._common import CANNOT_WRITE, same_file
     from stlc.diagnostics import fail
+    from stlc.output import CANNOT_WRITE, same_file
 
     inputs = _inputs(program)  # data files and extern modules are read too
     trace = os.path.join(out_dir, f"{name}.counterexample.csv")
@@ -180,45 +156,14 @@ def guard_outputs(program: Any, out_dir: str, name: str) -> None:
                 )
 
 
-def make_problem(program: Any, spec_name: str, settings: Any, seed: int, announce: Any) -> Any:
-    from stlc.diagnostics import fail
-    from stlc.falsify.problem import SPEC_WITHOUT_SYSTEM, FalsificationProblem
-
-    spec = program.specs[spec_name]
-    if spec.system is None or spec.system not in program.systems:
-        raise fail(
-            SPEC_WITHOUT_SYSTEM,
-            f"spec `{spec_name}` is not about a system, so there is nothing to simulate",
-            help="write `spec NAME on SYSTEM = ...` with the system imported",
-        )
-    return FalsificationProblem(
-        program.systems[spec.system], spec, settings, announce=announce, rng_seed=seed
-    )
-
-
-def optimizer_options(settings: Any) -> dict[str, Any]:
-    """Falsifier options of the language -> the optimiser's own option names."""
-    opts: dict[str, Any] = {}
-    extra = dict(settings.options)
-    if settings.population is not None:
-        opts["population"] = settings.population
-    if "elite" in extra and settings.optimizer == "cross-entropy":
-        opts["elite_fraction"] = extra["elite"]
-    if "sigma" in extra:
-        if settings.optimizer == "cmaes":
-            opts["sigma0"] = extra["sigma"]
-        elif settings.optimizer == "annealing":
-            opts["step"] = extra["sigma"]
-    return opts
-
-
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from stlc.commands._common import check_budget, load_checked, output_folder, user_code_output
+    from stlc.commands._common import check_budget, load_checked, output_folder
     from stlc.falsify.executors import CachedFactory, make_executor
     from stlc.falsify.optimizers import make_optimizer
-    from stlc.falsify.problem import Settings, choose_spec
+    from stlc.falsify.problem import Settings, build_objective, choose_spec, make_problem
+    from stlc.output import user_code_output
 
     check_budget(args.budget)
     program: Any = load_checked(args.spec_file, args.format)
@@ -253,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
             else:
                 objective = problem.evaluate
             search = problem.search(objective, executor)
-            optimizer = make_optimizer(settings.optimizer, **optimizer_options(settings))
+            optimizer = make_optimizer(settings.optimizer, **settings.optimizer_options())
             rng = np.random.default_rng(args.seed)
             budget = settings.budget if problem.dimension else 1  # one run: nothing to vary
             with _progress(args.format, budget, spec.name) as on_progress:
@@ -285,7 +230,7 @@ def run(args: argparse.Namespace) -> int:
         "counterexample": counterexample,
     }
     if args.format == "json":
-        from stlc.commands.monitor import json_number
+        from stlc.output import json_number
 
         sys.stdout.write(
             json.dumps({**report, "robustness": json_number(result.best_value)}, indent=2) + "\n"
@@ -455,9 +400,9 @@ def plot_trace(problem: Any, signals: dict[str, Any], path: str, title: str) -> 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from stlc.commands._common import write_figure
     from stlc.falsify.problem import threshold, witness
     from stlc.ir.evaluate import evaluate
+    from stlc.output import write_figure
 
     t = problem.time()
     spec_f = problem.spec.formula

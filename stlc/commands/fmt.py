@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import difflib
 import sys
-from typing import Any, TextIO
+from typing import Any
 
 
 def register(sub: Any) -> None:
@@ -53,39 +53,11 @@ def expand(paths: list[str]) -> list[str]:
     return out
 
 
-def read_lines(stream: TextIO) -> tuple[str, str]:
-    """All of ``stream`` (opened with universal newlines) and the one line ending it used,
-    ``\r\n`` or ``\r``, which formatting keeps; ``\n`` when it used ``\n``, several or none."""
-    text = stream.read()
-    ends = stream.newlines
-    return text, ends if ends in ("\r\n", "\r") else "\n"
-
-
-def format_text(text: str, file: str | None = None) -> tuple[str | None, list[Any]]:
-    """Canonical text of ``text`` (None with diagnostics when it does not parse)."""
-    from stlc.diagnostics import INTERNAL_ERROR, diagnostic
-    from stlc.ir.printer import print_module
-    from stlc.syntax.parser import parse
-
-    module, diags = parse(text, file)
-    if module is None:
-        return None, diags
-    out = print_module(module, text)
-    again, _ = parse(out, file)
-    if again != module:
-        return None, [
-            diagnostic(
-                INTERNAL_ERROR,
-                f"formatting `{file}` would change its meaning; the file was left as it is",
-                help="this is a bug in stlc's printer; please report it with the file",
-            )
-        ]
-    return out, diags
-
-
 def run(args: argparse.Namespace) -> int:
-    from stlc.commands._common import emit_diagnostics, write_atomic
+    from stlc.commands._common import emit_diagnostics
     from stlc.diagnostics import StlcError
+    from stlc.output import write_atomic
+    from stlc.syntax.format import format_text, read_lines
 
     status = 0
     collected: list[Any] = []  # a JSON run prints them as one object at the end

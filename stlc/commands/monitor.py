@@ -14,10 +14,6 @@ from typing import Any
 
 from stlc.diagnostics import code, plural
 
-UNDEFINED_ROBUSTNESS = code(
-    "undefined-robustness",
-    "a spec whose robustness is NaN on the trace (a predicate undefined there)",
-)
 NO_SPECS = code("no-specs", "a file without specs to monitor")
 
 
@@ -49,22 +45,16 @@ def register(sub: Any) -> None:
     p.set_defaults(run=run)
 
 
-def json_number(x: float) -> float | str:
-    """Finite floats as numbers; infinities as the strings "inf" / "-inf" (JSON has none)."""
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    return x
-
-
 def run(args: argparse.Namespace) -> int:
-    from stlc.commands._common import CANNOT_WRITE, load_checked, same_file
+    from stlc.commands._common import load_checked
     from stlc.diagnostics import StlcError, diagnostic, fail
     from stlc.ir import core as C
     from stlc.ir import types as T
     from stlc.ir.program import UNKNOWN_SPEC
+    from stlc.output import CANNOT_WRITE, json_number, same_file
     from stlc.passes.check import lower_spec
     from stlc.passes.typecheck import suggest
-    from stlc.robustness.compile import Robustness
+    from stlc.robustness.compile import UNDEFINED_ROBUSTNESS, Robustness
     from stlc.traces import TRACE_TOO_SHORT, check_length, check_values, read_csv, write_csv
 
     program: Any = load_checked(args.spec_file, args.format)

@@ -322,3 +322,30 @@ def clear_factory_cache() -> None:
     """Forget every function :class:`CachedFactory` built in this process (for tests)."""
     with _FACTORY_LOCK:
         _FACTORY_CACHE.clear()
+
+
+class QuietObjective:
+    """An objective whose user code prints to standard error (a worker shares the parent's
+    standard output, which carries a JSON run's one object)."""
+
+    def __init__(self, fn: Callable[[FloatArray], FloatArray]) -> None:
+        self.fn = fn
+
+    def __call__(self, params: FloatArray) -> FloatArray:
+        from stlc.output import user_code_output
+
+        with user_code_output("json"):
+            return self.fn(params)
+
+
+def worker_objective(path: str, make: Callable[[Any], Any]) -> QuietObjective:
+    """The objective ``make(program).evaluate`` of the spec file ``path``, loaded and checked
+    again in a worker process (what a :class:`CachedFactory`'s recipe builds); what user code
+    prints there, while loading and at every call, goes to standard error. The main process
+    printed the program's warnings already; a worker does not repeat them."""
+    from stlc.output import user_code_output
+    from stlc.passes.check import load_valid
+
+    with user_code_output("json"):
+        problem = make(load_valid(path))
+    return QuietObjective(problem.evaluate)

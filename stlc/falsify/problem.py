@@ -18,11 +18,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.api import AMBIGUOUS_SPEC
 from stlc.diagnostics import Label, Span, StlcError, code, fail
 from stlc.ir import core as C
-from stlc.ir.program import UNKNOWN_SPEC, CheckedSpec, CheckedSystem, Program, SetSpec
-from stlc.robustness.compile import Robustness
+from stlc.ir.program import (
+    AMBIGUOUS_SPEC,
+    UNKNOWN_SPEC,
+    CheckedSpec,
+    CheckedSystem,
+    Program,
+    SetSpec,
+)
+from stlc.robustness.compile import UNDEFINED_ROBUSTNESS, Robustness
 from stlc.system.initial import InitialSet
 from stlc.system.inputs import InputParameterisation
 from stlc.system.simulate import Projector, Simulator
@@ -140,6 +146,21 @@ class Settings:
             control_points_given="control_points" in given,
             parameterised_at=at[0],
         )
+
+    def optimizer_options(self) -> dict[str, Any]:
+        """The falsifier's options of the language under the optimiser's own names."""
+        opts: dict[str, Any] = {}
+        extra = dict(self.options)
+        if self.population is not None:
+            opts["population"] = self.population
+        if "elite" in extra and self.optimizer == "cross-entropy":
+            opts["elite_fraction"] = extra["elite"]
+        if "sigma" in extra:
+            if self.optimizer == "cmaes":
+                opts["sigma0"] = extra["sigma"]
+            elif self.optimizer == "annealing":
+                opts["step"] = extra["sigma"]
+        return opts
 
 
 def _located(err: StlcError, span: Span | None) -> StlcError:
@@ -326,7 +347,6 @@ class FalsificationProblem:
         simulated signal that is NaN (the first in time), else a signal that is infinite
         where the formula reads its NaN predicate sample (``x - x`` of a diverged ``x``),
         else a predicate with no value there (``log`` of a negative)."""
-        from stlc.commands.monitor import UNDEFINED_ROBUSTNESS
 
         one = {k: np.asarray(v)[row] for k, v in signals.items()}
         times = self.time()
@@ -448,3 +468,34 @@ def threshold(pred: C.Pred) -> tuple[C.CExpr, float] | None:
         case C.Op(fn="sub", args=(C.Const(value=float() as c), b)):
             return b, c
     return None
+
+
+def make_problem(
+    program: Program,
+    spec_name: str,
+    settings: Settings,
+    seed: int,
+    announce: Callable[[str], None] | None,
+) -> FalsificationProblem:
+    """The falsification problem of spec ``spec_name`` of ``program`` (``spec-without-system``
+    when the spec is not about a system)."""
+    spec = program.specs[spec_name]
+    if spec.system is None or spec.system not in program.systems:
+        raise fail(
+            SPEC_WITHOUT_SYSTEM,
+            f"spec `{spec_name}` is not about a system, so there is nothing to simulate",
+            help="write `spec NAME on SYSTEM = ...` with the system imported",
+        )
+    return FalsificationProblem(
+        program.systems[spec.system], spec, settings, announce=announce, rng_seed=seed
+    )
+
+
+def build_objective(path: str, spec_name: str, settings: Settings, seed: int) -> Any:
+    """The objective of spec ``spec_name`` in ``path``, rebuilt in a worker process from this
+    recipe (:func:`stlc.falsify.executors.worker_objective`)."""
+    from stlc.falsify.executors import worker_objective
+
+    return worker_objective(
+        path, lambda program: make_problem(program, spec_name, settings, seed, None)
+    )

@@ -18,6 +18,9 @@ from stlc.ir.types import Type
 
 #: the one registration of the code every command and the API raise for an undeclared name
 UNKNOWN_SPEC = code("unknown-spec", "a spec name the file does not declare")
+AMBIGUOUS_SPEC = code(
+    "ambiguous-spec", "a file with several specs and no choice of one (--spec, or a name)"
+)
 
 
 @dataclass(frozen=True)

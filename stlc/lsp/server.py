@@ -431,7 +431,7 @@ def create_server() -> StlcLanguageServer:
     async def formatting(
         ls: StlcLanguageServer, params: L.DocumentFormattingParams
     ) -> list[L.TextEdit] | None:
-        from stlc.commands.fmt import format_text, read_lines
+        from stlc.syntax.format import format_text, read_lines
 
         doc = ls.document(params.text_document.uri)
         text = doc.source

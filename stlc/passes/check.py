@@ -17,7 +17,7 @@ import os
 import re
 from collections.abc import Callable
 
-from stlc.diagnostics import Diagnostic, Severity, Span, code, diagnostic
+from stlc.diagnostics import Diagnostic, Severity, Span, StlcError, code, diagnostic
 from stlc.ir import core as C
 from stlc.ir import surface as S
 from stlc.ir import types as T
@@ -118,6 +118,15 @@ def load(
     root = loader.load(path, text)
     checker = Checker(loader)
     program = checker.program(root)
+    return program
+
+
+def load_valid(path: str) -> Program:
+    """:func:`load`, raising :class:`StlcError` (exit 2) with the program's diagnostics when
+    it has errors; its warnings stay in ``program.diagnostics`` for the caller."""
+    program = load(path)
+    if not program.ok:
+        raise StlcError(list(program.diagnostics), exit_code=2)
     return program
 
 

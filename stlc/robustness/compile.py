@@ -24,8 +24,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc.diagnostics import code
 from stlc.ir import core as C
 from stlc.robustness import kernels as K
+
+UNDEFINED_ROBUSTNESS = code(
+    "undefined-robustness",
+    "a spec whose robustness is NaN on the trace (a predicate undefined there)",
+)
 
 Array = NDArray[np.float64]
 

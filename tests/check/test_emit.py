@@ -46,7 +46,7 @@ def test_text_evaluates_to_the_bound(tmp_path: Path, spec: Path, planes: int, re
     path = tmp_path / "bound.assume.stl"
     text = assume_text(program, check, bound, name, str(tmp_path), ["a header"])
     path.write_text(text)
-    from stlc.commands.fmt import format_text
+    from stlc.syntax.format import format_text
 
     assert format_text(text)[0] == text  # written in the canonical layout (fmt --check clean)
     states = _random_states(system, 500, rng)

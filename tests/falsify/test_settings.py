@@ -96,7 +96,7 @@ def test_without_falsifiers_the_defaults_apply(tmp_path: Path) -> None:
 
 
 def test_snap_reaches_the_search_problem(tmp_path: Path) -> None:
-    from stlc.commands.falsify import make_problem
+    from stlc.falsify.problem import make_problem
 
     prog = _program(tmp_path, "falsifier for low = uniform(snap = 0.25)\n")
     for spec, snap in (("low", 0.25), ("high", 0.0)):
@@ -115,8 +115,8 @@ def test_snap_of_a_half_or_more_is_a_coded_diagnostic(tmp_path: Path) -> None:
 def test_the_default_control_points_fit_a_short_run(tmp_path: Path) -> None:
     """A 0.5 s spec at dt = 0.1 s has 6 samples: the default 10 points were an error the
     user never asked for; a given 10 still is one."""
-    from stlc.commands.falsify import make_problem
     from stlc.diagnostics import StlcError
+    from stlc.falsify.problem import make_problem
 
     prog = _program(tmp_path, "spec short = always[0, 0.5 s] (x <= 2.0)\n")
     problem = make_problem(prog, "short", _settings(prog, "short"), 0, None)

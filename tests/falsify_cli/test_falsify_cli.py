@@ -14,10 +14,9 @@ import pytest
 
 from stlc.cli import main
 from stlc.commands._common import load_checked
-from stlc.commands.falsify import build_objective, make_problem
 from stlc.falsify.executors import CachedFactory, InProcessExecutor, ProcessExecutor
 from stlc.falsify.optimizers import SearchProblem, make_optimizer
-from stlc.falsify.problem import Settings
+from stlc.falsify.problem import Settings, build_objective, make_problem
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = Path(__file__).parent / "data"

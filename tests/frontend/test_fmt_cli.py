@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from stlc.cli import main
-from stlc.commands.fmt import format_text
+from stlc.syntax.format import format_text
 from stlc.syntax.parser import parse
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -213,7 +213,7 @@ def test_fmt_that_cannot_write_keeps_every_file(
     """A failed write (here: the disk is full when the new text is renamed into place) is a
     `cannot-write` diagnostic with exit 2; the file keeps its text, no temporary file is left,
     and the next file is still formatted."""
-    import stlc.commands._common as common
+    import stlc.output as common
 
     first, second = tmp_path / "a.stl", tmp_path / "b.stl"
     first.write_text("spec   a = true\n", encoding="utf-8")
@@ -328,7 +328,7 @@ def test_fmt_respects_a_read_only_file(
 ) -> None:
     """The rename replaced a file the user may not write (only the folder's permission
     counted). os.access is patched: root may write anything, so chmod alone proves nothing."""
-    import stlc.commands._common as common
+    import stlc.output as common
 
     locked = tmp_path / "locked.stl"
     locked.write_text("spec   a = true\n", encoding="utf-8")

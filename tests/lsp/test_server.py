@@ -164,7 +164,7 @@ async def test_hover(client: StlcClient, workdir: Path) -> None:
 
 
 async def test_formatting_uses_the_fmt_printer(client: StlcClient, workdir: Path) -> None:
-    from stlc.commands.fmt import format_text
+    from stlc.syntax.format import format_text
 
     messy = "spec   ok=always[0,1 s](x>=0)   // keep me\nsignal x : real\nparam dt = 0.1 s\n"
     uri = await _open(client, workdir / "messy.stl", messy)

@@ -13,9 +13,8 @@ import numpy as np
 import pytest
 
 from stlc.commands._common import load_checked
-from stlc.commands.falsify import make_problem
 from stlc.diagnostics import StlcError
-from stlc.falsify.problem import Settings
+from stlc.falsify.problem import Settings, make_problem
 from stlc.system.initial import InitialSet
 from stlc.system.inputs import InputParameterisation
 from stlc.system.simulate import Simulator

@@ -1,0 +1,99 @@
+"""Where stlc's output goes, for every layer: files written atomically (``cannot-write``),
+PNG figures, JSON numbers, and what user code prints during a JSON run."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+from stlc.diagnostics import StlcError, code, fail
+
+CANNOT_WRITE = code("cannot-write", "an output folder or file cannot be created or written")
+
+
+def json_number(x: float) -> float | str:
+    """Finite floats as numbers; infinities as the strings "inf" / "-inf" (JSON has none)."""
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return x
+
+
+@contextmanager
+def user_code_output(fmt: str) -> Iterator[None]:
+    """While a command runs user code (extern modules), what that code prints goes to
+    standard error in a ``--format json`` run, so that standard output is the one JSON
+    object (an extern's ``print`` corrupted it); other formats are left alone."""
+    if fmt != "json":
+        yield
+        return
+    from contextlib import redirect_stdout
+
+    with redirect_stdout(sys.stderr):
+        yield
+
+
+def same_file(a: str, b: str) -> bool:
+    """Whether paths ``a`` and ``b`` name the same existing file (links resolved); ``-``
+    (standard input or output) is never a file."""
+    if "-" in (a, b):
+        return False
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+def write_atomic(path: str, data: str | bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file renamed into place, so that an
+    interruption leaves either the old file or the new one, never half of one. An OS error
+    (no such folder, no permission, disk full) raises ``cannot-write`` and leaves ``path``
+    as it was. A symbolic link is followed: its target is replaced and the link kept."""
+    path = os.path.realpath(path)
+    directory = os.path.dirname(path)
+    if os.path.exists(path) and not os.access(path, os.W_OK):
+        # a rename would replace it all the same: respect the file's own permission
+        raise _cannot_write(path, PermissionError(13, "the file is read-only"))
+    try:
+        os.makedirs(directory, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".stlc-", suffix=".tmp", dir=directory)
+    except OSError as exc:
+        raise _cannot_write(path, exc) from None
+    try:
+        if isinstance(data, bytes):
+            with os.fdopen(fd, "wb") as fb:
+                fb.write(data)
+        else:
+            with os.fdopen(fd, "w", encoding="utf-8") as ft:
+                ft.write(data)
+        if os.path.exists(path):
+            os.chmod(tmp, os.stat(path).st_mode & 0o7777)
+        else:
+            os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException as exc:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise _cannot_write(path, exc) from None
+        raise
+
+
+def _cannot_write(path: str, exc: OSError) -> StlcError:
+    return fail(CANNOT_WRITE, f"cannot write `{path}`: {exc.strerror or exc}")
+
+
+def write_figure(fig: Any, path: str, dpi: int = 90) -> None:
+    """Render a matplotlib figure to PNG in memory, close it, and write it atomically."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    write_atomic(path, buf.getvalue())
