@@ -200,7 +200,3 @@ def fail(
 ) -> StlcError:
     """Return (for ``raise``) an :class:`StlcError` with one diagnostic of ``code_name``."""
     return StlcError(diagnostic(code_name, message, span, help=help, label=label))
-
-
-def has_errors(diagnostics: Iterable[Diagnostic]) -> bool:
-    return any(d.is_error for d in diagnostics)

@@ -158,20 +158,6 @@ def _concat(a: dict[str, Array], b: Mapping[str, Array]) -> dict[str, Array]:
     return {k: np.concatenate([a[k], np.asarray(b[k])]) for k in a}
 
 
-def _formula_signals(f: C.Formula) -> set[str]:
-    """Names of the signals a formula's predicates read."""
-    match f:
-        case C.Pred(expr=e):
-            return C.signals_of(e)
-        case C.And(args=args) | C.Or(args=args):
-            return set().union(*(_formula_signals(a) for a in args))
-        case C.Not(arg=a) | C.Unary(arg=a):
-            return _formula_signals(a)
-        case C.Binary(left=left, right=right):
-            return _formula_signals(left) | _formula_signals(right)
-    return set()
-
-
 def first_violation(formula: C.Formula, signals: Mapping[str, Array]) -> int | None:
     """The first sample at which a violated formula is seen to fail, for one trace (signals
     ``[T(, n)]``): for ``always`` the first sample of its window where the argument fails
@@ -729,7 +715,7 @@ class CheckLoop:
         steps = next(iter(one.values())).shape[0]
         k = found if found is not None else steps - 1
         states = {s.name for s in self.system.states}
-        reads_other = bool(_formula_signals(formula) - states)
+        reads_other = bool(C.formula_signals(formula) - states)
         # empty when the spec reads only states and fails at t = 0: no input decides it
         return slice(0, k + 1 if reads_other else k)
 

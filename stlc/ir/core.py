@@ -144,7 +144,6 @@ class Binary:
 
 Formula: TypeAlias = Pred | BoolConst | Not | And | Or | Unary | Binary
 
-FUTURE_OPS = frozenset({"always", "eventually", "next", "next_strong", "until", "release"})
 PAST_OPS = frozenset({"historically", "once", "prev", "prev_strong", "since", "trigger"})
 # ``next``/``prev`` are weak (true, +inf, past the end of the trace); their exact duals are the
 # strong forms (-inf there), so that negation normal form preserves robustness at every sample.
@@ -174,6 +173,13 @@ def subformulas(f: Formula) -> tuple[Formula, ...]:
             return (left, right)
         case _:
             return ()
+
+
+def formula_signals(f: Formula) -> set[str]:
+    """Names of the signals a formula's predicates read."""
+    if isinstance(f, Pred):
+        return signals_of(f.expr)
+    return set().union(*(formula_signals(g) for g in subformulas(f)))
 
 
 def horizon(f: Formula) -> int | None:

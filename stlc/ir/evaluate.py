@@ -10,7 +10,6 @@ each time (the cache is keyed on identity: hashing a frozen tree costs its size)
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from itertools import combinations_with_replacement
 from math import comb
 from typing import Any
 
@@ -25,17 +24,6 @@ Array = NDArray[Any]
 def monomial_count(n_vars: int, degree: int) -> int:
     """Number of monomials of degree <= ``degree`` in ``n_vars`` variables: C(n + D, D)."""
     return comb(n_vars + degree, degree)
-
-
-def monomial_exponents(n_vars: int, degree: int) -> list[tuple[int, ...]]:
-    """Variable-index tuples of every monomial of degree <= D: constant first, then by degree,
-    and within a degree in colexicographic order (``x0, x1, x0*x0, x0*x1, x1*x1, x0*x2, ...``),
-    the order in which :func:`evaluate` stacks them."""
-    out: list[tuple[int, ...]] = []
-    for d in range(degree + 1):
-        combos = combinations_with_replacement(range(n_vars), d)
-        out.extend(sorted(combos, key=lambda t: tuple(reversed(t))))
-    return out
 
 
 def _expand(a: Array, a_shape: tuple[int, ...], b_shape: tuple[int, ...]) -> Array:

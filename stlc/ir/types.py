@@ -87,10 +87,6 @@ def shape(t: Type) -> tuple[int, ...]:
     return (t.dim,) if isinstance(t, VecT) else ()
 
 
-def vec_or_scalar(n: int) -> Type:
-    return REAL if n == 1 else VecT(n)
-
-
 def parse_type_name(name: str) -> Type | None:
     """The built-in type called ``name`` (``real``, ``bool``, ``int``, ``vecN``), or None."""
     if name == "real":

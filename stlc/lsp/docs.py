@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from stlc.ir import surface as S
 from stlc.ir.printer import print_expr
-from stlc.syntax.parser import ALIASES, BINARY_TEMPORAL, BOOL_OPS, OPERATOR_WORDS, UNARY_TEMPORAL
+from stlc.syntax.parser import BINARY_TEMPORAL, BOOL_OPS, OPERATOR_WORDS, UNARY_TEMPORAL
 
 #: where each diagnostic code is documented: a section of docs/language.md whose heading is the
 #: code itself, so that the heading's anchor is the code (override with the `docsUrl`
@@ -175,12 +175,6 @@ def function_hover(name: str) -> str | None:
         return None
     signature, meaning = entry
     return f"**`{signature}`**: built-in function, {meaning}.\n\nSee [functions]({DOCS_URL})."
-
-
-def is_operator_word(word: str) -> bool:
-    """Whether ``word`` is always an operator (single-letter aliases are ordinary names except
-    right before an interval, so the caller decides for those)."""
-    return (word in UNARY_TEMPORAL or word in BINARY_TEMPORAL) and word not in ALIASES
 
 
 def interval_words(interval: S.Interval | None) -> str:

@@ -603,7 +603,7 @@ class Checker:
             return None
         dt = self.spec_dt(system, entry.path)
         samples = C.horizon(formula) if dt is not None else None
-        signals = tuple(sorted(_formula_signals(formula)))
+        signals = tuple(sorted(C.formula_signals(formula)))
         checked = CheckedSpec(
             name=decl.name,
             kind="spec" if isinstance(decl, S.Spec) else "assume",
@@ -1189,15 +1189,6 @@ def _map_preds(f: C.Formula, fn: Callable[[C.CExpr], C.CExpr]) -> C.Formula:
     return f
 
 
-def _formula_signals(f: C.Formula) -> set[str]:
-    if isinstance(f, C.Pred):
-        return C.signals_of(f.expr)
-    out: set[str] = set()
-    for sub_f in C.subformulas(f):
-        out |= _formula_signals(sub_f)
-    return out
-
-
 # ------------------------------------------------------------------ systems
 
 
@@ -1712,7 +1703,7 @@ class SystemChecker:
                 if f is None:
                     continue
                 f = _map_preds(nnf(f), lambda e: inline(e, defs))
-                other = sorted(_formula_signals(f) - own)
+                other = sorted(C.formula_signals(f) - own)
                 if other:
                     self.error(
                         INIT_READS_INPUT,

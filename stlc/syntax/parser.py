@@ -73,11 +73,6 @@ _CONTINUE_AFTER = {
     "CMP", "ADD_OP", "MUL_OP", "POW", "EQUAL", "COMMA", "IN", "IF", "THEN", "ELSE", "DOT",
     "SPLIT", "COLON",
 }  # fmt: skip
-# ... and before these (a line that starts with a binary operator other than `-`).
-_CONTINUE_BEFORE = {
-    "AND", "OR", "XOR", "IMPLIES", "IFF", "BIN_TEMPORAL", "CMP", "MUL_OP", "POW", "THEN",
-    "ELSE", "SPLIT",
-}  # fmt: skip
 _OPEN = {"LPAR": "RPAR", "LSQB": "RSQB", "LBRACE": "RBRACE"}
 _CLOSE = {v: k for k, v in _OPEN.items()}
 _CLOSER = {"(": ")", "[": "]", "{": "}"}

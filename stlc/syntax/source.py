@@ -38,14 +38,6 @@ class Source:
         end_line, end_column = self.position(end)
         return Span(self.name, start, end, line, column, end_line, end_column)
 
-    def line_text(self, line: int) -> str:
-        """The text of 1-based ``line`` without its newline."""
-        if line < 1 or line > len(self._line_starts):
-            return ""
-        start = self._line_starts[line - 1]
-        end = self._line_starts[line] - 1 if line < len(self._line_starts) else len(self.text)
-        return self.text[start:end].rstrip("\r")
-
     @property
     def line_count(self) -> int:
         return len(self._line_starts)

@@ -110,7 +110,7 @@ class InitialSet:
                 self.constraints.append(f)
         # a state in a ball that init does not mention starts anywhere in its ball (as one in
         # a box starts anywhere in its box)
-        mentioned = _signals_read(preds)
+        mentioned = set().union(*(C.formula_signals(f) for f in preds))
         for st in sysm.states:
             ball = st.set
             if ball is None or ball.kind != "ball" or st.name in mentioned:
@@ -556,18 +556,6 @@ def _bool_literal(e: C.CExpr) -> tuple[str, float] | None:
         ) if yes == np.inf and no == -np.inf:
             return name, value
     return None
-
-
-def _signals_read(formulas: list[C.Formula]) -> set[str]:
-    """The signals the predicates of ``formulas`` read."""
-    found: set[str] = set()
-    stack = list(formulas)
-    while stack:
-        f = stack.pop()
-        if isinstance(f, C.Pred):
-            found |= C.signals_of(f.expr)
-        stack.extend(C.subformulas(f))
-    return found
 
 
 def _set_constraint(name: str, shape: tuple[int, ...], spec: object) -> C.Formula:

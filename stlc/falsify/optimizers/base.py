@@ -33,7 +33,7 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -388,22 +388,6 @@ class Optimizer(abc.ABC):
         size = batch_size if batch_size is not None else option
         size = self.default_population if size is None else size
         return min(size, max(budget.remaining, self.min_population))
-
-
-class OptimizerLike(Protocol):
-    """What the falsifier needs of an optimiser (:class:`Optimizer` implements it)."""
-
-    name: ClassVar[str]
-
-    def minimize(
-        self,
-        problem: SearchProblem,
-        budget: int,
-        rng: np.random.Generator,
-        stop_at_negative: bool = True,
-        batch_size: int | None = None,
-        on_progress: Callable[[Progress], None] | None = None,
-    ) -> SearchResult: ...
 
 
 def _check_positive_int(what: str, value: object) -> None:
