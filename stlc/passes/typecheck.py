@@ -196,6 +196,12 @@ def equality_warnings(formula: C.Formula | None, elab: Elaborator) -> list[Diagn
     return [d for pred, d in elab.equality_lints if id(pred) in positive]
 
 
+def _scalar_constant(typed: Typed) -> float | None:
+    """The value of a scalar constant expression (after folding), else None."""
+    value = typed.expr.value if isinstance(typed.expr, C.Const) else None
+    return float(value) if isinstance(value, int | float) else None
+
+
 def _shape(t: T.Type) -> tuple[int, ...]:
     return T.shape(t)
 
@@ -770,6 +776,16 @@ class Elaborator:
                 r = self.scalar(positional[1], "saturation radius")
                 if x is None or r is None:
                     return None
+                radius = _scalar_constant(r)
+                if radius is not None and radius < 0:
+                    self.error(
+                        BAD_ARGUMENT,
+                        f"`sat` needs a radius >= 0, not {radius:g}",
+                        positional[1].span,
+                        help="sat(x, r) scales x down to length r when it is longer; a negative"
+                        " r would flip its sign",
+                    )
+                    return None
                 return self._fold(Typed(x.type, C.Op("sat", (x.expr, r.expr), _shape(x.type))))
             case "clip":
                 if not arity(3, 3):
@@ -777,6 +793,15 @@ class Elaborator:
                 x = self.number(positional[0])
                 lo, hi = self.scalar(positional[1], "bound"), self.scalar(positional[2], "bound")
                 if x is None or lo is None or hi is None:
+                    return None
+                low, high = _scalar_constant(lo), _scalar_constant(hi)
+                if low is not None and high is not None and low > high:
+                    self.error(
+                        BAD_ARGUMENT,
+                        f"`clip` needs lo <= hi, not {low:g} > {high:g}",
+                        e.span,
+                        help="clip(x, lo, hi) limits x to [lo, hi]; swap the bounds",
+                    )
                     return None
                 return self._fold(
                     Typed(x.type, C.Op("clip", (x.expr, lo.expr, hi.expr), _shape(x.type)))
