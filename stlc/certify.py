@@ -73,6 +73,8 @@ TOO_FEW_SAMPLES = code(
 _RTOL = 4.0 * float(np.finfo(np.float64).eps)
 #: absolute width: negligible, so that the relative width decides
 _XTOL = 1e-300
+#: the largest binomial tail summed term by term (above it: the incomplete beta function)
+_SUMMED_TERMS = 1_000_000
 
 
 # --------------------------------------------------------------------------- validation
@@ -121,13 +123,20 @@ def binomial_tail(n: int, m: int, eps: float) -> float:
 
     ``log sum_{j=0}^{m} C(n, j) eps^j (1 - eps)^(n - j)``, summed by ``logsumexp`` over the log
     pmf ``log C(n, j) + xlogy(j, eps) + xlog1py(n - j, -eps)`` so that tails far below the
-    smallest double stay exact.
+    smallest double stay exact. Above ``_SUMMED_TERMS`` terms it is the incomplete beta
+    function instead (constant memory; -inf where that tail underflows).
     Returns 0.0 when ``m >= n`` and ``-inf`` when ``m < 0``.
     """
     if m < 0:
         return -math.inf
     if m >= n:
         return 0.0
+    if m > _SUMMED_TERMS:
+        # a sum of m + 1 terms would take m * 8 bytes per array (Helly dimensions of 10^8
+        # died on numpy's MemoryError); the regularised incomplete beta function is the same
+        # tail, P[Bin(n, eps) <= m] = 1 - I_eps(m + 1, n - m), to ~1e-9 relative in the log
+        tail = float(special.betaincc(m + 1.0, float(n - m), eps))
+        return math.log(tail) if tail > 0.0 else -math.inf
     j = np.arange(m + 1, dtype=np.float64)
     logpmf = log_binomial(n, m) + special.xlogy(j, eps) + special.xlog1py(n - j, -eps)
     return float(special.logsumexp(logpmf))
@@ -145,6 +154,14 @@ def log_binomial(n: int, m: int) -> NDArray[np.float64]:
     j = np.arange(m + 1, dtype=np.float64)
     out: NDArray[np.float64] = j * math.log(n) + falling - special.gammaln(j + 1.0)
     return out
+
+
+def _log_choose(n: int, k: int) -> float:
+    """``log C(n, k)`` (``k <= n``): :func:`log_binomial`'s last term, or, above
+    ``_SUMMED_TERMS``, ``-log(n + 1) - log B(n - k + 1, k + 1)`` in constant memory."""
+    if k <= _SUMMED_TERMS:
+        return float(log_binomial(n, k)[-1])
+    return -math.log1p(n) - float(special.betaln(n - k + 1.0, k + 1.0))
 
 
 def _solve_eps(h: Callable[[float], float]) -> float:
@@ -267,7 +284,7 @@ def wait_and_judge_eps(n: int, k: int, beta: float) -> float:
         )
     if k == n:
         return 1.0
-    offset = math.log(beta) - math.log(n + 1.0) - float(log_binomial(n, k)[-1])
+    offset = math.log(beta) - math.log(n + 1.0) - _log_choose(n, k)
 
     def h(log_t: float) -> float:
         # the left-hand side decreases in t, so it increases in eps = 1 - t
@@ -285,6 +302,9 @@ def _log_upper_tail(n: int, k: int, eps: float) -> float:
     conditioned. Otherwise the median is at most k, so the terms from ``j = k + 1`` on decrease;
     they are summed (in logs) until the last is below ``e^-80`` of the first, doubling the range.
     """
+    if k > _SUMMED_TERMS:  # as in binomial_tail: P[Bin(n, eps) >= k + 1] = I_eps(k + 1, n - k)
+        tail = float(special.betainc(k + 1.0, float(n - k), eps))
+        return math.log(tail) if tail > 0.0 else -math.inf
     lower = binomial_tail(n, k, eps)
     if lower < -math.log(2.0):
         return math.log1p(-math.exp(lower))

@@ -248,3 +248,22 @@ def test_huge_sample_counts_reach_the_poisson_limit(n: int) -> None:
             lambda x, m=m: stats.poisson.cdf(m, x) - 1e-6, 1e-3, 100.0, xtol=1e-14
         )
         assert n * eps == pytest.approx(lam, rel=1e-6)
+
+
+def test_huge_dimensions_use_the_incomplete_beta_function(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A Helly dimension or support count of 10^8 summed 10^8 terms in arrays of 760 MB each
+    (numpy's MemoryError, an internal error). Above ``_SUMMED_TERMS`` the tails are
+    incomplete beta functions instead: checked here against the summed path by lowering the
+    threshold, and then at d = k = 10^8 itself."""
+    cases = [(20_000, 3_000), (5_000, 4_990), (10**9, 2_500)]
+    summed = [
+        (certify.a_priori_eps(n, d, 1e-6), certify.wait_and_judge_eps(n, d, 1e-6)) for n, d in cases
+    ]
+    monkeypatch.setattr(certify, "_SUMMED_TERMS", 1_000)
+    for (n, d), (a_priori, w_and_j) in zip(cases, summed, strict=True):
+        assert certify.a_priori_eps(n, d, 1e-6) == pytest.approx(a_priori, rel=1e-8)
+        assert certify.wait_and_judge_eps(n, d, 1e-6) == pytest.approx(w_and_j, rel=1e-8)
+    monkeypatch.undo()
+    eps = certify.a_priori_eps(2 * 10**8, 10**8, 1e-6)
+    assert 0.5 < eps < 0.5003  # d / N, plus the confidence margin
+    assert certify.wait_and_judge_eps(2 * 10**8, 10**8, 1e-6) > eps
