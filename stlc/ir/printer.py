@@ -285,23 +285,33 @@ class _Out:
         indent: str = "",
         first_line: int | None = None,
         count: int = 1,
+        outer: str | None = None,
+        line_comments: bool = True,
     ) -> None:
         """Append comments that start on ``end_line`` (or inside the statement) to its last line.
         When the statement's ``count`` printed lines are its source lines one for one (source
         lines ``first_line`` to ``end_line``), a comment inside it stays on its own line
         instead, so that the comments of a statement kept on several lines are not joined.
+        Otherwise a comment on one of the statement's inner source lines goes on its own line
+        before it, at ``outer`` (the statement's indent), so that no two comments are joined.
         A comment that spans lines cannot trail: it follows on its own lines, at ``indent``, as
         an own-line comment there would be printed, so that formatting again changes nothing."""
         extra: dict[int, list[str]] = {}
         blocks: list[str] = []
+        hoisted: list[str] = []
         same_layout = (
             first_line is not None and end_line is not None and end_line - first_line + 1 == count
         )
         while self.comments and (
             (until is not None and self.comments[0].span.start < until)
-            or (end_line is not None and self.comments[0].span.line == end_line)
+            or (line_comments and end_line is not None and self.comments[0].span.line == end_line)
         ):
             c = self.comments.pop(0)
+            if not same_layout and end_line is not None and c.span.line < end_line:
+                # the statement's lines are rejoined: a comment on one of its inner lines
+                # goes on its own line before it, not into one trailing comment with others
+                hoisted.append(c.text)
+                continue
             if "\n" in c.text:
                 blocks.append(c.text)
                 continue
@@ -315,6 +325,12 @@ class _Out:
             if 0 <= at < len(self.lines):
                 self.trailing_at[at] = len(self.lines[at])
                 self.lines[at] = self.lines[at] + "  " + " ".join(texts)
+        if hoisted:
+            at = max(len(self.lines) - count, 0)
+            own = outer if outer is not None else indent
+            self.lines[at:at] = [own + text for text in hoisted]
+            shift = len(hoisted)
+            self.trailing_at = {i + shift * (i >= at): w for i, w in self.trailing_at.items()}
         self.lines.extend(indent + text for text in blocks)
 
     def aligned(self) -> list[str]:
@@ -348,7 +364,11 @@ class _Out:
         if between.count("\n") >= 2 and self.lines[-1].strip() and not self.lines[-1].endswith("{"):
             self.lines.append("")
 
-    def statement(self, node_span: object, lines: list[str], indent: str) -> None:
+    def statement(
+        self, node_span: object, lines: list[str], indent: str, *, line_comments: bool = True
+    ) -> None:
+        """Emit ``lines`` with the comments before them, those inside the statement, and
+        (unless not ``line_comments``) those after it on its last source line."""
         from stlc.diagnostics import Span
 
         span = node_span if isinstance(node_span, Span) else None
@@ -357,9 +377,10 @@ class _Out:
             self.blank_line_before(span.start)
         self.lines.extend(lines)
         if span is not None:
-            # after a block's header (`... {`) a comment on its own line is inside the block
+            # after a block's header (`... {`) a comment on its own line is in the block
             inner = indent + INDENT if lines and lines[-1].endswith("{") else indent
-            self.trailing(span.end_line, span.end, inner, span.line, max(len(lines), 1))
+            count = max(len(lines), 1)
+            self.trailing(span.end_line, span.end, inner, span.line, count, indent, line_comments)
             self.last_end = span.end
 
 
@@ -421,7 +442,7 @@ def _emit(out: _Out, item: object, indent: str) -> None:
             _block(out, item, f"{indent}dynamics {kind}({_args(args)}) {{", equations, indent)
         case S.Init(constraints=constraints, span=span):
             header = f"{indent}init {{"
-            out.statement(_head_span(span), [header], indent)
+            _header(out, span, header, indent, constraints[0] if constraints else None)
             for c in constraints:
                 text = print_expr(c)
                 if text.startswith("+"):  # a line starting with `+` continues the one before
@@ -442,20 +463,48 @@ def _emit(out: _Out, item: object, indent: str) -> None:
             out.statement(getattr(item, "span", None), _item_lines(item, indent), indent)
 
 
-def _head_span(span: object) -> object:
-    """A span covering only the first line of a block, for its header's trailing comment."""
+def _header(out: _Out, node_span: object, header: str, indent: str, first: object) -> None:
+    """A block's header line, with the comments inside the header (before its ``{``) and on
+    the ``{``'s line. When the block's first child starts on that line too (``init { x in
+    [0, 1]  // why``), the line's comments after the ``{`` are the child's: it is printed on
+    its own line and takes them there."""
+    from stlc.diagnostics import Span
+
+    head = _head_span(node_span, out)
+    child = getattr(first, "span", None)
+    same_line = isinstance(head, Span) and isinstance(child, Span) and child.line == head.end_line
+    out.statement(head, [header], indent, line_comments=not same_line)
+
+
+def _head_span(span: object, out: _Out) -> object:
+    """The span of a block's header: from its start to its ``{`` (the first one outside a
+    comment), or its first character when the source is unknown."""
     from stlc.diagnostics import Span
 
     if not isinstance(span, Span):
         return None
-    return Span(
-        span.file, span.start, span.start + 1, span.line, span.column, span.line, span.column
-    )
+    brace = -1
+    if out.source is not None:
+        at = span.start
+        while 0 <= at < span.end:
+            at = out.source.find("{", at, span.end)
+            inside = next((c for c in out.comments if c.span.start <= at < c.span.end), None)
+            if inside is None:
+                break
+            at = inside.span.end
+        brace = at
+    if brace < 0 or out.source is None:
+        return Span(
+            span.file, span.start, span.start + 1, span.line, span.column, span.line, span.column
+        )
+    line = span.line + out.source.count("\n", span.start, brace)
+    column = brace - out.source.rfind("\n", 0, brace)
+    return Span(span.file, span.start, brace + 1, span.line, span.column, line, column)
 
 
 def _block(out: _Out, node: object, header: str, items: Sequence[object], indent: str) -> None:
     span = getattr(node, "span", None)
-    out.statement(_head_span(span), [header], indent)
+    _header(out, span, header, indent, items[0] if items else None)
     for child in items:
         _emit(out, child, indent + INDENT)
     _close(out, span, indent)
@@ -472,6 +521,19 @@ def _close(out: _Out, span: object, indent: str) -> None:
         out.last_end = span.end
 
 
+def _attached_comments(out: _Out, start: int) -> int:
+    """Where the run of comments right above offset ``start`` begins (no blank line between
+    them, nor between the last and ``start``): ``start`` itself when there is none."""
+    if out.source is None:
+        return start
+    at = start
+    for c in reversed([c for c in out.comments if c.span.start < start]):
+        if out.source.count("\n", c.span.end, at) >= 2:
+            break
+        at = c.span.start
+    return at
+
+
 def print_module(module: S.Module, source: str | None = None) -> str:
     """Canonical text of ``module``; ``source`` (its original text) lets comments and single
     blank lines between statements be kept."""
@@ -483,11 +545,15 @@ def print_module(module: S.Module, source: str | None = None) -> str:
             isinstance(item, S.Check) and item.items is None
         )
         if i > 0 and (is_block or isinstance(module.items[i - 1], S.System | S.Check)):
+            # a blank line sets a block apart: before the comments right above the item
+            # (they are about it), after any that a blank line separates from it
             start = span.start if span is not None else None
             if start is not None:
-                out.leading(start, "")
+                out.leading(_attached_comments(out, start), "")
             if out.lines and out.lines[-1] != "":
                 out.lines.append("")
+            if start is not None:
+                out.leading(start, "")
         _emit(out, item, "")
     out.leading(None, "")
     text = "\n".join(out.aligned()).rstrip("\n")

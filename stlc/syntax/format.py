@@ -1,8 +1,9 @@
 """Source text -> canonical text, for ``stlc fmt`` and the language server's formatting.
 
 The printer (:mod:`stlc.ir.printer`) keeps comments and prints parentheses where they help
-the reader; :func:`format_text` checks that its result parses back to the same surface IR and
-gives nothing (an internal error) otherwise, so formatting never changes a spec's meaning.
+the reader; :func:`format_text` checks that its result parses back to the same surface IR with
+the same comments in the same order, and gives nothing (an internal error) otherwise, so
+formatting never changes a spec's meaning nor loses, merges or reorders a comment.
 """
 
 from __future__ import annotations
@@ -29,11 +30,15 @@ def format_text(text: str, file: str | None = None) -> tuple[str | None, list[An
         return None, diags
     out = print_module(module, text)
     again, _ = parse(out, file)
-    if again != module:
+    lost = again is not None and [c.text for c in again.comments] != [
+        c.text for c in sorted(module.comments, key=lambda c: c.span.start)
+    ]
+    if again != module or lost:
+        what = "its comments" if again == module else "its meaning"
         return None, [
             diagnostic(
                 INTERNAL_ERROR,
-                f"formatting `{file}` would change its meaning; the file was left as it is",
+                f"formatting `{file}` would change {what}; the file was left as it is",
                 help="this is a bug in stlc's printer; please report it with the file",
             )
         ]

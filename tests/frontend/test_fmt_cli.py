@@ -420,3 +420,59 @@ def test_fmt_diff_splits_lines_at_newlines_only(
     assert main(["fmt", "--diff", str(path)]) == 0
     diff = capsys.readouterr().out
     assert "No newline" not in diff and "-signal x:real // a\u2028b\n" in diff
+
+
+REJOINED = [
+    # own-line comments between the lines of a formula printed on one line
+    (
+        "signal x: real\nsignal y: real\nspec s = always[0, 1 s] (x > 0\n  // first\n"
+        "  and y > 0\n  // second\n  and x < 10)  // last\n",
+        "// first\n// second\nspec s = always[0, 1 s] (x > 0 and y > 0 and x < 10)  // last\n",
+    ),
+    # trailing comments on the inner lines of a call and a list
+    (
+        "signal x: real\nsignal u: real\nfalsifier for s = cmaes(budget = 100,  // small\n"
+        "  control_points = 3)  // few\n",
+        "// small\nfalsifier for s = cmaes(budget = 100, control_points = 3)  // few\n",
+    ),
+    # comments inside a block's header stay before the block, not in its body
+    (
+        "system p {\n  state x: real\n  input u: real in [-1, 1]\n"
+        "  dynamics continuous(0.1 s,  // period\n    integrator = rk4  // how\n  ) {\n"
+        "    der(x) = u\n  }\n}\n",
+        "  // period\n  // how\n  dynamics continuous(0.1 s, integrator = rk4) {\n    der(x) = u\n",
+    ),
+    # the first child's comment on the header's line stays with the child
+    (
+        "system p {\n  state x: real\n  init { x in [0, 0.5]  // why\n  }\n"
+        "  dynamics discrete(0.1 s) { x' = x  // hold\n  }\n}\n",
+        "  init {\n    x in [0, 0.5]  // why\n  }\n  dynamics discrete(0.1 s) {\n"
+        "    x' = x  // hold\n",
+    ),
+]
+
+
+@pytest.mark.parametrize(("text", "expected"), REJOINED)
+def test_comments_of_a_rejoined_statement_stay_apart(text: str, expected: str) -> None:
+    """A statement whose lines the printer joins put every comment inside it into one
+    trailing comment (`// first // second`), which no later fmt could take apart; comments in
+    a block's header went into its body, and the first child's onto the header. Each comment
+    now stays a comment of its own, next to the statement it was written in."""
+    out, diags = format_text(text, "c.stl")
+    assert out is not None and not diags, diags
+    assert expected in out, out
+    assert format_text(out, "c.stl")[0] == out
+
+
+def test_formatting_that_would_lose_a_comment_is_an_internal_error(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The round trip compared only the IR, which holds no comments: a printer that dropped
+    one passed. Now the comments must come back too, in order."""
+    import stlc.ir.printer as printer
+
+    real = printer.print_module
+    monkeypatch.setattr(printer, "print_module", lambda m, s=None: real(m, None))
+    out, diags = format_text("signal x: real  // kept?\n", "c.stl")
+    assert out is None and diags[0].code == "internal-error"
+    assert "would change its comments" in diags[0].message
