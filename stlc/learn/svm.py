@@ -12,20 +12,28 @@ Planes are greedy: plane 1 sees all negatives; plane n the negatives not yet cut
 (``min_{m<n} h_m >= cutoff``, default -0.01), or, when fewer than ``round(0.2 n_neg) + 1`` remain,
 that many negatives with the largest ``min_{m<n} h_m``.
 
-Beyond the paper, when the greedy planes leave negatives uncut (``h > cutoff``) and there are
-two planes or more, the negatives are also assigned to planes (``assign_negatives``): negatives
+Beyond the paper, when the greedy planes of the fit kept (at the kappa the tuning chose) leave
+negatives uncut (``h > cutoff``) and there are two planes or more, the negatives are also
+assigned to planes (``assign_negatives``), at that kappa: negatives
 on several sides of the positives make plane 1's optimum ``h = 0`` (no plane cuts both sides
 while keeping the positives), so every later plane sees the same negatives and is zero too. The
 assignment groups the negatives by their direction from the positives' mean (spherical k-means),
 solves each group's plane, moves each negative to the plane that gives it the lowest ``h_n``,
-and repeats until none moves (``assignment_rounds``); it replaces the greedy planes when it
-leaves fewer negatives uncut. The case studies' greedy planes cut every negative, so this never
-changes them.
+and repeats until none moves (``assignment_rounds``); a second start solves each plane from one
+central negative of its group alone, so that no plane starts out held at ``h = 0`` by a negative
+nothing can cut. The result replaces the greedy planes when it leaves fewer negatives uncut, so
+it never cuts fewer, and the kappa tuning is the paper's whatever it does. The case studies'
+greedy planes cut every negative, so this never changes them.
 
-A plane whose slopes and biases are all within ``flat_tol`` of zero (relative to the norm and
-bias bounds) is set to exactly zero and flagged ``flat``: the program is positively homogeneous,
-so an optimum is either on the bounds or exactly ``h = 0``, and the solver's ~1e-12 residue of the
-latter would cut the input space along a random direction.
+A plane whose slopes and biases are all below ``flat_tol`` (1e-3) of the norm and bias bounds
+is set to exactly zero and flagged ``flat``: the program is positively homogeneous, so an
+optimum with ``J < 0`` has a slope or bias at its bound (ratio 1), and otherwise ``h = 0`` is
+optimal; the solver's ~1e-11 residue of the latter would cut the input space along a random
+direction.
+
+Across kappa (scan points and tuning rounds) the fit kept is the one that leaves the fewest
+negatives uncut, then the lowest ``sum_n J_n``: greedy planes share negatives and assigned ones
+do not, so their objectives alone do not compare.
 
 kappa tuning (R = 2, Algorithm 2 with the authors' numbers): kappa starts at 0; up to 20 rounds of
 (solve all planes at kappa; then up to 20 gradient steps on kappa with the weights and negative
@@ -145,7 +153,7 @@ class LearnerOptions:
     solver_tol: float = 1e-8
     assign_negatives: bool = True
     assignment_rounds: int = 10
-    flat_tol: float = 1e-6
+    flat_tol: float = 1e-3
 
     def costs(self) -> PlaneCosts:
         return PlaneCosts(
@@ -374,16 +382,12 @@ class _Problem:
         planes after it are not solved (support counting).
         """
         opts = self.options
-        s_pos = gates(self.g_pos, kappa, opts.gamma, opts.regions, self.phi_pos.shape[0])
-        s_neg = gates(self.g_neg, kappa, opts.gamma, opts.regions, self.phi_neg.shape[0])
-        pos_gated = _gated(self.phi_pos, s_pos)
-        neg_gated = _gated(self.phi_neg, s_neg)
+        pos_gated, neg_gated = self._gated_at(kappa)
         if self.working is None:
             self.working = WorkingSet.initial(
                 pos_gated, opts.initial_working_set, rng, not opts.constraint_generation
             )
         n_neg = self.phi_neg.shape[0]
-        need = min(n_neg, int(np.floor(opts.min_active_fraction * n_neg + 0.5)) + 1)
         h_min = np.full(n_neg, np.inf)
         planes: list[_Plane] = []
         last = opts.hyperplanes if only_plane is None else only_plane + 1
@@ -396,23 +400,48 @@ class _Problem:
                 elif n == 0:
                     chosen = np.arange(n_neg)
                 else:
-                    chosen = _greedy_subset(h_min, opts.cutoff, need)
+                    chosen = _greedy_subset(h_min, opts.cutoff, self._need())
                 plane = self._solve(pos_gated, neg_gated, chosen, kappa)
             planes.append(plane)
             h_neg = self._plane_values(self.phi_neg, self.g_neg, plane.weights, kappa)
             h_min = np.minimum(h_min, h_neg)
-        uncut = int(np.count_nonzero(h_min > opts.cutoff))
-        if (
-            fixed_negatives is None
-            and only_plane is None
-            and opts.hyperplanes > 1
-            and opts.assign_negatives
-            and uncut > 0
-        ):
-            assigned = self._assign(pos_gated, neg_gated, kappa, need)
-            if assigned is not None and assigned[1] < uncut:
-                return assigned[0]
         return planes
+
+    def _gated_at(self, kappa: float) -> tuple[FloatArray, FloatArray]:
+        """The gated features ``Phi`` of the positives and the negatives at ``kappa``."""
+        opts = self.options
+        s_pos = gates(self.g_pos, kappa, opts.gamma, opts.regions, self.phi_pos.shape[0])
+        s_neg = gates(self.g_neg, kappa, opts.gamma, opts.regions, self.phi_neg.shape[0])
+        return _gated(self.phi_pos, s_pos), _gated(self.phi_neg, s_neg)
+
+    def _need(self) -> int:
+        """The fewest negatives a greedy plane gets: ``round(min_active_fraction n) + 1``."""
+        n_neg = self.phi_neg.shape[0]
+        return int(min(n_neg, np.floor(self.options.min_active_fraction * n_neg + 0.5) + 1))
+
+    def assigned_instead(self, planes: list[_Plane], kappa: float) -> list[_Plane] | None:
+        """Planes from negatives assigned to them (:meth:`_assign`) when they leave fewer
+        negatives uncut than the greedy ``planes`` at ``kappa``, else None (the working set
+        is then as the greedy planes left it)."""
+        uncut = self.uncut(planes, kappa)
+        opts = self.options
+        if opts.hyperplanes < 2 or not opts.assign_negatives or uncut == 0:
+            return None
+        assert self.working is not None
+        kept = self.working.mask.copy()
+        pos_gated, neg_gated = self._gated_at(kappa)
+        assigned = self._assign(pos_gated, neg_gated, kappa, self._need())
+        if assigned is not None and assigned[1] < uncut:
+            return assigned[0]
+        self.working.mask = kept
+        return None
+
+    def uncut(self, planes: list[_Plane], kappa: float) -> int:
+        """How many negatives ``h = min_n h_n`` leaves above the cutoff."""
+        h = np.full(self.phi_neg.shape[0], np.inf)
+        for plane in planes:
+            h = np.minimum(h, self._plane_values(self.phi_neg, self.g_neg, plane.weights, kappa))
+        return int(np.count_nonzero(h > self.options.cutoff))
 
     def _solve(
         self, pos_gated: FloatArray, neg_gated: FloatArray, chosen: IntArray, kappa: float
@@ -423,10 +452,12 @@ class _Problem:
         sol, rounds = self.solve_plane_cg(pos_gated, neg_gated[chosen], self.working)
         opts = self.options
         w = sol.weights
-        flat = bool(
-            np.all(np.linalg.norm(w[:, 1:], axis=1) <= opts.flat_tol * opts.norm_bound)
-            and np.all(np.abs(w[:, 0]) <= opts.flat_tol * opts.bias_bound)
+        # an optimum with J < 0 has a bound active (ratio 1, see the module); h = 0 has none
+        ratio = max(
+            float(np.max(np.linalg.norm(w[:, 1:], axis=1))) / opts.norm_bound,
+            float(np.max(np.abs(w[:, 0]))) / opts.bias_bound,
         )
+        flat = ratio <= opts.flat_tol
         if flat:  # the optimum is h = 0: what the solver returns is residue (see the module)
             w = np.zeros_like(w)
         weights, shift = self._shift_bias(w, kappa)
@@ -437,43 +468,60 @@ class _Problem:
     ) -> tuple[list[_Plane], int] | None:
         """Planes from negatives assigned to them, and how many negatives they leave uncut.
 
-        Seeds: the negatives' directions from the positives' mean (per column, in units of
-        the positives' spread) clustered into ``hyperplanes`` groups by spherical k-means from
-        farthest-point centres; then, up to ``assignment_rounds`` times, each group's plane is
-        solved and every negative moves to the plane that gives it the lowest ``h_n`` (ties
-        keep their plane), until no negative moves. The best round (fewest uncut negatives,
-        then the lowest objective of ``h = min_n h_n`` over all negatives) is returned; None
-        when the negatives have too few distinct directions to form the groups.
+        Two starts, each refined the same way: (a) the negatives grouped by direction
+        (:func:`_direction_groups`), each group's plane solved; (b) each plane solved from its
+        group's centre negative alone, so that no plane starts poisoned by a negative that
+        nothing can cut. Refinement: every negative moves to the plane that gives it the
+        lowest ``h_n`` (ties keep their plane), the planes are solved again, up to
+        ``assignment_rounds`` times, until no negative moves. The best round (fewest uncut
+        negatives, then the lowest objective of ``h = min_n h_n`` over all negatives) is
+        returned; None when the negatives have no direction from the positives.
         """
         opts = self.options
-        labels = _direction_groups(pos_gated, neg_gated, opts.hyperplanes)
-        if labels is None:
+        grouped = _direction_groups(pos_gated, neg_gated, opts.hyperplanes)
+        if grouped is None:
             return None
+        labels, centres = grouped
         n_neg = neg_gated.shape[0]
         best: tuple[int, float, list[_Plane]] | None = None
-        for _ in range(opts.assignment_rounds):
-            planes: list[_Plane] = []
-            values = np.empty((n_neg, opts.hyperplanes))
-            for n in range(opts.hyperplanes):
-                chosen = np.flatnonzero(labels == n)
-                if chosen.size == 0:  # an emptied group takes the worst-cut negatives
-                    h_min = np.min(values[:, :n], axis=1, initial=np.inf)
-                    chosen = _greedy_subset(h_min, opts.cutoff, need)
-                plane = self._solve(pos_gated, neg_gated, chosen, kappa)
-                planes.append(plane)
-                values[:, n] = self._plane_values(self.phi_neg, self.g_neg, plane.weights, kappa)
-            h = values.min(axis=1)
-            uncut = int(np.count_nonzero(h > opts.cutoff))
-            score = plane_objective(h, self.costs)
-            if best is None or (uncut, score) < (best[0], best[1]):
-                best = (uncut, score, planes)
-            own = values[np.arange(n_neg), labels]
-            lowest = np.argmin(values, axis=1)
-            scale = 1.0 + np.abs(values).max(axis=1)
-            moved = (values[np.arange(n_neg), lowest] < own - 1e-9 * scale) & (lowest != labels)
-            if not moved.any():
+        starts = [
+            [np.flatnonzero(labels == n) for n in range(opts.hyperplanes)],
+            [np.array([c], dtype=np.intp) for c in centres],
+        ]
+        for groups in starts:
+            own = labels if groups is starts[0] else None
+            for _ in range(opts.assignment_rounds):
+                planes: list[_Plane] = []
+                values = np.empty((n_neg, opts.hyperplanes))
+                for n in range(opts.hyperplanes):
+                    chosen = groups[n] if n < len(groups) else np.zeros(0, dtype=np.intp)
+                    if chosen.size == 0:  # an empty group takes the worst-cut negatives
+                        h_min = np.min(values[:, :n], axis=1, initial=np.inf)
+                        chosen = _greedy_subset(h_min, opts.cutoff, need)
+                    plane = self._solve(pos_gated, neg_gated, chosen, kappa)
+                    planes.append(plane)
+                    values[:, n] = self._plane_values(
+                        self.phi_neg, self.g_neg, plane.weights, kappa
+                    )
+                h = values.min(axis=1)
+                uncut = int(np.count_nonzero(h > opts.cutoff))
+                score = plane_objective(h, self.costs)
+                if best is None or (uncut, score) < (best[0], best[1]):
+                    best = (uncut, score, planes)
+                if uncut == 0:
+                    break
+                lowest = np.argmin(values, axis=1)
+                if own is not None:  # ties keep their plane
+                    here = values[np.arange(n_neg), own]
+                    scale = 1.0 + np.abs(values).max(axis=1)
+                    stay = values[np.arange(n_neg), lowest] >= here - 1e-9 * scale
+                    lowest = np.where(stay, own, lowest)
+                    if np.array_equal(lowest, own):
+                        break
+                own = lowest
+                groups = [np.flatnonzero(own == n) for n in range(opts.hyperplanes)]
+            if best is not None and best[0] == 0:
                 break
-            labels = np.where(moved, lowest, labels)
         assert best is not None
         for plane in best[2]:
             plane.assigned = True
@@ -517,25 +565,35 @@ def _greedy_subset(h_min: FloatArray, cutoff: float, need: int) -> IntArray:
     return chosen
 
 
-def _direction_groups(pos: FloatArray, neg: FloatArray, k: int) -> IntArray | None:
-    """``[n_neg]`` group labels in ``0..k-1``: the negatives' directions from the positives'
-    mean, each column in units of the positives' spread (constant columns dropped), clustered
-    by spherical k-means; centres start at the farthest negative and then, each, the negative
-    least aligned with the centres so far. Deterministic. None when fewer than ``k`` distinct
-    directions exist."""
+def _direction_groups(
+    pos: FloatArray, neg: FloatArray, k: int
+) -> tuple[IntArray, list[int]] | None:
+    """Group labels ``[n_neg]`` in ``0..k'-1`` and each group's centre negative, ``k' =
+    min(k, distinct directions)``.
+
+    The negatives' directions from the positives' mean, each column in units of the
+    positives' spread (or, for a column constant on the positives, of the negatives' spread),
+    clustered by spherical k-means; centres start at the farthest negative and then, each,
+    the negative least aligned with the centres so far. Deterministic. None when no negative
+    has a direction (all at the positives' mean)."""
     spread = pos.std(axis=0)
-    keep = spread > 1e-12 * (1.0 + np.abs(pos).max(axis=0))
+    tiny = 1e-12 * (1.0 + np.abs(pos).max(axis=0))
+    scale = np.where(spread > tiny, spread, neg.std(axis=0))
+    keep = scale > tiny
     if not keep.any():
         return None
-    u = (neg[:, keep] - pos[:, keep].mean(axis=0)) / spread[keep]
+    u = (neg[:, keep] - pos[:, keep].mean(axis=0)) / scale[keep]
     length = np.linalg.norm(u, axis=1)
-    if np.count_nonzero(length > 0.0) < k:
-        return None
     u = u / np.where(length > 0.0, length, 1.0)[:, None]
+    distinct = np.unique(np.round(u[length > 0.0], 9), axis=0).shape[0]
+    k = min(k, distinct)
+    if k == 0:
+        return None
     centres = [int(np.argmax(length))]
     for _ in range(1, k):
         closeness = (u @ u[centres].T).max(axis=1)
         closeness[centres] = np.inf
+        closeness[length == 0.0] = np.inf
         centres.append(int(np.argmin(closeness)))
     c = u[centres]
     labels = np.argmax(u @ c.T, axis=1)
@@ -548,7 +606,13 @@ def _direction_groups(pos: FloatArray, neg: FloatArray, k: int) -> IntArray | No
         if np.array_equal(new, labels):
             break
         labels = new
-    return np.asarray(labels, dtype=np.intp)
+    # each group's centre: its member best aligned with the group's mean direction
+    aligned = u @ c.T
+    for n in range(k):
+        members = np.flatnonzero(labels == n)
+        if members.size:
+            centres[n] = int(members[np.argmax(aligned[members, n])])
+    return np.asarray(labels, dtype=np.intp), centres
 
 
 def _check_data(
@@ -687,13 +751,21 @@ def fit_bound(
     history: list[tuple[float, float]] = []
     restarts = 0
     planes: list[_Plane] | None = None
-    best: tuple[float, float, list[_Plane]] | None = None
+    best: tuple[int, float, float, list[_Plane]] | None = None  # (uncut, J, kappa, planes)
+
+    def better(value: float, k: float, planes: list[_Plane]) -> None:
+        nonlocal best
+        candidate = (problem.uncut(planes, k), value, k, planes)
+        if best is None or candidate[:2] < best[:2]:
+            best = candidate
+
     while True:
         try:
             planes = problem.solve_at(kappa, rng)
             value = problem.objective(planes, kappa)
             history.append((kappa, value))
-            best = (value, kappa, planes)
+            best = None
+            better(value, kappa, planes)
             if tune and options.kappa_scan and restarts == 0:
                 # J(kappa) has local minima that the gradient steps cannot leave (they only
                 # see the few samples within ~1/gamma of the split): solve on a grid over the
@@ -703,9 +775,9 @@ def fit_bound(
                     scanned = problem.solve_at(k, rng)
                     value = problem.objective(scanned, k)
                     history.append((k, value))
-                    if value < best[0]:
-                        best = (value, k, scanned)
-                _, kappa, planes = best
+                    better(value, k, scanned)
+                assert best is not None
+                _, _, kappa, planes = best
             if tune:
                 for _ in range(options.kappa_rounds):
                     new_kappa, _ = _tune_steps(problem, planes, kappa)
@@ -716,8 +788,7 @@ def fit_bound(
                     planes = problem.solve_at(kappa, rng)
                     value = problem.objective(planes, kappa)
                     history.append((kappa, value))
-                    if value < best[0]:
-                        best = (value, kappa, planes)
+                    better(value, kappa, planes)
                     if moved < options.kappa_move_tol:
                         break
             break
@@ -728,8 +799,12 @@ def fit_bound(
                 raise
             restarts += 1
             kappa = float(rng.uniform(lo, hi))
-    objective, kappa, planes = best
-    assert problem.working is not None
+    assert best is not None and problem.working is not None
+    _, objective, kappa, planes = best
+    assigned = problem.assigned_instead(planes, kappa)
+    if assigned is not None:
+        planes, objective = assigned, problem.objective(assigned, kappa)
+        history.append((kappa, objective))
     return _result(problem, planes, kappa, objective, history, tune, restarts, layout, start)
 
 
@@ -860,8 +935,8 @@ def count_support_constraints(
     unchanged (the program is assumed non-degenerate, i.e. its optimum unique, as the
     wait-and-judge theorem requires), later planes see the same negatives, and the next plane
     where it is active is tried. The objective test is used rather than comparing weights, which
-    interior-point accuracy makes unreliable at ~1e-6. Negative subsets of later planes are the
-    greedy ones of ``result``.
+    interior-point accuracy makes unreliable at ~1e-6. Every plane keeps the negatives it has in
+    ``result`` (greedy or assigned).
     """
     opts = replace(options, kappa=result.kappa)
     opts.validate()
@@ -871,7 +946,8 @@ def count_support_constraints(
     if opts.regions == 1:
         g_pos = g_neg = None
     problem = _Problem(phi_pos, g_pos, phi_neg, g_neg, opts)
-    base = problem.solve_at(result.kappa, rng)
+    fixed = [p.negative_indices for p in result.planes]  # the result's, greedy or assigned
+    base = problem.solve_at(result.kappa, rng, fixed_negatives=fixed)
     base_obj = [problem.objective([p], result.kappa) for p in base]
     weights = np.stack([p.weights for p in base])
     bound = ReactiveBound(weights, result.kappa, opts.gamma)
@@ -883,7 +959,6 @@ def count_support_constraints(
     working = problem.working
     drops = np.zeros(candidates.size)
     support: list[int] = []
-    fixed = [p.negatives for p in base]
     for c, i in enumerate(candidates):
         working.excluded[i] = True
         try:

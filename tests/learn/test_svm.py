@@ -338,3 +338,73 @@ def test_a_zero_plane_is_exactly_zero() -> None:
     assert np.all(w[1:] == 0.0) and 0.0 < w[0] < 1e-9
     x = np.random.default_rng(1).uniform(-10.0, 10.0, (50, 2))
     assert np.all(res.bound.evaluate(np.concatenate([np.ones((50, 1)), x], axis=1), None) > 0.0)
+
+
+def _cut(res: object, neg: np.ndarray, g: np.ndarray | None = None) -> int:
+    return int(np.count_nonzero(res.bound.evaluate(neg, g) <= -0.01))  # type: ignore[attr-defined]
+
+
+def _edge_cases() -> list[tuple[str, np.ndarray, np.ndarray, int, int]]:
+    """(name, positives, negatives, planes, negatives some bound of the class cuts)."""
+    rng = np.random.default_rng(0)
+    square = np.c_[np.ones(300), rng.uniform(-1, 1, (300, 2))]
+    segment = np.c_[np.ones(300), np.zeros(300), rng.uniform(-1, 1, 300)]
+    side = np.c_[np.ones(10), rng.uniform(1.5, 2, 10), rng.uniform(-1, 1, 10)]
+    flipped = side * np.array([1.0, -1.0, 1.0])
+    three, four = _sides(3, np.random.default_rng(5))[1], _sides(2, np.random.default_rng(5))[1]
+    return [
+        ("two negatives, three planes", square, np.array([[1, 2.0, 0], [1, -2.0, 0]]), 3, 2),
+        ("a negative at the positives' mean", square, np.r_[[[1, 0.0, 0]], side, flipped], 2, 20),
+        ("positives constant in the separating column", segment, np.r_[side, flipped], 2, 20),
+        ("three sides, two planes", _sides(3, np.random.default_rng(5))[0], three, 2, 30),
+        ("two sides, three planes", _sides(2, np.random.default_rng(5))[0], four, 3, 30),
+    ]
+
+
+@pytest.mark.parametrize("case", range(5), ids=lambda i: _edge_cases()[i][0])
+def test_assignment_edge_cases_cut_what_can_be_cut(case: int) -> None:
+    """A helper's review found the assignment giving up (fewer distinct directions than
+    planes; a column constant on the positives dropped) or stalling (a group holding an
+    uncuttable negative, or two sides, is zero). Each plane now also starts from one central
+    negative alone, and the groups are as many as the directions."""
+    _, pos, neg, planes, cuttable = _edge_cases()[case]
+    res = fit_bound(
+        pos, None, neg, None, replace(ONE, hyperplanes=planes), np.random.default_rng(0)
+    )
+    assert _cut(res, neg) >= cuttable
+    assert np.all(res.bound.evaluate(pos, None) >= 0.0)
+
+
+def test_the_assignment_never_cuts_fewer_than_the_paper_and_leaves_it_alone_otherwise() -> None:
+    """Two negatives that duplicate positives can be cut by no bound, so greedy leaves them,
+    and the assignment is tried, and loses. Across kappa the fit was chosen by the planes'
+    summed objectives, which do not compare between greedy planes (plane 1 sees every
+    negative) and assigned ones: the fit kept cut 28 of 42 where the paper's cut 40. Now kappa
+    is tuned on greedy planes and the assignment tried at the end only, so the result is
+    bit for bit the paper's when the assignment does not cut more."""
+    rng = np.random.default_rng(0)
+    prob = make_synthetic_problem(3000, 40, rng)
+    twins = rng.choice(3000, 2, replace=False)
+    neg = np.concatenate([prob.phi_neg, prob.phi_pos[twins]])
+    g_neg = np.concatenate([prob.g_neg, prob.g_pos[twins]])
+    opts = LearnerOptions(hyperplanes=3, regions=2, kappa_scan=3)
+    args = (prob.phi_pos, prob.g_pos, neg, g_neg)
+    assigned = fit_bound(*args, opts, np.random.default_rng(1))
+    greedy = fit_bound(*args, replace(opts, assign_negatives=False), np.random.default_rng(1))
+    assert _cut(greedy, neg, g_neg) == 40 == _cut(assigned, neg, g_neg)
+    assert not assigned.negatives_assigned
+    np.testing.assert_array_equal(assigned.bound.weights, greedy.bound.weights)
+    assert assigned.kappa == greedy.kappa
+
+
+@pytest.mark.parametrize(("norm", "scale"), [(1e-8, 1.0), (1.0, 1e-6)])
+def test_a_zero_plane_is_zero_at_any_scale(norm: float, scale: float) -> None:
+    """The solver's residue at h = 0 is about 1e-11 whatever the bounds: the flat test was
+    1e-6 of the bounds, so at `norm 1e-8`, or with features scaled by 1e-6, the residue
+    stayed and cut about 40 % of the input space. A real optimum has a slope or bias at its
+    bound (ratio 1); the test is now 1e-3 of them."""
+    pos, neg = _sides(2, np.random.default_rng(6))
+    pos, neg = pos * [1.0, scale, scale], neg * [1.0, scale, scale]
+    res = fit_bound(pos, None, neg, None, replace(ONE, norm_bound=norm), np.random.default_rng(0))
+    assert res.planes[0].flat
+    assert np.all(res.bound.weights[0, 0, 1:] == 0.0)
