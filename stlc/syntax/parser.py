@@ -29,7 +29,7 @@ UNKNOWN_UNIT = code("unknown-unit", "a number is followed by a name that is not 
 UNKNOWN_OPERATOR = code("unknown-operator", "a name stands where an operator is expected")
 BAD_INTERVAL_SYNTAX = code("bad-interval-syntax", "an interval is not of the form [lo, hi]")
 BAD_NUMBER = code("bad-number", "a numeric literal is not valid")
-BAD_ENUM = code("bad-enum", "an enum without members")
+BAD_ENUM = code("bad-enum", "an enum without members, or with a member listed twice")
 
 #: canonical names of the temporal operators and their aliases
 UNARY_TEMPORAL = {
@@ -271,7 +271,8 @@ class _Builder:
         return S.NamedType(str(ch[0]), span=self.span_of(node))
 
     def r_enum_type(self, node: Any, ch: list[Any]) -> S.EnumType:
-        members = tuple(str(c) for c in ch if c is not None)
+        tokens = [c for c in ch if c is not None]
+        members = tuple(str(c) for c in tokens)
         if not members:  # parsed, so the braces are not reported as unmatched
             self.error(
                 BAD_ENUM,
@@ -279,6 +280,20 @@ class _Builder:
                 self.span_of(node),
                 help="list the modes, e.g. `enum { off, on }`",
             )
+        seen: dict[str, Any] = {}
+        for token in tokens:
+            first = seen.setdefault(str(token), token)
+            if first is not token:  # `m == a` would then be true of two values of m
+                earlier = self.span_of(first)
+                self.diagnostics.append(
+                    diagnostic(
+                        BAD_ENUM,
+                        f"enum member `{token}` is listed twice",
+                        self.span_of(token),
+                        secondary=[(earlier, "first listed here")] if earlier else (),
+                        help="each member of an enum is a distinct value: remove the repeat",
+                    )
+                )
         return S.EnumType(members, span=self.span_of(node))
 
     def r_param_decl(self, node: Any, ch: list[Any]) -> S.Param:

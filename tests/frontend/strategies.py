@@ -125,10 +125,10 @@ exprs: st.SearchStrategy[S.Expr] = st.recursive(leaves, _extend, max_leaves=10)
 
 types = st.one_of(
     st.builds(S.NamedType, st.sampled_from(["real", "bool", "int", "vec2", "vec3", "Mode"])),
-    st.builds(S.EnumType, st.lists(names, min_size=1, max_size=3).map(tuple)),
+    st.builds(S.EnumType, st.lists(names, min_size=1, max_size=3, unique=True).map(tuple)),
 )
 opt_type = st.one_of(st.none(), types)
-enum_types = st.builds(S.EnumType, st.lists(names, min_size=1, max_size=3).map(tuple))
+enum_types = st.builds(S.EnumType, st.lists(names, min_size=1, max_size=3, unique=True).map(tuple))
 paths = st.from_regex(r"[a-z./_]{1,12}\.stl", fullmatch=True)
 
 options = st.builds(S.Option, names.filter(lambda n: n not in ("bound", "regions")), exprs)
