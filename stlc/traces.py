@@ -411,12 +411,17 @@ def write_csv(
 
 def repeated_column(header: list[str]) -> str | None:
     """``column `x` appears twice (columns 1 and 3)`` for the first name of ``header`` that
-    repeats (columns counted from 1), or None."""
+    repeats (columns counted from 1), or None. Components are compared by number, so
+    ``p[00]`` repeats ``p[0]`` (the later one silently won)."""
     seen: dict[str, int] = {}
     for i, h in enumerate(header):
-        if h in seen:
-            return f"column `{h}` appears twice (columns {seen[h] + 1} and {i + 1})"
-        seen[h] = i
+        m = COMPONENT_COLUMN.match(h)
+        key = f"{m.group(1)}[{int(m.group(2))}]" if m else h
+        if key in seen:
+            first = header[seen[key]]
+            what = f"`{h}` appears twice" if first == h else f"`{h}` repeats `{first}`"
+            return f"column {what} (columns {seen[key] + 1} and {i + 1})"
+        seen[key] = i
     return None
 
 

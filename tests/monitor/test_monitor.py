@@ -193,6 +193,8 @@ BAD = [
     ("missing_component.csv", "trace-missing-column", ["`p[1]`"]),
     ("extra_column.csv", "trace-extra-column", ["`w`"]),
     ("duplicate_column.csv", "trace-duplicate-column", ["`x`"]),
+    # p[00] is p[0] again: the later column won, silently (a helper's audit)
+    ("component_written_twice.csv", "trace-duplicate-column", ["`p[00]` repeats `p[0]`"]),
     ("non_numeric.csv", "trace-not-numeric", ["row 5", "`y`", "abc"]),
     ("nan.csv", "trace-nan", ["row 7", "`x`"]),
     ("non_uniform.csv", "trace-non-uniform", ["row 8"]),
