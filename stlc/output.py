@@ -58,8 +58,7 @@ def write_atomic(path: str, data: str | bytes) -> None:
     if os.path.exists(path) and not os.access(path, os.W_OK):
         # a rename would replace it all the same: respect the file's own permission
         raise _cannot_write(path, PermissionError(13, "the file is read-only"))
-    try:
-        os.makedirs(directory, exist_ok=True)
+    try:  # a missing folder is an error, not made: a typo in a path would make a tree
         fd, tmp = tempfile.mkstemp(prefix=".stlc-", suffix=".tmp", dir=directory)
     except OSError as exc:
         raise _cannot_write(path, exc) from None

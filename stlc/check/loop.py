@@ -495,6 +495,8 @@ class CheckLoop:
         from stlc.learn.features import FeatureMap
 
         started = time.perf_counter()
+        if self.out_dir:  # its checkpoint goes there (the CLI made and probed it already)
+            os.makedirs(self.out_dir, exist_ok=True)
         data_path = self.check.get("data")
         if self.check.bound is None:
             # `assuming NAME` learns nothing: the data (and its generator, user code) unused

@@ -138,6 +138,17 @@ def test_signal_out_never_overwrites_the_trace_or_the_spec(
     assert copy.read_bytes() == Path(trace("good.csv")).read_bytes()
 
 
+def test_signal_out_into_a_missing_folder_makes_no_folders(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A typo in --signal-out's folder created the whole tree (write_atomic made its folder),
+    though its docstring promised cannot-write (a helper's audit)."""
+    target = tmp_path / "typo" / "deeper" / "rho.csv"
+    status, _, err = run(capsys, "--trace", trace("good.csv"), "--signal-out", str(target))
+    assert status == 2 and "error[cannot-write]" in err, err
+    assert not (tmp_path / "typo").exists()
+
+
 @pytest.mark.parametrize("fmt", ["full", "concise"])
 def test_text_formats(capsys: pytest.CaptureFixture[str], fmt: str) -> None:
     status, out, _ = run(capsys, "--trace", trace("violated.csv"), "--format", fmt)
