@@ -351,7 +351,7 @@ def check_values(trace: Trace, types: Mapping[str, object]) -> None:
             ok = (values == np.round(values)) & (values >= 0) & (values < n)
             want = f"a member's index, 0 to {n - 1} ({', '.join(typ.members)})"
         elif isinstance(typ, T.IntT):
-            ok = values == np.round(values)
+            ok = np.isfinite(values) & (values == np.round(values))  # inf == round(inf)
             want = "an integer"
         elif isinstance(typ, T.BoolT):
             ok = (values == 0) | (values == 1)
@@ -439,8 +439,9 @@ def check_length(trace: Trace, horizon: int, what: str, *, unbounded: bool = Fal
         raise StlcError(
             diagnostic(
                 TRACE_TOO_SHORT,
-                f"{trace.path}: {what} looks {ahead}{horizon} samples ({horizon * trace.dt:g} s)"
-                f" ahead, but the trace has {plural(trace.samples, 'sample')}",
+                f"{trace.path}: {what} looks {ahead}{plural(horizon, 'sample')}"
+                f" ({horizon * trace.dt:g} s) ahead, but the trace has"
+                f" {plural(trace.samples, 'sample')}",
                 help=f"record at least {horizon + 1} samples, {why}",
             )
         )

@@ -692,6 +692,7 @@ def test_a_json_run_that_fails_lists_the_warnings_it_printed(
         ("g", "2", "a member's index, 0 to 1 (low, high)"),
         ("g", "0.5", "a member's index"),
         ("n", "1.5", "an integer"),
+        ("n", "inf", "an integer"),  # inf == round(inf): it passed as an integer
         ("b", "0.3", "0 (false) or 1 (true)"),
     ],
 )
@@ -939,3 +940,15 @@ def test_a_decimal_step_in_milliseconds_is_not_taken_for_a_rate(
     assert _period(tmp_path, capsys, spec, ms) == 0.0055
     spec = "signal x: real\nspec a = always (x > 0)\n"
     assert _period(tmp_path, capsys, spec, ["0", "1e-310", "2e-310"]) == 1e-310
+
+
+def test_a_look_ahead_of_one_sample_is_singular(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`looks 1 samples (1 s) ahead` (a helper's audit)."""
+    spec = tmp_path / "one.stl"
+    spec.write_text("param dt = 1 s\nsignal x: real\nspec s = eventually[0, 1] (x > 0)\n")
+    data = tmp_path / "t.csv"
+    data.write_text("time,x\n0,1\n")
+    assert main(["monitor", str(spec), "--trace", str(data)]) == 2
+    assert "looks 1 sample (1 s) ahead" in capsys.readouterr().err
