@@ -903,21 +903,45 @@ def _is_tree(items: list[Any], *rules: str) -> bool:
     return bool(items) and isinstance(items[-1], Tree) and items[-1].data in rules
 
 
+def _rightmost_number(node: Any) -> Any:
+    """The ``number`` tree that ends ``node`` (``node`` itself, or down its last children:
+    ``x > 3`` has been reduced to a comparison by the time ``kg`` follows), or None."""
+    from lark import Tree
+
+    while isinstance(node, Tree):
+        if node.data == "number":
+            return node
+        children = [c for c in node.children if c is not None]
+        if not children:
+            return None
+        node = children[-1]
+    return None
+
+
 def _bad_literal(stack: list[Any], tok: Any, source: Source, base: int) -> Diagnostic | None:
     """A number followed directly by a name (``1e``, ``1e5x``, ``3 kg``) or by ``.digits``
     (``1.5.2``): report the literal, not the grammar state it leaves the parser in."""
     from lark import Token
 
-    if len(stack) < 2 or not _is_tree(stack[:-1], "number"):
+    if len(stack) < 2:
         return None
-    number, after = stack[-2], stack[-1]
-    if number.children[1] is not None or not isinstance(after, Token):
-        return None  # the number already has a unit
+    number, after = _rightmost_number(stack[-2]), stack[-1]
+    if number is None or number.children[1] is not None or not isinstance(after, Token):
+        return None  # no number right before, or it already has a unit
     num_end = base + number.meta.end_pos
+    if after.start_pos is None or source.text[num_end : base + _at(after.start_pos)].strip():
+        return None  # something (a bracket) stands between them
     text = str(number.children[0])
     if after.type == "NAME" and str(after) not in ALIASES:
         name = str(after)
         start = base + _at(after.start_pos)
+        if start == num_end and text == "0" and name[0] in "xXbBoO":
+            return diagnostic(
+                BAD_NUMBER,
+                f"`{text}{name}` is not a valid number",
+                source.span(base + number.meta.start_pos, base + _at(after.end_pos)),
+                help="numbers are written in decimal (`16`, `2.5e-4`)",
+            )
         if start == num_end and name[0] in "eE" and "e" not in text.lower():
             return diagnostic(
                 BAD_NUMBER,
