@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.diagnostics import StlcError, code, diagnostic, fail, plural
+from stlc.diagnostics import Span, StlcError, code, diagnostic, fail, plural
 
 TRACE_UNREADABLE = code("trace-unreadable", "a trace file that cannot be read")
 TRACE_EMPTY = code("trace-empty", "a trace without samples")
@@ -52,6 +52,12 @@ class Trace:
     signals: dict[str, NDArray[np.float64]]
     dt: float
     rows: list[str] | None = field(default=None, repr=False, compare=False)  # the data lines
+    #: the file's column of each scalar signal (from 0), for diagnostics that point at a cell
+    column_index: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
+
+    def column_of(self, name: str) -> int | None:
+        """The file's column (from 0) holding scalar signal ``name``, if known."""
+        return self.column_index.get(name)
 
     def time_text(self) -> list[str]:
         """The time column as written in the file (for outputs aligned with it)."""
@@ -89,7 +95,45 @@ def _unquote(cell: str) -> str:
     return cell[1:-1] if len(cell) >= 2 and cell[0] == cell[-1] == '"' else cell
 
 
-def _cell_error(path: str, fields: list[list[str]], header: list[str]) -> StlcError:
+def cell_span(
+    path: str, line: int, cell: int | None = None, text: str | None = None
+) -> Span | None:
+    """The span of cell ``cell`` (counted from 0; the whole line when None) of line ``line``
+    of the CSV file ``path`` (0 is the header), without its blanks, so that a diagnostic
+    about it points there. ``text`` is the file's text when the caller has it; otherwise the
+    file is read again (this is only called on the way to an error). None for standard
+    input, or a place the file does not have."""
+    if text is None:
+        if path == "-":
+            return None
+        try:
+            with open(path, encoding="utf-8-sig", newline="") as fh:
+                text = fh.read()
+        except (OSError, UnicodeDecodeError):
+            return None
+    pieces = text.splitlines(keepends=True)
+    if not 0 <= line < len(pieces):
+        return None
+    start = sum(map(len, pieces[:line]))
+    body = pieces[line].splitlines()[0] if pieces[line].strip("\r\n") else ""
+    a, b = start, start + len(body)
+    if cell is not None:
+        cells = body.split(",")
+        if cell >= len(cells):
+            return None
+        a = start + sum(len(c) + 1 for c in cells[:cell])
+        b = a + len(cells[cell])
+        inner = text[a:b]
+        a, b = a + len(inner) - len(inner.lstrip()), b - (len(inner) - len(inner.rstrip()))
+        b = max(a, b)
+    row = text.count("\n", 0, a) + 1
+    column = a - (text.rfind("\n", 0, a) + 1) + 1
+    end_row = row + text.count("\n", a, b)
+    end_column = b - (text.rfind("\n", 0, b) + 1) + 1
+    return Span(None if path == "-" else path, a, b, row, column, end_row, end_column)
+
+
+def _cell_error(path: str, fields: list[list[str]], header: list[str], text: str) -> StlcError:
     for r, row in enumerate(fields):
         for c, cell in enumerate(row):
             try:
@@ -101,6 +145,7 @@ def _cell_error(path: str, fields: list[list[str]], header: list[str]) -> StlcEr
                 return fail(
                     TRACE_NOT_NUMERIC,
                     f"{path}: row {r + 2}, column `{header[c]}`: `{shown}` is not a number",
+                    cell_span(path, r + 1, c, text),
                     help="every cell after the header is a number (use . as decimal point)",
                 )
     return fail(TRACE_NOT_NUMERIC, f"{path}: a cell is not a number")
@@ -165,6 +210,7 @@ def read_csv(
         raise fail(
             TRACE_EXTRA_COLUMN,
             f"{path}: the header ends with a comma (an empty column name)",
+            cell_span(path, 0, None, text),
             help="remove the trailing comma from the header line",
         )
     if header[0] != "time":
@@ -172,13 +218,16 @@ def read_csv(
         raise fail(
             TRACE_NO_TIME,
             f"{path}: the first column is `{header[0]}`, not `time`",
+            cell_span(path, 0, 0, text),
             help=other
             if other is not None and header[0].startswith("time")
             else "write the header as `time,x,y,...`",
         )
     twice = repeated_column(header)
     if twice is not None:
-        raise fail(TRACE_DUPLICATE_COLUMN, f"{path}: {twice}")
+        raise fail(
+            TRACE_DUPLICATE_COLUMN, f"{path}: {twice[0]}", cell_span(path, 0, twice[1], text)
+        )
     # map columns to signals
     columns: dict[str, dict[int, int]] = {}  # signal -> component -> column index
     for i, h in enumerate(header[1:], start=1):
@@ -192,6 +241,7 @@ def read_csv(
             raise fail(
                 TRACE_EXTRA_COLUMN,
                 f"{path}: column `{h}` names no declared signal",
+                cell_span(path, 0, i, text),
                 help=hint or "declared signals: " + ", ".join(sorted(expected)) or None,
             )
         if (comp >= 0) != bool(shape) or (shape and comp >= shape[0]):
@@ -199,6 +249,7 @@ def read_csv(
             raise fail(
                 TRACE_EXTRA_COLUMN,
                 f"{path}: column `{h}` does not fit signal `{name}`",
+                cell_span(path, 0, i, text),
                 help=f"`{name}` is written as {want}",
             )
         columns.setdefault(name, {})[comp] = i
@@ -212,6 +263,7 @@ def read_csv(
             raise fail(
                 TRACE_MISSING_COLUMN,
                 f"{path}: no column `{col}` for signal `{name}`",
+                cell_span(path, 0, None, text),
                 help="the spec reads this signal; add the column to the trace",
             )
     rows = lines[1:]
@@ -224,10 +276,11 @@ def read_csv(
         raise fail(
             TRACE_ROW_LENGTH,
             f"{path}: row {bad + 2} has {counts[bad] + 1} cells, the header {width}",
+            cell_span(path, bad + 1, None, text),
         )
     data = _parse_numbers("\n".join(rows), len(rows), width)
     if data is None:
-        raise _cell_error(path, [row.split(",") for row in rows], header)
+        raise _cell_error(path, [row.split(",") for row in rows], header, text)
     # a signal may be +-inf (a simulation that diverged: falsify writes such runs and monitor
     # must read them back); NaN is a missing value, and time must be finite
     finite = ~np.isnan(data)
@@ -237,6 +290,7 @@ def read_csv(
         raise fail(
             TRACE_NAN,
             f"{path}: row {r + 2}, column `{header[c]}` is {float(data[r, c])}",
+            cell_span(path, r + 1, c, text),
             help="a trace must be complete: fill or drop the sample",
         )
     time = data[:, 0]
@@ -248,10 +302,11 @@ def read_csv(
                 TRACE_TIME_ORDER,
                 f"{path}: time does not increase at row {r + 3}"
                 f" ({time[r + 1]:g} after {time[r]:g})",
+                cell_span(path, r + 2, 0, text),
                 help="sort the samples by time and remove duplicates",
             )
         step = float((time[-1] - time[0]) / (len(time) - 1))
-        _check_uniform(path, time, steps, step)
+        _check_uniform(path, time, steps, step, text)
         step = _snap_step(time, step)
     else:
         step = dt if dt is not None else 1.0
@@ -272,11 +327,12 @@ def read_csv(
             signals[name] = np.ascontiguousarray(data[:, [comps[k] for k in range(shape[0])]])
         else:
             signals[name] = np.ascontiguousarray(data[:, comps[-1]])
-    return Trace(path, time, signals, float(dt if dt is not None else step), rows)
+    index = {name: comps[-1] for name, comps in columns.items() if -1 in comps}
+    return Trace(path, time, signals, float(dt if dt is not None else step), rows, index)
 
 
 def _check_uniform(
-    path: str, time: NDArray[np.float64], steps: NDArray[np.float64], step: float
+    path: str, time: NDArray[np.float64], steps: NDArray[np.float64], step: float, text: str
 ) -> None:
     """Raise ``trace-non-uniform`` unless the samples lie on a uniform grid: every step within
     ``STEP_TOLERANCE`` of the typical (median) step, and every sample within that of its point
@@ -292,6 +348,7 @@ def _check_uniform(
             TRACE_NON_UNIFORM,
             f"{path}: samples are not evenly spaced: row {r + 3} is {steps[r]:.6g} s after the"
             f" previous one, the other samples are {typical:.6g} s apart",
+            cell_span(path, r + 2, 0, text),
             help="resample the trace on a uniform grid",
         )
     drift = np.abs(time - (time[0] + np.arange(time.shape[0]) * step)) > tol
@@ -301,6 +358,7 @@ def _check_uniform(
             TRACE_NON_UNIFORM,
             f"{path}: samples are not evenly spaced: row {r + 2} (t = {time[r]:.6g} s) is"
             f" {time[r] - time[0] - r * step:+.3g} s off the grid of step {step:.6g} s",
+            cell_span(path, r + 1, 0, text),
             help="resample the trace on a uniform grid",
         )
 
@@ -364,6 +422,7 @@ def check_values(trace: Trace, types: Mapping[str, object]) -> None:
                 TRACE_BAD_VALUE,
                 f"{trace.path}: row {r + 2}, column `{name}` is {float(values[r]):g}, not a value"
                 f" of its type {typ}",
+                cell_span(trace.path, r + 1, trace.column_of(name)),
                 help=f"a `{typ}` signal is written as {want}",
             )
 
@@ -409,10 +468,10 @@ def write_csv(
     write_atomic(path, ",".join(names) + "\n" + body + "\n")
 
 
-def repeated_column(header: list[str]) -> str | None:
+def repeated_column(header: list[str]) -> tuple[str, int] | None:
     """``column `x` appears twice (columns 1 and 3)`` for the first name of ``header`` that
-    repeats (columns counted from 1), or None. Components are compared by number, so
-    ``p[00]`` repeats ``p[0]`` (the later one silently won)."""
+    repeats (columns counted from 1) and the repeat's index (from 0), or None. Components are
+    compared by number, so ``p[00]`` repeats ``p[0]`` (the later one silently won)."""
     seen: dict[str, int] = {}
     for i, h in enumerate(header):
         m = COMPONENT_COLUMN.match(h)
@@ -420,7 +479,7 @@ def repeated_column(header: list[str]) -> str | None:
         if key in seen:
             first = header[seen[key]]
             what = f"`{h}` appears twice" if first == h else f"`{h}` repeats `{first}`"
-            return f"column {what} (columns {seen[key] + 1} and {i + 1})"
+            return f"column {what} (columns {seen[key] + 1} and {i + 1})", i
         seen[key] = i
     return None
 

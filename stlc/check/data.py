@@ -115,7 +115,7 @@ def _read_columns(path: str) -> dict[str, Array]:
             if np.iscomplexobj(column):  # float64 would drop the imaginary part
                 raise _complex_column(f"data file `{path}`", key)
         return {k: np.asarray(v, dtype=np.float64) for k, v in columns.items()}
-    from stlc.traces import header_cell, read_csv, repeated_column, separator_help
+    from stlc.traces import cell_span, header_cell, read_csv, repeated_column, separator_help
 
     with open(path, encoding="utf-8-sig") as fh:
         first = fh.readline().strip()
@@ -145,7 +145,7 @@ def _read_columns(path: str) -> dict[str, Array]:
         )
     twice = repeated_column(header)
     if twice is not None:  # a dict of columns would keep the last one
-        raise fail(BAD_DATA, f"data file `{path}`: {twice}")
+        raise fail(BAD_DATA, f"data file `{path}`: {twice[0]}", cell_span(path, 0, twice[1]))
     return {h: data[:, i] for i, h in enumerate(header)}
 
 

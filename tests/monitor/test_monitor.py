@@ -239,6 +239,25 @@ def test_bad_input_is_a_coded_diagnostic(
     status, out, err = run(capsys, "--trace", trace(fixture), "--format", "json")
     assert status == 2
     assert [d["code"] for d in json.loads(out)["diagnostics"]] == [code]
+    where = LOCATED.get(fixture)
+    if where is not None:  # the diagnostic points at the line (and cell) it is about
+        d = json.loads(out)["diagnostics"][0]
+        assert d["file"] == trace(fixture) and (d["line"], d["column"]) == where, d
+
+
+#: fixture -> (line, column) of the diagnostic: trace diagnostics had no location at all
+LOCATED = {
+    "extra_column.csv": (1, 20),
+    "duplicate_column.csv": (1, 20),
+    "component_written_twice.csv": (1, 20),
+    "non_numeric.csv": (5, 14),
+    "nan.csv": (7, 5),
+    "non_uniform.csv": (8, 1),
+    "decreasing.csv": (13, 1),
+    "row_length.csv": (10, 1),
+    "no_time.csv": (1, 1),
+    "missing_column.csv": (1, 1),
+}
 
 
 def _retimed(tmp_path: Path, times: list[str]) -> str:
