@@ -819,14 +819,21 @@ class CheckLoop:
             return None
         try:
             with open(path, "rb") as fh:
-                header = fh.readline(200).decode("ascii", errors="replace").split()
+                first = fh.readline(200)
                 body = fh.read()
+            header = first.decode("ascii", errors="replace").split()
         except OSError as exc:
             raise fail(
                 BAD_CHECKPOINT,
                 f"cannot read checkpoint `{path}` ({exc.strerror or type(exc).__name__})",
                 help="run without --resume to start afresh",
             ) from None
+        if first.startswith(b"\x80"):
+            raise fail(  # a bare pickle: what stlc wrote before checkpoints had a header
+                BAD_CHECKPOINT,
+                f"checkpoint `{path}` was written by another version of stlc",
+                help="run without --resume to start afresh",
+            )
         if len(header) != 3 or header[0] != _CHECKPOINT_MAGIC:
             raise fail(
                 BAD_CHECKPOINT,

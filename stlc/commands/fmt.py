@@ -1,8 +1,9 @@
 """``stlc fmt FILE... [--check] [--diff]``: rewrite files in canonical form.
 
 The formatter keeps comments, prints parentheses where they help the reader, and checks before
-writing that the result parses back to the same IR (otherwise it writes nothing and reports an
-internal error). ``-`` reads standard input and writes standard output; a folder stands for
+writing that the result parses back to the same IR with the same comments in the same order
+(:func:`stlc.syntax.format.format_text`; otherwise it writes nothing and reports an internal
+error, exit 3). ``-`` reads standard input and writes standard output; a folder stands for
 every ``.stl`` file under it (hidden folders skipped, in sorted order). Exit 0 when done (or,
 with ``--check``, when every file is already formatted), 1 when ``--check`` finds a file to
 reformat, 2 when a file does not parse.

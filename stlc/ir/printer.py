@@ -299,8 +299,16 @@ class _Out:
         extra: dict[int, list[str]] = {}
         blocks: list[str] = []
         hoisted: list[str] = []
+        # a comment spanning lines inside the statement adds source lines: the counts then
+        # match by accident, not line for line
+        spans_lines = until is not None and any(
+            "\n" in c.text for c in self.comments if c.span.start < until
+        )
         same_layout = (
-            first_line is not None and end_line is not None and end_line - first_line + 1 == count
+            first_line is not None
+            and end_line is not None
+            and end_line - first_line + 1 == count
+            and not spans_lines
         )
         while self.comments and (
             (until is not None and self.comments[0].span.start < until)
@@ -439,7 +447,10 @@ def _emit(out: _Out, item: object, indent: str) -> None:
         case S.System(name=name, items=items):
             _block(out, item, f"{indent}system {name} {{", items, indent)
         case S.Dynamics(kind=kind, args=args, equations=equations):
-            _block(out, item, f"{indent}dynamics {kind}({_args(args)}) {{", equations, indent)
+            # its `{` comes after the last argument (which may be a string holding a `{`)
+            ends = [a.span.end for a in args if a.span is not None]
+            header = f"{indent}dynamics {kind}({_args(args)}) {{"
+            _block(out, item, header, equations, indent, max(ends, default=None))
         case S.Init(constraints=constraints, span=span):
             header = f"{indent}init {{"
             _header(out, span, header, indent, constraints[0] if constraints else None)
@@ -463,29 +474,32 @@ def _emit(out: _Out, item: object, indent: str) -> None:
             out.statement(getattr(item, "span", None), _item_lines(item, indent), indent)
 
 
-def _header(out: _Out, node_span: object, header: str, indent: str, first: object) -> None:
+def _header(
+    out: _Out, node_span: object, header: str, indent: str, first: object, after: int | None = None
+) -> None:
     """A block's header line, with the comments inside the header (before its ``{``) and on
     the ``{``'s line. When the block's first child starts on that line too (``init { x in
     [0, 1]  // why``), the line's comments after the ``{`` are the child's: it is printed on
     its own line and takes them there."""
     from stlc.diagnostics import Span
 
-    head = _head_span(node_span, out)
+    head = _head_span(node_span, out, after)
     child = getattr(first, "span", None)
     same_line = isinstance(head, Span) and isinstance(child, Span) and child.line == head.end_line
     out.statement(head, [header], indent, line_comments=not same_line)
 
 
-def _head_span(span: object, out: _Out) -> object:
+def _head_span(span: object, out: _Out, after: int | None = None) -> object:
     """The span of a block's header: from its start to its ``{`` (the first one outside a
-    comment), or its first character when the source is unknown."""
+    comment, and at or after offset ``after`` when given), or its first character when the
+    source is unknown."""
     from stlc.diagnostics import Span
 
     if not isinstance(span, Span):
         return None
     brace = -1
     if out.source is not None:
-        at = span.start
+        at = span.start if after is None else max(span.start, after)
         while 0 <= at < span.end:
             at = out.source.find("{", at, span.end)
             inside = next((c for c in out.comments if c.span.start <= at < c.span.end), None)
@@ -502,9 +516,16 @@ def _head_span(span: object, out: _Out) -> object:
     return Span(span.file, span.start, brace + 1, span.line, span.column, line, column)
 
 
-def _block(out: _Out, node: object, header: str, items: Sequence[object], indent: str) -> None:
+def _block(
+    out: _Out,
+    node: object,
+    header: str,
+    items: Sequence[object],
+    indent: str,
+    after: int | None = None,
+) -> None:
     span = getattr(node, "span", None)
-    _header(out, span, header, indent, items[0] if items else None)
+    _header(out, span, header, indent, items[0] if items else None, after)
     for child in items:
         _emit(out, child, indent + INDENT)
     _close(out, span, indent)

@@ -175,3 +175,17 @@ def test_a_changed_extern_module_invalidates_the_checkpoint(
     assert code == 2 and report is not None
     assert report["diagnostics"][0]["code"] == "bad-checkpoint"
     assert "extern modules" in report["diagnostics"][0]["message"]
+
+
+def test_a_checkpoint_of_the_headerless_format_is_another_versions(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Checkpoints were a bare pickle before they had a header line: after an upgrade such a
+    file is another version's (not 'damaged'), and it is still not unpickled."""
+    import pickle
+
+    (tmp_path / ".stay.checkpoint.pkl").write_bytes(pickle.dumps({"fingerprint": "f"}))
+    argv = ["check", str(HERE / "safe.stl"), "--out", str(tmp_path), "--format", "json"]
+    code, report = run_cli([*argv, "--resume"], capsys)
+    assert code == 2 and report is not None
+    assert "written by another version of stlc" in report["diagnostics"][0]["message"]

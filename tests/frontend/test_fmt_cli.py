@@ -452,6 +452,22 @@ REJOINED = [
 ]
 
 
+REJOINED += [
+    # a comment over two lines made the line counts match by accident (internal-error, exit 3)
+    (
+        "signal a: real\nsignal b: real\nspec s = a > 0 and b > 0 /* a note\n"
+        "  over two lines */  // why\n  and a < 100000\n  and b < 100000\n",
+        "/* a note\n  over two lines */\n// why\nspec s = a > 0",
+    ),
+    # a `{` in a string of a block's header is not where the header ends
+    (
+        'system p {\n  state x: real\n  dynamics continuous(0.1 s, integrator = "{",  // c1\n'
+        "    substeps = 2) {  // c2\n    der(x) = 1\n  }\n}\n",
+        '  // c1\n  dynamics continuous(0.1 s, integrator = "{", substeps = 2) {  // c2\n',
+    ),
+]
+
+
 @pytest.mark.parametrize(("text", "expected"), REJOINED)
 def test_comments_of_a_rejoined_statement_stay_apart(text: str, expected: str) -> None:
     """A statement whose lines the printer joins put every comment inside it into one
