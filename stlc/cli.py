@@ -109,9 +109,9 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 
 class _PipeSafe:
-    """Standard output that a closed pipe cannot stop: once the reader has gone (`| head`,
-    `| true`), further output is dropped and the command runs to its end, so its exit status
-    is still the verdict (it was 0 whatever the verdict)."""
+    """Standard output or error that a closed pipe cannot stop: once the reader has gone
+    (`| head`, `| true`), further output is dropped and the command runs to its end, so its
+    exit status is still the verdict (it was 0 whatever the verdict)."""
 
     def __init__(self, stream: Any) -> None:
         self._stream = stream
@@ -121,7 +121,7 @@ class _PipeSafe:
         if not self._closed:
             try:
                 return int(self._stream.write(text))
-            except BrokenPipeError:
+            except OSError:  # the reader went (EPIPE), or the stream was closed (EBADF)
                 self._gone()
         return len(text)
 
@@ -129,7 +129,7 @@ class _PipeSafe:
         if not self._closed:
             try:
                 self._stream.flush()
-            except BrokenPipeError:
+            except OSError:
                 self._gone()
             except ValueError:  # closed by its owner (the language server's transport)
                 self._closed = True
@@ -165,9 +165,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     from stlc.commands._common import WARNED
 
     WARNED.clear()
-    stdout = sys.stdout
+    stdout, stderr = sys.stdout, sys.stderr
+    import os
+
+    # `| head` keeps the verdict: on either stream (progress, announcements and diagnostics
+    # go to standard error, and `2>&1 | head` closed it mid-run with exit 0); a stream closed
+    # before the start (`2>&-`) is None in Python, and output to it is dropped
     if not isinstance(stdout, _PipeSafe):
-        sys.stdout = _PipeSafe(stdout)  # type: ignore[assignment]  # `| head` keeps the verdict
+        sink = stdout if stdout is not None else open(os.devnull, "w")  # noqa: SIM115
+        sys.stdout = _PipeSafe(sink)  # type: ignore[assignment]
+    if not isinstance(stderr, _PipeSafe):
+        sink = stderr if stderr is not None else open(os.devnull, "w")  # noqa: SIM115
+        sys.stderr = _PipeSafe(sink)  # type: ignore[assignment]
     try:
         return int(args.run(args))
     except StlcError as err:
@@ -219,9 +228,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERNAL_ERROR
     finally:
         # what is still buffered goes now, while a closed pipe can be caught
-        if isinstance(sys.stdout, _PipeSafe):
-            sys.stdout.flush()
-        sys.stdout = stdout
+        for stream in (sys.stdout, sys.stderr):
+            if isinstance(stream, _PipeSafe):
+                stream.flush()
+        sys.stdout, sys.stderr = stdout, stderr
 
 
 if __name__ == "__main__":

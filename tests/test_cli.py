@@ -190,6 +190,46 @@ def test_a_closed_stdout_keeps_the_exit_status(tmp_path: Any) -> None:
     assert "Traceback" not in err and "BrokenPipe" not in err
 
 
+@pytest.mark.parametrize("closed", ["pipe", "descriptor"])
+def test_a_closed_stderr_keeps_the_exit_status_and_the_outputs(tmp_path: Any, closed: str) -> None:
+    """`stlc check ... 2>&1 | head -1` exited 0 for an unsafe check and left only its
+    checkpoint: the extern announcement and the progress go to standard error, and the
+    BrokenPipeError there ended the run as a success (a helper's audit). With standard error
+    closed outright (`2>&-`), a file with errors exited 1, not 2."""
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = Path(__file__).parent / "check"
+    for name in ("toy.stl", "toy_env.py", "unsafe.stl"):
+        shutil.copy(here / name, tmp_path / name)
+    out = tmp_path / "o"
+    argv = [
+        sys.executable,
+        "-m",
+        "stlc",
+        "check",
+        "unsafe.stl",
+        "--budget",
+        "20",
+        "--out",
+        str(out),
+    ]
+    if closed == "pipe":
+        proc = subprocess.Popen(
+            argv, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+        )
+        assert proc.stderr is not None
+        proc.stderr.close()  # the reader is gone before stlc writes
+        assert proc.wait(timeout=120) == 1  # unsafe
+        assert (out / "report.json").is_file()
+    else:
+        (tmp_path / "broken.stl").write_text("spec a = (\n")
+        shell = f"{sys.executable} -m stlc compile broken.stl 2>&-"
+        assert subprocess.run(shell, shell=True, cwd=tmp_path).returncode == 2
+
+
 def test_an_unknown_flag_of_a_command_points_at_that_command_s_help(capsys: Any) -> None:
     with pytest.raises(SystemExit) as info:
         main(["compile", "specs/robots.stl", "--frobnicate"])
