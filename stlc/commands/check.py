@@ -214,7 +214,7 @@ def run(args: argparse.Namespace) -> int:
         user_code_output(args.format),
         contextlib.ExitStack() as stack,
     ):
-        _keep_inputs(program, check, out_dir, args.iterations)
+        _keep_inputs(program, check, out_dir, args.iterations, args.spec_file)
         overrides = {"budget": args.budget}
         executor = make_executor(args.workers, args.scheduler)
         stack.callback(executor.close)
@@ -273,7 +273,9 @@ def _announce(message: str) -> None:
     sys.stderr.write(message + "\n")
 
 
-def _keep_inputs(program: Any, check: Any, out_dir: str, iterations: int | None) -> None:
+def _keep_inputs(
+    program: Any, check: Any, out_dir: str, iterations: int | None, spec_file: str
+) -> None:
     """Refuse (``cannot-write``) an output folder where the check's outputs would replace
     one of its inputs (a source file, the check's ``data`` file or the system's) or stand
     where a folder is (``iterations``: the run's limit, default the check's)."""
@@ -307,12 +309,20 @@ def _keep_inputs(program: Any, check: Any, out_dir: str, iterations: int | None)
             f"the check's `{taken[0]}` would be written where a folder is, in `{out_dir}`",
             help="choose another folder with --out, or move that folder away",
         )
-    other = _report_check(out_dir)
-    if other is not None and other != check.name:  # report.json, positives.csv are shared
+    other, other_file = _report_check(out_dir)
+    # a check of the same name in another file is another check too (a stale-file sweep
+    # would take its bound and traces); a spec file that no longer exists cannot tell
+    elsewhere = (
+        other_file is not None
+        and os.path.exists(other_file)
+        and not same_file(other_file, spec_file)
+    )
+    if other is not None and (other != check.name or elsewhere):
+        whose = f"check `{other}`" + (f" of `{other_file}`" if elsewhere else "")
         raise fail(
             CANNOT_WRITE,
-            f"`{out_dir}` holds the results of check `{other}` (its report.json and"
-            f" positives.csv), which check `{check.name}` would replace",
+            f"`{out_dir}` holds the results of {whose} (its report.json and positives.csv),"
+            f" which check `{check.name}` would replace",
             help="give this check a folder of its own, e.g. --out"
             f" {_own_folder(out_dir, check.name)}",
         )
@@ -473,6 +483,7 @@ def write_outputs(
     _remove_stale(out_dir, check.name, files)
     report = {
         "check": check.name,
+        "spec_file": os.path.abspath(args.spec_file),
         "verdict": result.verdict,
         "iterations": [r.to_json() for r in state.records],
         "positives": int(next(iter(result.positives.values())).shape[0]) if result.positives else 0,
@@ -615,10 +626,15 @@ def _last_report(out_dir: str) -> dict[str, Any] | None:
     return last if isinstance(last, dict) else None
 
 
-def _report_check(out_dir: str) -> str | None:
-    """The check whose report ``out_dir/report.json`` is (None: no readable report)."""
-    name = (_last_report(out_dir) or {}).get("check")
-    return name if isinstance(name, str) else None
+def _report_check(out_dir: str) -> tuple[str | None, str | None]:
+    """The check whose report ``out_dir/report.json`` is, and its spec file when the report
+    names one (None: no readable report, or none named)."""
+    last = _last_report(out_dir) or {}
+    name, spec_file = last.get("check"), last.get("spec_file")
+    return (
+        name if isinstance(name, str) else None,
+        spec_file if isinstance(spec_file, str) else None,
+    )
 
 
 def _last_report_lists(out_dir: str, name: str, key: str) -> bool:

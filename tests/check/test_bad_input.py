@@ -67,6 +67,31 @@ def test_a_folder_holding_another_check_s_results_is_refused(
     assert (out / "positives.csv").read_text() == "time,x,d\n0,0,0\n"
 
 
+def test_a_check_of_the_same_name_in_another_file_is_another_check(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Two files each with a check `stay` and one --out: the second deleted the first's
+    learned bound and traces (only the check's name was compared; a helper's audit). The
+    report names its spec file now; a rerun of the same file is still welcome."""
+    out = toy_dir / "shared"
+    argv = ["check", str(toy_dir / "safe.stl"), "--out", str(out), "--format", "json"]
+    code, report = run_cli([*argv, "--iterations", "1"], capsys)
+    assert report is not None and report["spec_file"] == str(toy_dir / "safe.stl")
+    kept = sorted(p.name for p in out.iterdir())
+    (toy_dir / "other").mkdir()
+    (toy_dir / "other" / "toy.stl").write_text((toy_dir / "toy.stl").read_text())
+    (toy_dir / "other" / "toy_env.py").write_text((toy_dir / "toy_env.py").read_text())
+    other = toy_dir / "other" / "stay.stl"
+    other.write_text((toy_dir / "safe.stl").read_text().replace("iterations 6", "iterations 2"))
+    code, report = run_cli(["check", str(other), "--out", str(out), "--format", "json"], capsys)
+    assert code == 2 and report is not None
+    assert report["diagnostics"][0]["code"] == "cannot-write"
+    assert "of `" in report["diagnostics"][0]["message"]
+    assert sorted(p.name for p in out.iterdir()) == kept
+    code, report = run_cli([*argv, "--iterations", "1"], capsys)  # the same file again
+    assert report is not None and "verdict" in report
+
+
 def test_no_check_in_file(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert _code(toy_dir, HEAD, capsys) == "unknown-check"
 
