@@ -537,6 +537,15 @@ class CheckLoop:
             options = self.learner_options()
             self._warn_split_range(g_pos, options)
         state = self._load_checkpoint() if resume else None
+        if state is not None and state.iteration > self.iterations:
+            raise fail(
+                BAD_CHECKPOINT,
+                f"checkpoint `{self.checkpoint_path()}` holds"
+                f" {plural(state.iteration, 'iteration')}, more than the {self.iterations} this"
+                " run may take: a run with that limit would have stopped before",
+                help="resume with the iterations of the run that wrote it (or more), or run"
+                " without --resume to start afresh",
+            )
         if state is None:
             state = LoopState()
         budget = self.settings.budget

@@ -189,3 +189,17 @@ def test_a_checkpoint_of_the_headerless_format_is_another_versions(
     code, report = run_cli([*argv, "--resume"], capsys)
     assert code == 2 and report is not None
     assert "written by another version of stlc" in report["diagnostics"][0]["message"]
+
+
+def test_resuming_with_fewer_iterations_than_were_run_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A checkpoint of 2 inconclusive iterations resumed with --iterations 1 reported both:
+    not what an uninterrupted run of 1 iteration ends with (a helper's audit)."""
+    argv = ["check", str(HERE / "unsafe.stl"), "--out", str(tmp_path), "--format", "json"]
+    code, report = run_cli([*argv, "--iterations", "2"], capsys)
+    assert report is not None and len(report["iterations"]) == 2, report
+    code, report = run_cli([*argv, "--iterations", "1", "--resume"], capsys)
+    assert code == 2 and report is not None
+    assert report["diagnostics"][0]["code"] == "bad-checkpoint"
+    assert "holds 2 iterations" in report["diagnostics"][0]["message"]
