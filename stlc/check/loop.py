@@ -584,9 +584,11 @@ class CheckLoop:
                 if initial_run is not None:
                     # it fails in its initial state, before any input acts: no bound helps
                     state.unsafe(cex[initial_run], _member(signals, initial_run), "initial")
+                    record.robustness = float(rho[initial_run])  # the run written
                 elif admitted_run is not None:
                     # the run's deciding inputs lie in the admitted set: every bound admits it
                     state.unsafe(cex[admitted_run], _member(signals, admitted_run), "admitted")
+                    record.robustness = float(rho[admitted_run])
                 else:
                     negs = self.snapshots(signals, rho)
                     inside = self.admitted(negs)
@@ -612,6 +614,7 @@ class CheckLoop:
                     if run is not None:
                         # every bound consistent with the positives admits this run: unsafe
                         state.unsafe(cex[run], _member(signals, run), "supported")
+                        record.robustness = float(rho[run])
                     else:
                         state.negatives = candidate
                         state.bound = learned.bound

@@ -266,3 +266,21 @@ def test_negatives_on_both_sides_need_a_plane_each(
         for key in ("a_priori", "wait_and_judge"):
             assert "assignment fixed" in report["certificates"][key]["note"]
         assert "assignment" not in report["certificates"]["holdout"].get("note", "")
+
+
+def test_an_unsafe_iteration_reports_the_robustness_of_the_trace_it_writes(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The last iteration of an unsafe check reported the falsifier's best robustness while
+    it wrote another run as the unsafe trace (the first no bound can exclude), so `stlc
+    monitor` on the trace disagreed with the report (a helper's audit)."""
+    from stlc.cli import main
+
+    code, report = _check("unsafe.stl", tmp_path / "o", capsys, "--budget", "20")
+    assert code == 1
+    assert report["verdict"] == "unsafe"
+    trace = report["files"]["counterexample"]["csv"]
+    assert main(["monitor", str(HERE / "toy.stl"), "--spec", "drift", "--trace", trace,
+                 "--format", "json"]) == 1  # fmt: skip
+    rho = json.loads(capsys.readouterr().out)["results"][0]["robustness"]
+    assert rho == pytest.approx(report["iterations"][-1]["robustness"], rel=1e-12)
