@@ -40,7 +40,7 @@ def register(sub: Any) -> None:
         default=None,
         metavar="NAME",
         action=_Once,
-        help="the spec (default: the only one)",
+        help="the spec (default: the only one, else the only one a check is about)",
     )
     p.add_argument(
         "--budget",
