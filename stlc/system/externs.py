@@ -66,7 +66,14 @@ def load_callable(
         _LOADED[key] = mod
     fn = getattr(mod, function, None)
     if not callable(fn):
-        names = [n for n in dir(mod) if not n.startswith("_") and callable(getattr(mod, n))]
+        # its own functions and classes, not what it imports (Array, Mapping, NDArray, ...)
+        names = [
+            n
+            for n in dir(mod)
+            if not n.startswith("_")
+            and callable(getattr(mod, n))
+            and getattr(getattr(mod, n), "__module__", None) == mod.__name__
+        ]
         raise fail(
             EXTERN_MISSING_FUNCTION,
             f"extern module `{module}` has no function `{function}`",

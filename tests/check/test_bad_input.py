@@ -494,3 +494,19 @@ def test_folders_named_like_outputs_the_run_never_writes_are_no_obstacle(
     )
     assert code == 0 and report is not None and report["verdict"] == "verified"
     assert (out / "stay.bound.png").is_dir() and report["files"].get("bound_plot") is None
+
+
+def test_a_missing_extern_function_names_the_module_s_own_functions(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The hint listed what the module imports too (`Array, Mapping, NDArray, broken, ...`);
+    it names the module's own functions now."""
+    (toy_dir / "toy.stl").write_text(
+        (toy_dir / "toy.stl").read_text().replace("toy_env:sample", "toy_env:nosuch")
+    )
+    argv = ["check", str(toy_dir / "safe.stl"), "--out", str(toy_dir / "o"), "--format", "json"]
+    code, report = run_cli(argv, capsys)
+    assert code == 2 and report is not None
+    (d,) = report["diagnostics"]
+    assert d["code"] == "extern-missing-function"
+    assert d["help"] == "it defines broken, sample"
