@@ -23,6 +23,7 @@ import functools
 import io
 import json
 import os
+import re
 import sys
 import uuid
 from collections.abc import Sequence
@@ -35,6 +36,8 @@ from lsprotocol import types as L
 from pygls.exceptions import JsonRpcInvalidParams
 from pygls.lsp.server import LanguageServer
 from pygls.uris import from_fs_path, to_fs_path
+from pygls.workspace import TextDocument
+from pygls.workspace import workspace as pygls_workspace
 
 from stlc import __version__
 from stlc.diagnostics import Diagnostic, Severity, Span
@@ -90,11 +93,36 @@ class _Cached:
     analysis: Analysis
 
 
+class _LspTextDocument(TextDocument):
+    """pygls's document, with lines that end where LSP's do (``\n``, ``\r\n``, ``\r``).
+
+    pygls splits with ``str.splitlines``, which also ends a line at a form feed, a vertical
+    tab, ``\x1c``-``\x1e``, ``\x85``, U+2028 and U+2029: the client and the server then
+    disagree on line numbers, incremental edits land on the wrong line, and formatting
+    wrote that corrupted copy back over the user's buffer."""
+
+    @property
+    def lines(self) -> Sequence[str]:
+        text = self.source
+        out, start = [], 0
+        for m in _LINE_END.finditer(text):
+            out.append(text[start : m.end()])
+            start = m.end()
+        if start < len(text):
+            out.append(text[start:])
+        return tuple(out)
+
+
+_LINE_END = re.compile(r"\r\n|\r|\n")
+
+
 class StlcLanguageServer(LanguageServer):
     """The server's state: analyses per open document, debounce timers, running checks."""
 
     def __init__(self) -> None:
         super().__init__("stlc", __version__)
+        # the workspace pygls makes at `initialize` creates its documents by this name
+        pygls_workspace.TextDocument = _LspTextDocument  # type: ignore[attr-defined,misc]
         self.debounce = DEFAULT_DEBOUNCE
         self.docs_url = docs.DOCS_URL
         self.cache: dict[str, _Cached] = {}

@@ -55,12 +55,10 @@ def _offset(text: str, offset: int, encoding: str) -> L.Position:
 edit_text = st.one_of(
     st.sampled_from(SNIPPETS),
     st.sampled_from(["\r", "\r\n", "\n\r"]),
-    st.text(
-        st.characters(
-            codec="utf-8", exclude_categories=["Cs"], exclude_characters=PYGLS_ONLY_LINE_ENDS
-        ),
-        max_size=6,
-    ),
+    # characters str.splitlines ends a line at but LSP does not (a form feed, U+2028, ...):
+    # pygls's document model drifted from the client's on them
+    st.sampled_from(list(PYGLS_ONLY_LINE_ENDS)),
+    st.text(st.characters(codec="utf-8", exclude_categories=["Cs"]), max_size=6),
 )
 
 

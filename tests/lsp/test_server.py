@@ -194,6 +194,31 @@ async def test_formatting_uses_the_fmt_printer(client: StlcClient, workdir: Path
     client.close(uri)
 
 
+@pytest.mark.parametrize("mark", ["\f", "\u2028"])
+async def test_an_edit_after_a_form_feed_lands_where_the_client_made_it(
+    client: StlcClient, workdir: Path, mark: str
+) -> None:
+    """pygls split the buffer with str.splitlines, which ends a line at a form feed or
+    U+2028 where LSP does not: an edit below one landed a line early, and formatting wrote
+    that corrupted copy back, undoing the user's edit (a helper's audit)."""
+    text = f"// note{mark}more of the note\nparam  k = 1\nspec s = always[0, 1 s] (k >= 0)\n"
+    uri = await _open(client, workdir / "ff.stl", text)
+    change = L.TextDocumentContentChangePartial(
+        range=L.Range(L.Position(1, 12), L.Position(1, 12)), text="2"
+    )
+    client.text_document_did_change(
+        L.DidChangeTextDocumentParams(
+            L.VersionedTextDocumentIdentifier(uri=uri, version=2), [change]
+        )
+    )
+    edits = await client.text_document_formatting_async(
+        L.DocumentFormattingParams(L.TextDocumentIdentifier(uri=uri), L.FormattingOptions(2, True))
+    )
+    assert edits is not None and len(edits) == 1
+    assert edits[0].new_text == text.replace("param  k = 1", "param k = 12")
+    client.close(uri)
+
+
 async def test_percent_encoded_uris_get_diagnostics(client: StlcClient, workdir: Path) -> None:
     """Clients percent-encode URIs (a space, a non-ASCII name, `c%3A` on Windows); pygls keys
     its documents by the decoded URI, and the server must still find the document."""
