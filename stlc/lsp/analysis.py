@@ -275,6 +275,10 @@ def top_level_chunks(text: str) -> list[tuple[int, int]]:
     outside any bracket, string or comment, to the next such line (the same split as the
     parser's error recovery, so a declaration being edited is isolated from the others)."""
     keyword = re.compile(r"[ \t]*(?:" + "|".join(TOP_LEVEL_KEYWORDS) + r")\b")
+    # as in the parser: at the very start of a line these begin a declaration even inside an
+    # unclosed bracket (they never occur inside one), so one unclosed `(` or `{` being typed
+    # does not swallow every declaration after it
+    outermost = re.compile(r"(?:import|system|spec|check|assume|signal)\b")
     starts = [0] if keyword.match(text, 0) else []
     depth = 0
     for m in BRACKET_TOKENS.finditer(text):
@@ -283,8 +287,13 @@ def top_level_chunks(text: str) -> list[tuple[int, int]]:
             depth += 1
         elif tok in ")]}":
             depth = max(0, depth - 1)
-        elif tok == "\n" and depth == 0 and keyword.match(text, m.end()):
+        elif (
+            tok == "\n"
+            and keyword.match(text, m.end())
+            and (depth == 0 or outermost.match(text, m.end()))
+        ):
             starts.append(m.end())
+            depth = 0
     if not starts or starts[0] != 0:
         starts.insert(0, 0)
     bounds = [*starts, len(text)]
@@ -559,7 +568,9 @@ class Analysis:
     def describe_definition(self, d: Definition) -> str:
         where = f" of system `{d.system}`" if d.system else ""
         decl = d.decl
-        checked = self._checked_system(d.system, d.span.file if d.span else None)
+        # a system is its own: it belongs to none (d.system is None for it)
+        owner = d.name if d.kind == "system" else d.system
+        checked = self._checked_system(owner, d.span.file if d.span else None)
         match d.kind:
             case "param":
                 assert isinstance(decl, S.Param)
@@ -705,7 +716,8 @@ class Analysis:
         if checked is not None:
             dyn = checked.dynamics
             if dyn is not None:
-                lines.append(f"{dyn.kind} dynamics, dt = {dyn.dt:g} s, integrator {dyn.integrator}")
+                how = f", integrator {dyn.integrator}" if dyn.kind == "continuous" else ""
+                lines.append(f"{dyn.kind} dynamics, dt = {dyn.dt:g} s{how}")
             parts = [
                 plural(len(checked.states), "state"),
                 plural(len(checked.inputs), "input"),

@@ -425,7 +425,14 @@ def create_server() -> StlcLanguageServer:
 
     @server.feature(L.TEXT_DOCUMENT_DID_SAVE)
     def did_save(ls: StlcLanguageServer, params: L.DidSaveTextDocumentParams) -> None:
-        ls.recheck_dependants(ls.path_of(params.text_document.uri))
+        # the saved file too, not only its importers: the files it imports may have changed
+        # on disk, and a client that watches no files reports nothing else (docs/editor.md:
+        # diagnostics on open and save)
+        uri = params.text_document.uri
+        if ls.is_open(uri):
+            ls.cache.pop(uri, None)
+            ls.schedule(uri, 0)
+        ls.recheck_dependants(ls.path_of(uri))
 
     @server.feature(L.TEXT_DOCUMENT_DID_CLOSE)
     def did_close(ls: StlcLanguageServer, params: L.DidCloseTextDocumentParams) -> None:

@@ -268,3 +268,30 @@ def test_a_syntax_error_leaves_the_imported_names_navigable() -> None:
     spec = analysis.hover(text.index("connected ="))
     assert spec is not None and "horizon: 10 s = 100 samples of dt = 0.1 s" in spec[0]
     assert "p1" in [i.label for i in analysis.completions(len(text) - 1)]
+
+
+@pytest.mark.parametrize("typing", ["spec s = always (\n", "system foo {\n  param dt = 0.1 s\n"])
+def test_an_unclosed_bracket_being_typed_keeps_the_rest_navigable(typing: str) -> None:
+    """One unclosed `(` or `{` at the top made the whole rest of the file one declaration
+    that did not parse: no outline, hover or definition anywhere below it, though the parser
+    already starts a declaration at an unindented `spec`/`system`/... (a helper's audit)."""
+    text = typing + "signal z: real\nparam k = 2\nspec t = always (z <= k)\n"
+    analysis = analyse("t.stl", text)
+    assert [s.name for s in analysis.symbols()] == ["z", "k", "t"]
+    use = text.index("k)")
+    found = analysis.definition_at(use)
+    assert found is not None and found.span is not None
+    assert text[found.span.start :].startswith("param k") or text[found.span.start] == "k"
+
+
+def test_hover_on_a_system_shows_its_checked_dynamics() -> None:
+    """The checked system was looked up under the system that declares it, which a system
+    has not (None), so hover always fell back to counts of items (a helper's audit)."""
+    text = (
+        "system q {\n  param dt = 50 ms\n  state z: real\n  input w: real in [-1, 1]\n"
+        "  dynamics continuous(dt, integrator = rk4) {\n    der(z) = w\n  }\n}\n"
+    )
+    hover = analyse("t.stl", text).hover(text.index("q {"))
+    assert hover is not None
+    assert "continuous dynamics, dt = 0.05 s, integrator rk4" in hover[0]
+    assert "1 state, 1 input, 1 param, 0 lets" in hover[0]

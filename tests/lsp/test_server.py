@@ -369,6 +369,25 @@ async def test_broken_import_and_dependants(client: StlcClient, workdir: Path) -
         client.close(u)
 
 
+async def test_saving_rechecks_the_saved_file(client: StlcClient, workdir: Path) -> None:
+    """Saving re-checked only the files importing the saved one: a file whose import broke
+    on disk, behind the editor's back, kept its clean diagnostics on save, though
+    docs/editor.md promises diagnostics on open and save (a helper's audit)."""
+    sub = workdir / "save"
+    sub.mkdir(exist_ok=True)
+    lib = sub / "lib.stl"
+    lib.write_text("signal y: real\nspec y_pos = always (y >= 0)\n", encoding="utf-8")
+    main = 'import y_pos from "lib.stl"\nspec both = y_pos\n'
+    uri = await _open(client, sub / "main.stl", main)
+    first = await client.wait_diagnostics(uri, lambda p: p.version == 1)
+    assert first.diagnostics == []
+    lib.write_text("signal y: real\nspec y_pos = always (yy >= 0)\n", encoding="utf-8")
+    client.text_document_did_save(L.DidSaveTextDocumentParams(L.TextDocumentIdentifier(uri)))
+    shown = await client.wait_diagnostics(uri, lambda p: len(p.diagnostics) == 1, after=first.at)
+    assert shown.diagnostics[0].code == "unknown-name"
+    client.close(uri)
+
+
 async def test_check_command_reports_progress_and_stays_responsive(
     client: StlcClient, workdir: Path
 ) -> None:
