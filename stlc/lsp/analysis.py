@@ -538,6 +538,26 @@ class Analysis:
         k = bisect.bisect_right(starts, offset) - 1
         return k >= 0 and self._quoted[k][0] <= offset < self._quoted[k][1]
 
+    def _in_text(self, offset: int) -> bool:
+        """Whether a cursor at ``offset`` types inside a comment or a string: inside one, or
+        at the end of a line comment or of an unterminated string."""
+        if self._in_comment_or_string(offset):
+            return True
+        self._in_comment_or_string(0)  # builds self._quoted
+        assert self._quoted is not None
+        starts = [a for a, _ in self._quoted]
+        k = bisect.bisect_right(starts, offset - 1) - 1
+        if k < 0:
+            return False
+        start, end = self._quoted[k]
+        token = self.text[start:end]
+        open_ended = (
+            token[:1] in ("#",)
+            or token[:2] == "//"
+            or (token[:1] == '"' and (len(token) == 1 or not token.endswith('"')))
+        )
+        return open_ended and start < offset <= end
+
     def hover(self, offset: int) -> tuple[str, Span] | None:
         """Markdown about what is at ``offset`` and the span it is about."""
         occ = self.occurrence_at(offset)
@@ -785,14 +805,18 @@ class Analysis:
     def completions(self, offset: int) -> list[CompletionItem]:
         """Names visible at ``offset``, keywords, functions and the block's option names; after
         ``v.`` for a vector signal ``v``, its components."""
-        after_dot = re.search(r"([A-Za-z_][A-Za-z0-9_]*)\.[A-Za-z_]*$", self.text[:offset][-200:])
+        if self._in_text(offset):
+            return []  # in a comment or a string: prose and paths, not names
+        before = self.text[:offset][-200:]
+        if re.search(r"(?<![A-Za-z0-9_])[0-9]+\.[0-9]*$", before):
+            return []  # a decimal number being typed (`0.`)
+        after_dot = re.search(r"([A-Za-z_][A-Za-z0-9_]*)\.[A-Za-z_]*$", before)
         if after_dot is not None:
             size = self._vector_size(after_dot.group(1))
-            if size:
-                return [
-                    CompletionItem(c, "field", f"component {i} of {after_dot.group(1)}")
-                    for i, c in enumerate("xyzw"[:size])
-                ]
+            return [  # only a vector's components follow a dot
+                CompletionItem(c, "field", f"component {i} of {after_dot.group(1)}")
+                for i, c in enumerate("xyzw"[:size])
+            ]
         chunk = _chunk_header(self.text, offset)
         system: str | None = None
         block = None

@@ -295,3 +295,18 @@ def test_hover_on_a_system_shows_its_checked_dynamics() -> None:
     assert hover is not None
     assert "continuous dynamics, dt = 0.05 s, integrator rk4" in hover[0]
     assert "1 state, 1 input, 1 param, 0 lets" in hover[0]
+
+
+@pytest.mark.parametrize(
+    "before", ['import a from "../lib.', "// section 3.", "spec s = always (x >= 0.", "# a note "]
+)
+def test_no_completion_inside_prose_paths_or_numbers(before: str) -> None:
+    """Typing `.` in a path, a comment or a decimal number offered all 80 names, and Enter
+    after `3.` in a comment inserted `abs` (a helper's audit)."""
+    text = "signal x: real\n" + before
+    assert analyse("t.stl", text).completions(len(text)) == []
+
+
+def test_completion_after_a_dot_still_offers_a_vectors_components() -> None:
+    text = "signal p: vec2\nspec s = always (p."
+    assert [i.label for i in analyse("t.stl", text).completions(len(text))] == ["x", "y"]
