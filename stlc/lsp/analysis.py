@@ -307,10 +307,42 @@ def parsable_part(text: str, path: str | None) -> str:
     for start, end in top_level_chunks(text):
         # whether a declaration parses does not depend on where it stands, so each one is
         # tried alone (blanking the prefix instead made this quadratic in the text's length)
-        chunk_module, _ = parse(text[start:end], path)
+        chunk = text[start:end]
+        chunk_module, diags = parse(chunk, path)
         if chunk_module is None:
-            kept = blank(kept, start, end)
+            repaired = _without_broken_line(chunk, diags, path)
+            if repaired is not None:  # the rest of a system being edited stays usable
+                kept = kept[:start] + repaired + kept[end:]
+            else:
+                kept = blank(kept, start, end)
     return kept
+
+
+def _without_broken_line(chunk: str, diags: list[Diagnostic], path: str | None) -> str | None:
+    """``chunk`` (one declaration) with the line being typed blanked, when that alone makes
+    it parse: the line of the first syntax error, the line before it (a line left unfinished
+    is reported where the next begins), or both; never its first line. None otherwise."""
+    at = next((d.primary.start for d in diags if d.is_error and d.primary), None)
+    if at is None:
+        return None
+    lines = chunk.splitlines(keepends=True)
+    starts = [0]
+    for line in lines:
+        starts.append(starts[-1] + len(line))
+    row = max(0, bisect.bisect_right(starts, min(at, len(chunk) - 1)) - 1)
+    prev = row - 1
+    while prev > 0 and not lines[prev].strip():
+        prev -= 1
+    for rows in ([row], [prev], [prev, row]):
+        if any(r <= 0 or r >= len(lines) for r in rows):
+            continue
+        candidate = chunk
+        for r in rows:
+            candidate = blank(candidate, starts[r], starts[r] + len(lines[r].rstrip("\r\n")))
+        module, _ = parse(candidate, path)
+        if module is not None:
+            return candidate
+    return None
 
 
 # ------------------------------------------------------------------ the analysis

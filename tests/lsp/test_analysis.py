@@ -310,3 +310,37 @@ def test_no_completion_inside_prose_paths_or_numbers(before: str) -> None:
 def test_completion_after_a_dot_still_offers_a_vectors_components() -> None:
     text = "signal p: vec2\nspec s = always (p."
     assert [i.label for i in analyse("t.stl", text).completions(len(text))] == ["x", "y"]
+
+
+SYSTEM_BEING_EDITED = """system foo {
+  param dt = 0.1 s
+  type t = enum { a, b }
+  state m: t
+  state x: vec2 in box([-1, 1])
+  input u: real in [-1, 1]
+  let y = x.CURSOR
+  dynamics discrete(dt) {
+    x' = x + dt * [u, u]
+    m' = m
+  }
+}
+spec s on foo = always (norm(x) <= 1)
+"""
+
+
+def _completions_at_cursor(text: str) -> tuple[list[str], object]:
+    at = text.index("CURSOR")
+    analysis = analyse("t.stl", text.replace("CURSOR", ""))
+    return [i.label for i in analysis.completions(at)], analysis
+
+
+def test_completion_inside_a_system_being_edited() -> None:
+    """The whole system failed to parse while a line of it was being typed and was blanked
+    out, so completion inside it offered none of its names (a helper's audit). Now only the
+    line being typed is left out, when that makes the rest parse."""
+    labels, analysis = _completions_at_cursor(SYSTEM_BEING_EDITED)
+    assert labels == ["x", "y"]  # a vec2's components, right after the dot
+    assert [s.name for s in analysis.symbols()] == ["foo", "s"]  # type: ignore[attr-defined]
+    typing = SYSTEM_BEING_EDITED.replace("  let y = x.CURSOR\n", "")
+    labels, _ = _completions_at_cursor(typing.replace("m' = m\n", "m' = CURSOR\n"))
+    assert {"m", "x", "u", "dt", "a", "b"} <= set(labels)  # an equation being typed
