@@ -362,8 +362,16 @@ class Analysis:
     docs_url: str = docs.DOCS_URL
     _names: dict[str, str] | None = field(default=None, repr=False, compare=False)
     _quoted: list[tuple[int, int]] | None = field(default=None, repr=False, compare=False)
+    #: the editor's text as given: ``text`` character for character, but with its byte-order
+    #: mark, which counts 3 UTF-8 code units where ``text``'s space counts 1 (positions)
+    buffer: str = field(default="", repr=False, compare=False)
 
     # ---------------------------------------------------------------- files
+    @property
+    def editor_text(self) -> str:
+        """The text LSP positions count in: the buffer as the editor holds it."""
+        return self.buffer or self.text
+
     @property
     def dependencies(self) -> set[str]:
         """Every file the analysis read (the document itself excluded)."""
@@ -373,7 +381,7 @@ class Analysis:
         if path is None:
             return None
         if path == self.path:
-            return self.text
+            return self.editor_text
         loaded = self.loader.modules.get(path)
         return loaded.source if loaded is not None else None
 
@@ -1180,7 +1188,7 @@ def analyse(
     """Check ``path`` with ``text`` as its content (imports read through ``reader``); an
     editor's byte-order mark or lone ``\r`` reads as the CLI reads them (:func:`front_end_text`)."""
     path = os.path.normpath(path)
-    text = front_end_text(text)
+    buffer, text = text, front_end_text(text)
     loader = Loader(reader)
     root: LoadedModule = loader.load(path, text)
     checker = Checker(loader)
@@ -1201,6 +1209,7 @@ def analyse(
             program = dataclasses.replace(partial, diagnostics=program.diagnostics)
             loader = partial_loader
     analysis = Analysis(path, text, program, loader, checker, module, docs_url=docs_url)
+    analysis.buffer = buffer
 
     def spec_system(scope_of: str) -> Callable[[S.Spec | S.Assume], str | None]:
         def find(decl: S.Spec | S.Assume) -> str | None:

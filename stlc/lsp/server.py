@@ -284,7 +284,7 @@ class StlcLanguageServer(LanguageServer):
                 text = lab.message or (diag.message if lab.primary else "related")
                 related.append(L.DiagnosticRelatedInformation(location=loc, message=text))
         return L.Diagnostic(
-            range=self.lsp_range(span, analysis.text),
+            range=self.lsp_range(span, analysis.editor_text),
             message=message,
             severity=_SEVERITY.get(diag.severity, L.DiagnosticSeverity.Error),
             code=diag.code,
@@ -296,7 +296,7 @@ class StlcLanguageServer(LanguageServer):
         )
 
     def offset(self, analysis: Analysis, pos: L.Position) -> int:
-        return self.index(analysis.text).offset(pos.line, pos.character)
+        return self.index(analysis.editor_text).offset(pos.line, pos.character)
 
     # ---------------------------------------------------------------- stlc.check
     async def run_check(self, uri: str, name: str, token: str) -> None:
@@ -459,7 +459,7 @@ def create_server() -> StlcLanguageServer:
         text, span = found
         return L.Hover(
             contents=L.MarkupContent(kind=L.MarkupKind.Markdown, value=text),
-            range=ls.lsp_range(span, analysis.text),
+            range=ls.lsp_range(span, analysis.editor_text),
         )
 
     @server.feature(L.TEXT_DOCUMENT_FORMATTING)
@@ -502,8 +502,8 @@ def create_server() -> StlcLanguageServer:
                 name=node.name,
                 kind=_SYMBOL_KIND.get(node.kind, L.SymbolKind.Variable),
                 detail=node.detail or None,
-                range=ls.lsp_range(node.span, analysis.text),
-                selection_range=ls.lsp_range(node.selection, analysis.text),
+                range=ls.lsp_range(node.span, analysis.editor_text),
+                selection_range=ls.lsp_range(node.selection, analysis.editor_text),
                 children=[convert(c) for c in node.children] or None,
             )
 
@@ -517,7 +517,9 @@ def create_server() -> StlcLanguageServer:
                 L.SymbolInformation(
                     name=node.name,
                     kind=_SYMBOL_KIND.get(node.kind, L.SymbolKind.Variable),
-                    location=L.Location(uri=uri, range=ls.lsp_range(node.span, analysis.text)),
+                    location=L.Location(
+                        uri=uri, range=ls.lsp_range(node.span, analysis.editor_text)
+                    ),
                     container_name=container,
                 )
             )
@@ -578,7 +580,7 @@ def create_server() -> StlcLanguageServer:
             if len(args) > 1 and isinstance(args[1], dict):
                 line, character = args[1].get("line", 0), args[1].get("character", 0)
                 if isinstance(line, int) and isinstance(character, int):
-                    offset = ls.index(analysis.text).offset(line, character)
+                    offset = ls.index(analysis.editor_text).offset(line, character)
             name = analysis.check_at(offset)
         if name is None:
             ls.window_show_message(

@@ -274,6 +274,22 @@ async def test_buffers_read_like_files(
     client.close(uri)
 
 
+async def test_a_byte_order_mark_counts_its_own_code_units(
+    client: StlcClient, workdir: Path
+) -> None:
+    """The mark was a space in the text positions were counted in: 1 UTF-8 code unit where
+    it has 3, so with UTF-8 positions every range on line 0 was 2 columns short (a helper's
+    audit; UTF-16 counts both as 1)."""
+    text = "\ufeffsignal level: real\nspec s = always (lvel >= 0)\n"
+    first = "\ufeffspec s = always (lvel >= 0)\nsignal level: real\n"
+    for name, buffer in (("bom1", text), ("bom0", first)):
+        uri = await _open(client, workdir / f"{name}.stl", buffer)
+        published = await client.wait_diagnostics(uri, lambda p: p.version == 1)
+        (diag,) = [d for d in published.diagnostics if d.code == "unknown-name"]
+        assert diag.range == _range_of(client, buffer, "lvel"), name
+        client.close(uri)
+
+
 async def test_symbols_definition_references(client: StlcClient, workdir: Path) -> None:
     uri = await _open(client, workdir / "nav.stl", FIXED)
     symbols = await client.text_document_document_symbol_async(
