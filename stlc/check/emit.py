@@ -144,6 +144,11 @@ def shift_bias(bound: Any, delta: float) -> Any:
     return replace(bound, weights=weights)
 
 
+#: phrases of the certificates' notes that the summary under the table looks for
+KAPPA_TUNED_NOTE = "was tuned on these positives"
+ASSIGNED_NOTE = "that assignment fixed"
+
+
 def certificates(result: Any, support: int | None, beta: float) -> dict[str, Any]:
     """The four certificates (paper, a priori, wait-and-judge, hold-out) as JSON objects,
     each ``None`` where its theorem does not apply: the paper's when p + 2 >= N, the a priori
@@ -200,7 +205,7 @@ def certificates(result: Any, support: int | None, beta: float) -> dict[str, Any
     if kappa_tuned(options):
         for key in ("paper", "a_priori", "wait_and_judge"):
             notes[key].append(
-                f"the split kappa = {bound.kappa:.4g} was tuned on these positives, which makes"
+                f"the split kappa = {bound.kappa:.4g} {KAPPA_TUNED_NOTE}, which makes"
                 " the program non-convex: this holds for the program with kappa fixed at that"
                 " value; the hold-out certificate holds regardless"
             )
@@ -209,7 +214,7 @@ def certificates(result: Any, support: int | None, beta: float) -> dict[str, Any
         for key in ("a_priori", "wait_and_judge"):
             notes[key].append(
                 "the negatives were assigned to the planes by iterating fits to these"
-                " positives: this holds for the planes' programs with that assignment fixed;"
+                f" positives: this holds for the planes' programs with {ASSIGNED_NOTE};"
                 " the hold-out certificate holds regardless"
             )
     for key, said in notes.items():

@@ -767,10 +767,12 @@ def _summary(report: dict[str, Any], result: Any) -> None:
                 source = source.replace("Theorem 1,", "Theorem 1 for 1 plane,")
             t.add_row(k, f"{c['eps']:.4g}", source)
         console.print(t)
-        if any("was tuned on these positives" in c.get("note", "") for c in given.values()):
+        from stlc.check.emit import ASSIGNED_NOTE, KAPPA_TUNED_NOTE
+
+        if any(KAPPA_TUNED_NOTE in c.get("note", "") for c in given.values()):
             console.print("  kappa was tuned on the training positives: paper, a_priori and")
             console.print("  wait_and_judge hold with kappa fixed at its value; holdout regardless")
-        if any("assignment fixed" in c.get("note", "") for c in given.values()):
+        if any(ASSIGNED_NOTE in c.get("note", "") for c in given.values()):
             console.print("  the negatives' assignment to planes was fitted to the positives:")
             console.print("  a_priori and wait_and_judge hold with it fixed; holdout regardless")
     if report["assume"]:
