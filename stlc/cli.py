@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 from collections.abc import Sequence
 from typing import Any, ClassVar
@@ -40,6 +41,12 @@ class _Parser(argparse.ArgumentParser):
     standard output, like every other error of a JSON run."""
 
     argv: ClassVar[list[str]] = []  # the command line being parsed (set by main)
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        # argparse takes `-1e-6` for an option, not a negative number, and `--beta -1e-6`
+        # was "expected one argument"; with exponents it reaches the option's own check
+        self._negative_number_matcher = re.compile(r"^-(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$")
 
     def error(self, message: str) -> None:  # type: ignore[override]
         from stlc.diagnostics import diagnostic

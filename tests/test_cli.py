@@ -306,3 +306,11 @@ def test_a_source_that_is_no_regular_file_is_refused_not_read_forever(
         assert main(["compile", str(spec), "--format", "concise"]) == 2
         err = capsys.readouterr().err
         assert "error[import-not-found]" in err and "not a regular file" in err, err
+
+
+def test_a_negative_number_with_an_exponent_is_a_value_not_an_option(capsys: Any) -> None:
+    """`--beta -1e-6` was "expected one argument": argparse reads `-1e-6` as an option unless
+    it looks like `-1` or `-.5`. It now reaches the option's own check."""
+    assert main(["certify", "--samples", "10", "--dim", "2", "--beta", "-1e-6"]) == 2
+    err = capsys.readouterr().err
+    assert "error[certify-bad-beta]" in err and "-1e-06" in err
