@@ -26,6 +26,15 @@ _LINE_END = re.compile(r"\r\n|\r|\n")
 _LONE_CR = re.compile(r"\r(?!\n)")
 
 
+def lines_with_ends(text: str) -> tuple[str, ...]:
+    """``text``'s lines, each with its line end, split where LSP splits them (``str.splitlines``
+    also ends a line at a form feed, ``\x85``, U+2028 and others)."""
+    ends = [m.end() for m in _LINE_END.finditer(text)]
+    if not ends or ends[-1] < len(text):
+        ends.append(len(text))  # the last line has no line end (or the text is empty)
+    return tuple(text[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True) if b > a)
+
+
 def front_end_text(text: str) -> str:
     """An editor buffer as the front end reads files: a leading byte-order mark becomes a space
     and a lone ``\r`` a ``\n`` (the CLI reads files as utf-8-sig with universal newlines).

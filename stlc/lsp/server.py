@@ -23,7 +23,6 @@ import functools
 import io
 import json
 import os
-import re
 import sys
 import uuid
 from collections.abc import Sequence
@@ -43,7 +42,7 @@ from stlc import __version__
 from stlc.diagnostics import Diagnostic, Severity, Span
 from stlc.lsp import docs
 from stlc.lsp.analysis import Analysis, analyse
-from stlc.lsp.positions import LineIndex, front_end_text
+from stlc.lsp.positions import LineIndex, front_end_text, lines_with_ends
 from stlc.passes.resolve import read_file
 
 CHECK_COMMAND = "stlc.check"
@@ -103,17 +102,7 @@ class _LspTextDocument(TextDocument):
 
     @property
     def lines(self) -> Sequence[str]:
-        text = self.source
-        out, start = [], 0
-        for m in _LINE_END.finditer(text):
-            out.append(text[start : m.end()])
-            start = m.end()
-        if start < len(text):
-            out.append(text[start:])
-        return tuple(out)
-
-
-_LINE_END = re.compile(r"\r\n|\r|\n")
+        return lines_with_ends(self.source)
 
 
 class StlcLanguageServer(LanguageServer):
