@@ -39,6 +39,7 @@ from stlc.syntax.parser import (
     ALIASES,
     BINARY_TEMPORAL,
     BRACKET_TOKENS,
+    OUTERMOST_KEYWORDS,
     TOP_LEVEL_KEYWORDS,
     UNARY_TEMPORAL,
     parse,
@@ -275,10 +276,7 @@ def top_level_chunks(text: str) -> list[tuple[int, int]]:
     outside any bracket, string or comment, to the next such line (the same split as the
     parser's error recovery, so a declaration being edited is isolated from the others)."""
     keyword = re.compile(r"[ \t]*(?:" + "|".join(TOP_LEVEL_KEYWORDS) + r")\b")
-    # as in the parser: at the very start of a line these begin a declaration even inside an
-    # unclosed bracket (they never occur inside one), so one unclosed `(` or `{` being typed
-    # does not swallow every declaration after it
-    outermost = re.compile(r"(?:import|system|spec|check|assume|signal)\b")
+    outermost = OUTERMOST_KEYWORDS  # as in the parser, even inside an unclosed bracket
     starts = [0] if keyword.match(text, 0) else []
     depth = 0
     for m in BRACKET_TOKENS.finditer(text):
@@ -566,33 +564,35 @@ class Analysis:
         return sorted(set(out), key=lambda s: (s.file or "", s.start))
 
     # ---------------------------------------------------------------- hover
-    def _in_comment_or_string(self, offset: int) -> bool:
-        """Whether ``offset`` lies inside a comment or a string literal of the document."""
+    def _quoted_before(self, offset: int) -> tuple[int, int] | None:
+        """The last comment or string literal of the document starting at or before
+        ``offset``, as ``(start, end)``, or None."""
         if self._quoted is None:
             self._quoted = [
                 (m.start(), m.end())
                 for m in BRACKET_TOKENS.finditer(self.text)
                 if m.group()[:1] in ('"', "#") or m.group()[:2] in ("//", "/*")
             ]
-        starts = [a for a, _ in self._quoted]
-        k = bisect.bisect_right(starts, offset) - 1
-        return k >= 0 and self._quoted[k][0] <= offset < self._quoted[k][1]
+        k = bisect.bisect_right([a for a, _ in self._quoted], offset) - 1
+        return self._quoted[k] if k >= 0 else None
+
+    def _in_comment_or_string(self, offset: int) -> bool:
+        """Whether ``offset`` lies inside a comment or a string literal of the document."""
+        found = self._quoted_before(offset)
+        return found is not None and found[0] <= offset < found[1]
 
     def _in_text(self, offset: int) -> bool:
         """Whether a cursor at ``offset`` types inside a comment or a string: inside one, or
         at the end of a line comment or of an unterminated string."""
         if self._in_comment_or_string(offset):
             return True
-        self._in_comment_or_string(0)  # builds self._quoted
-        assert self._quoted is not None
-        starts = [a for a, _ in self._quoted]
-        k = bisect.bisect_right(starts, offset - 1) - 1
-        if k < 0:
+        found = self._quoted_before(offset - 1)
+        if found is None:
             return False
-        start, end = self._quoted[k]
+        start, end = found
         token = self.text[start:end]
         open_ended = (
-            token[:1] in ("#",)
+            token[:1] == "#"
             or token[:2] == "//"
             or (token[:1] == '"' and (len(token) == 1 or not token.endswith('"')))
         )

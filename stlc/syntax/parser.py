@@ -97,6 +97,10 @@ RESERVED_WORDS = frozenset((*OPERATOR_WORDS, "if", "then", "else", "in"))
 TOP_LEVEL_KEYWORDS = (
     "import", "system", "spec", "check", "assume", "signal", "param", "let", "type", "falsifier",
 )  # fmt: skip
+#: those that, at the very start of a line, begin a declaration even inside an unclosed
+#: bracket: they never occur inside one (param, let and type do, in systems; falsifier, in
+#: checks), so a bracket left open while typing does not swallow the declarations after it
+OUTERMOST_KEYWORDS = re.compile(r"(?:import|system|spec|check|assume|signal)\b")
 
 _TOKEN_WORDS = {
     "NAME": "a name", "NUMBER": "a number", "STRING": "a string", "LPAR": "`(`",
@@ -1031,9 +1035,7 @@ def _top_level_chunks(text: str) -> list[tuple[int, int]]:
     n = len(text)
     line_start = True
     keyword = re.compile(r"[ \t]*(" + "|".join(TOP_LEVEL_KEYWORDS) + r")\b")
-    # at the very start of a line these begin a declaration even inside an unclosed bracket:
-    # they never occur inside one (param, let and type do, in systems; falsifier, in checks)
-    outermost = re.compile(r"(import|system|spec|check|assume|signal)\b")
+    outermost = OUTERMOST_KEYWORDS
     while i < n:
         if line_start and (not stack or outermost.match(text, i)) and keyword.match(text, i):
             starts.append(i)
