@@ -32,8 +32,9 @@ optimal; the solver's ~1e-11 residue of the latter would cut the input space alo
 direction.
 
 Across kappa (scan points and tuning rounds) the fit kept is the one that leaves the fewest
-negatives uncut, then the lowest ``sum_n J_n``: greedy planes share negatives and assigned ones
-do not, so their objectives alone do not compare.
+negatives uncut, then the lowest ``sum_n J_n``: a fit that cuts off more negatives is what the
+loop needs, whatever its objective (all these fits have greedy planes; the assignment is tried
+once, on the fit kept).
 
 kappa tuning (R = 2, Algorithm 2 with the authors' numbers): kappa starts at 0; up to 20 rounds of
 (solve all planes at kappa; then up to 20 gradient steps on kappa with the weights and negative
@@ -310,7 +311,6 @@ class _Plane:
     bias_shift: float
     cg_rounds: int
     flat: bool = False
-    assigned: bool = False  # its negatives come from the assignment, not the greedy rule
 
 
 class _Problem:
@@ -523,8 +523,6 @@ class _Problem:
             if best is not None and best[0] == 0:
                 break
         assert best is not None
-        for plane in best[2]:
-            plane.assigned = True
         return best[2], best[0]
 
     def _shift_bias(self, weights: FloatArray, kappa: float) -> tuple[FloatArray, float]:
@@ -805,7 +803,18 @@ def fit_bound(
     if assigned is not None:
         planes, objective = assigned, problem.objective(assigned, kappa)
         history.append((kappa, objective))
-    return _result(problem, planes, kappa, objective, history, tune, restarts, layout, start)
+    return _result(
+        problem,
+        planes,
+        kappa,
+        objective,
+        history,
+        tune,
+        restarts,
+        layout,
+        start,
+        assigned is not None,
+    )
 
 
 def _result(
@@ -818,6 +827,7 @@ def _result(
     restarts: int,
     layout: InputLayout | None,
     start: float,
+    assigned: bool,
 ) -> LearnResult:
     opts = problem.options
     working = problem.working
@@ -857,7 +867,7 @@ def _result(
         cg_rounds=working.rounds,
         seconds=time.perf_counter() - start,
         helly_dimension=helly_dimension(opts, problem.phi_pos.shape[1]),
-        negatives_assigned=any(p.assigned for p in planes),
+        negatives_assigned=assigned,
     )
 
 
