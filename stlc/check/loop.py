@@ -840,19 +840,15 @@ class CheckLoop:
                 f"cannot read checkpoint `{path}` ({exc.strerror or type(exc).__name__})",
                 help="run without --resume to start afresh",
             ) from None
-        if first.startswith(b"\x80"):
-            raise fail(  # a bare pickle: what stlc wrote before checkpoints had a header
-                BAD_CHECKPOINT,
-                f"checkpoint `{path}` was written by another version of stlc",
-                help="run without --resume to start afresh",
-            )
-        if len(header) != 3 or header[0] != _CHECKPOINT_MAGIC:
+        # a bare pickle is what stlc wrote before checkpoints had a header
+        ours = len(header) == 3 and header[0] == _CHECKPOINT_MAGIC
+        if not ours and not first.startswith(b"\x80"):
             raise fail(
                 BAD_CHECKPOINT,
                 f"cannot read checkpoint `{path}` (it is not an stlc checkpoint)",
                 help="the file is damaged; run without --resume to start afresh",
             )
-        if header[1] != str(_CHECKPOINT_FORMAT):
+        if not ours or header[1] != str(_CHECKPOINT_FORMAT):
             raise fail(
                 BAD_CHECKPOINT,
                 f"checkpoint `{path}` was written by another version of stlc",
