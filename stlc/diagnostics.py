@@ -41,6 +41,16 @@ class Span:
     end_line: int
     end_column: int
 
+    @classmethod
+    def in_text(cls, file: str | None, text: str, start: int, end: int) -> Span:
+        """The span of ``text[start:end]``, its lines counted at ``\n`` (as
+        :class:`stlc.syntax.source.Source` does, which keeps a line table for many spans)."""
+        line = text.count("\n", 0, start) + 1
+        column = start - (text.rfind("\n", 0, start) + 1) + 1
+        end_line = line + text.count("\n", start, end)
+        end_column = end - (text.rfind("\n", 0, end) + 1) + 1
+        return cls(file, start, end, line, column, end_line, end_column)
+
     def to_json(self) -> dict[str, object]:
         return {
             "file": self.file,

@@ -126,11 +126,7 @@ def cell_span(
         inner = text[a:b]
         a, b = a + len(inner) - len(inner.lstrip()), b - (len(inner) - len(inner.rstrip()))
         b = max(a, b)
-    row = text.count("\n", 0, a) + 1
-    column = a - (text.rfind("\n", 0, a) + 1) + 1
-    end_row = row + text.count("\n", a, b)
-    end_column = b - (text.rfind("\n", 0, b) + 1) + 1
-    return Span(None if path == "-" else path, a, b, row, column, end_row, end_column)
+    return Span.in_text(None if path == "-" else path, text, a, b)
 
 
 def _cell_error(path: str, fields: list[list[str]], header: list[str], text: str) -> StlcError:

@@ -511,9 +511,7 @@ def _head_span(span: object, out: _Out, after: int | None = None) -> object:
         return Span(
             span.file, span.start, span.start + 1, span.line, span.column, span.line, span.column
         )
-    line = span.line + out.source.count("\n", span.start, brace)
-    column = brace - out.source.rfind("\n", 0, brace)
-    return Span(span.file, span.start, brace + 1, span.line, span.column, line, column)
+    return Span.in_text(span.file, out.source, span.start, brace + 1)
 
 
 def _block(
