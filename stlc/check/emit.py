@@ -155,7 +155,9 @@ def certificates(result: Any, support: int | None, beta: float) -> dict[str, Any
     one when the Helly dimension exceeds N, wait-and-judge when its k would (support not
     counted and bounded by such a dimension), hold-out when no positive was held out. When
     the regions' split kappa was tuned on the training positives, the three convex ones hold
-    for the program with kappa fixed at its tuned value, and say so in a ``note``; likewise
+    for the program with kappa fixed at its tuned value, and say so in a ``note`` (not when
+    it was tuned on a batch of its own, ``tune_batch``: the positives counted here did not
+    choose it, and the program fitted to them, kappa fixed, is convex); likewise
     a priori and wait-and-judge, with the negatives' assignment to planes fixed, when the
     learner assigned them (:mod:`stlc.learn.svm`)."""
     from stlc.certify import certify_all
@@ -202,7 +204,7 @@ def certificates(result: Any, support: int | None, beta: float) -> dict[str, Any
             f"Theorem 1 is stated for one plane; this bound has {bound.planes}, so the"
             " a_priori and wait_and_judge certificates are the ones that cover it"
         )
-    if kappa_tuned(options):
+    if kappa_tuned(options) and not result.tuning_positives:
         for key in ("paper", "a_priori", "wait_and_judge"):
             notes[key].append(
                 f"the split kappa = {bound.kappa:.4g} {KAPPA_TUNED_NOTE}, which makes"

@@ -26,7 +26,7 @@ import os
 import pickle
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -61,7 +61,7 @@ FLAT_PLANE = code(
 #: the checkpoint's first line; the format changes whenever what it pickles does
 _CHECKPOINT_MAGIC, _CHECKPOINT_FORMAT = "stlc-checkpoint", 2
 
-PURPOSE_DATA, PURPOSE_FALSIFY, PURPOSE_LEARN, PURPOSE_SUPPORT = 1, 2, 3, 4
+PURPOSE_DATA, PURPOSE_FALSIFY, PURPOSE_LEARN, PURPOSE_SUPPORT, PURPOSE_TUNE = 1, 2, 3, 4, 5
 
 #: a bound's learner options (docs/language.md) -> the fields of stlc.learn.svm.LearnerOptions
 _LEARNER_FIELDS = {
@@ -150,6 +150,9 @@ class CheckResult:
     final_budget: int
     final_simulations: int
     iteration_problems: Callable[[int], FalsificationProblem] | None = None
+    #: positives of the batch that tuned kappa (`tune_batch`; 0: none), apart from
+    #: ``positives``, which the bound was fitted on with that kappa fixed
+    tuning_positives: int = 0
 
 
 def _concat(a: dict[str, Array], b: Mapping[str, Array]) -> dict[str, Array]:
@@ -341,6 +344,10 @@ class CheckLoop:
         self.positives_limit = check.get("positives")
         self.fm: Any = None
         self._warned_flat = False
+        options = dict(check.bound.options) if check.bound is not None else {}
+        tune = options.get("tune_batch")
+        self.tune_fraction = None if tune is None else float(tune)  # type: ignore[arg-type]
+        self._tuning: tuple[Array, Array | None] | None = None  # (phi, gate) of that batch
         if check.bound is None and check.assuming is None:
             raise fail(
                 NOTHING_TO_LEARN,
@@ -527,6 +534,9 @@ class CheckLoop:
                 self.check.span,
                 help="lower `holdout` (the default is 0.1), or give more positive data",
             )
+        tuning: dict[str, Array] | None = None
+        if self.check.bound is not None and self.tune_fraction is not None:
+            tuning, train = self._tuning_batch(train)
         if self.check.bound is not None:
             fm = FeatureMap(self.system, self.check.bound)
             self.fm = fm
@@ -534,6 +544,10 @@ class CheckLoop:
             fm.check_finite(phi_pos)  # on every positive, before the affinity test
             fm.check_affine(train, rng_for(self.seed, PURPOSE_DATA, 2))
             g_pos = fm.gate(train)
+            if tuning is not None:
+                phi_tune = fm.phi(tuning)
+                fm.check_finite(phi_tune)
+                self._tuning = (phi_tune, fm.gate(tuning))
             options = self.learner_options()
             self._warn_split_range(g_pos, options)
         state = self._load_checkpoint() if resume else None
@@ -641,6 +655,7 @@ class CheckLoop:
             state=state,
             positives=train,
             holdout=holdout,
+            tuning_positives=0 if tuning is None else _rows(tuning),
             problem=self._problem(state.bound, fm),
             feature_map=fm,
             learner_options=options,
@@ -648,6 +663,30 @@ class CheckLoop:
             final_budget=budget,
             final_simulations=final_sims,
             iteration_problems=lambda i: self._problem(state.bounds[i], fm),
+        )
+
+    def _tuning_batch(self, train: dict[str, Array]) -> tuple[dict[str, Array], dict[str, Array]]:
+        """Split the training positives into the batch that tunes kappa (``tune_batch`` of
+        them, at random under the seed) and the batch the bound is fitted on, kappa fixed:
+        the paper's remedy for a tuned split (its Section 4.2), which keeps the fitted
+        program convex and independent of the choice of kappa, so its certificates hold."""
+        assert self.tune_fraction is not None
+        n = _rows(train)
+        order = rng_for(self.seed, PURPOSE_DATA, 3).permutation(n)
+        n_tune = round(self.tune_fraction * n)
+        if n_tune == 0 or n_tune == n:
+            which = "none to tune kappa on" if n_tune == 0 else "none to fit the bound on"
+            raise fail(
+                NO_TRAINING_POSITIVES,
+                f"`tune_batch {self.tune_fraction:g}` of the"
+                f" {plural(n, 'training positive')} leaves {which}",
+                self.check.span,
+                help="bring `tune_batch` nearer 0.5, or give more positive data",
+            )
+        tune_idx, fit_idx = np.sort(order[:n_tune]), np.sort(order[n_tune:])
+        return (
+            {k: v[tune_idx] for k, v in train.items()},
+            {k: v[fit_idx] for k, v in train.items()},
         )
 
     def _support_test(self, phi_pos: Array, g_pos: Array | None, options: Any, kappa: float) -> Any:
@@ -683,6 +722,12 @@ class CheckLoop:
         assert self.fm is not None
         fm = self.fm
         phi_neg, g_neg = fm.phi_and_gate(negatives)
+        if self._tuning is not None:  # tune kappa on its own batch, then fix it (tune_batch)
+            phi_t, g_t = self._tuning
+            tuned = fit_bound(
+                phi_t, g_t, phi_neg, g_neg, options, rng_for(self.seed, PURPOSE_TUNE, it)
+            )
+            options = replace(options, kappa=float(tuned.kappa))
         learned = fit_bound(
             phi_pos, g_pos, phi_neg, g_neg, options, rng_for(self.seed, PURPOSE_LEARN, it)
         )

@@ -421,6 +421,11 @@ def write_outputs(
             f"over the {n_pos} training positives (positives.csv) this text evaluates to"
             f" min h = {assume_check['min_h']:.6g} (>= 0: all kept)",
         ]
+        if result.tuning_positives:
+            header.append(
+                f"kappa tuned on a batch of {result.tuning_positives} other positives"
+                " (tune_batch), then fixed: the certificates count only the training positives"
+            )
         if assume_check["bias_shift"]:
             header.append(
                 f"biases raised by {assume_check['bias_shift']:.3g} over the learner's so that"
@@ -487,6 +492,7 @@ def write_outputs(
         "verdict": result.verdict,
         "iterations": [r.to_json() for r in state.records],
         "positives": int(next(iter(result.positives.values())).shape[0]) if result.positives else 0,
+        "tuning_positives": result.tuning_positives,
         "negatives": int(next(iter(state.negatives.values())).shape[0]) if state.negatives else 0,
         "assume": assume_path,
         "certificates": certs,

@@ -115,7 +115,6 @@ __all__ = [
     "WorkingSet",
     "count_support_constraints",
     "fit_bound",
-    "fit_bound_two_batch",
     "helly_dimension",
 ]
 
@@ -873,38 +872,6 @@ def _result(
 
 def _take(g: FloatArray | None, idx: IntArray) -> FloatArray | None:
     return None if g is None else g[idx]
-
-
-def fit_bound_two_batch(
-    phi_pos: FloatArray,
-    g_pos: FloatArray,
-    phi_neg: FloatArray,
-    g_neg: FloatArray,
-    options: LearnerOptions,
-    rng: np.random.Generator,
-    *,
-    batch_a_fraction: float = 0.5,
-    layout: InputLayout | None = None,
-) -> tuple[LearnResult, LearnResult]:
-    """The paper's remark: tune kappa on batch A, then solve with kappa fixed on batch B.
-
-    The positives are split at random (``rng``) into A (``batch_a_fraction``) and B. Returns
-    ``(tuning, final)``; ``final.positive_indices`` index the caller's positives (batch B), and a
-    certificate must use ``N = len(final.positive_indices)``: with kappa fixed, the final program
-    is convex and B is independent of the choice of kappa.
-    """
-    if not 0.0 < batch_a_fraction < 1.0:
-        raise fail(BAD_LEARNER_OPTIONS, "batch_a_fraction must lie strictly between 0 and 1")
-    n = phi_pos.shape[0]
-    perm = rng.permutation(n)
-    n_a = round(batch_a_fraction * n)
-    batch_a, batch_b = np.sort(perm[:n_a]), np.sort(perm[n_a:])
-    tuning = fit_bound(phi_pos[batch_a], g_pos[batch_a], phi_neg, g_neg, options, rng)
-    fixed = replace(options, kappa=tuning.kappa)
-    final = fit_bound(phi_pos[batch_b], g_pos[batch_b], phi_neg, g_neg, fixed, rng, layout=layout)
-    final = replace(final, positive_indices=batch_b[final.positive_indices])
-    tuning = replace(tuning, positive_indices=batch_a[tuning.positive_indices])
-    return tuning, final
 
 
 @dataclass(frozen=True, slots=True)

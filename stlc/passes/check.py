@@ -181,6 +181,11 @@ BOUND_OPTIONS: dict[str, tuple[str, str]] = {
     "bias": ("real+", "bound on each region's bias"),
     "scan": ("int0", "split points tried over the split's range before tuning it (0: none)"),
     "kappa": ("real", "the split's threshold, fixed instead of tuned (the program stays convex)"),
+    "tune_batch": (
+        "prob",
+        "fraction of the training positives that tunes kappa; the bound is fitted, kappa fixed,"
+        " on the others (the paper's two-batch remedy)",
+    ),
     "assign": (
         "bool",
         "when the paper's greedy planes leave negatives uncut, assign negatives to planes"
@@ -1138,6 +1143,23 @@ class Checker:
                 spans[which],
                 help="the defaults are "
                 + " and ".join(f"{k} {v:g}" for k, v in WEIGHT_DEFAULTS.items()),
+            )
+            return None
+        if "tune_batch" in options and (split is None or regions < 2):
+            self.error(
+                BAD_OPTION_VALUE,
+                "`tune_batch` is the batch that tunes the split kappa, and this bound has one"
+                " region",
+                spans["tune_batch"],
+                help="write `regions 2 split EXPR` with it, or drop `tune_batch`",
+            )
+            return None
+        if "tune_batch" in options and "kappa" in options:
+            self.error(
+                BAD_OPTION_VALUE,
+                "`tune_batch` tunes the split kappa, which `kappa` fixes",
+                spans["tune_batch"],
+                help="give one of them: a fixed split, or one tuned on a batch of its own",
             )
             return None
         if "kappa" in options and options.get("scan"):  # scan 0 is no scan

@@ -266,6 +266,47 @@ def test_a_fixed_split_keeps_the_program_convex(
     assert "kappa = 0.25," in Path(report["assume"]).read_text()
 
 
+def test_a_split_tuned_on_its_own_batch_certifies_the_other(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`tune_batch 0.5` is the paper's two-batch remedy: kappa is tuned on half the training
+    positives, the bound fitted with it fixed on the other half, and the certificates count
+    that half alone, with no tuned-kappa note (they hold for the procedure as run)."""
+    split = _with_bound_options(toy_dir, "    regions 2 split x\n", "split.stl")
+    _, plain = run_cli(
+        ["check", str(split), "--out", str(toy_dir / "plain"), "--format", "json"], capsys
+    )
+    two = _with_bound_options(toy_dir, "    regions 2 split x\n    tune_batch 0.5\n", "two.stl")
+    _, report = run_cli(
+        ["check", str(two), "--out", str(toy_dir / "two"), "--format", "json"], capsys
+    )
+    assert plain is not None and report is not None and "diagnostics" not in report, report
+    assert plain["tuning_positives"] == 0
+    assert report["tuning_positives"] == 180 and report["positives"] == 180
+    assert plain["positives"] == 360
+    certs = report["certificates"]
+    assert "tuned" not in json.dumps(certs), certs
+    assert "was tuned on these positives" in plain["certificates"]["a_priori"]["note"]
+    assert certs["a_priori"]["N"] == 180
+    rows = Path(report["files"]["positives"]).read_text().strip().splitlines()
+    assert len(rows) == 1 + 180
+    text = Path(report["assume"]).read_text()
+    assert "kappa tuned on a batch of 180 other positives (tune_batch)" in text
+    assert report["assume_check"]["satisfied"]
+
+
+def test_a_tuning_batch_must_leave_positives_on_both_sides(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from stlc.cli import main
+
+    path = _with_bound_options(toy_dir, "    regions 2 split x\n    tune_batch 0.999\n", "b.stl")
+    assert main(["check", str(path), "--out", str(toy_dir / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "error[no-training-positives]" in err
+    assert "`tune_batch 0.999` of the 360 training positives leaves none to fit" in err
+
+
 def _with_bound_options(toy_dir: Path, options: str, name: str) -> Path:
     """tests/check/safe.stl with ``options`` (lines) added to its bound, written to ``name``."""
     safe = (toy_dir / "safe.stl").read_text()
@@ -291,6 +332,9 @@ def _errors(path: Path) -> list[Any]:
         ("    regions 2 split x\n    kappa inf\n", "`kappa` must be a finite number"),
         ("    regions 2 split x\n    kappa 3 ms\n", "(`ms`) has no meaning in this option"),
         ("    gamma 1 s\n", "(`s`) has no meaning in this option"),
+        ("    tune_batch 0.5\n", "`tune_batch` is the batch that tunes the split kappa"),
+        ("    regions 2 split x\n    kappa 0.2\n    tune_batch 0.5\n", "which `kappa` fixes"),
+        ("    regions 2 split x\n    tune_batch 1\n", "`tune_batch` must be"),
     ],
 )
 def test_a_fixed_split_needs_two_regions_and_no_scan(

@@ -14,7 +14,6 @@ from stlc.learn.svm import (
     _kappa_objective_grad,
     count_support_constraints,
     fit_bound,
-    fit_bound_two_batch,
     helly_dimension,
 )
 from stlc.learn.synthetic import make_synthetic_problem
@@ -250,17 +249,6 @@ def test_support_constraints_against_brute_force() -> None:
     np.testing.assert_array_equal(sup.indices, brute)
     assert sup.k == len(brute)
     assert sup.helly_dimension == 3
-
-
-def test_two_batch_fixes_kappa_on_batch_b() -> None:
-    pos, g, neg, gn = two_region_data()
-    opts = LearnerOptions(hyperplanes=1, regions=2)
-    tuning, final = fit_bound_two_batch(pos, g, neg, gn, opts, np.random.default_rng(4))
-    assert final.kappa == tuning.kappa and not final.kappa_tuned
-    assert np.intersect1d(tuning.positive_indices, final.positive_indices).size == 0
-    assert tuning.positive_indices.size + final.positive_indices.size == pos.shape[0]
-    b = final.positive_indices
-    assert np.all(final.bound.evaluate(pos[b], g[b]) >= 0.0)
 
 
 def test_errors_are_diagnostics() -> None:
