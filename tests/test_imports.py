@@ -1,4 +1,5 @@
-"""`stlc compile`, `fmt` and `monitor` stay light: they import neither cvxpy nor matplotlib.
+"""`stlc compile`, `fmt` and `monitor` stay light: they import neither cvxpy nor matplotlib
+(and the front end not even numpy).
 
 Each command runs in a fresh interpreter (as ``python -m stlc`` would: the same ``main``), which
 then reports which of the heavy packages ended up in ``sys.modules``. Error paths are included,
@@ -67,6 +68,23 @@ def test_probe_sees_imported_packages() -> None:
     """The probe is not blind: the packages the monitor does use (numpy, lark) show up."""
     report, _ = _probe(COMMANDS[3][0], ("numpy", "lark", "cvxpy"))
     assert report == {"status": 0, "loaded": ["lark", "numpy"]}
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["compile", "specs/robots.stl"],
+        ["compile", "specs/lane_change_ablation.stl"],
+        ["compile", "specs/arch/chasing_cars.stl"],
+    ],
+    ids=lambda argv: argv[-1],
+)
+def test_the_front_end_loads_no_numpy(argv: list[str]) -> None:
+    """Compiling folds constants in Python floats (stlc.ir.fold) and needs no numpy: the
+    type checker's folding, and the init pass's let inlining from stlc.ir.codegen, loaded
+    it, a quarter of `stlc compile`'s time."""
+    report, stderr = _probe(argv, ("numpy",))
+    assert report == {"status": 0, "loaded": []}, stderr
 
 
 def test_the_command_line_parser_loads_no_numpy() -> None:

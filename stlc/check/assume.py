@@ -21,7 +21,8 @@ from numpy.typing import NDArray
 from stlc.diagnostics import code, fail
 from stlc.ir import core as C
 from stlc.ir import types as T
-from stlc.ir.codegen import compile_exprs, inline
+from stlc.ir.codegen import compile_exprs
+from stlc.ir.core import inline
 from stlc.ir.program import CheckedSpec, CheckedSystem
 
 Array = NDArray[np.float64]

@@ -346,7 +346,7 @@ def _with_lets(system: Any, columns: dict[str, Any]) -> dict[str, Any]:
 
     from stlc.ir import core as C
     from stlc.ir import types as T
-    from stlc.ir.codegen import inline_lets
+    from stlc.ir.core import inline_lets
     from stlc.ir.evaluate import Evaluator
 
     out = dict(columns)

@@ -10,7 +10,7 @@ references into a table, so no user text is ever executed. Semantics are those o
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -176,27 +176,3 @@ def compile_exprs(exprs: Mapping[str, CExpr]) -> Compiled:
     body.append(f"        return {{{ret}}}")
     fn: Compiled = build("\n".join(body), namespace(consts, fallbacks), "_f")
     return fn
-
-
-def inline_lets(lets: Iterable[Any]) -> dict[str, CExpr]:
-    """Each let's definition (``let.name``, ``let.expr``; in declaration order, so a let
-    reads only those before it) with the lets it reads inlined, down to states, inputs and
-    control outputs. Lets without an expression (a checker's error) are left out."""
-    defs: dict[str, CExpr] = {}
-    for let in lets:
-        if let.expr is not None:
-            defs[let.name] = inline(let.expr, defs)
-    return defs
-
-
-def inline(e: CExpr, defs: Mapping[str, CExpr]) -> CExpr:
-    """``e`` with every signal named in ``defs`` replaced by its definition."""
-    match e:
-        case Sig(name=name) if name in defs:
-            return defs[name]
-        case Op(fn=fn, args=args, shape=shape, attrs=attrs):
-            new = tuple(inline(a, defs) for a in args)
-            if all(x is y for x, y in zip(new, args, strict=True)):
-                return e
-            return Op(fn, new, shape, attrs)
-    return e

@@ -13,8 +13,9 @@ inside predicates (``Pred(e)`` has robustness ``e`` and holds iff ``e >= 0``), `
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import TypeAlias
+from typing import Any, TypeAlias
 
 from stlc.diagnostics import Span
 
@@ -64,6 +65,30 @@ def signals_of(e: CExpr) -> set[str]:
             return out
         case _:
             return set()
+
+
+def inline_lets(lets: Iterable[Any]) -> dict[str, CExpr]:
+    """Each let's definition (``let.name``, ``let.expr``; in declaration order, so a let
+    reads only those before it) with the lets it reads inlined, down to states, inputs and
+    control outputs. Lets without an expression (a checker's error) are left out."""
+    defs: dict[str, CExpr] = {}
+    for let in lets:
+        if let.expr is not None:
+            defs[let.name] = inline(let.expr, defs)
+    return defs
+
+
+def inline(e: CExpr, defs: Mapping[str, CExpr]) -> CExpr:
+    """``e`` with every signal named in ``defs`` replaced by its definition."""
+    match e:
+        case Sig(name=name) if name in defs:
+            return defs[name]
+        case Op(fn=fn, args=args, shape=shape, attrs=attrs):
+            new = tuple(inline(a, defs) for a in args)
+            if all(x is y for x, y in zip(new, args, strict=True)):
+                return e
+            return Op(fn, new, shape, attrs)
+    return e
 
 
 def ball_predicate(e: CExpr) -> tuple[CExpr, Sig, CExpr | None] | None:

@@ -10,7 +10,6 @@ each time (the cache is keyed on identity: hashing a frozen tree costs its size)
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from math import comb
 from typing import Any
 
 import numpy as np
@@ -19,11 +18,6 @@ from numpy.typing import NDArray
 from stlc.ir.core import CExpr, Const, Op, Sig
 
 Array = NDArray[Any]
-
-
-def monomial_count(n_vars: int, degree: int) -> int:
-    """Number of monomials of degree <= ``degree`` in ``n_vars`` variables: C(n + D, D)."""
-    return comb(n_vars + degree, degree)
 
 
 def _expand(a: Array, a_shape: tuple[int, ...], b_shape: tuple[int, ...]) -> Array:

@@ -19,7 +19,8 @@ from numpy.typing import NDArray
 
 from stlc.diagnostics import code, fail
 from stlc.ir import types as T
-from stlc.ir.codegen import compile_exprs, inline
+from stlc.ir.codegen import compile_exprs
+from stlc.ir.core import inline
 from stlc.ir.program import BoundConfig, CheckedSystem
 
 Array = NDArray[np.float64]

@@ -1712,7 +1712,7 @@ class SystemChecker:
     ) -> list[C.Formula]:
         """The init constraints, with lets inlined: they constrain the initial states only
         (an input or a control output has no value before the run: ``init-reads-input``)."""
-        from stlc.ir.codegen import inline, inline_lets
+        from stlc.ir.core import inline, inline_lets
 
         defs = inline_lets(lets)  # down to states and inputs (a let of a let too)
         own = {s.name for s in states}

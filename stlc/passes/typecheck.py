@@ -19,7 +19,7 @@ from stlc.diagnostics import Diagnostic, Severity, Span, code, diagnostic, fail
 from stlc.ir import core as C
 from stlc.ir import surface as S
 from stlc.ir import types as T
-from stlc.ir.evaluate import constant_value, monomial_count
+from stlc.ir.fold import constant_value
 from stlc.passes import intervals
 
 UNKNOWN_NAME = code("unknown-name", "a name that is not declared in scope")
@@ -984,7 +984,7 @@ class Elaborator:
             x = typed[0].expr
         else:
             x = C.Op("concat", tuple(p.expr for p in typed), (n,))
-        count = monomial_count(n, int(degree))
+        count = math.comb(n + int(degree), int(degree))  # monomials of degree <= D in n
         return Typed(T.VecT(count), C.Op("monomials", (x,), (count,), (int(degree),)))
 
     # ---------------------------------------------------------------- sets

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-from stlc.ir.codegen import LocalEmitter, build, inline, namespace
-from stlc.ir.core import CExpr, Sig
+from stlc.ir.codegen import LocalEmitter, build, namespace
+from stlc.ir.core import CExpr, Sig, inline
 
 __all__ = ["LocalEmitter", "build", "flow_lines", "namespace", "rename"]
 

@@ -42,7 +42,8 @@ from stlc.diagnostics import Span, fail
 from stlc.diagnostics import StlcError as StlcErrorType
 from stlc.ir import core as C
 from stlc.ir import types as T
-from stlc.ir.codegen import compile_exprs, inline, inline_lets
+from stlc.ir.codegen import compile_exprs
+from stlc.ir.core import inline, inline_lets
 from stlc.ir.evaluate import sumsq
 from stlc.ir.program import CheckedSystem, SetSpec, SignalInfo
 from stlc.system import kernel as K
