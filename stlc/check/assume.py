@@ -122,21 +122,26 @@ class AssumptionProjector:
             c for g, cols in enumerate(self.groups) if g not in self.balls for c in cols
         ]
         from stlc.check.loop import _physical
+        from stlc.learn.projection import BallBlock, Box
 
+        # the inputs' physical sets: one input's set exactly (a ball too); for several, their
+        # product, as a box (a ball's bounding box) with the balls kept as blocks, which
+        # project_product enforces exactly where the box's answer leaves one
+        sets = [_physical(inp.set, n) for inp, n in zip(inputs, self.dims, strict=True)]
+        self.physical: Any = sets[0] if len(sets) == 1 else None
         lo: list[float] = []
         hi: list[float] = []
-        for inp, n in zip(inputs, self.dims, strict=True):
-            phys = _physical(inp.set, n)
-            box_lo = getattr(phys, "lo", None)
-            if box_lo is None:  # a ball: its bounding box (the simulator saturates the rest)
-                box_lo, box_hi = (-phys.radius,) * n, (phys.radius,) * n
-            else:
-                box_hi = phys.hi
-            lo.extend(box_lo)
-            hi.extend(box_hi)
-        from stlc.learn.projection import Box
-
-        self.physical = Box(tuple(lo), tuple(hi))
+        self.ball_blocks: list[Any] = []
+        for phys, n in zip(sets, self.dims, strict=True):
+            if isinstance(phys, Box):
+                lo.extend(phys.lo)
+                hi.extend(phys.hi)
+                continue
+            c = phys.centre or (0.0,) * n
+            self.ball_blocks.append(BallBlock(len(lo), n, phys.centre, phys.radius))
+            lo.extend(x - phys.radius for x in c)
+            hi.extend(x + phys.radius for x in c)
+        self.box = Box(tuple(lo), tuple(hi))
 
     def _values(self, cur: Mapping[str, Array], d: Array) -> Array:
         sig = dict(cur)
@@ -150,7 +155,7 @@ class AssumptionProjector:
         return np.stack([np.broadcast_to(out[f"p{i}"], (rows,)) for i in range(self.count)], axis=1)
 
     def __call__(self, k: int, cur: Mapping[str, Array]) -> dict[str, Array]:
-        from stlc.learn.projection import project
+        from stlc.learn.projection import project, project_product
 
         parts = []
         for inp in self.inputs:
@@ -192,7 +197,10 @@ class AssumptionProjector:
                 # onto the polytope a hair inside, as for the ball: exactly on the boundary,
                 # rounding can leave the point 1e-16 outside, and monitor says "violated"
                 tight = b[:, cols] - 1e-12 * (1.0 + np.abs(b[:, cols]))
-                r = project(d, A[:, cols, :], tight, self.physical)
+                if self.physical is not None:
+                    r = project(d, A[:, cols, :], tight, self.physical)
+                else:
+                    r = project_product(d, A[:, cols, :], tight, self.box, self.ball_blocks)
                 found_d.append(r.d)
                 found_empty.append(r.empty)
         points = np.stack(found_d)  # [G, rows, m]

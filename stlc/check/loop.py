@@ -200,11 +200,8 @@ def _physical(spec: SetSpec | None, dim: int) -> Any:
 
     if spec is None:
         return Box((-1e9,) * dim, (1e9,) * dim)
-    if spec.kind == "ball" and not any(spec.centre):
-        return Ball(spec.radius)
     if spec.kind == "ball":
-        c = spec.centre
-        return Box(tuple(x - spec.radius for x in c), tuple(x + spec.radius for x in c))
+        return Ball(spec.radius, tuple(spec.centre) if any(spec.centre) else None)
     return Box(tuple(spec.lo), tuple(spec.hi))
 
 

@@ -25,6 +25,7 @@ is then the projection onto ``{A d + b >= t_lo} cap P`` with ``t_lo`` the feasib
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 from math import comb
 
@@ -58,9 +59,10 @@ class Box:
 
 @dataclass(frozen=True, slots=True)
 class Ball:
-    """``||d||_2 <= radius`` (centred at the origin)."""
+    """``||d - centre||_2 <= radius`` (``centre`` None: the origin)."""
 
     radius: float
+    centre: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,6 +92,16 @@ class Polytope:
 
 
 PhysicalSet = Box | Ball | Polygon | Polytope
+
+
+@dataclass(frozen=True, slots=True)
+class BallBlock:
+    """``||d[start:start + size] - centre|| <= radius``: one input's ball among several."""
+
+    start: int
+    size: int
+    centre: tuple[float, ...] | None
+    radius: float
 
 
 @dataclass(frozen=True, slots=True)
@@ -252,17 +264,30 @@ def _enumerate(
 
 
 def _qp_one(
-    d0: FloatArray, g: FloatArray, h: FloatArray, radius: float | None
+    d0: FloatArray,
+    g: FloatArray,
+    h: FloatArray,
+    radius: float | None,
+    blocks: Sequence[BallBlock] = (),
 ) -> FloatArray | None:
-    """One projection QP with clarabel; ``None`` when infeasible."""
+    """One projection QP with clarabel; ``None`` when infeasible. ``radius``: a ball around
+    the origin over all of ``d``; ``blocks``: balls over slices of it."""
     m = d0.shape[0]
     a_rows = [sp.csr_matrix(g)]
     b_parts = [h]
     cones: list[clarabel.SupportedConeT] = [clarabel.NonnegativeConeT(g.shape[0])]
     if radius is not None:
-        a_rows.append(sp.vstack([sp.csr_matrix((1, m)), -sp.identity(m)]))
-        b_parts.append(np.concatenate([[radius], np.zeros(m)]))
-        cones.append(clarabel.SecondOrderConeT(m + 1))
+        blocks = [BallBlock(0, m, None, radius), *blocks]
+    for blk in blocks:
+        # (r, c - d[start:start + size]) in the second-order cone: ||d_blk - c|| <= r
+        pick = sp.csr_matrix(
+            (np.ones(blk.size), (np.arange(blk.size), blk.start + np.arange(blk.size))),
+            shape=(blk.size, m),
+        )
+        a_rows.append(sp.vstack([sp.csr_matrix((1, m)), -pick]))
+        c = np.zeros(blk.size) if blk.centre is None else np.asarray(blk.centre)
+        b_parts.append(np.concatenate([[blk.radius], -c]))
+        cones.append(clarabel.SecondOrderConeT(blk.size + 1))
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-11
@@ -402,6 +427,22 @@ def project(
     n_batch, m = d0.shape
     if A.shape[0] != n_batch or A.shape[2] != m or b.shape != A.shape[:2]:
         raise fail(BAD_PHYSICAL_SET, "project: d_raw [B, m], A [B, H, m] and b [B, H] disagree")
+    if isinstance(physical, Ball) and physical.centre is not None and any(physical.centre):
+        # a ball around c: in e = d - c it is centred, and A d + b >= 0 is A e + (b + A c) >= 0
+        c = np.asarray(physical.centre, dtype=np.float64)
+        if c.shape != (m,):
+            raise fail(BAD_PHYSICAL_SET, f"ball centre must have {m} components")
+        shifted = project(
+            d0 - c,
+            A,
+            b + np.einsum("bhm,m->bh", A, c),
+            Ball(physical.radius),
+            method=method,
+            max_candidates=max_candidates,
+        )
+        return ProjectionResult(
+            d=shifted.d + c, empty=shifted.empty, level=shifted.level, method=shifted.method
+        )
     g_phys, h_phys, radius = _physical_linear(physical, m)
     # Rows of G d <= h, each scaled to unit norm so that the tolerance is a distance.
     g = np.concatenate([-A, np.broadcast_to(g_phys, (n_batch, *g_phys.shape))], axis=1)
@@ -451,3 +492,47 @@ def project(
     d = _snap(d, physical)
     level = np.min(np.einsum("bhm,bm->bh", A, d) + b, axis=1) if n_planes else np.zeros(n_batch)
     return ProjectionResult(d=d, empty=empty, level=level, method="clip" if m == 1 else method)
+
+
+def project_product(
+    d_raw: FloatArray, A: FloatArray, b: FloatArray, box: Box, balls: Sequence[BallBlock]
+) -> ProjectionResult:
+    """Project onto ``{d : A d + b >= 0}`` within a product of sets, one per input: ``box``
+    bounds every coordinate (a ball's by its bounding box) and each of ``balls`` one input's
+    slice. The box problem is solved in batch (:func:`project`); the rows whose answer leaves
+    a ball, which saturating that input would move off the polytope, are solved again
+    exactly, one QP each with a second-order cone per ball (rare: several inputs, one in a
+    ball). A row whose exact problem is empty keeps the box answer and is flagged ``empty``.
+    """
+    res = project(d_raw, A, b, box)
+    if not balls:
+        return res
+    d = res.d.copy()
+    empty = res.empty.copy()
+    outside = np.zeros(d.shape[0], dtype=bool)
+    for blk in balls:
+        part = d[:, blk.start : blk.start + blk.size]
+        c = np.zeros(blk.size) if blk.centre is None else np.asarray(blk.centre)
+        outside |= np.linalg.norm(part - c, axis=1) > blk.radius * (1.0 + 1e-9) + 1e-12
+    g_box, h_box, _ = _physical_linear(box, d.shape[1])
+    for i in np.flatnonzero(outside & ~empty):  # fallback only
+        g = np.concatenate([-A[i], g_box])
+        h = np.concatenate([b[i], h_box])
+        x = _qp_one(np.asarray(d_raw[i], dtype=np.float64), g, h, None, balls)
+        if x is None:
+            empty[i] = True
+        else:
+            d[i] = x
+    # into each ball (the solver's overshoot; an empty row's least-violating box point,
+    # which saturation would move there anyway), then the box
+    for blk in balls:
+        c = np.zeros(blk.size) if blk.centre is None else np.asarray(blk.centre)
+        off = d[:, blk.start : blk.start + blk.size] - c
+        norm = np.linalg.norm(off, axis=1, keepdims=True)
+        d[:, blk.start : blk.start + blk.size] = c + off * np.minimum(
+            1.0, blk.radius / np.maximum(norm, 1e-300)
+        )
+    d = np.clip(d, box.lo, box.hi)
+    n_planes = A.shape[1]
+    level = np.min(np.einsum("bhm,bm->bh", A, d) + b, axis=1) if n_planes else np.zeros(len(d))
+    return ProjectionResult(d=d, empty=empty, level=level, method=res.method)

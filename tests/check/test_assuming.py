@@ -170,3 +170,26 @@ def test_a_ball_is_projected_onto_like_the_interval_it_is(
         assert report is not None and (code, report["verdict"]) == (0, "verified"), report
         reports.append(report["iterations"][0]["robustness"])
     assert reports[0] == pytest.approx(reports[1], abs=1e-9)
+
+
+def test_an_input_in_a_ball_stays_inside_the_assumption(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The robots' v2 is physically `in ball(vmax)`. Projecting onto `v2.x >= 1` within the
+    ball's bounding box, then saturating into the ball, moved the input off the assumption:
+    `always (v2.x >= 0.999)` was `unsafe` after the corner runs, on a counterexample that
+    violates the assumption it was found under."""
+    root = Path(__file__).resolve().parents[2]
+    spec = tmp_path / "ball.stl"
+    spec.write_text(
+        f'import robots from "{(root / "systems" / "robots.stl").as_posix()}"\n\n'
+        "spec fast_right = always[0, 10 s] (v2.x >= 0.999)\n"
+        "assume right on robots = always (v2.x >= 1.0)\n\n"
+        "check fast_right on robots assuming right {\n"
+        "  falsifier uniform(budget = 200, control_points = 10)\n}\n"
+    )
+    code, report = run_cli(
+        ["check", str(spec), "--out", str(tmp_path / "out"), "--format", "json"], capsys
+    )
+    assert report is not None and (code, report["verdict"]) == (0, "verified"), report
+    assert report["iterations"][0]["robustness"] == pytest.approx(0.001, abs=1e-6)

@@ -7,7 +7,16 @@ import numpy as np
 import pytest
 
 from stlc.diagnostics import StlcError
-from stlc.learn.projection import Ball, Box, PhysicalSet, Polygon, Polytope, project
+from stlc.learn.projection import (
+    Ball,
+    BallBlock,
+    Box,
+    PhysicalSet,
+    Polygon,
+    Polytope,
+    project,
+    project_product,
+)
 
 SETS: list[tuple[int, PhysicalSet]] = [
     (1, Box((-1.0,), (1.0,))),
@@ -17,6 +26,10 @@ SETS: list[tuple[int, PhysicalSet]] = [
     (2, Polygon(2.0, 10)),
     (3, Ball(1.5)),
     (3, Box((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0))),
+    # balls off the origin (an input `in ball([c...], r)`); they were their bounding boxes
+    (1, Ball(0.7, (0.9,))),
+    (2, Ball(1.0, (0.8, -0.3))),
+    (3, Ball(1.2, (0.5, 0.0, -0.5))),
 ]
 
 
@@ -24,9 +37,13 @@ def physical_constraints(d: cp.Variable, physical: PhysicalSet) -> list[cp.Const
     if isinstance(physical, Box):
         return [d >= np.array(physical.lo), d <= np.array(physical.hi)]
     if isinstance(physical, Ball):
-        return [cp.norm(d, 2, axis=1) <= physical.radius]
+        return [cp.norm(d - _centre(physical, d.shape[1]), 2, axis=1) <= physical.radius]
     poly = physical.polytope() if isinstance(physical, Polygon) else physical
     return [d @ poly.G.T <= poly.h]
+
+
+def _centre(ball: Ball, m: int) -> np.ndarray:
+    return np.zeros(m) if ball.centre is None else np.asarray(ball.centre)
 
 
 def random_case(m: int, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -64,7 +81,7 @@ def inside(d: np.ndarray, physical: PhysicalSet, tol: float) -> np.ndarray:
     if isinstance(physical, Box):
         return np.all((d >= np.array(physical.lo) - tol) & (d <= np.array(physical.hi) + tol), 1)
     if isinstance(physical, Ball):
-        return np.linalg.norm(d, axis=1) <= physical.radius + tol
+        return np.linalg.norm(d - _centre(physical, d.shape[1]), axis=1) <= physical.radius + tol
     poly = physical.polytope() if isinstance(physical, Polygon) else physical
     return np.all(d @ poly.G.T <= poly.h + tol, axis=1)
 
@@ -91,6 +108,31 @@ def test_projection_matches_qp(m: int, physical: PhysicalSet) -> None:
     best = reference_best_level(A[res.empty], b[res.empty], physical)
     assert np.all(best < 1e-7)
     np.testing.assert_allclose(res.level[res.empty], best, atol=1e-6)
+
+
+def test_a_product_with_a_ball_is_projected_exactly() -> None:
+    """Several inputs, one in a ball (around (0.5, 0)), one in an interval: the product's
+    projection was onto the ball's bounding box, and the simulator's saturation into the
+    ball then moved the input off the polytope. It matches cvxpy's QP over the product."""
+    d0, A, b = random_case(3, 300, seed=11)
+    box = Box((-0.5, -1.0, -0.4), (1.5, 1.0, 0.6))
+    ball = BallBlock(0, 2, (0.5, 0.0), 1.0)
+    res = project_product(d0, A, b, box, [ball])
+    ok = ~res.empty
+    assert 20 < ok.sum() < 300
+    assert np.all(np.linalg.norm(res.d[:, :2] - [0.5, 0.0], axis=1) <= 1.0 + 1e-12)
+    assert np.all(res.level[ok] >= -1e-7)
+    n = int(ok.sum())
+    D = cp.Variable((n, 3))
+    cons = [cp.sum(cp.multiply(A[ok][:, k, :], D), axis=1) + b[ok][:, k] >= 0 for k in range(3)]
+    cons += [cp.norm(D[:, :2] - np.array([0.5, 0.0]), 2, axis=1) <= 1.0]
+    cons += [D[:, 2] >= -0.4, D[:, 2] <= 0.6]
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(D - d0[ok])), cons)
+    prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-13, tol_gap_rel=1e-13, tol_feas=1e-13)
+    np.testing.assert_allclose(res.d[ok], D.value, atol=1e-4)
+    box_only = project(d0, A, b, box)
+    moved = np.linalg.norm(box_only.d[:, :2] - [0.5, 0.0], axis=1) > 1.0 + 1e-9
+    assert moved.any()  # the case the box alone gets wrong occurs
 
 
 @pytest.mark.parametrize(("m", "physical"), [SETS[0], SETS[3], SETS[4]])
