@@ -68,28 +68,39 @@ def _disjuncts(f: C.Formula) -> list[list[C.Pred]] | None:
     return None if any(g is None for g in groups) else groups  # type: ignore[return-value]
 
 
+def _always_body(f: C.Formula | None) -> C.Formula | None:
+    """The body of ``always f`` over the whole run, or of a conjunction of such (``always a
+    and always b`` is ``always (a and b)``); None when ``f`` is neither."""
+    match f:
+        case C.Unary(op="always", window=C.Window(lo=0, hi=None), arg=arg):
+            return arg
+        case C.And(args=args):
+            bodies = [_always_body(a) for a in args]
+            if any(b is None for b in bodies):
+                return None
+            return C.And(tuple(b for b in bodies if b is not None))
+    return None
+
+
 class AssumptionProjector:
     """Projects the inputs an assumption constrains onto the set it admits."""
 
     def __init__(self, assume: CheckedSpec, system: CheckedSystem) -> None:
-        f = assume.formula
         # only `always` over the whole run says the predicates hold at every step, which is
         # what projecting every step enforces: `always[0, 1 s]`, `historically` (its value at
         # t = 0 is about t = 0 only) and a bare predicate (t = 0 only) say less, and searching
         # under them as if they held throughout would verify specs that fail under them
-        if isinstance(f, C.Unary) and f.op == "always" and f.window.lo == 0 and f.window.hi is None:
-            f = f.arg
-        else:
-            f = None
+        f = _always_body(assume.formula)
         groups = _disjuncts(f) if f is not None else None
         if groups is None:
             raise fail(
                 ASSUMPTION_NOT_PROJECTABLE,
                 f"assumption `{assume.name}` is not `always` (without an interval) of a"
                 " conjunction of predicates",
+                assume.span,
                 help="an assumption constrains every step: write `assume NAME on SYSTEM ="
-                " always (p1 and p2 ...)` with each predicate affine in the inputs (or a"
-                " disjunction of such conjunctions)",
+                " always (p1 and p2 ...)` with each predicate affine in the inputs or an"
+                " input `in ball(...)` (or a disjunction of such conjunctions)",
             )
         preds = [p for g in groups for p in g]
         # each disjunct's predicates as columns of the stacked predicate values
@@ -108,19 +119,37 @@ class AssumptionProjector:
         self.inputs = inputs
         self.dims = [T.dim(i.type) for i in inputs]
         self.count = len(exprs)
+        self.preds = preds
         self._fn = compile_exprs(exprs)
-        # a disjunct that is one ball around a constant (`d in ball(r)`, as an emitted bound's
+        starts = np.cumsum([0, *self.dims])
+        # a predicate `a in ball(c, r)` (constant c and r, a an input) is a ball on a's block
+        # of the stacked input vector, not an affine constraint: per disjunct, its balls
+        # (start, size, centre, radius) and its affine predicates' columns
+        self.group_balls: list[list[tuple[int, int, Array, float]]] = []
+        self.group_affine: list[list[int]] = []
+        for cols in self.groups:
+            balls, affine = [], []
+            for c in cols:
+                ball = None
+                for i, inp in enumerate(inputs):
+                    ball = ball or _ball_of(exprs[f"p{c}"], inp.name, self.dims[i], int(starts[i]))
+                if ball is not None:
+                    balls.append(ball)
+                else:
+                    affine.append(c)
+            self.group_balls.append(balls)
+            self.group_affine.append(affine)
+        # a disjunct of one input that is one ball (`d in ball(r)`, as an emitted bound's
         # `admits ball(...)` reads) is projected onto in closed form, not as a polytope
-        self.balls: dict[int, tuple[Array, float]] = {}
-        if len(inputs) == 1:
-            for g, cols in enumerate(self.groups):
-                if len(cols) == 1:
-                    ball = _ball_of(exprs[f"p{cols[0]}"], inputs[0].name, self.dims[0])
-                    if ball is not None:
-                        self.balls[g] = ball
-        self.affine_cols = [
-            c for g, cols in enumerate(self.groups) if g not in self.balls for c in cols
-        ]
+        self.balls: dict[int, tuple[Array, float]] = {
+            g: (balls[0][2], balls[0][3])
+            for g, balls in enumerate(self.group_balls)
+            if len(inputs) == 1
+            and len(balls) == 1
+            and not self.group_affine[g]
+            and _within(balls[0][2], balls[0][3], inputs[0].set)
+        }
+        self.affine_cols = [c for cols in self.group_affine for c in cols]
         from stlc.check.loop import _physical
         from stlc.learn.projection import BallBlock, Box
 
@@ -132,16 +161,50 @@ class AssumptionProjector:
         lo: list[float] = []
         hi: list[float] = []
         self.ball_blocks: list[Any] = []
-        for phys, n in zip(sets, self.dims, strict=True):
+        self._sets = {}  # each input's physical SetSpec by where its block starts
+        for inp, phys, n in zip(inputs, sets, self.dims, strict=True):
+            self._sets[len(lo)] = inp.set
             if isinstance(phys, Box):
                 lo.extend(phys.lo)
                 hi.extend(phys.hi)
                 continue
-            c = phys.centre or (0.0,) * n
+            centre = phys.centre or (0.0,) * n
             self.ball_blocks.append(BallBlock(len(lo), n, phys.centre, phys.radius))
-            lo.extend(x - phys.radius for x in c)
-            hi.extend(x + phys.radius for x in c)
+            lo.extend(x - phys.radius for x in centre)
+            hi.extend(x + phys.radius for x in centre)
         self.box = Box(tuple(lo), tuple(hi))
+
+    def _project_group(
+        self, d: Array, A: Array, b: Array, balls: list[tuple[int, int, Array, float]]
+    ) -> tuple[Array, NDArray[np.bool_]]:
+        """Project ``d`` onto one disjunct, ``{A d + b >= 0}`` and its balls, within the
+        physical sets: exactly (:mod:`stlc.learn.projection`); rows where it is empty get the
+        least-violating point and ``True``."""
+        from stlc.learn.projection import BallBlock, Box, project, project_product
+
+        if not balls and self.physical is not None:
+            r = project(d, A, b, self.physical)
+            return r.d, r.empty
+        lo, hi = np.array(self.box.lo), np.array(self.box.hi)
+        # an input's physical ball is implied by a ball of the disjunct inside it: dropped
+        blocks = [
+            p
+            for p in self.ball_blocks
+            if not any(
+                start == p.start and _within(centre, radius, self._sets[p.start])
+                for start, _, centre, radius in balls
+            )
+        ]
+        for start, size, centre, radius in balls:  # within each ball's bounding box too
+            part = slice(start, start + size)
+            radius *= 1.0 - 1e-12  # a hair inside, as for the closed form and the polytope
+            lo[part] = np.maximum(lo[part], centre - radius)
+            hi[part] = np.minimum(hi[part], centre + radius)
+            blocks.append(BallBlock(start, size, tuple(centre), radius))
+        if np.any(lo > hi):  # a ball outside the physical box: the disjunct admits nothing
+            return np.clip(d, self.box.lo, self.box.hi), np.ones(d.shape[0], dtype=bool)
+        r = project_product(d, A, b, Box(tuple(lo), tuple(hi)), blocks)
+        return r.d, r.empty
 
     def _values(self, cur: Mapping[str, Array], d: Array) -> Array:
         sig = dict(cur)
@@ -155,8 +218,6 @@ class AssumptionProjector:
         return np.stack([np.broadcast_to(out[f"p{i}"], (rows,)) for i in range(self.count)], axis=1)
 
     def __call__(self, k: int, cur: Mapping[str, Array]) -> dict[str, Array]:
-        from stlc.learn.projection import project, project_product
-
         parts = []
         for inp in self.inputs:
             v = np.asarray(cur[inp.name], dtype=np.float64)
@@ -175,13 +236,16 @@ class AssumptionProjector:
         predicted = b + np.einsum("rcm,rm->rc", A, d)
         scale = 1.0 + np.abs(direct) + np.abs(b)
         off = np.abs(direct - predicted) > 1e-9 * scale
-        if off[:, self.affine_cols].any():
+        bad = [c for c in self.affine_cols if off[:, c].any()]
+        if bad:
+            pred = self.preds[bad[0]]
             raise fail(
                 ASSUMPTION_NOT_PROJECTABLE,
-                f"assumption `{self.name}` is not affine in"
+                f"this predicate of assumption `{self.name}` is not affine in"
                 f" {', '.join(i.name for i in self.inputs)}, so it is not a polytope to project on",
+                pred.span,
                 help="write each predicate so that the inputs enter linearly (`d <= 1 - x`, not"
-                " `d * d <= 1`; use `d <= 1 and d >= -1`)",
+                " `d * d <= 1`; use `d <= 1 and d >= -1`), or as an input `in ball(c, r)`",
             )
         found_d, found_empty = [], []
         for g, cols in enumerate(self.groups):
@@ -196,13 +260,11 @@ class AssumptionProjector:
             else:
                 # onto the polytope a hair inside, as for the ball: exactly on the boundary,
                 # rounding can leave the point 1e-16 outside, and monitor says "violated"
+                cols = self.group_affine[g]
                 tight = b[:, cols] - 1e-12 * (1.0 + np.abs(b[:, cols]))
-                if self.physical is not None:
-                    r = project(d, A[:, cols, :], tight, self.physical)
-                else:
-                    r = project_product(d, A[:, cols, :], tight, self.box, self.ball_blocks)
-                found_d.append(r.d)
-                found_empty.append(r.empty)
+                r = self._project_group(d, A[:, cols, :], tight, self.group_balls[g])
+                found_d.append(r[0])
+                found_empty.append(r[1])
         points = np.stack(found_d)  # [G, rows, m]
         dist = np.linalg.norm(points - d, axis=2)
         empty = np.stack(found_empty)
@@ -219,9 +281,21 @@ class AssumptionProjector:
         return out
 
 
-def _ball_of(e: C.CExpr, name: str, dim: int) -> tuple[Array, float] | None:
-    """``(centre, radius)`` when ``e`` is the predicate of ``name in ball(c, r)`` with a
-    constant ``c`` and ``r`` (:func:`stlc.ir.core.ball_predicate`); None otherwise."""
+def _within(centre: Array, radius: float, spec: Any) -> bool:
+    """Whether the ball lies inside the physical set ``spec`` (a SetSpec; None: no limits),
+    so that the closed-form projection onto it is physical as it stands."""
+    if spec is None:
+        return True
+    if spec.kind == "ball":
+        return bool(np.linalg.norm(centre - np.asarray(spec.centre or 0.0)) + radius <= spec.radius)
+    lo, hi = np.asarray(spec.lo, dtype=np.float64), np.asarray(spec.hi, dtype=np.float64)
+    return bool(np.all(centre - radius >= lo) and np.all(centre + radius <= hi))
+
+
+def _ball_of(e: C.CExpr, name: str, dim: int, start: int) -> tuple[int, int, Array, float] | None:
+    """``(start, dim, centre, radius)`` when ``e`` is the predicate of ``name in ball(c, r)``
+    with a constant ``c`` and ``r`` (:func:`stlc.ir.core.ball_predicate`), ``start`` being
+    where input ``name`` begins in the stacked input vector; None otherwise."""
     ball = C.ball_predicate(e)
     if ball is None:
         return None
@@ -231,4 +305,4 @@ def _ball_of(e: C.CExpr, name: str, dim: int) -> tuple[Array, float] | None:
     if r.value < 0 or not (c is None or isinstance(c, C.Const)):
         return None
     centre = np.zeros(dim) if c is None else np.asarray(c.value, dtype=np.float64)
-    return np.broadcast_to(centre, (dim,)).copy(), r.value
+    return start, dim, np.broadcast_to(centre, (dim,)).copy(), r.value

@@ -509,16 +509,39 @@ def project_product(
         return res
     d = res.d.copy()
     empty = res.empty.copy()
-    outside = np.zeros(d.shape[0], dtype=bool)
+    # a ball that no plane and no other ball touches, inside the box there: the problem
+    # separates, and that block's projection is the radial one (the common case: an input
+    # in a ball beside constraints on the others)
+    lo, hi = np.asarray(box.lo), np.asarray(box.hi)
+    coupled = []
     for blk in balls:
-        part = d[:, blk.start : blk.start + blk.size]
+        part = slice(blk.start, blk.start + blk.size)
         c = np.zeros(blk.size) if blk.centre is None else np.asarray(blk.centre)
-        outside |= np.linalg.norm(part - c, axis=1) > blk.radius * (1.0 + 1e-9) + 1e-12
+        alone = sum(1 for o in balls if o.start < part.stop and part.start < o.start + o.size)
+        if (
+            alone == 1
+            and not np.any(A[:, :, part])
+            and np.all(c - blk.radius >= lo[part])
+            and np.all(c + blk.radius <= hi[part])
+        ):
+            off = np.asarray(d_raw, dtype=np.float64)[:, part] - c
+            norm = np.linalg.norm(off, axis=1, keepdims=True)
+            d[:, part] = c + off * np.minimum(1.0, blk.radius / np.maximum(norm, 1e-300))
+        else:
+            coupled.append(blk)
+    outside = np.zeros(d.shape[0], dtype=bool)
+    for blk in coupled:
+        values = d[:, blk.start : blk.start + blk.size]
+        c = np.zeros(blk.size) if blk.centre is None else np.asarray(blk.centre)
+        outside |= np.linalg.norm(values - c, axis=1) > blk.radius * (1.0 + 1e-9) + 1e-12
     g_box, h_box, _ = _physical_linear(box, d.shape[1])
+    # the solver meets a cone to ~1e-11: solve a hair inside each ball, so the snap below
+    # into one ball cannot leave another (two balls on one input) by the solver's overshoot
+    inner = [BallBlock(o.start, o.size, o.centre, o.radius * (1.0 - 1e-9)) for o in coupled]
     for i in np.flatnonzero(outside & ~empty):  # fallback only
         g = np.concatenate([-A[i], g_box])
         h = np.concatenate([b[i], h_box])
-        x = _qp_one(np.asarray(d_raw[i], dtype=np.float64), g, h, None, balls)
+        x = _qp_one(np.asarray(d_raw[i], dtype=np.float64), g, h, None, inner)
         if x is None:
             empty[i] = True
         else:

@@ -193,3 +193,78 @@ def test_an_input_in_a_ball_stays_inside_the_assumption(
     )
     assert report is not None and (code, report["verdict"]) == (0, "verified"), report
     assert report["iterations"][0]["robustness"] == pytest.approx(0.001, abs=1e-6)
+
+
+WIND = """system s {
+  state p: vec2 in box([-10, 10])
+  input w: vec2 in ball(1.5)
+  input g: real in [0, 2]
+  dynamics discrete(0.1 s) { p' = 0.9 * p + 0.1 * (w + [0, g]) }
+  init { p in box([0, 0]) }
+}
+"""
+
+
+@pytest.mark.parametrize(
+    "body",
+    [
+        "w in ball(0.5) and g <= 0.5",
+        "norm(w) <= 0.5 and g <= 0.5",
+        "g <= 0.5 or w in ball(0.2)",
+        "w in ball(0.3, [1, 0]) and g >= 1",
+        "w in ball(0.3, [1.4, 0.5]) and g >= 1.5",  # cut by the physical ball(1.5)
+        "w in ball(0.3, [1.4, 0.5]) or g >= 1.5",
+        "w.x + g <= 1 and w in ball(0.5)",  # a plane across both inputs
+    ],
+)
+def test_balls_and_planes_over_several_inputs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], body: str
+) -> None:
+    """A ball predicate beside affine ones, over several inputs, was `not affine in w, g`
+    (exit 2, no location). Each is now projected onto exactly: the spec that states the
+    assumption itself over the run is verified under it, so no projected input left it."""
+    spec = tmp_path / "wind.stl"
+    spec.write_text(
+        WIND + f"assume calm on s = always ({body})\n"
+        f"spec inside = always[0, 1 s] ({body})\n"
+        "check inside on s assuming calm { falsifier uniform(budget = 60) }\n"
+    )
+    code, report = run_cli(
+        ["check", str(spec), "--out", str(tmp_path / "out"), "--format", "json"], capsys
+    )
+    assert report is not None and (code, report["verdict"]) == (0, "verified"), report
+    assert 0.0 <= report["iterations"][0]["robustness"] < 1e-9
+
+
+def test_always_of_each_conjunct_is_always_of_the_conjunction(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec = tmp_path / "wind.stl"
+    spec.write_text(
+        WIND + "assume calm on s = always (w in ball(0.5)) and always (g <= 0.5)\n"
+        "spec inside = always[0, 1 s] (norm(w) <= 0.5 and g <= 0.5)\n"
+        "check inside on s assuming calm { falsifier uniform(budget = 60) }\n"
+    )
+    code, report = run_cli(
+        ["check", str(spec), "--out", str(tmp_path / "out"), "--format", "json"], capsys
+    )
+    assert report is not None and (code, report["verdict"]) == (0, "verified"), report
+
+
+def test_a_nonlinear_predicate_is_pointed_at(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec = tmp_path / "wind.stl"
+    spec.write_text(
+        WIND + "spec ok = always[0, 1 s] (norm(p) <= 5)\n"
+        "assume calm on s = always (w in ball(0.5) and g * g <= 0.5)\n"
+        "check ok on s assuming calm { falsifier uniform(budget = 10) }\n"
+    )
+    code, report = run_cli(
+        ["check", str(spec), "--out", str(tmp_path / "out"), "--format", "json"], capsys
+    )
+    assert code == 2 and report is not None
+    (diag,) = report["diagnostics"]
+    assert diag["code"] == "assumption-not-projectable"
+    assert (diag["line"], diag["column"]) == (9, 47), diag  # at `g * g <= 0.5`
+    assert "this predicate of assumption `calm` is not affine" in diag["message"]
