@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.diagnostics import code, fail
+from stlc.diagnostics import code, fail, plural
 from stlc.ir import types as T
 from stlc.ir.program import CheckedSystem
 from stlc.system.externs import EXTERN_FAILED, load_callable
@@ -225,7 +225,15 @@ def normalise_columns(
                 BAD_DATA, f"{where}: columns have different lengths ({rows} and {arr.shape[0]})"
             )
         if not np.isfinite(arr).all():
-            raise fail(BAD_DATA, f"{where}: column `{name}` has NaN or infinite values")
+            bad = np.flatnonzero(~np.isfinite(arr.reshape(arr.shape[0], -1)).all(axis=1))
+            value = arr[bad[0]]
+            raise fail(
+                BAD_DATA,
+                f"{where}: column `{name}` has NaN or infinite values, first {value}"
+                f" at sample {bad[0]} (data row {bad[0] + 1}; {plural(bad.size, 'sample')} in"
+                " all)",
+                help="positives must be finite: drop or repair those rows",
+            )
     if not out or not rows:
         raise fail(BAD_DATA, f"{where} gave no samples of the system's signals")
     return out

@@ -183,6 +183,9 @@ class BoundConfig:
     regions: int
     split: C.CExpr | None
     options: tuple[tuple[str, object], ...] = ()
+    #: where the features and the split are written (diagnostics of the data found at run time)
+    features_span: Span | None = field(default=None, compare=False, repr=False)
+    split_span: Span | None = field(default=None, compare=False, repr=False)
 
     @property
     def admits(self) -> SetSpec | None:

@@ -61,6 +61,7 @@ class FeatureMap:
             raise fail(
                 FEATURES_BAD_SIGNAL,
                 f"the features read {', '.join(missing)}, which the data does not have",
+                self.bound.features_span,
                 help="features may use the states and inputs the positive data records",
             )
         with np.errstate(all="ignore"):  # non-finite features are reported by check_affine
@@ -109,8 +110,7 @@ class FeatureMap:
         base[self.input] = zero
         return phi0, np.stack(cols, axis=-1), self.gate(base)
 
-    @staticmethod
-    def check_finite(phi: Array) -> None:
+    def check_finite(self, phi: Array) -> None:
         """Raise ``features-not-finite`` unless the features ``phi [N, p]`` of the positives
         are all finite (a division by zero or a log of a negative there)."""
         if not np.isfinite(phi).all():
@@ -119,6 +119,7 @@ class FeatureMap:
                 FEATURES_NOT_FINITE,
                 f"feature {col} is {phi[row, col]:g} on positive sample {row}: the features"
                 " must be finite on the data",
+                self.bound.features_span,
                 help="a division by zero, a log or sqrt of a negative value, or an overflow in"
                 " the features; guard it, or scale the signals (as `p2 / 5`)",
             )
@@ -139,6 +140,7 @@ class FeatureMap:
                 FEATURES_NOT_AFFINE,
                 f"the features are not affine in `{self.input}`, so the bound would not be a"
                 " polytope in it",
+                self.bound.features_span,
                 help=f"let `{self.input}` enter linearly, e.g. `monomials(x, degree = 2) *"
                 f" [1, {self.input}]`",
             )
@@ -147,6 +149,7 @@ class FeatureMap:
             raise fail(
                 FEATURES_NOT_AFFINE,
                 f"the region split depends on `{self.input}`",
+                self.bound.split_span,
                 help="split on the state, e.g. `regions 2 split p2.x / 5`",
             )
 

@@ -1054,6 +1054,7 @@ class Checker:
         hyperplanes = 1
         regions = 1
         split: C.CExpr | None = None
+        features_span = split_span = None
         options: dict[str, object] = {}
         seen: set[str] = set()
         for opt in item.items:
@@ -1076,6 +1077,7 @@ class Checker:
                 self.diagnostics.extend(elab.diagnostics)
                 if g is not None:
                     split = g.expr
+                    split_span = opt.split.span
                 continue
             if opt.name in seen:
                 self.error(DUPLICATE_OPTION, f"option `{opt.name}` is given twice", opt.name_span)
@@ -1087,6 +1089,7 @@ class Checker:
             if opt.name == "features":
                 elab = Elaborator(scope, where="features")
                 features = elab.number(opt.value)
+                features_span = opt.value.span
                 self.diagnostics.extend(elab.diagnostics)
                 continue
             if opt.name == "admits":
@@ -1173,6 +1176,8 @@ class Checker:
         return BoundConfig(
             input=item.input,
             features=features.expr,
+            features_span=features_span,
+            split_span=split_span,
             feature_dim=T.dim(features.type),
             hyperplanes=hyperplanes,
             regions=regions,

@@ -126,6 +126,43 @@ def test_features_without_constant(toy_dir: Path, capsys: pytest.CaptureFixture[
     assert _code(toy_dir, text, capsys) == "bad-learner-data"
 
 
+def _first(toy_dir: Path, text: str, capsys: pytest.CaptureFixture[str]) -> dict[str, Any]:
+    """The first diagnostic of `stlc check` on ``text`` (as bad.stl), as JSON."""
+    spec = toy_dir / "bad.stl"
+    spec.write_text(text)
+    code, report = run_cli(
+        ["check", str(spec), "--out", str(toy_dir / "out"), "--format", "json"], capsys
+    )
+    assert code == 2 and report is not None, report
+    first: dict[str, Any] = report["diagnostics"][0]
+    return first
+
+
+@pytest.mark.parametrize(
+    ("features", "split", "code", "column"),
+    [
+        ("[1, x, d * d]", "", "features-not-affine", 14),
+        ("[1, x / 0, d / 3]", "", "features-not-finite", 14),
+        ("[1, x, d]", "    regions 2 split x + d\n", "features-not-affine", 21),
+    ],
+)
+def test_feature_diagnostics_point_at_the_bound(
+    toy_dir: Path,
+    capsys: pytest.CaptureFixture[str],
+    features: str,
+    split: str,
+    code: str,
+    column: int,
+) -> None:
+    """They are found on the data at run time, and had no location: they now point at the
+    features (or the split) they are about."""
+    text = HEAD + BOUND.replace("FEATURES", features).replace("    hyperplanes 1\n", split, 1)
+    diag = _first(toy_dir, text, capsys)
+    row = 6 if not split else 7
+    assert (diag["code"], diag["line"], diag["column"]) == (code, row, column), diag
+    assert str(diag["file"]).endswith("bad.stl")
+
+
 def test_features_not_affine_in_the_input(
     toy_dir: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -510,3 +547,18 @@ def test_a_missing_extern_function_names_the_module_s_own_functions(
     (d,) = report["diagnostics"]
     assert d["code"] == "extern-missing-function"
     assert d["help"] == "it defines broken, sample"
+
+
+def test_a_non_finite_positive_is_found_by_its_sample() -> None:
+    """`column u has NaN or infinite values` said neither where nor how many."""
+    from stlc.check.data import normalise_columns
+    from stlc.commands._common import load_checked
+
+    system = load_checked(str(ROOT / "specs" / "robots.stl"), "concise").systems["robots"]
+    v2 = np.zeros((6, 2))
+    v2[3, 1], v2[5, 0] = np.inf, np.nan
+    with pytest.raises(StlcError) as err:
+        normalise_columns(system, {"v2": v2}, "data")
+    (diag,) = err.value.diagnostics
+    assert "column `v2` has NaN or infinite values, first [ 0. inf] at sample 3" in diag.message
+    assert "(data row 4; 2 samples in all)" in diag.message
