@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import math
 import os
+import re
+import stat
 import sys
 import tempfile
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from typing import Any
 
 from stlc.diagnostics import StlcError, code, fail
@@ -48,12 +50,51 @@ def same_file(a: str, b: str) -> bool:
         return os.path.realpath(a) == os.path.realpath(b)
 
 
+_STREAM = re.compile(r"/dev/std(out|err)|/dev/fd/(\d+)|/proc/self/fd/(\d+)")
+
+
+def _stream_fd(path: str) -> int | None:
+    """The descriptor a path like ``/dev/stdout``, ``/dev/fd/N`` or ``/proc/self/fd/N``
+    names: this process's own open stream, not a file to replace (None for other paths)."""
+    m = _STREAM.fullmatch(os.path.abspath(path))
+    if m is None:
+        return None
+    if m[1]:
+        return 1 if m[1] == "out" else 2
+    return int(m[2] or m[3])
+
+
 def write_atomic(path: str, data: str | bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file renamed into place, so that an
     interruption leaves either the old file or the new one, never half of one. An OS error
     (no such folder, no permission, disk full) raises ``cannot-write`` and leaves ``path``
-    as it was. A symbolic link is followed: its target is replaced and the link kept."""
+    as it was. A symbolic link is followed: its target is replaced and the link kept.
+
+    What is not a regular file is written through, never replaced: a stream of this process
+    (``/dev/stdout``, ``/dev/fd/N``: renaming onto its target replaced the file the shell
+    redirected standard output to, ``>> log``, with the data alone), and a device or FIFO
+    (``/dev/null``: as root, the rename replaced the device with a file)."""
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    fd = _stream_fd(path)
+    if fd is not None:
+        for stream in (sys.stdout, sys.stderr):
+            with suppress(Exception):
+                stream.flush()  # what was printed before comes before
+        try:
+            view = memoryview(raw)
+            while view:
+                view = view[os.write(fd, view) :]
+        except OSError as exc:
+            raise _cannot_write(path, exc) from None
+        return
     path = os.path.realpath(path)
+    if os.path.exists(path) and not stat.S_ISREG(os.stat(path).st_mode):
+        try:
+            with open(path, "wb") as fh:
+                fh.write(raw)
+        except OSError as exc:
+            raise _cannot_write(path, exc) from None
+        return
     directory = os.path.dirname(path)
     if os.path.exists(path) and not os.access(path, os.W_OK):
         # a rename would replace it all the same: respect the file's own permission

@@ -264,7 +264,12 @@ def read_csv(
             )
     rows = lines[1:]
     if not rows:
-        raise fail(TRACE_EMPTY, f"trace `{path}` has a header but no samples")
+        raise fail(
+            TRACE_EMPTY,
+            f"trace `{path}` has a header but no samples",
+            cell_span(path, 0, None, text),
+            help="each line after the header is one sample: its time, then one number per column",
+        )
     width = len(header)
     counts = [row.count(",") for row in rows]
     bad = next((r for r, c in enumerate(counts) if c != width - 1), None)
@@ -308,13 +313,15 @@ def read_csv(
         step = dt if dt is not None else 1.0
     # with a declared period, every sample lies on its grid (so a small error in the period
     # cannot drift the samples onto their neighbours' indices over a long trace)
-    if dt is not None and (
-        np.abs(time - (time[0] + np.arange(time.shape[0]) * dt)).max() > STEP_TOLERANCE * dt
-    ):
+    off_grid = np.abs(time - (time[0] + np.arange(time.shape[0]) * (dt or 0.0)))
+    if dt is not None and off_grid.max() > STEP_TOLERANCE * dt:
+        first = int(np.argmax(off_grid > STEP_TOLERANCE * dt))  # the first sample off it
         raise fail(
             TRACE_DT_MISMATCH,
             f"{path}: the trace is sampled every {step:g} s but the spec declares dt = {dt:g} s",
+            cell_span(path, first + 1, 0, text),
             help="resample the trace, or change the declared period",
+            label=f"the declared period puts this sample at {time[0] + first * dt:g} s",
         )
     signals: dict[str, NDArray[np.float64]] = {}
     for name, comps in columns.items():
@@ -497,6 +504,8 @@ def check_length(trace: Trace, horizon: int, what: str, *, unbounded: bool = Fal
                 f"{trace.path}: {what} looks {ahead}{plural(horizon, 'sample')}"
                 f" ({horizon * trace.dt:g} s) ahead, but the trace has"
                 f" {plural(trace.samples, 'sample')}",
+                cell_span(trace.path, trace.samples),  # its last sample
                 help=f"record at least {horizon + 1} samples, {why}",
+                label="the trace ends here",
             )
         )

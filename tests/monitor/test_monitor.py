@@ -149,6 +149,43 @@ def test_signal_out_into_a_missing_folder_makes_no_folders(
     assert not (tmp_path / "typo").exists()
 
 
+def test_signal_out_to_standard_output_appends_to_its_file(tmp_path: Path) -> None:
+    """`--signal-out /dev/stdout >> log` renamed the CSV onto `log` (the path resolves to
+    it): the log's earlier lines and the summary were gone. It is written through now."""
+    log = tmp_path / "log.txt"
+    log.write_text("an earlier line\n")
+    with open(log, "a") as fh:
+        proc = subprocess.run(
+            [sys.executable, "-m", "stlc", "monitor", SPECS, "--trace",
+             trace("good.csv"), "--signal-out", "/dev/stdout", "--format", "concise"],
+            stdout=fh, stderr=subprocess.PIPE, text=True, timeout=60, check=False,
+        )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    text = log.read_text()
+    assert text.startswith("an earlier line\ntime,"), text
+    assert "good.csv:" in text and "robustness" in text
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
+def test_signal_out_into_a_fifo_keeps_the_fifo(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A device or FIFO was replaced by a regular file (as root, `/dev/null` too)."""
+    import stat
+    import threading
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got: list[str] = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_text()))
+    reader.start()
+    status, _, err = run(capsys, "--trace", trace("good.csv"), "--signal-out", str(fifo))
+    reader.join(timeout=30)
+    assert status == 0, err
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+    assert got and got[0].startswith("time,")
+
+
 @pytest.mark.parametrize("fmt", ["full", "concise"])
 def test_text_formats(capsys: pytest.CaptureFixture[str], fmt: str) -> None:
     status, out, _ = run(capsys, "--trace", trace("violated.csv"), "--format", fmt)
