@@ -77,8 +77,11 @@ _LEARNER_FIELDS = {
 }
 
 
-def rng_for(seed: int, purpose: int, iteration: int = 0) -> np.random.Generator:
-    return np.random.default_rng([seed, purpose, iteration])
+def rng_for(seed: int, purpose: int, iteration: int = 0, run: int = 0) -> np.random.Generator:
+    """The generator for one purpose of one iteration (``run``: the iteration's confirming
+    falsification runs after the first, which keeps the key it always had)."""
+    key = [seed, purpose, iteration] if run == 0 else [seed, purpose, iteration, run]
+    return np.random.default_rng(key)
 
 
 @dataclass
@@ -150,6 +153,8 @@ class CheckResult:
     final_budget: int
     final_simulations: int
     iteration_problems: Callable[[int], FalsificationProblem] | None = None
+    #: the independent falsification runs a verified bound passed (``confirm``)
+    final_runs: int = 1
     #: positives of the batch that tuned kappa (`tune_batch`; 0: none), apart from
     #: ``positives``, which the bound was fitted on with that kappa fixed
     tuning_positives: int = 0
@@ -338,6 +343,7 @@ class CheckLoop:
         self.per_iteration = int(check.get("counterexamples", 10))  # type: ignore[call-overload]
         self.beta = float(check.get("confidence", 1e-6))  # type: ignore[arg-type]
         self.holdout_fraction = float(check.get("holdout", 0.1))  # type: ignore[arg-type]
+        self.confirm = int(check.get("confirm", 1))  # type: ignore[call-overload]
         self.positives_limit = check.get("positives")
         self.fm: Any = None
         self._warned_flat = False
@@ -461,10 +467,11 @@ class CheckLoop:
         return {n: np.concatenate([s[n] for s in keep]) for n in keep[0]}
 
     def falsify(
-        self, problem: FalsificationProblem, iteration: int, budget: int
+        self, problem: FalsificationProblem, iteration: int, budget: int, run: int = 0
     ) -> tuple[Any, Array, Array]:
         """Run the optimiser; return the result and the falsifying parameter rows found
-        (best first, at most ``counterexamples``) with their robustness."""
+        (best first, at most ``counterexamples``) with their robustness. ``run`` > 0 is a
+        confirming run (``confirm``): the same search from a generator of its own."""
         from stlc.falsify.optimizers import make_optimizer
 
         found_params: list[Array] = []
@@ -482,7 +489,7 @@ class CheckLoop:
         result = optimizer.minimize(
             search,
             budget,
-            rng_for(self.seed, PURPOSE_FALSIFY, iteration),
+            rng_for(self.seed, PURPOSE_FALSIFY, iteration, run),
             stop_at_negative=True,
             on_progress=self.on_progress,
         )
@@ -571,19 +578,29 @@ class CheckLoop:
             problem = self._problem(state.bound, fm)
             state.bounds.append(state.bound)
             result, cex, rho = self.falsify(problem, it, budget)
+            simulations = int(result.simulations)
+            best = float(result.best_value)
+            confirming = 1
+            while cex.shape[0] == 0 and confirming < self.confirm:
+                # a clean run is confirmed by more, each from its own generator: the first
+                # counterexample any finds goes on as this iteration's
+                result, cex, rho = self.falsify(problem, it, budget, confirming)
+                simulations += int(result.simulations)
+                best = min(best, float(result.best_value))
+                confirming += 1
             record = IterationRecord(
                 iteration=it + 1,
                 negatives=0,
                 falsified=bool(cex.shape[0] > 0),
-                simulations=int(result.simulations),
-                robustness=float(result.best_value),
+                simulations=simulations,
+                robustness=best if cex.shape[0] == 0 else float(result.best_value),
                 kappa=None if state.bound is None else float(state.bound.kappa),
                 planes=0 if state.bound is None else int(state.bound.planes),
                 seconds=0.0,
             )
             if cex.shape[0] == 0:
                 state.verdict = "verified"
-                final_sims = int(result.simulations)
+                final_sims = simulations
             elif self.check.bound is None:
                 state.unsafe(cex[0], None, None)
             else:
@@ -659,6 +676,7 @@ class CheckLoop:
             seconds=time.perf_counter() - started,
             final_budget=budget,
             final_simulations=final_sims,
+            final_runs=self.confirm,
             iteration_problems=lambda i: self._problem(state.bounds[i], fm),
         )
 

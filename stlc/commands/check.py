@@ -504,6 +504,7 @@ def write_outputs(
         "unsafe_because": _unsafe_because(check, result) if result.verdict == "unsafe" else None,
         "final_falsification": {
             "budget": result.final_budget,
+            "runs": result.final_runs,
             "simulations": result.final_simulations,
         }
         if result.verdict == "verified"
@@ -748,10 +749,13 @@ def _summary(report: dict[str, Any], result: Any) -> None:
     )
     if report.get("final_falsification"):
         f = report["final_falsification"]
-        console.print(
-            f"  the falsifier's final budget of {plural(f['budget'], 'simulation')} found no"
-            " violation"
+        runs = int(f.get("runs", 1))
+        spent = (
+            f"final budget of {plural(f['budget'], 'simulation')}"
+            if runs == 1
+            else f"final {runs} runs of {plural(f['budget'], 'simulation')} each"
         )
+        console.print(f"  the falsifier's {spent} found no violation")
     given = {k: c for k, c in (report["certificates"] or {}).items() if c is not None}
     if given:
         beta = next(iter(given.values())).get("beta")

@@ -157,6 +157,7 @@ FALSIFIER_OPTIONS: dict[str, tuple[str, str]] = {
 CHECK_OPTIONS: dict[str, tuple[str, str]] = {
     "confidence": ("prob", "beta: the probability that a certificate fails"),
     "iterations": ("int+", "the most falsify-learn rounds"),
+    "confirm": ("int+", "independent falsification runs that must all fail before `verified`"),
     "falsifier": ("call", "optimizer(options...)"),
     "window": ("int0", "snapshots taken on each side of the first violation"),
     "counterexamples": ("int+", "falsifying runs turned into negatives per iteration"),

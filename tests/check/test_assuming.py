@@ -268,3 +268,52 @@ def test_a_nonlinear_predicate_is_pointed_at(
     assert diag["code"] == "assumption-not-projectable"
     assert (diag["line"], diag["column"]) == (9, 47), diag  # at `g * g <= 0.5`
     assert "this predicate of assumption `calm` is not affine" in diag["message"]
+
+
+CONFIRM = """import safe_toy from "toy.stl"
+
+spec high on safe_toy = always[0, 3 s] (x <= 1)
+assume pushes on safe_toy = always (d <= 2.2 and d >= -1)
+
+check high on safe_toy assuming pushes {
+  falsifier uniform(budget = 2, control_points = 2, corners = false)
+  CONFIRM
+}
+"""
+
+
+def test_confirming_runs_find_what_one_run_missed(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`verified` was one clean falsification run. Pushes up to 2.2 drive x past 1, which two
+    random candidates miss (verified) and the second of four independent runs finds: `confirm 4`
+    makes it unsafe, its one iteration counting the simulations of both runs."""
+    spec = toy_dir / "confirm.stl"
+    results = {}
+    for n in (1, 4):
+        spec.write_text(CONFIRM.replace("CONFIRM", f"confirm {n}"))
+        code, report = run_cli(
+            ["check", str(spec), "--out", str(toy_dir / f"o{n}"), "--format", "json"], capsys
+        )
+        assert report is not None and "diagnostics" not in report, report
+        results[n] = (code, report["verdict"], report["iterations"][0]["simulations"])
+    assert results == {1: (0, "verified", 2), 4: (1, "unsafe", 4)}
+
+
+def test_a_verified_bound_passed_every_confirming_run(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    safe = (toy_dir / "safe.stl").read_text()
+    (toy_dir / "c3.stl").write_text(
+        safe.replace("  iterations 6\n", "  iterations 6\n  confirm 3\n")
+    )
+    code, report = run_cli(
+        ["check", str(toy_dir / "c3.stl"), "--out", str(toy_dir / "o"), "--format", "json"], capsys
+    )
+    assert report is not None and (code, report["verdict"]) == (0, "verified"), report
+    assert report["final_falsification"] == {"budget": 200, "runs": 3, "simulations": 600}
+    assert report["iterations"][-1]["simulations"] == 600
+    from stlc.cli import main
+
+    assert main(["check", str(toy_dir / "c3.stl"), "--out", str(toy_dir / "o2")]) == 0
+    assert "final 3 runs of 200 simulations each found no violation" in capsys.readouterr().out
