@@ -71,10 +71,13 @@ TOO_FEW_SAMPLES = code(
 
 #: relative width at which the root's bracket counts as closed: four ulps
 _RTOL = 4.0 * float(np.finfo(np.float64).eps)
-#: absolute width: negligible, so that the relative width decides
-_XTOL = 1e-300
+#: absolute width: none (a bracket near eps = 1e-300 is still bisected to relative ulps)
+_XTOL = 0.0
 #: the largest binomial tail summed term by term (above it: the incomplete beta function)
 _SUMMED_TERMS = 1_000_000
+#: hold-out sizes up to which scipy's inverse incomplete beta function is exact to ~1e-15
+#: (checked against 40-digit mpmath); beyond, the quantile is solved as a binomial tail
+_BETAINV_EXACT = 10**12
 
 
 # --------------------------------------------------------------------------- validation
@@ -343,6 +346,10 @@ def holdout_eps(n_v: int, k: int, beta: float) -> float:
         )
     if k == n_v:
         return 1.0
+    if n_v > _BETAINV_EXACT:
+        # betainccinv loses digits at huge parameters (1e18 samples, 5e17 violations: 4x too
+        # little above 0.5); the same quantile is the root of P[Bin(N_v, eps) <= k] = beta
+        return _tail_eps(n_v, k, beta)
     # the upper beta quantile without forming 1 - beta, which would round for tiny beta
     return float(special.betainccinv(k + 1, n_v - k, beta))
 

@@ -267,3 +267,25 @@ def test_huge_dimensions_use_the_incomplete_beta_function(monkeypatch: pytest.Mo
     eps = certify.a_priori_eps(2 * 10**8, 10**8, 1e-6)
     assert 0.5 < eps < 0.5003  # d / N, plus the confidence margin
     assert certify.wait_and_judge_eps(2 * 10**8, 10**8, 1e-6) > eps
+
+
+def test_a_priori_at_astronomical_sample_sizes_reaches_the_poisson_limit() -> None:
+    """For N -> inf, N eps tends to the lambda with P[Poisson(lambda) <= d - 1] = beta
+    (32.7103405175239 for d = 10, beta = 1e-6). An absolute bracket width of 1e-300 stopped
+    the bisection early at N = 1e300: N eps = 32.48, an eps 0.7 % too small."""
+    from stlc.certify import a_priori_eps
+
+    for n in (10**20, 10**200, 10**300):
+        assert a_priori_eps(n, 10, 1e-6) * n == pytest.approx(32.7103405175239, rel=1e-9)
+
+
+def test_holdout_at_huge_hold_out_sets() -> None:
+    """scipy's betainccinv gave 0.50000000063 for 5e17 violations of 1e18 (4x too little
+    above 0.5); the normal limit is 0.5 + z sqrt(0.25 / N) with z the 1 - 1e-6 quantile."""
+    from scipy.stats import norm
+
+    from stlc.certify import holdout_eps
+
+    for n in (10**15, 10**18):
+        want = 0.5 + norm.isf(1e-6) * math.sqrt(0.25 / n)
+        assert holdout_eps(n, n // 2, 1e-6) - 0.5 == pytest.approx(want - 0.5, rel=1e-6)
