@@ -129,7 +129,13 @@ def cell_span(
     return Span.in_text(None if path == "-" else path, text, a, b)
 
 
-def _cell_error(path: str, fields: list[list[str]], header: list[str], text: str) -> StlcError:
+def _cell_error(
+    path: str,
+    fields: list[list[str]],
+    header: list[str],
+    text: str,
+    enums: Mapping[str, Sequence[str]] | None = None,
+) -> StlcError:
     for r, row in enumerate(fields):
         for c, cell in enumerate(row):
             try:
@@ -138,13 +144,38 @@ def _cell_error(path: str, fields: list[list[str]], header: list[str], text: str
                 float(_unquote(cell))
             except ValueError:
                 shown = cell.strip() or "(empty)"
+                enum = (enums or {}).get(header[c])
                 return fail(
                     TRACE_NOT_NUMERIC,
-                    f"{path}: row {r + 2}, column `{header[c]}`: `{shown}` is not a number",
+                    f"{path}: row {r + 2}, column `{header[c]}`: `{shown}` is not a number"
+                    + (" nor a member's name" if enum else ""),
                     cell_span(path, r + 1, c, text),
-                    help="every cell after the header is a number (use . as decimal point)",
+                    help=f"`{header[c]}` holds a member of {', '.join(enum)}, by name or index"
+                    if enum
+                    else "every cell after the header is a number (use . as decimal point)",
                 )
     return fail(TRACE_NOT_NUMERIC, f"{path}: a cell is not a number")
+
+
+def _enum_indices(
+    rows: list[str], header: list[str], enums: Mapping[str, Sequence[str]]
+) -> list[str]:
+    """``rows`` with each enum column's member names replaced by their indices (what the
+    trace would hold written by stlc); other cells, and unknown names, are left as they are
+    (an unknown name is then reported as not a number)."""
+    columns = {c: {m: str(i) for i, m in enumerate(enums[h])} for c, h in enumerate(header)
+               if h in enums}  # fmt: skip
+    if not columns:
+        return rows
+    out = []
+    for row in rows:
+        cells = row.split(",")
+        for c, names in columns.items():
+            index = names.get(_unquote(cells[c]).strip())
+            if index is not None:
+                cells[c] = index
+        out.append(",".join(cells))
+    return out
 
 
 def _parse_numbers(body: str, rows: int, width: int) -> NDArray[np.float64] | None:
@@ -169,13 +200,15 @@ def read_csv(
     expected: Mapping[str, tuple[int, ...]],
     required: Sequence[str] | None = None,
     dt: float | None = None,
+    enums: Mapping[str, Sequence[str]] | None = None,
 ) -> Trace:
     """Read ``path`` and check it against the ``expected`` signals (name -> per-sample shape).
 
     Every column must name an expected signal (or a component of one); every signal in
     ``required`` (default: all expected) must be present, each vector with all its components.
     ``dt``, when given, is the declared sampling period the trace must have. ``path`` ``-``
-    reads standard input.
+    reads standard input. A column of an enum signal in ``enums`` (name -> its members) may
+    hold a member's name as well as its index (``off`` for 0).
     """
     try:
         if path == "-":
@@ -280,8 +313,11 @@ def read_csv(
             cell_span(path, bad + 1, None, text),
         )
     data = _parse_numbers("\n".join(rows), len(rows), width)
+    if data is None and enums:
+        rows = _enum_indices(rows, header, enums)
+        data = _parse_numbers("\n".join(rows), len(rows), width)
     if data is None:
-        raise _cell_error(path, [row.split(",") for row in rows], header, text)
+        raise _cell_error(path, [row.split(",") for row in rows], header, text, enums)
     # a signal may be +-inf (a simulation that diverged: falsify writes such runs and monitor
     # must read them back); NaN is a missing value, and time must be finite
     finite = ~np.isnan(data)

@@ -96,7 +96,8 @@ def run(args: argparse.Namespace) -> int:
     expected = {name: T.shape(typ) for name, typ in types.items()}
     required = sorted({sig for sp in chosen for sig in sp.signals})
     declared_dt = next((sp.dt for sp in chosen if sp.dt is not None), program.dt)
-    trace = read_csv(args.trace, expected, required, declared_dt)
+    enums = {name: typ.members for name, typ in types.items() if isinstance(typ, T.EnumT)}
+    trace = read_csv(args.trace, expected, required, declared_dt, enums)
     check_values(trace, types)
     results = []
     robustness_signals = {}

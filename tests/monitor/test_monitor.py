@@ -776,6 +776,30 @@ def test_a_cell_outside_its_type_is_a_coded_diagnostic(
     assert f"row 5, column `{column}` is {cell}" in err and fragment in err
 
 
+def test_a_mode_may_be_written_by_name(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A hand-written trace with `high` in a mode's column was trace-not-numeric, whose help
+    said only that every cell is a number. A member's name is read as its index; another
+    word is still refused, and the help names the members."""
+    spec = tmp_path / "ty.stl"
+    spec.write_text(
+        "param dt = 1 s\ntype Gear = enum { low, high }\nsignal g: Gear\nsignal n: int\n"
+        "spec s = always[0, 2] (g == high)\nspec e = eventually[0, 2] (g == low)\n"
+    )
+    data = tmp_path / "t.csv"
+    data.write_text('time,g,n\n0,high,1\n1, "high" ,2\n2,1,3\n')
+    assert main(["monitor", str(spec), "--trace", str(data), "--format", "json"]) == 1
+    results = {r["spec"]: r["satisfied"] for r in json.loads(capsys.readouterr().out)["results"]}
+    assert results == {"s": True, "e": False}
+    data.write_text("time,g,n\n0,high,1\n1,hgih,2\n2,low,3\n")
+    assert main(["monitor", str(spec), "--trace", str(data)]) == 2
+    err = capsys.readouterr().err
+    assert "`hgih` is not a number nor a member's name" in err
+    assert "`g` holds a member of low, high, by name or index" in err
+    data.write_text("time,g,n\n0,high,low\n1,high,2\n2,low,3\n")  # n is no enum
+    assert main(["monitor", str(spec), "--trace", str(data)]) == 2
+    assert "`low` is not a number\n" in capsys.readouterr().err
+
+
 def test_one_sample_without_a_declared_period(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
