@@ -14,6 +14,18 @@ from stlc.output import CANNOT_WRITE
 FORMATS = ("full", "concise", "json")
 
 
+def duration_arg(text: str) -> float:
+    """A command-line duration: seconds, or a number with a time unit (``5 s``, ``500ms``)."""
+    import argparse
+
+    from stlc.syntax.units import parse_duration
+
+    try:
+        return parse_duration(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{exc}: give seconds, as 5 or `5 s`") from None
+
+
 def int_at_least(low: int) -> Callable[[str], int]:
     """An argparse type: an integer >= ``low``; anything else is a usage error (exit 2)."""
 

@@ -13,7 +13,7 @@ import sys
 import time
 from typing import Any
 
-from stlc.commands._common import positive_int_arg, seed_arg
+from stlc.commands._common import duration_arg, positive_int_arg, seed_arg
 from stlc.diagnostics import Severity, StlcError, code
 
 NO_PLOT = code(
@@ -78,10 +78,11 @@ def register(sub: Any) -> None:
     )
     p.add_argument(
         "--dwell",
-        type=float,
+        type=duration_arg,
         default=None,
         metavar="S",
-        help=f"minimum dwell (s) of piecewise-constant inputs (default: {FILE_OR} none)",
+        help="minimum dwell of piecewise-constant inputs, in seconds or with a unit (`5 s`;"
+        f" default: {FILE_OR} none)",
     )
     p.add_argument(
         "--snap",

@@ -302,7 +302,7 @@ class Elaborator:
         match e:
             case S.Number(value=v, unit=unit):
                 if unit is not None:
-                    from stlc.syntax.parser import TIME_UNITS
+                    from stlc.syntax.units import TIME_UNITS
 
                     if not self.allow_units:
                         self.error(

@@ -18,6 +18,7 @@ from typing import Any
 from stlc.diagnostics import Diagnostic, Severity, Span, code, diagnostic
 from stlc.ir import surface as S
 from stlc.syntax.source import Source
+from stlc.syntax.units import TIME_UNITS
 
 SYNTAX_ERROR = code("syntax-error", "the text does not follow the grammar")
 UNEXPECTED_CHARACTER = code("unexpected-character", "a character that cannot start any token")
@@ -65,7 +66,6 @@ BOOL_OPS = {
     "iff": "iff", "<->": "iff", "↔": "iff", "⇔": "iff",
 }  # fmt: skip
 COMPARE_OPS = {"≤": "<=", "≥": ">=", "≠": "!="}
-TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "min": 60.0, "h": 3600.0}
 
 # A newline is dropped after these tokens (the expression goes on) ...
 _CONTINUE_AFTER = {

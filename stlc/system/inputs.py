@@ -117,7 +117,11 @@ class InputParameterisation:
                 )
             if interpolation != "piecewise_constant":
                 raise fail(
-                    BAD_PARAMETERISATION, "a dwell time applies to piecewise-constant inputs"
+                    BAD_PARAMETERISATION,
+                    "a dwell time applies to piecewise-constant inputs, and these are"
+                    f" {interpolation}",
+                    help="add `interpolation = piecewise_constant` to the falsifier (the"
+                    " command line's `--interpolation piecewise_constant`), or drop the dwell",
                 )
             if points * dwell > self.horizon + 1e-9:
                 raise fail(

@@ -248,6 +248,32 @@ def test_bad_inputs_are_coded_diagnostics(
     assert diag["code"] == code and diag["severity"] == "error", captured.out + captured.err
 
 
+def test_dwell_on_the_command_line_takes_a_unit(tmp_path: Path, capsys: Any) -> None:
+    """`--dwell "10 s"` was `invalid float value`, though the file writes `dwell = 5 s`; and
+    a dwell on interpolated inputs did not say how to make them piecewise constant."""
+    from stlc.syntax.units import parse_duration
+
+    assert [parse_duration(t) for t in ("5", "5 s", "500ms", " 2 min ", "1e3 us")] == [
+        5.0, 5.0, 0.5, 120.0, 1e-3,
+    ]  # fmt: skip
+    for bad in ("5 kg", "abc", "5 s s"):
+        with pytest.raises(ValueError):
+            parse_duration(bad)
+    runs = []
+    for dwell in ("0.5", "500 ms"):
+        rc, report = _json_run(
+            capsys, *PIECEWISE_CONSTANT, "--dwell", dwell, "--budget", "20",
+            "--out", str(tmp_path / dwell.replace(" ", "")),
+        )  # fmt: skip
+        runs.append((rc, report["robustness"], report["simulations"]))
+    assert runs[0] == runs[1]
+    rc, report = _json_run(
+        capsys, str(PLANTED), "--spec", "low", "--dwell", "0.5", "--out", str(tmp_path / "x")
+    )
+    (diag,) = report["diagnostics"]
+    assert rc == 2 and "--interpolation piecewise_constant" in diag["help"], diag
+
+
 def test_a_negative_seed_is_a_usage_error(capsys: Any) -> None:
     with pytest.raises(SystemExit) as info:  # argparse's exit, as the `stlc` script sees it
         main(["falsify", str(PLANTED), "--spec", "low", "--seed", "-1"])
