@@ -240,6 +240,9 @@ def _compute(args: argparse.Namespace) -> dict[str, Any]:
                 "explicit": explicit,
                 "saving_percent": 100.0 * (explicit - exact) / explicit,
             }
+    out = {k: (c.to_json() if c is not None else None) for k, c in certs.items()}
+    if out["holdout"] is not None:
+        out["holdout"]["violations"] = args.holdout_violations  # as in check's report.json
     return {
         "inputs": {
             "samples": args.samples,
@@ -250,7 +253,7 @@ def _compute(args: argparse.Namespace) -> dict[str, Any]:
             "holdout_violations": args.holdout_violations,
             "eps": args.eps,
         },
-        "certificates": {k: (c.to_json() if c is not None else None) for k, c in certs.items()},
+        "certificates": out,
         "samples_needed": needed,
         "notes": notes,
     }

@@ -37,6 +37,7 @@ def test_json_certificates(capsys: pytest.CaptureFixture[str]) -> None:
     assert certs["paper"]["eps"] == certify.paper_eps(1000, 50, 1e-6)
     assert certs["wait_and_judge"]["eps"] == certify.wait_and_judge_eps(1000, 5, 1e-6)
     assert certs["holdout"]["eps"] == certify.holdout_eps(1000, 3, 1e-6)
+    assert certs["holdout"]["violations"] == 3  # as in check's report.json
     assert abs(certs["a_priori"]["eps"] - 0.08915172419254827) < 1e-7
     assert abs(certs["wait_and_judge"]["eps"] - 0.028927967528828646) < 1e-7
     assert data["samples_needed"] is None
