@@ -101,6 +101,10 @@ def run(args: argparse.Namespace) -> int:
     check_values(trace, types)
     results = []
     robustness_signals = {}
+    # every chosen spec is lowered to the trace's period first, so that all the intervals off
+    # its grid are reported together (as compiling reports them under a declared `param dt`)
+    lowered_specs = []
+    problems: list[Any] = []
     for sp in chosen:
         lowered = sp
         if sp.formula is None or sp.dt is None or abs(sp.dt - trace.dt) > 1e-12 * trace.dt:
@@ -118,7 +122,12 @@ def run(args: argparse.Namespace) -> int:
                     )
                 )
             if lowered is None:
-                raise StlcError(diags or [diagnostic("internal-error", "cannot lower spec")])
+                problems.extend(diags or [diagnostic("internal-error", "cannot lower spec")])
+                continue
+        lowered_specs.append((sp, lowered))
+    if problems:
+        raise StlcError(problems)
+    for sp, lowered in lowered_specs:
         # (an unbounded spec must still reach where its windows open)
         unbounded = lowered.horizon_samples is None
         check_length(trace, C.reach(lowered.formula), f"spec `{sp.name}`", unbounded=unbounded)

@@ -1032,3 +1032,23 @@ def test_a_look_ahead_of_one_sample_is_singular(
     data.write_text("time,x\n0,1\n")
     assert main(["monitor", str(spec), "--trace", str(data)]) == 2
     assert "looks 1 sample (1 s) ahead" in capsys.readouterr().err
+
+
+def test_every_interval_off_the_trace_s_grid_is_reported(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """With the period taken from the trace, only the first spec's bad interval was reported
+    (a declared `param dt` reported them all)."""
+    spec = tmp_path / "off.stl"
+    spec.write_text(
+        "signal x: real\nspec a = always[0, 0.15] (x > 0)\n"
+        "spec b = historically[0.05, 0.1] (x > 0)\nspec ok = always[0, 0.2] (x > 0)\n"
+    )
+    data = tmp_path / "t.csv"
+    data.write_text("time,x\n" + "".join(f"{t / 10},1\n" for t in range(5)))
+    assert main(["monitor", str(spec), "--trace", str(data), "--format", "json"]) == 2
+    diags = json.loads(capsys.readouterr().out)["diagnostics"]
+    assert [(d["code"], d["line"]) for d in diags] == [
+        ("interval-off-grid", 2),
+        ("interval-off-grid", 3),
+    ]
