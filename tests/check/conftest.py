@@ -25,6 +25,16 @@ def run_cli(
     return code, report
 
 
+def check_text(
+    spec: Path, text: str, capsys: pytest.CaptureFixture[str]
+) -> tuple[int, dict[str, Any] | None]:
+    """Write ``text`` to ``spec`` and `stlc check` it into ``out/`` beside it, in JSON."""
+    spec.write_text(text)
+    return run_cli(
+        ["check", str(spec), "--out", str(spec.parent / "out"), "--format", "json"], capsys
+    )
+
+
 @pytest.fixture
 def toy_dir(tmp_path: Path) -> Path:
     """A private copy of the toy files, so tests can add spec files beside them."""

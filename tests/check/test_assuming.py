@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.check.conftest import run_cli
+from tests.check.conftest import check_text, run_cli
 
 HEAD = """import safe_toy, unsafe_toy from "toy.stl"
 import stay, drift from "toy.stl"
@@ -179,17 +179,15 @@ def test_an_input_in_a_ball_stays_inside_the_assumption(
     ball's bounding box, then saturating into the ball, moved the input off the assumption:
     `always (v2.x >= 0.999)` was `unsafe` after the corner runs, on a counterexample that
     violates the assumption it was found under."""
-    root = Path(__file__).resolve().parents[2]
-    spec = tmp_path / "ball.stl"
-    spec.write_text(
-        f'import robots from "{(root / "systems" / "robots.stl").as_posix()}"\n\n'
+    robots = (Path(__file__).resolve().parents[2] / "systems" / "robots.stl").as_posix()
+    code, report = check_text(
+        tmp_path / "ball.stl",
+        f'import robots from "{robots}"\n\n'
         "spec fast_right = always[0, 10 s] (v2.x >= 0.999)\n"
         "assume right on robots = always (v2.x >= 1.0)\n\n"
         "check fast_right on robots assuming right {\n"
-        "  falsifier uniform(budget = 200, control_points = 10)\n}\n"
-    )
-    code, report = run_cli(
-        ["check", str(spec), "--out", str(tmp_path / "out"), "--format", "json"], capsys
+        "  falsifier uniform(budget = 200, control_points = 10)\n}\n",
+        capsys,
     )
     assert report is not None and (code, report["verdict"]) == (0, "verified"), report
     assert report["iterations"][0]["robustness"] == pytest.approx(0.001, abs=1e-6)
@@ -205,6 +203,13 @@ WIND = """system s {
 """
 
 
+def _check_wind(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str
+) -> tuple[int, dict | None]:
+    """`stlc check` of WIND followed by ``text`` (as wind.stl), its exit code and report."""
+    return check_text(tmp_path / "wind.stl", WIND + text, capsys)
+
+
 @pytest.mark.parametrize(
     "body",
     [
@@ -215,6 +220,8 @@ WIND = """system s {
         "w in ball(0.3, [1.4, 0.5]) and g >= 1.5",  # cut by the physical ball(1.5)
         "w in ball(0.3, [1.4, 0.5]) or g >= 1.5",
         "w.x + g <= 1 and w in ball(0.5)",  # a plane across both inputs
+        # always of each conjunct is always of the conjunction
+        "w in ball(0.5)) and always (g <= 0.5",
     ],
 )
 def test_balls_and_planes_over_several_inputs(
@@ -223,45 +230,26 @@ def test_balls_and_planes_over_several_inputs(
     """A ball predicate beside affine ones, over several inputs, was `not affine in w, g`
     (exit 2, no location). Each is now projected onto exactly: the spec that states the
     assumption itself over the run is verified under it, so no projected input left it."""
-    spec = tmp_path / "wind.stl"
-    spec.write_text(
-        WIND + f"assume calm on s = always ({body})\n"
-        f"spec inside = always[0, 1 s] ({body})\n"
-        "check inside on s assuming calm { falsifier uniform(budget = 60) }\n"
-    )
-    code, report = run_cli(
-        ["check", str(spec), "--out", str(tmp_path / "out"), "--format", "json"], capsys
+    inside = body.replace(") and always (", " and ")
+    code, report = _check_wind(
+        tmp_path,
+        capsys,
+        f"assume calm on s = always ({body})\nspec inside = always[0, 1 s] ({inside})\n"
+        "check inside on s assuming calm { falsifier uniform(budget = 60) }\n",
     )
     assert report is not None and (code, report["verdict"]) == (0, "verified"), report
     assert 0.0 <= report["iterations"][0]["robustness"] < 1e-9
 
 
-def test_always_of_each_conjunct_is_always_of_the_conjunction(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    spec = tmp_path / "wind.stl"
-    spec.write_text(
-        WIND + "assume calm on s = always (w in ball(0.5)) and always (g <= 0.5)\n"
-        "spec inside = always[0, 1 s] (norm(w) <= 0.5 and g <= 0.5)\n"
-        "check inside on s assuming calm { falsifier uniform(budget = 60) }\n"
-    )
-    code, report = run_cli(
-        ["check", str(spec), "--out", str(tmp_path / "out"), "--format", "json"], capsys
-    )
-    assert report is not None and (code, report["verdict"]) == (0, "verified"), report
-
-
 def test_a_nonlinear_predicate_is_pointed_at(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    spec = tmp_path / "wind.stl"
-    spec.write_text(
-        WIND + "spec ok = always[0, 1 s] (norm(p) <= 5)\n"
+    code, report = _check_wind(
+        tmp_path,
+        capsys,
+        "spec ok = always[0, 1 s] (norm(p) <= 5)\n"
         "assume calm on s = always (w in ball(0.5) and g * g <= 0.5)\n"
-        "check ok on s assuming calm { falsifier uniform(budget = 10) }\n"
-    )
-    code, report = run_cli(
-        ["check", str(spec), "--out", str(tmp_path / "out"), "--format", "json"], capsys
+        "check ok on s assuming calm { falsifier uniform(budget = 10) }\n",
     )
     assert code == 2 and report is not None
     (diag,) = report["diagnostics"]
