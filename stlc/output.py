@@ -55,13 +55,22 @@ _STREAM = re.compile(r"/dev/std(out|err)|/dev/fd/(\d+)|/proc/self/fd/(\d+)")
 
 def _stream_fd(path: str) -> int | None:
     """The descriptor a path like ``/dev/stdout``, ``/dev/fd/N`` or ``/proc/self/fd/N``
-    names: this process's own open stream, not a file to replace (None for other paths)."""
-    m = _STREAM.fullmatch(os.path.abspath(path))
-    if m is None:
-        return None
-    if m[1]:
-        return 1 if m[1] == "out" else 2
-    return int(m[2] or m[3])
+    names, itself or through symbolic links to it (``out.csv -> /dev/stdout``): this
+    process's own open stream, not a file to replace (None for other paths)."""
+    own = f"/proc/{os.getpid()}/fd/"
+    p = os.path.abspath(path)
+    for _ in range(40):  # the kernel's limit on a chain of links
+        m = _STREAM.fullmatch(p)
+        if m is not None:
+            if m[1]:
+                return 1 if m[1] == "out" else 2
+            return int(m[2] or m[3])
+        if p.startswith(own) and p[len(own) :].isdigit():
+            return int(p[len(own) :])
+        if not os.path.islink(p):
+            return None
+        p = os.path.normpath(os.path.join(os.path.dirname(p), os.readlink(p)))
+    return None
 
 
 def write_atomic(path: str, data: str | bytes) -> None:

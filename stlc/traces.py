@@ -157,6 +157,14 @@ def _cell_error(
     return fail(TRACE_NOT_NUMERIC, f"{path}: a cell is not a number")
 
 
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def _enum_indices(
     rows: list[str], header: list[str], enums: Mapping[str, Sequence[str]]
 ) -> list[str]:
@@ -312,9 +320,14 @@ def read_csv(
             f"{path}: row {bad + 2} has {counts[bad] + 1} cells, the header {width}",
             cell_span(path, bad + 1, None, text),
         )
+    # names are mapped when the cells are not all numbers, and always when a member's name
+    # reads as one (`enum { off, inf }`: `inf` is the member, not infinity)
+    named = {h: m for h, m in (enums or {}).items() if h in header}
+    if any(_is_number(m) for members in named.values() for m in members):
+        rows = _enum_indices(rows, header, named)
     data = _parse_numbers("\n".join(rows), len(rows), width)
-    if data is None and enums:
-        rows = _enum_indices(rows, header, enums)
+    if data is None and named:
+        rows = _enum_indices(rows, header, named)
         data = _parse_numbers("\n".join(rows), len(rows), width)
     if data is None:
         raise _cell_error(path, [row.split(",") for row in rows], header, text, enums)

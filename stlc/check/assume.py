@@ -122,7 +122,7 @@ class AssumptionProjector:
         self.preds = preds
         self._fn = compile_exprs(exprs)
         starts = np.cumsum([0, *self.dims])
-        # a predicate `a in ball(c, r)` (constant c and r, a an input) is a ball on a's block
+        # a predicate `a in ball(r, c)` (constant c and r, a an input) is a ball on a's block
         # of the stacked input vector, not an affine constraint: per disjunct, its balls
         # (start, size, centre, radius) and its affine predicates' columns
         self.group_balls: list[list[tuple[int, int, Array, float]]] = []
@@ -218,6 +218,8 @@ class AssumptionProjector:
         return np.stack([np.broadcast_to(out[f"p{i}"], (rows,)) for i in range(self.count)], axis=1)
 
     def __call__(self, k: int, cur: Mapping[str, Array]) -> dict[str, Array]:
+        from stlc.learn.projection import into_ball
+
         parts = []
         for inp in self.inputs:
             v = np.asarray(cur[inp.name], dtype=np.float64)
@@ -245,17 +247,14 @@ class AssumptionProjector:
                 f" {', '.join(i.name for i in self.inputs)}, so it is not a polytope to project on",
                 pred.span,
                 help="write each predicate so that the inputs enter linearly (`d <= 1 - x`, not"
-                " `d * d <= 1`; use `d <= 1 and d >= -1`), or as an input `in ball(c, r)`",
+                " `d * d <= 1`; use `d <= 1 and d >= -1`), or as an input `in ball(r, c)`",
             )
         found_d, found_empty = [], []
         for g, cols in enumerate(self.groups):
             if g in self.balls:
                 centre, radius = self.balls[g]
-                off_c = d - centre
-                n = np.linalg.norm(off_c, axis=1, keepdims=True)
                 # onto the sphere a hair inside, so rounding cannot leave it just outside
-                inside = radius * (1.0 - 1e-12)
-                found_d.append(centre + off_c * np.minimum(1.0, inside / np.maximum(n, 1e-300)))
+                found_d.append(into_ball(d, centre, radius * (1.0 - 1e-12)))
                 found_empty.append(np.zeros(rows, dtype=bool))
             else:
                 # onto the polytope a hair inside, as for the ball: exactly on the boundary,
@@ -293,7 +292,7 @@ def _within(centre: Array, radius: float, spec: Any) -> bool:
 
 
 def _ball_of(e: C.CExpr, name: str, dim: int, start: int) -> tuple[int, int, Array, float] | None:
-    """``(start, dim, centre, radius)`` when ``e`` is the predicate of ``name in ball(c, r)``
+    """``(start, dim, centre, radius)`` when ``e`` is the predicate of ``name in ball(r, c)``
     with a constant ``c`` and ``r`` (:func:`stlc.ir.core.ball_predicate`), ``start`` being
     where input ``name`` begins in the stacked input vector; None otherwise."""
     ball = C.ball_predicate(e)

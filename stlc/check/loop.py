@@ -484,7 +484,8 @@ class CheckLoop:
             blob = pickle.dumps(bound) if bound is not None else b""
             objective = CachedFactory(build_objective, (*self.recipe, blob))
         recording = _Recording(self.executor or InProcessExecutor(), found_params, found_rho)
-        search = problem.search(objective, recording)
+        # a confirming run draws afresh; the corners, the same for every run, were simulated
+        search = problem.search(objective, recording, corners=run == 0)
         optimizer = make_optimizer(self.settings.optimizer, **self.settings.optimizer_options())
         result = optimizer.minimize(
             search,

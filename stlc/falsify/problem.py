@@ -300,10 +300,16 @@ class FalsificationProblem:
         return out
 
     def search(
-        self, objective: Objective | None = None, executor: Executor | None = None
+        self,
+        objective: Objective | None = None,
+        executor: Executor | None = None,
+        *,
+        corners: bool = True,
     ) -> SearchProblem:
         """The optimisers' view of this problem: its box, ``objective`` (default
-        :meth:`evaluate`), the corners first, and the falsifier's ``snap`` option."""
+        :meth:`evaluate`), the corners first (unless ``corners`` is False: a run that repeats
+        an earlier one's search need not simulate them again), and the falsifier's ``snap``
+        option."""
         from stlc.falsify.optimizers.base import SearchProblem
 
         # nothing to search (no inputs, one initial state): one fixed coordinate, which the
@@ -314,7 +320,7 @@ class FalsificationProblem:
             hi,
             self.evaluate if objective is None else objective,
             executor=executor,
-            first=self.corners(),
+            first=self.corners() if corners else None,
             snap=float(dict(self.settings.options).get("snap", 0.0)),
         )
 

@@ -94,7 +94,7 @@ def inline(e: CExpr, defs: Mapping[str, CExpr]) -> CExpr:
 def ball_predicate(e: CExpr) -> tuple[CExpr, Sig, CExpr | None] | None:
     """``(r, a, c)`` when ``e`` is the predicate of ``norm(a - c) <= r`` (also ``abs``, as a
     scalar's ball is written, and ``c`` None for ``norm(a) <= r``), with ``a`` a signal:
-    what ``a in ball(c, r)`` lowers to; None otherwise."""
+    what ``a in ball(r, c)`` lowers to; None otherwise."""
     match e:
         case Op(fn="sub", args=(r, Op(fn="norm" | "abs", args=(Sig() as a,)))):
             return r, a, None

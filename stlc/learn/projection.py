@@ -325,13 +325,22 @@ def _clip(d0: FloatArray, g: FloatArray, h: FloatArray, tol: float) -> tuple[Flo
     return d[:, None], found
 
 
+def into_ball(values: FloatArray, centre: FloatArray | None, radius: float) -> FloatArray:
+    """The radial projection of rows ``values [B, n]`` onto ``||v - centre|| <= radius``
+    (``centre`` None: the origin): the nearest point of the ball, each row on its own."""
+    c = np.zeros(values.shape[1]) if centre is None else np.asarray(centre, dtype=np.float64)
+    off = values - c
+    norm = np.linalg.norm(off, axis=1, keepdims=True)
+    out: FloatArray = c + off * np.minimum(1.0, radius / np.maximum(norm, 1e-300))
+    return out
+
+
 def _snap(d: FloatArray, physical: PhysicalSet) -> FloatArray:
     """Remove the solver tolerance's overshoot of a box or ball, so the input is physical."""
     if isinstance(physical, Box):
         return np.clip(d, np.asarray(physical.lo), np.asarray(physical.hi))
     if isinstance(physical, Ball):
-        norm = np.linalg.norm(d, axis=1, keepdims=True)
-        return np.asarray(d * np.minimum(1.0, physical.radius / np.maximum(norm, 1e-300)))
+        return into_ball(d, None, physical.radius)  # centred: project translates first
     return d
 
 
@@ -494,6 +503,10 @@ def project(
     return ProjectionResult(d=d, empty=empty, level=level, method="clip" if m == 1 else method)
 
 
+def _centre(blk: BallBlock) -> FloatArray | None:
+    return None if blk.centre is None else np.asarray(blk.centre, dtype=np.float64)
+
+
 def project_product(
     d_raw: FloatArray, A: FloatArray, b: FloatArray, box: Box, balls: Sequence[BallBlock]
 ) -> ProjectionResult:
@@ -504,6 +517,7 @@ def project_product(
     exactly, one QP each with a second-order cone per ball (rare: several inputs, one in a
     ball). A row whose exact problem is empty keeps the box answer and is flagged ``empty``.
     """
+    d_raw = np.asarray(d_raw, dtype=np.float64)
     res = project(d_raw, A, b, box)
     if not balls:
         return res
@@ -513,20 +527,15 @@ def project_product(
     # separates, and that block's projection is the radial one (the common case: an input
     # in a ball beside constraints on the others)
     lo, hi = np.asarray(box.lo), np.asarray(box.hi)
-    coupled = []
+    separate: list[BallBlock] = []
+    coupled: list[BallBlock] = []
     for blk in balls:
         part = slice(blk.start, blk.start + blk.size)
         c = np.zeros(blk.size) if blk.centre is None else np.asarray(blk.centre)
         alone = sum(1 for o in balls if o.start < part.stop and part.start < o.start + o.size)
-        if (
-            alone == 1
-            and not np.any(A[:, :, part])
-            and np.all(c - blk.radius >= lo[part])
-            and np.all(c + blk.radius <= hi[part])
-        ):
-            off = np.asarray(d_raw, dtype=np.float64)[:, part] - c
-            norm = np.linalg.norm(off, axis=1, keepdims=True)
-            d[:, part] = c + off * np.minimum(1.0, blk.radius / np.maximum(norm, 1e-300))
+        inside = np.all(c - blk.radius >= lo[part]) and np.all(c + blk.radius <= hi[part])
+        if alone == 1 and not np.any(A[:, :, part]) and inside:
+            separate.append(blk)
         else:
             coupled.append(blk)
     outside = np.zeros(d.shape[0], dtype=bool)
@@ -536,25 +545,25 @@ def project_product(
         outside |= np.linalg.norm(values - c, axis=1) > blk.radius * (1.0 + 1e-9) + 1e-12
     g_box, h_box, _ = _physical_linear(box, d.shape[1])
     # the solver meets a cone to ~1e-11: solve a hair inside each ball, so the snap below
-    # into one ball cannot leave another (two balls on one input) by the solver's overshoot
-    inner = [BallBlock(o.start, o.size, o.centre, o.radius * (1.0 - 1e-9)) for o in coupled]
+    # into one ball cannot leave another (two balls on one input) by the solver's overshoot;
+    # the separate balls are cones of the QP too (the box alone bounds those blocks there)
+    inner = [BallBlock(o.start, o.size, o.centre, o.radius * (1.0 - 1e-9)) for o in balls]
     for i in np.flatnonzero(outside & ~empty):  # fallback only
         g = np.concatenate([-A[i], g_box])
         h = np.concatenate([b[i], h_box])
-        x = _qp_one(np.asarray(d_raw[i], dtype=np.float64), g, h, None, inner)
+        x = _qp_one(d_raw[i], g, h, None, inner)
         if x is None:
             empty[i] = True
         else:
             d[i] = x
+    for blk in separate:  # exact in closed form, whatever the other blocks did
+        part = slice(blk.start, blk.start + blk.size)
+        d[:, part] = into_ball(d_raw[:, part], _centre(blk), blk.radius)
     # into each ball (the solver's overshoot; an empty row's least-violating box point,
     # which saturation would move there anyway), then the box
     for blk in balls:
-        c = np.zeros(blk.size) if blk.centre is None else np.asarray(blk.centre)
-        off = d[:, blk.start : blk.start + blk.size] - c
-        norm = np.linalg.norm(off, axis=1, keepdims=True)
-        d[:, blk.start : blk.start + blk.size] = c + off * np.minimum(
-            1.0, blk.radius / np.maximum(norm, 1e-300)
-        )
+        part = slice(blk.start, blk.start + blk.size)
+        d[:, part] = into_ball(d[:, part], _centre(blk), blk.radius)
     d = np.clip(d, box.lo, box.hi)
     n_planes = A.shape[1]
     level = np.min(np.einsum("bhm,bm->bh", A, d) + b, axis=1) if n_planes else np.zeros(len(d))

@@ -30,7 +30,9 @@ UNKNOWN_UNIT = code("unknown-unit", "a number is followed by a name that is not 
 UNKNOWN_OPERATOR = code("unknown-operator", "a name stands where an operator is expected")
 BAD_INTERVAL_SYNTAX = code("bad-interval-syntax", "an interval is not of the form [lo, hi]")
 BAD_NUMBER = code("bad-number", "a numeric literal is not valid")
-BAD_ENUM = code("bad-enum", "an enum without members, or with a member listed twice")
+BAD_ENUM = code(
+    "bad-enum", "an enum without members, with a member listed twice or named by a reserved word"
+)
 
 #: canonical names of the temporal operators and their aliases
 UNARY_TEMPORAL = {
@@ -286,6 +288,13 @@ class _Builder:
             )
         seen: dict[str, Any] = {}
         for token in tokens:
+            if str(token) in RESERVED_WORDS:  # `m == inf` reads the number, `true` the bool
+                self.error(
+                    BAD_ENUM,
+                    f"`{token}` is a reserved word: an enum member named so could never be used",
+                    self.span_of(token),
+                    help=f"choose another name, e.g. `{token}_`",
+                )
             first = seen.setdefault(str(token), token)
             if first is not token:  # `m == a` would then be true of two values of m
                 earlier = self.span_of(first)

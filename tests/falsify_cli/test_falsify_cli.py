@@ -119,6 +119,10 @@ def test_corners_are_on_by_default_and_can_be_switched_off() -> None:
     assert np.all(corners[:, : on.initial.size] == 0.5)  # the initial set's centre
     off = Settings.resolve(prog, prog.specs["low"], {"corners": False})
     assert make_problem(prog, "low", off, 0, None).corners() is None
+    # a check's confirming runs repeat the first run's search: its corners are not redrawn
+    first = on.search().first
+    assert first is not None and np.array_equal(first, corners)
+    assert on.search(corners=False).first is None
 
 
 def test_corners_start_inside_an_initial_set_whose_centre_constraints_cut_out(

@@ -135,6 +135,22 @@ def test_a_product_with_a_ball_is_projected_exactly() -> None:
     assert moved.any()  # the case the box alone gets wrong occurs
 
 
+def test_a_ball_apart_keeps_its_closed_form_when_another_needs_the_qp() -> None:
+    """Two inputs in unit balls, a plane on the second only: the first's block is separate
+    (its radial projection), the second's needs the QP, whose answer overwrote the first's
+    block with a point its box alone bounded (distance 1.18 where 1.14 is the optimum)."""
+    box = Box((-1.0,) * 4, (1.0,) * 4)
+    balls = [BallBlock(0, 2, None, 1.0), BallBlock(2, 2, None, 1.0)]
+    A = np.zeros((1, 1, 4))
+    A[0, 0, 2:] = 1.0  # v1 + v2 >= 1.2
+    b = np.array([[-1.2]])
+    d0 = np.array([[2.0, 0.5, 1.0, 1.0]])
+    res = project_product(d0, A, b, box, balls)
+    np.testing.assert_allclose(res.d[0, :2], [2.0, 0.5] / np.hypot(2.0, 0.5), atol=1e-12)
+    np.testing.assert_allclose(res.d[0, 2:], [np.sqrt(0.5)] * 2, atol=1e-6)
+    assert not res.empty[0]
+
+
 @pytest.mark.parametrize(("m", "physical"), [SETS[0], SETS[3], SETS[4]])
 def test_qp_fallback_agrees_with_enumeration(m: int, physical: PhysicalSet) -> None:
     d0, A, b = random_case(m, 60, seed=7)

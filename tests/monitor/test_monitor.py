@@ -149,15 +149,20 @@ def test_signal_out_into_a_missing_folder_makes_no_folders(
     assert not (tmp_path / "typo").exists()
 
 
-def test_signal_out_to_standard_output_appends_to_its_file(tmp_path: Path) -> None:
+@pytest.mark.parametrize("target", ["/dev/stdout", "/dev/fd/1", "link"])
+def test_signal_out_to_standard_output_appends_to_its_file(tmp_path: Path, target: str) -> None:
     """`--signal-out /dev/stdout >> log` renamed the CSV onto `log` (the path resolves to
-    it): the log's earlier lines and the summary were gone. It is written through now."""
+    it): the log's earlier lines and the summary were gone. It is written through now, also
+    through a link to /dev/stdout."""
+    if target == "link":
+        (tmp_path / "out.csv").symlink_to("/dev/stdout")
+        target = str(tmp_path / "out.csv")
     log = tmp_path / "log.txt"
     log.write_text("an earlier line\n")
     with open(log, "a") as fh:
         proc = subprocess.run(
             [sys.executable, "-m", "stlc", "monitor", SPECS, "--trace",
-             trace("good.csv"), "--signal-out", "/dev/stdout", "--format", "concise"],
+             trace("good.csv"), "--signal-out", target, "--format", "concise"],
             stdout=fh, stderr=subprocess.PIPE, text=True, timeout=60, check=False,
         )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
@@ -1052,3 +1057,20 @@ def test_every_interval_off_the_trace_s_grid_is_reported(
         ("interval-off-grid", 2),
         ("interval-off-grid", 3),
     ]
+
+
+def test_a_member_named_like_a_number_is_the_member(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`enum { off, nan }`: `nan` read as member 1 in a trace that also held `off`, and as
+    a missing value (trace-nan) in one that did not. (`inf` is a reserved word, refused as
+    a member: bad-enum.)"""
+    spec = tmp_path / "e.stl"
+    spec.write_text(
+        "param dt = 1 s\ntype M = enum { off, nan }\nsignal m: M\n"
+        "spec s = always[0, 2] (m == nan)\n"
+    )
+    data = tmp_path / "t.csv"
+    for cells in (("nan", "nan", "nan"), ("nan", "1", "nan")):
+        data.write_text("time,m\n" + "".join(f"{t},{c}\n" for t, c in enumerate(cells)))
+        assert main(["monitor", str(spec), "--trace", str(data)]) == 0, capsys.readouterr()
