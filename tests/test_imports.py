@@ -119,3 +119,35 @@ def test_only_the_cli_imports_the_commands() -> None:
                 names = [a.name for a in node.names]
             offenders += [f"{rel}:{node.lineno}" for n in names if n.startswith("stlc.commands")]
     assert not offenders, offenders
+
+
+def test_python_m_stlc_runs_nothing_from_the_working_directory(tmp_path: Path) -> None:
+    """`python -m stlc` put the working directory first on sys.path, and editors start the
+    language server in the workspace: a file there named like a module stlc imports late
+    (the helper's audit used lark's `interegular`; here `argparse`) ran on opening a spec."""
+    marker = tmp_path / "MARKER"
+    (tmp_path / "argparse.py").write_text(
+        f"open({str(marker)!r}, 'w').write('ran')\nraise ImportError('shadow')\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.run(
+        [sys.executable, "-m", "stlc", "--help"],
+        capture_output=True, text=True, cwd=tmp_path, env=env, timeout=60, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert not marker.exists()
+
+
+def test_the_grammar_cache_is_kept_where_only_its_user_writes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """lark's cache=True unpickles a predictable name in the shared /tmp on every start."""
+    from stlc.syntax.parser import _grammar_cache
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    path = _grammar_cache("1.0")
+    assert isinstance(path, str) and path.startswith(str(tmp_path / "stlc") + os.sep)
+    assert os.stat(tmp_path / "stlc").st_mode & 0o077 == 0
+    if hasattr(os, "getuid"):
+        os.chmod(tmp_path / "stlc", 0o777)  # another user could write there: no cache
+        assert _grammar_cache("1.0") is False

@@ -894,13 +894,13 @@ class Analysis:
             items.setdefault(fn, CompletionItem(fn, "function", signature or "built-in function"))
         for t in docs.TYPE_NAMES:
             items.setdefault(t, CompletionItem(t, "class", "type"))
-        if block == "check":
+        if block == "check" and _in_falsifier_call(self.text, offset):
+            for opt, (_, what) in FALSIFIER_OPTIONS.items():
+                items.setdefault(opt, CompletionItem(opt, "property", what))
+        elif block == "check":
             schema = BOUND_OPTIONS if _inside_bound(self.text, offset) else CHECK_OPTIONS
             for opt, (_, what) in schema.items():
                 items.setdefault(opt, CompletionItem(opt, "property", what))
-            if "falsifier" in self.text[max(0, offset - 200) : offset]:
-                for opt, (_, what) in FALSIFIER_OPTIONS.items():
-                    items.setdefault(opt, CompletionItem(opt, "property", what))
         elif block == "falsifier":
             for opt, (_, what) in FALSIFIER_OPTIONS.items():
                 items.setdefault(opt, CompletionItem(opt, "property", what))
@@ -1129,10 +1129,41 @@ def _spec_decl(module: S.Module, name: str) -> S.Spec | None:
     return next((d for d in module.items if isinstance(d, S.Spec) and d.name == name), None)
 
 
-def _inside_bound(text: str, offset: int) -> bool:
+def _open_brackets(text: str, offset: int) -> list[tuple[str, str]]:
+    """The brackets still open at ``offset``, outermost first, each as ``(bracket, head)``:
+    the bracket and the words of its line before it (comments and strings skipped), e.g.
+    ``("{", "bound v2")`` or ``("(", "falsifier cross_entropy")``."""
+    stack: list[tuple[str, str]] = []
+    line_start = 0
     before = text[:offset]
-    at = before.rfind("bound")
-    return at >= 0 and before.count("{", at) > before.count("}", at)
+    for m in BRACKET_TOKENS.finditer(before):
+        token = m.group()
+        if token == "\n":
+            line_start = m.end()
+        elif token in "([{":
+            head = before[line_start : m.start()]
+            head = re.sub(r'//[^\n]*|#[^\n]*|/\*.*?\*/|"[^"]*"', " ", head)
+            stack.append((token, " ".join(re.findall(r"[A-Za-z_]\w*", head))))
+        elif token in ")]}" and stack:
+            stack.pop()
+    return stack
+
+
+def _inside_bound(text: str, offset: int) -> bool:
+    """Whether ``offset`` lies in a check's ``bound INPUT { ... }`` block (the innermost open
+    brace is the one after `bound`; a spec named `speed_bound` is not one)."""
+    braces = [head for bracket, head in _open_brackets(text, offset) if bracket == "{"]
+    return bool(braces) and braces[-1].split(" ")[:1] == ["bound"]
+
+
+def _in_falsifier_call(text: str, offset: int) -> bool:
+    """Whether ``offset`` lies in the parentheses of a ``falsifier NAME(...)`` (a check's
+    option or a declaration's), where the falsifier's options are written."""
+    open_now = _open_brackets(text, offset)
+    if not open_now or open_now[-1][0] != "(":
+        return False
+    # a multi-line call's head is on the line of its parenthesis: `falsifier cmaes(`
+    return "falsifier" in open_now[-1][1].split(" ")
 
 
 def _symbol(item: object) -> SymbolNode | None:

@@ -8,7 +8,9 @@ declaration at a time so that every declaration's first syntax error is reported
 from __future__ import annotations
 
 import math
+import os
 import re
+import sys
 import threading
 from collections.abc import Iterator
 from functools import lru_cache
@@ -173,8 +175,28 @@ def _collect_comment(tok: Any) -> Any:
     return tok
 
 
+def _grammar_cache(version: str) -> str | bool:
+    """Where lark keeps the analysed grammar (~100 ms saved a start): a file in a folder of
+    this user's alone (``$XDG_CACHE_HOME/stlc``, else ``~/.cache/stlc``), or False (no cache)
+    when there is none. lark's own default is a predictable name in the shared temporary
+    folder, which it unpickles: another user could plant code there for any stlc to run."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    folder = os.path.join(base, "stlc")
+    try:
+        os.makedirs(folder, mode=0o700, exist_ok=True)
+        info = os.stat(folder)
+    except OSError:
+        return False
+    owner = getattr(os, "getuid", None)
+    if owner is not None and (info.st_uid != owner() or info.st_mode & 0o022):
+        return False  # not this user's alone to write
+    py = f"{sys.version_info[0]}{sys.version_info[1]}"
+    return os.path.join(folder, f"grammar-lark{version}-py{py}.cache")
+
+
 @lru_cache(maxsize=1)
 def _lark() -> Any:
+    import lark
     from lark import Lark
 
     grammar = resources.files("stlc.syntax").joinpath("stl.lark").read_text(encoding="utf-8")
@@ -186,7 +208,7 @@ def _lark() -> Any:
         propagate_positions=True,
         maybe_placeholders=True,
         lexer_callbacks={"COMMENT": _collect_comment, "BLOCK_COMMENT": _collect_comment},
-        cache=True,
+        cache=_grammar_cache(lark.__version__),
     )
 
 

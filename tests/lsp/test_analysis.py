@@ -344,3 +344,38 @@ def test_completion_inside_a_system_being_edited() -> None:
     typing = SYSTEM_BEING_EDITED.replace("  let y = x.CURSOR\n", "")
     labels, _ = _completions_at_cursor(typing.replace("m' = m\n", "m' = CURSOR\n"))
     assert {"m", "x", "u", "dt", "a", "b"} <= set(labels)  # an equation being typed
+
+
+CHECK_CONTEXTS = """system plant {
+  state x: real
+  input u: real in [-1, 1]
+  dynamics discrete(0.1 s) { x' = x + 0.1 * u }
+  init { x == 0 }
+}
+spec speed_bound = always[0, 1 s] (x <= 5)
+check speed_bound on plant {
+  // a bound { here } is prose
+  falsifier cmaes(budget = 10,
+    sigma = 0.1)
+  BODY
+}
+"""
+
+
+@pytest.mark.parametrize(
+    ("body", "wanted", "unwanted"),
+    [
+        ("CURSOR", {"confirm", "confidence"}, {"tune_batch", "hyperplanes", "budget"}),
+        ("bound u {\n    features [1, u]\n    CURSOR\n  }", {"tune_batch", "hyperplanes"},
+         {"confirm", "budget"}),
+        ("falsifier uniform(CURSOR)", {"budget", "control_points"}, {"confirm", "tune_batch"}),
+    ],
+)  # fmt: skip
+def test_options_complete_for_the_block_the_cursor_is_in(
+    body: str, wanted: set[str], unwanted: set[str]
+) -> None:
+    """A check whose spec is named `speed_bound` was taken for a bound block (the text
+    `bound` before the cursor), and a `falsifier` line within 200 characters above offered
+    the falsifier's options in the check's body."""
+    labels, _ = _completions_at_cursor(CHECK_CONTEXTS.replace("BODY", body))
+    assert wanted <= set(labels) and not unwanted & set(labels), sorted(labels)
