@@ -204,6 +204,7 @@ class Checker:
         self.diagnostics: list[Diagnostic] = loader.diagnostics
         self.systems: dict[tuple[str, str], CheckedSystem | None] = {}
         self.specs: dict[tuple[str, str, object], tuple[C.Formula | None, float | None]] = {}
+        self._systems_cache: dict[str, list[str]] = {}
         self.checked_specs: dict[tuple[str, str], CheckedSpec | None] = {}
         self.module_scopes: dict[str, Scope] = {}
         self.params: dict[tuple[str, str], Symbol | None] = {}
@@ -501,6 +502,16 @@ class Checker:
             self._contexts[key] = self._find_spec_context(decl, path)
         return self._contexts[key]
 
+    def _systems_in(self, path: str) -> list[str]:
+        """The systems in the scope of file ``path`` (computed once per file: a file of
+        thousands of specs without `on` rescanned its whole scope for each)."""
+        found = self._systems_cache.get(path)
+        if found is None:
+            scope = self.loader.modules[path].scope
+            found = [n for n, e in scope.items() if isinstance(e.decl, S.System)]
+            self._systems_cache[path] = found
+        return found
+
     def _find_spec_context(
         self, decl: S.Spec | S.Assume, path: str
     ) -> tuple[CheckedSystem | None, str | None, bool]:
@@ -508,7 +519,7 @@ class Checker:
         name = decl.system
         span = decl.system_span
         if name is None:
-            systems = [n for n, e in scope.items() if isinstance(e.decl, S.System)]
+            systems = self._systems_in(path)
             if len(systems) == 1:
                 name = systems[0]
             elif len(systems) > 1:
@@ -523,7 +534,7 @@ class Checker:
                 return None, None, True
         entry = scope.get(name)
         if entry is None or not isinstance(entry.decl, S.System):
-            systems = [n for n, e in scope.items() if isinstance(e.decl, S.System)]
+            systems = self._systems_in(path)
             self.error(
                 UNKNOWN_SYSTEM,
                 f"`{name}` is not a system" if entry is not None else f"unknown system `{name}`",
