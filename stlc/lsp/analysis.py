@@ -623,7 +623,32 @@ class Analysis:
             return f"`{text}`: a time unit ({_UNIT_WORDS[text]}).", span
         if text in FUNCTIONS:
             return docs.function_hover(text) or f"`{text}`: a built-in function.", span
+        option = self._option_at(text, start)
+        if option is not None:
+            return option, span
         return None
+
+    def _option_at(self, word: str, start: int) -> str | None:
+        """Markdown for an option name at ``start``: a check's or a bound's option as the first
+        word of its line inside that block, or a falsifier's option in its call, with its
+        kind and meaning (the tables of docs/language.md)."""
+        chunk = _chunk_header(self.text, start)
+        if chunk is None:
+            return None
+        if _in_falsifier_call(self.text, start) and word in FALSIFIER_OPTIONS:
+            kind, what = FALSIFIER_OPTIONS[word]
+            return f"**falsifier option** `{word}` ({_kind_words(kind)}): {what}"
+        if chunk[0] != "check":
+            return None
+        line_start = self.text.rfind("\n", 0, start) + 1
+        if self.text[line_start:start].strip():
+            return None  # not the line's first word: a value, not an option's name
+        bound = _inside_bound(self.text, start)
+        schema, what_block = (BOUND_OPTIONS, "bound") if bound else (CHECK_OPTIONS, "check")
+        if word not in schema:
+            return None
+        kind, what = schema[word]
+        return f"**{what_block} option** `{word}` ({_kind_words(kind)}): {what}"
 
     def describe_definition(self, d: Definition) -> str:
         where = f" of system `{d.system}`" if d.system else ""
@@ -1127,6 +1152,30 @@ def _chunk_header(text: str, offset: int) -> tuple[str, str, str | None] | None:
 def _spec_decl(module: S.Module, name: str) -> S.Spec | None:
     """The module's own ``spec NAME`` declaration, if any."""
     return next((d for d in module.items if isinstance(d, S.Spec) and d.name == name), None)
+
+
+#: the option kinds of stlc.passes.check's tables, as docs/language.md writes them
+_KIND_WORDS = {
+    "prob": "a probability, strictly between 0 and 1",
+    "int+": "an integer >= 1",
+    "int0": "an integer >= 0",
+    "real+": "a number > 0",
+    "real0": "a number >= 0",
+    "real": "a number",
+    "bool": "true or false",
+    "duration": "a duration",
+    "expr": "an expression",
+    "set": "a set",
+    "path": "a file path",
+    "call": "optimizer(options...)",
+    "search": "`search INPUT in SET`",
+}
+
+
+def _kind_words(kind: str) -> str:
+    if kind.startswith("name:"):  # one of listed names
+        return "one of " + ", ".join(f"`{n}`" for n in kind.removeprefix("name:").split(","))
+    return _KIND_WORDS.get(kind, kind)
 
 
 def _open_brackets(text: str, offset: int) -> list[tuple[str, str]]:

@@ -379,3 +379,23 @@ def test_options_complete_for_the_block_the_cursor_is_in(
     the falsifier's options in the check's body."""
     labels, _ = _completions_at_cursor(CHECK_CONTEXTS.replace("BODY", body))
     assert wanted <= set(labels) and not unwanted & set(labels), sorted(labels)
+
+
+@pytest.mark.parametrize(
+    ("body", "word", "expected"),
+    [
+        ("confirm 2", "confirm", "**check option** `confirm` (an integer >= 1): independent"),
+        ("bound u {\n    features [1, u]\n    tune_batch 0.5\n  }", "tune_batch",
+         "**bound option** `tune_batch` (a probability, strictly between 0 and 1)"),
+        ("falsifier uniform(interpolation = pchip)", "interpolation",
+         "**falsifier option** `interpolation` (one of `piecewise_constant`,"),
+    ],
+)  # fmt: skip
+def test_hover_on_an_option_names_its_kind_and_meaning(body: str, word: str, expected: str) -> None:
+    """Hover on an option's name was empty, though completion already had its meaning."""
+    text = CHECK_CONTEXTS.replace("BODY", body)
+    hover = analyse("t.stl", text).hover(text.index(word) + 1)
+    assert hover is not None and hover[0].startswith(expected), hover
+    value = text.index("0.5") if "0.5" in body else None
+    if value is not None:  # a value is not an option's name
+        assert analyse("t.stl", text).hover(value) is None
