@@ -540,18 +540,22 @@ class CheckLoop:
                 help="lower `holdout` (the default is 0.1), or give more positive data",
             )
         tuning: dict[str, Array] | None = None
+        tune_idx = np.zeros(0, dtype=np.intp)
         if self.check.bound is not None and self.tune_fraction is not None:
-            tuning, train = self._tuning_batch(train)
+            tune_at, fit_at = self._tuning_batch(_rows(train))
+            tuning = {k: v[tune_at] for k, v in train.items()}
+            train = {k: v[fit_at] for k, v in train.items()}
+            tune_idx, train_idx = train_idx[tune_at], train_idx[fit_at]
         if self.check.bound is not None:
             fm = FeatureMap(self.system, self.check.bound)
             self.fm = fm
             phi_pos = fm.phi(train)
-            fm.check_finite(phi_pos)  # on every positive, before the affinity test
+            fm.check_finite(phi_pos, train_idx)  # on every positive, before the affinity test
             fm.check_affine(train, rng_for(self.seed, PURPOSE_DATA, 2))
             g_pos = fm.gate(train)
             if tuning is not None:
                 phi_tune = fm.phi(tuning)
-                fm.check_finite(phi_tune)
+                fm.check_finite(phi_tune, tune_idx)
                 self._tuning = (phi_tune, fm.gate(tuning))
             options = self.learner_options()
             self._warn_split_range(g_pos, options)
@@ -681,13 +685,13 @@ class CheckLoop:
             iteration_problems=lambda i: self._problem(state.bounds[i], fm),
         )
 
-    def _tuning_batch(self, train: dict[str, Array]) -> tuple[dict[str, Array], dict[str, Array]]:
-        """Split the training positives into the batch that tunes kappa (``tune_batch`` of
-        them, at random under the seed) and the batch the bound is fitted on, kappa fixed:
-        the paper's remedy for a tuned split (its Section 4.2), which keeps the fitted
-        program convex and independent of the choice of kappa, so its certificates hold."""
+    def _tuning_batch(self, n: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """Split the ``n`` training positives into the batch that tunes kappa (``tune_batch``
+        of them, at random under the seed) and the batch the bound is fitted on, kappa fixed,
+        as indices of the two: the paper's remedy for a tuned split (its Section 4.2), which
+        keeps the fitted program convex and independent of the choice of kappa, so its
+        certificates hold."""
         assert self.tune_fraction is not None
-        n = _rows(train)
         order = rng_for(self.seed, PURPOSE_DATA, 3).permutation(n)
         n_tune = round(self.tune_fraction * n)
         if n_tune == 0 or n_tune == n:
@@ -699,11 +703,7 @@ class CheckLoop:
                 self.check.span,
                 help="bring `tune_batch` nearer 0.5, or give more positive data",
             )
-        tune_idx, fit_idx = np.sort(order[:n_tune]), np.sort(order[n_tune:])
-        return (
-            {k: v[tune_idx] for k, v in train.items()},
-            {k: v[fit_idx] for k, v in train.items()},
-        )
+        return np.sort(order[:n_tune]), np.sort(order[n_tune:])
 
     def _support_test(self, phi_pos: Array, g_pos: Array | None, options: Any, kappa: float) -> Any:
         from stlc.check.support import SupportSettings, SupportTest

@@ -110,14 +110,19 @@ class FeatureMap:
         base[self.input] = zero
         return phi0, np.stack(cols, axis=-1), self.gate(base)
 
-    def check_finite(self, phi: Array) -> None:
+    def check_finite(self, phi: Array, samples: NDArray[np.intp] | None = None) -> None:
         """Raise ``features-not-finite`` unless the features ``phi [N, p]`` of the positives
-        are all finite (a division by zero or a log of a negative there)."""
+        are all finite (a division by zero or a log of a negative there). ``samples`` are
+        the rows' indices in the data as loaded (for the message; default: 0 .. N - 1)."""
         if not np.isfinite(phi).all():
-            row, col = (int(v) for v in np.argwhere(~np.isfinite(phi))[0])
+            bad = np.argwhere(~np.isfinite(phi))
+            # the first in the data's own order, as the user would find it
+            first = bad[np.argmin(bad[:, 0] if samples is None else samples[bad[:, 0]])]
+            row, col = int(first[0]), int(first[1])
+            sample = row if samples is None else int(samples[row])
             raise fail(
                 FEATURES_NOT_FINITE,
-                f"feature {col} is {phi[row, col]:g} on positive sample {row}: the features"
+                f"feature {col} is {phi[row, col]:g} on positive sample {sample}: the features"
                 " must be finite on the data",
                 self.bound.features_span,
                 help="a division by zero, a log or sqrt of a negative value, or an overflow in"

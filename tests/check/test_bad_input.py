@@ -562,3 +562,24 @@ def test_a_non_finite_positive_is_found_by_its_sample() -> None:
     (diag,) = err.value.diagnostics
     assert "column `v2` has NaN or infinite values, first [ 0. inf] at sample 3" in diag.message
     assert "(data row 4; 2 samples in all)" in diag.message
+
+
+@pytest.mark.parametrize("tune", ["", "    regions 2 split x\n    tune_batch 0.5\n"])
+def test_a_non_finite_feature_names_the_sample_as_the_data_has_it(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str], tune: str
+) -> None:
+    """The sample was counted in the shuffled training positives (and, with tune_batch,
+    within its batch), not where the data has it: here x = 0 in sample 37 only."""
+    rows = ["x,d"] + [f"{0.0 if i == 37 else 0.1 + i / 1000},0.5" for i in range(200)]
+    (toy_dir / "pos.csv").write_text("\n".join(rows) + "\n")
+    toy = (toy_dir / "toy.stl").read_text()
+    (toy_dir / "toy.stl").write_text(
+        toy.replace('data extern "toy_env:sample"(n = 400)', 'data "pos.csv"', 1)
+    )
+    text = HEAD + BOUND.replace("FEATURES", "[1, 1 / x, d]").replace(
+        "    hyperplanes 1\n", "    hyperplanes 1\n" + tune
+    )
+    holdout = "  holdout 0.001\n"  # so that sample 37 is a training positive
+    diag = _first(toy_dir, text.replace("  iterations 2\n", "  iterations 2\n" + holdout), capsys)
+    assert diag["code"] == "features-not-finite", diag
+    assert "on positive sample 37:" in diag["message"], diag["message"]
