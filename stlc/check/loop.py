@@ -52,6 +52,11 @@ SPLIT_OUT_OF_RANGE = code(
     "a bound's split lies mostly outside the range its threshold kappa is tuned in",
     Severity.WARNING,
 )
+ASSUMPTION_EMPTY = code(
+    "assumption-empty",
+    "the unsafe run of a check `assuming` leaves the assumption, which admits no input there",
+    Severity.WARNING,
+)
 FLAT_PLANE = code(
     "flat-plane",
     "a plane of the learned bound is zero: it cuts off none of the negatives given to it",
@@ -433,6 +438,25 @@ class CheckLoop:
             " several sides of the positives, raise `hyperplanes`, else add `features`"
         )
 
+    def _warn_outside_assumption(self, run: Mapping[str, Array]) -> None:
+        """Say so when the unsafe run of a check ``assuming NAME`` leaves NAME: the falsifier's
+        inputs are projected onto the assumption at every step, so the run leaves it only
+        where it admits no input within the physical sets (the nearest one was applied)."""
+        assume = self.program.assumes[self.check.assuming]  # type: ignore[index]
+        if assume.formula is None or self.announce is None:
+            return
+        k = first_violation(assume.formula, run)
+        if k is None:
+            return
+        dt = self.system.dt or 1.0
+        self.announce(
+            f"stlc: warning[{ASSUMPTION_EMPTY}]: the unsafe run of check `{self.check.name}`"
+            f" leaves assumption `{assume.name}` at t = {k * dt:g} s: there it admits no input"
+            " within the inputs' physical sets, so the falsifier applied the nearest one; the"
+            " verdict shows the assumption empty at a reachable state, not the controller"
+            " failing under it"
+        )
+
     def learner_options(self) -> Any:
         from stlc.learn.svm import LearnerOptions
 
@@ -607,7 +631,9 @@ class CheckLoop:
                 state.verdict = "verified"
                 final_sims = simulations
             elif self.check.bound is None:
-                state.unsafe(cex[0], None, None)
+                one = _member(problem.simulate(cex[:1]), 0)
+                state.unsafe(cex[0], one, None)
+                self._warn_outside_assumption(one)
             else:
                 assert fm is not None and phi_pos is not None and options is not None
                 signals = problem.simulate(cex)

@@ -305,3 +305,25 @@ def test_a_verified_bound_passed_every_confirming_run(
 
     assert main(["check", str(toy_dir / "c3.stl"), "--out", str(toy_dir / "o2")]) == 0
     assert "final 3 runs of 200 simulations each found no violation" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("centre", "warned"), [("[3, 0]", True), ("[1, 0]", False)])
+def test_an_assumption_that_admits_no_input_is_warned_about(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], centre: str, warned: bool
+) -> None:
+    """`w in ball(0.2, [3, 0])` lies outside w's physical ball(1.5): the falsifier applied the
+    nearest physical input, and the check was `unsafe` on a run that leaves its assumption,
+    without a word. The verdict stands (what the run did), and a warning says why."""
+    from stlc.cli import main
+
+    spec = tmp_path / "wind.stl"
+    spec.write_text(
+        WIND + f"assume calm on s = always (w in ball(0.2, {centre}))\n"
+        "spec ok = always[0, 1 s] (norm(p) <= 0.05)\n"
+        "check ok on s assuming calm { falsifier uniform(budget = 30) }\n"
+    )
+    assert main(["check", str(spec), "--out", str(tmp_path / "out")]) == 1  # unsafe
+    err = capsys.readouterr().err
+    assert ("warning[assumption-empty]" in err) == warned, err
+    if warned:
+        assert "leaves assumption `calm` at t = 0 s" in err
