@@ -502,6 +502,12 @@ class Checker:
             self._contexts[key] = self._find_spec_context(decl, path)
         return self._contexts[key]
 
+    def _errors_since(self, seen: int) -> bool:
+        """Whether an error was reported after the first ``seen`` diagnostics (the list only
+        grows: counting every error again for each declaration was quadratic in a file of
+        thousands of erroneous specs)."""
+        return any(d.is_error for d in self.diagnostics[seen:])
+
     def _systems_in(self, path: str) -> list[str]:
         """The systems in the scope of file ``path`` (computed once per file: a file of
         thousands of specs without `on` rescanned its whole scope for each)."""
@@ -607,10 +613,10 @@ class Checker:
         key = (entry.path, decl.name)
         if key in self.checked_specs:
             return self.checked_specs[key]
-        errors_before = sum(d.is_error for d in self.diagnostics)
+        seen = len(self.diagnostics)
         _, system, system_name, ok = self.spec_scope(decl, entry.path)
         formula, horizon_s = self.spec_formula(entry)
-        if not ok or formula is None or sum(d.is_error for d in self.diagnostics) > errors_before:
+        if not ok or formula is None or self._errors_since(seen):
             self.checked_specs[key] = None
             return None
         if system is not None and not self._same_system_refs(
@@ -669,7 +675,7 @@ class Checker:
         decl = entry.decl
         assert isinstance(decl, S.Check)
         scope = self.loader.modules[entry.path].scope
-        errors_before = sum(d.is_error for d in self.diagnostics)
+        seen = len(self.diagnostics)
         spec_entry = scope.get(decl.name)
         spec: CheckedSpec | None = None
         if spec_entry is None or not isinstance(spec_entry.decl, S.Spec):
@@ -737,7 +743,7 @@ class Checker:
                 help="a check either falsifies once under a written assumption (`assuming`) or"
                 " learns one (`bound`): drop one of them",
             )
-        if sum(d.is_error for d in self.diagnostics) > errors_before:
+        if self._errors_since(seen):
             return None
         return CheckedCheck(
             name=decl.name,

@@ -12,6 +12,7 @@ import difflib
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from itertools import pairwise
 from typing import Any, TypeVar
 
@@ -123,6 +124,13 @@ def _writes_inf(node: object) -> bool:
 
 def suggest(name: str, candidates: Iterable[str]) -> str | None:
     """``did you mean `x`?`` for the closest candidate, if any is close."""
+    return _suggest(name, frozenset(candidates))
+
+
+@lru_cache(maxsize=64)  # each key holds a scope's names: kept small in a long-lived server
+def _suggest(name: str, candidates: frozenset[str]) -> str | None:
+    # remembered: a misspelt name is usually misspelt everywhere it is used, and each use
+    # asked difflib again over every name in scope (5000 uses of one typo: 30 s)
     match = difflib.get_close_matches(name, sorted(candidates), n=1, cutoff=0.6)
     return f"did you mean `{match[0]}`?" if match else None
 
