@@ -159,8 +159,19 @@ class StlcLanguageServer(LanguageServer):
         return self.workspace.get_text_document(uri)
 
     async def analysis(self, uri: str) -> Analysis:
-        """The analysis of the document's current text (cached per version)."""
-        doc = self.document(uri)
+        """The analysis of the document's text, cached per version. The worker analyses the
+        newest text when it reaches the request, not the text of when it was queued: requests
+        queued behind a slow analysis (typing into a long file, with a client that cancels
+        nothing) then share one analysis of the latest version, where each used to analyse
+        its own stale one in turn (19 s behind the last keystroke on 1,000 specs)."""
+        hit = self._cached(uri, self.document(uri))
+        if hit is not None:
+            return hit
+        return await asyncio.get_running_loop().run_in_executor(
+            self.worker, self._analyse_latest, uri
+        )
+
+    def _cached(self, uri: str, doc: Any) -> Analysis | None:
         cached = self.cache.get(uri)
         if (
             cached is not None
@@ -168,12 +179,20 @@ class StlcLanguageServer(LanguageServer):
             and cached.analysis.text == front_end_text(doc.source)
         ):
             return cached.analysis
-        text = doc.source
-        result = await asyncio.get_running_loop().run_in_executor(
-            self.worker, self._analyse, uri, text
-        )
-        if doc.version == self.workspace.get_text_document(uri).version:
-            self.cache[uri] = _Cached(doc.version, result)
+        return None
+
+    def _analyse_latest(self, uri: str) -> Analysis:
+        """On the worker: the analysis of the document's text as it is now (the cached one
+        when an earlier request analysed it meanwhile). The cache's text comparison keeps a
+        version read apart from its text from ever pairing them wrongly."""
+        doc = self.workspace.get_text_document(uri)
+        version, text = doc.version, doc.source
+        hit = self._cached(uri, doc)
+        if hit is not None:
+            return hit
+        result = self._analyse(uri, text)
+        if version == self.workspace.get_text_document(uri).version:
+            self.cache[uri] = _Cached(version, result)
             self.deps[uri] = result.dependencies
         return result
 

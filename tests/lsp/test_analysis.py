@@ -399,3 +399,42 @@ def test_hover_on_an_option_names_its_kind_and_meaning(body: str, word: str, exp
     value = text.index("0.5") if "0.5" in body else None
     if value is not None:  # a value is not an option's name
         assert analyse("t.stl", text).hover(value) is None
+
+
+def test_a_queued_analysis_is_of_the_newest_text() -> None:
+    """Each request analysed the text of when it was queued, so requests behind a slow
+    analysis (typing into a long file, with a client that cancels nothing) analysed every
+    stale version in turn: 20.9 s behind the last keystroke on 1,000 specs (a helper's
+    audit), now 1.1 s. The worker analyses the text as it is when it gets there, and the
+    requests queued behind share that one analysis."""
+    import asyncio
+    import tempfile
+    import threading
+
+    from lsprotocol import types as L
+    from pygls.workspace import Workspace
+
+    from stlc.lsp.server import create_server
+
+    ls = create_server()
+    folder = Path(tempfile.mkdtemp())
+    ls.protocol._workspace = Workspace(folder.as_uri())
+    uri = (folder / "t.stl").as_uri()
+    ls.workspace.put_text_document(L.TextDocumentItem(uri, "stl", 1, "signal x: real\n"))
+
+    async def scenario() -> tuple[object, object, str]:
+        gate = threading.Event()
+        loop = asyncio.get_running_loop()
+        busy = loop.run_in_executor(ls.worker, gate.wait)  # the worker is on a slow job
+        first = asyncio.ensure_future(ls.analysis(uri))  # queued at version 1
+        await asyncio.sleep(0.05)
+        change = L.TextDocumentContentChangeWholeDocument(text="signal y: real\n")
+        ls.workspace.update_text_document(L.VersionedTextDocumentIdentifier(2, uri), change)
+        second = asyncio.ensure_future(ls.analysis(uri))  # queued at version 2
+        gate.set()
+        await busy
+        return await first, await second, ls.workspace.get_text_document(uri).source
+
+    a, b, text = asyncio.run(scenario())
+    assert a is b  # one analysis served both
+    assert getattr(a, "text", None) == text == "signal y: real\n"
