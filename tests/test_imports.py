@@ -151,3 +151,11 @@ def test_the_grammar_cache_is_kept_where_only_its_user_writes(
     if hasattr(os, "getuid"):
         os.chmod(tmp_path / "stlc", 0o777)  # another user could write there: no cache
         assert _grammar_cache("1.0") is False
+    # a relative XDG_CACHE_HOME named a folder of the working directory, which a cloned
+    # workspace could ship with a pickle in it; the XDG spec says to ignore it
+    monkeypatch.setenv("XDG_CACHE_HOME", "cache")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    path = _grammar_cache("1.0")
+    assert path == str(tmp_path / "home" / ".cache" / "stlc" / "grammar-lark1.0-py") + (
+        f"{sys.version_info[0]}{sys.version_info[1]}.cache"
+    )

@@ -1183,18 +1183,21 @@ def _open_brackets(text: str, offset: int) -> list[tuple[str, str]]:
     the bracket and the words of its line before it (comments and strings skipped), e.g.
     ``("{", "bound v2")`` or ``("(", "falsifier cross_entropy")``."""
     stack: list[tuple[str, str]] = []
-    line_start = 0
+    head_start = 0  # where the words of the next bracket's head begin
     before = text[:offset]
     for m in BRACKET_TOKENS.finditer(before):
         token = m.group()
-        if token == "\n":
-            line_start = m.end()
-        elif token in "([{":
-            head = before[line_start : m.start()]
-            head = re.sub(r'//[^\n]*|#[^\n]*|/\*.*?\*/|"[^"]*"', " ", head)
+        if token in "([{" and token != "\n":
+            head = before[head_start : m.start()]
+            head = re.sub(r'//[^\n]*|#[^\n]*|/\*.*?\*/|"[^"]*"', " ", head, flags=re.S)
             stack.append((token, " ".join(re.findall(r"[A-Za-z_]\w*", head))))
-        elif token in ")]}" and stack:
-            stack.pop()
+            head_start = m.end()
+        elif token in ")]}" and token != "\n":
+            if stack:
+                stack.pop()
+            head_start = m.end()
+        elif "\n" in token:  # a line end, or a comment or string over several lines
+            head_start = m.end()
     return stack
 
 

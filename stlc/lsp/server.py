@@ -90,6 +90,8 @@ def _line_index(text: str, encoding: str) -> LineIndex:
 class _Cached:
     version: int | None
     analysis: Analysis
+    #: the document's generation when the analysis started (see StlcLanguageServer.forget)
+    generation: int = 0
 
 
 class _LspTextDocument(TextDocument):
@@ -115,6 +117,14 @@ class StlcLanguageServer(LanguageServer):
         self.debounce = DEFAULT_DEBOUNCE
         self.docs_url = docs.DOCS_URL
         self.cache: dict[str, _Cached] = {}
+        #: bumped whenever a document's analysis is dropped for a reason its text does not show
+        #: (a file it imports changed, it was saved or closed): an analysis started before
+        #: is not cached, nor served, after
+        self.generations: dict[str, int] = {}
+        #: counts file changes; changed_at[path] is the count when ``path`` last changed, so
+        #: that an analysis that read a file changing under it is redone
+        self.epoch = 0
+        self.changed_at: dict[str, int] = {}
         self.deps: dict[str, set[str]] = {}  # uri -> the files its analysis read
         self.timers: dict[str, asyncio.TimerHandle] = {}
         self.tasks: set[asyncio.Task[Any]] = set()
@@ -167,14 +177,30 @@ class StlcLanguageServer(LanguageServer):
         hit = self._cached(uri, self.document(uri))
         if hit is not None:
             return hit
-        return await asyncio.get_running_loop().run_in_executor(
+        start = self.epoch
+        result = await asyncio.get_running_loop().run_in_executor(
             self.worker, self._analyse_latest, uri
         )
+        if any(self.changed_at.get(p, -1) > start for p in result.dependencies):
+            # a file it read changed meanwhile (before its dependencies were known, on a
+            # first analysis, nothing else would re-check it): this answer stands, and the
+            # document is checked again
+            self.forget(uri)
+            if self.is_open(uri):
+                self.schedule(uri)
+        return result
+
+    def forget(self, uri: str) -> None:
+        """Drop ``uri``'s cached analysis, and any analysis of it under way, which may have
+        read an imported file before it changed."""
+        self.cache.pop(uri, None)
+        self.generations[uri] = self.generations.get(uri, 0) + 1
 
     def _cached(self, uri: str, doc: Any) -> Analysis | None:
         cached = self.cache.get(uri)
         if (
             cached is not None
+            and cached.generation == self.generations.get(uri, 0)
             and cached.version == doc.version
             and cached.analysis.text == front_end_text(doc.source)
         ):
@@ -185,14 +211,16 @@ class StlcLanguageServer(LanguageServer):
         """On the worker: the analysis of the document's text as it is now (the cached one
         when an earlier request analysed it meanwhile). The cache's text comparison keeps a
         version read apart from its text from ever pairing them wrongly."""
+        generation = self.generations.get(uri, 0)
         doc = self.workspace.get_text_document(uri)
         version, text = doc.version, doc.source
         hit = self._cached(uri, doc)
         if hit is not None:
             return hit
         result = self._analyse(uri, text)
-        if version == self.workspace.get_text_document(uri).version:
-            self.cache[uri] = _Cached(version, result)
+        current = self.workspace.get_text_document(uri).version
+        if version == current and generation == self.generations.get(uri, 0):
+            self.cache[uri] = _Cached(version, result, generation)
             self.deps[uri] = result.dependencies
         return result
 
@@ -231,9 +259,11 @@ class StlcLanguageServer(LanguageServer):
     def recheck_dependants(self, path: str) -> None:
         """Re-check every open document whose last analysis read ``path``."""
         path = os.path.normpath(path)
+        self.epoch += 1
+        self.changed_at[path] = self.epoch
         for uri, deps in list(self.deps.items()):
             if path in deps and self.is_open(uri):
-                self.cache.pop(uri, None)
+                self.forget(uri)
                 self.schedule(uri)
 
     # ---------------------------------------------------------------- conversions
@@ -438,7 +468,7 @@ def create_server() -> StlcLanguageServer:
         # diagnostics on open and save)
         uri = params.text_document.uri
         if ls.is_open(uri):
-            ls.cache.pop(uri, None)
+            ls.forget(uri)
             ls.schedule(uri, 0)
         ls.recheck_dependants(ls.path_of(uri))
 
@@ -448,7 +478,7 @@ def create_server() -> StlcLanguageServer:
         timer = ls.timers.pop(uri, None)
         if timer is not None:
             timer.cancel()
-        ls.cache.pop(uri, None)
+        ls.forget(uri)
         ls.deps.pop(uri, None)
         ls.text_document_publish_diagnostics(L.PublishDiagnosticsParams(uri=uri, diagnostics=[]))
         ls.recheck_dependants(ls.path_of(uri))

@@ -180,7 +180,11 @@ def _grammar_cache(version: str) -> str | bool:
     this user's alone (``$XDG_CACHE_HOME/stlc``, else ``~/.cache/stlc``), or False (no cache)
     when there is none. lark's own default is a predictable name in the shared temporary
     folder, which it unpickles: another user could plant code there for any stlc to run."""
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    if not os.path.isabs(base):  # as the XDG spec says: a relative one is the workspace's
+        base = os.path.join(os.path.expanduser("~"), ".cache")
+    if not os.path.isabs(base):
+        return False
     folder = os.path.join(base, "stlc")
     try:
         os.makedirs(folder, mode=0o700, exist_ok=True)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import os
 import sys
 from collections.abc import Callable
 from typing import Any
@@ -46,6 +47,12 @@ def load_callable(
             announce(f"stlc: loading extern module {where}")
         try:
             if module_path is not None:
+                # its own imports of modules beside it (`import helper`) resolve there, as
+                # they would for `python module.py`; appended, so nothing in that folder
+                # shadows the standard library or an installed package
+                folder = os.path.dirname(os.path.abspath(module_path))
+                if folder not in sys.path:
+                    sys.path.append(folder)
                 spec = importlib.util.spec_from_file_location(f"stlc_extern_{module}", module_path)
                 if spec is None or spec.loader is None:
                     raise ImportError(f"cannot load {module_path}")

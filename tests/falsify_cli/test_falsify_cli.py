@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -728,6 +730,31 @@ def test_a_dotted_extern_module_is_found_without_running_its_package(
     spec.write_text(spec.read_text().replace("pkg.ctl", "pkg.nothere"))
     assert main(["compile", str(spec)]) == 2
     assert "error[extern-not-found]" in capsys.readouterr().err
+
+
+def test_an_extern_module_imports_the_modules_beside_it(tmp_path: Path) -> None:
+    """`ctl.py` beside the system doing `import helper` (also beside it) loaded only when
+    `python -m stlc` ran from that folder, which put it first on sys.path; the `stlc` script
+    never found it. Its folder is now on the path while externs run, from any directory."""
+    (tmp_path / "helper.py").write_text("GAIN = 0.5\n")
+    (tmp_path / "ctl.py").write_text(
+        "import helper\n\ndef f(t, signals):\n    return (helper.GAIN * signals['x'],)\n"
+    )
+    (tmp_path / "p.stl").write_text(
+        'system p {\n  state x: real\n  control (a) = extern "ctl:f"\n'
+        "  dynamics discrete(0.1 s) { x' = x + a }\n  init { x == 1 }\n}\n"
+        "spec s = always[0, 1 s] (x <= 100)\n"
+    )
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    proc = subprocess.run(
+        [sys.executable, "-m", "stlc", "falsify", str(tmp_path / "p.stl"),
+         "--out", str(tmp_path / "o"), "--format", "json"],
+        capture_output=True, text=True, cwd=elsewhere, env=env, timeout=120, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert json.loads(proc.stdout)["falsified"] is False
 
 
 def test_the_counterexample_never_replaces_the_systems_data_file(

@@ -382,6 +382,22 @@ def test_options_complete_for_the_block_the_cursor_is_in(
 
 
 @pytest.mark.parametrize(
+    "layout",
+    [
+        "check speed_bound on plant { bound u {\n    features [1, u]\n    CURSOR\n  }\n}\n",
+        "check speed_bound on plant {\n  /* a note\n  over lines */ bound u {\n"
+        "    features [1, u]\n    CURSOR\n  }\n}\n",
+    ],
+)
+def test_a_bound_block_is_found_in_other_layouts(layout: str) -> None:
+    """A bound block opened on the check's line, or after a comment over several lines,
+    was taken for the check's body (the head of its brace ran from the line's start)."""
+    text = CHECK_CONTEXTS.split("check speed_bound")[0] + layout
+    labels, _ = _completions_at_cursor(text)
+    assert "tune_batch" in labels and "confirm" not in labels, sorted(labels)
+
+
+@pytest.mark.parametrize(
     ("body", "word", "expected"),
     [
         ("confirm 2", "confirm", "**check option** `confirm` (an integer >= 1): independent"),
@@ -438,3 +454,59 @@ def test_a_queued_analysis_is_of_the_newest_text() -> None:
     a, b, text = asyncio.run(scenario())
     assert a is b  # one analysis served both
     assert getattr(a, "text", None) == text == "signal y: real\n"
+
+
+def test_an_analysis_that_read_an_import_changing_under_it_is_redone() -> None:
+    """The worker was analysing a.stl, having read b.stl, when b.stl changed: that analysis
+    was cached (a's own text had not changed) and served to the re-check, which showed the
+    old b's names until a was edited again (a helper's review). It is now dropped and the
+    document checked again, also on a first analysis, before a's imports were known."""
+    import asyncio
+    import tempfile
+    import threading
+
+    from lsprotocol import types as L
+    from pygls.workspace import Workspace
+
+    from stlc.lsp.server import create_server
+
+    ls = create_server()
+    folder = Path(tempfile.mkdtemp())
+    ls.protocol._workspace = Workspace(folder.as_uri())
+    (folder / "b.stl").write_text("signal x: real\n")
+    a_text = 'import x from "b.stl"\nspec s = x <= 1\n'
+    (folder / "a.stl").write_text(a_text)
+    ua, ub = (folder / "a.stl").as_uri(), (folder / "b.stl").as_uri()
+    ls.workspace.put_text_document(L.TextDocumentItem(ua, "stl", 1, a_text))
+    ls.workspace.put_text_document(L.TextDocumentItem(ub, "stl", 1, "signal x: real\n"))
+    gate, started = threading.Event(), threading.Event()
+    analyse = ls._analyse
+
+    def slow(uri: str, text: str) -> object:
+        out = analyse(uri, text)  # b.stl read now
+        if uri == ua and not gate.is_set():
+            started.set()
+            gate.wait()
+        return out
+
+    ls._analyse = slow  # type: ignore[method-assign]
+
+    async def scenario() -> tuple[list[str], bool, list[str]]:
+        first = asyncio.ensure_future(ls.analysis(ua))
+        await asyncio.get_running_loop().run_in_executor(None, started.wait)
+        change = L.TextDocumentContentChangeWholeDocument(text="signal y: real\n")
+        ls.workspace.update_text_document(L.VersionedTextDocumentIdentifier(2, ub), change)
+        (folder / "b.stl").write_text("signal y: real\n")
+        ls.recheck_dependants(ls.path_of(ub))  # what did_change of b.stl does
+        gate.set()
+        stale = [d[0].message for d in (await first).diagnostics()]
+        rechecking = ua in ls.timers
+        for timer in ls.timers.values():
+            timer.cancel()
+        fresh = [d[0].message for d in (await ls.analysis(ua)).diagnostics()]
+        return stale, rechecking, fresh
+
+    stale, rechecking, fresh = asyncio.run(scenario())
+    ls.worker.shutdown()
+    assert stale == [] and rechecking
+    assert fresh and "b.stl" in fresh[0], fresh
