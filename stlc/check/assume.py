@@ -24,6 +24,7 @@ from stlc.ir import types as T
 from stlc.ir.codegen import compile_exprs
 from stlc.ir.core import inline
 from stlc.ir.program import CheckedSpec, CheckedSystem
+from stlc.learn.projection import BallBlock, Box, into_ball, project, project_product
 
 Array = NDArray[np.float64]
 
@@ -123,9 +124,9 @@ class AssumptionProjector:
         self._fn = compile_exprs(exprs)
         starts = np.cumsum([0, *self.dims])
         # a predicate `a in ball(r, c)` (constant c and r, a an input) is a ball on a's block
-        # of the stacked input vector, not an affine constraint: per disjunct, its balls
-        # (start, size, centre, radius) and its affine predicates' columns
-        self.group_balls: list[list[tuple[int, int, Array, float]]] = []
+        # of the stacked input vector, not an affine constraint: per disjunct, its balls and
+        # its affine predicates' columns
+        self.group_balls: list[list[BallBlock]] = []
         self.group_affine: list[list[int]] = []
         for cols in self.groups:
             balls, affine = [], []
@@ -141,17 +142,16 @@ class AssumptionProjector:
             self.group_affine.append(affine)
         # a disjunct of one input that is one ball (`d in ball(r)`, as an emitted bound's
         # `admits ball(...)` reads) is projected onto in closed form, not as a polytope
-        self.balls: dict[int, tuple[Array, float]] = {
-            g: (balls[0][2], balls[0][3])
+        self.balls: dict[int, BallBlock] = {
+            g: balls[0]
             for g, balls in enumerate(self.group_balls)
             if len(inputs) == 1
             and len(balls) == 1
             and not self.group_affine[g]
-            and _within(balls[0][2], balls[0][3], inputs[0].set)
+            and _within(balls[0], inputs[0].set)
         }
         self.affine_cols = [c for cols in self.group_affine for c in cols]
         from stlc.check.loop import _physical
-        from stlc.learn.projection import BallBlock, Box
 
         # the inputs' physical sets: one input's set exactly (a ball too); for several, their
         # product, as a box (a ball's bounding box) with the balls kept as blocks, which
@@ -160,7 +160,7 @@ class AssumptionProjector:
         self.physical: Any = sets[0] if len(sets) == 1 else None
         lo: list[float] = []
         hi: list[float] = []
-        self.ball_blocks: list[Any] = []
+        self.ball_blocks: list[BallBlock] = []
         self._sets = {}  # each input's physical SetSpec by where its block starts
         for inp, phys, n in zip(inputs, sets, self.dims, strict=True):
             self._sets[len(lo)] = inp.set
@@ -175,13 +175,11 @@ class AssumptionProjector:
         self.box = Box(tuple(lo), tuple(hi))
 
     def _project_group(
-        self, d: Array, A: Array, b: Array, balls: list[tuple[int, int, Array, float]]
+        self, d: Array, A: Array, b: Array, balls: list[BallBlock]
     ) -> tuple[Array, NDArray[np.bool_]]:
         """Project ``d`` onto one disjunct, ``{A d + b >= 0}`` and its balls, within the
         physical sets: exactly (:mod:`stlc.learn.projection`); rows where it is empty get the
         least-violating point and ``True``."""
-        from stlc.learn.projection import BallBlock, Box, project, project_product
-
         if not balls and self.physical is not None:
             r = project(d, A, b, self.physical)
             return r.d, r.empty
@@ -190,17 +188,14 @@ class AssumptionProjector:
         blocks = [
             p
             for p in self.ball_blocks
-            if not any(
-                start == p.start and _within(centre, radius, self._sets[p.start])
-                for start, _, centre, radius in balls
-            )
+            if not any(q.start == p.start and _within(q, self._sets[p.start]) for q in balls)
         ]
-        for start, size, centre, radius in balls:  # within each ball's bounding box too
-            part = slice(start, start + size)
-            radius *= 1.0 - 1e-12  # a hair inside, as for the closed form and the polytope
-            lo[part] = np.maximum(lo[part], centre - radius)
-            hi[part] = np.minimum(hi[part], centre + radius)
-            blocks.append(BallBlock(start, size, tuple(centre), radius))
+        for q in balls:  # within each ball's bounding box too
+            # a hair inside, as for the closed form and the polytope
+            q = BallBlock(q.start, q.size, q.centre, q.radius * (1.0 - 1e-12))
+            lo[q.part] = np.maximum(lo[q.part], q.centre_array - q.radius)
+            hi[q.part] = np.minimum(hi[q.part], q.centre_array + q.radius)
+            blocks.append(q)
         if np.any(lo > hi):  # a ball outside the physical box: the disjunct admits nothing
             return np.clip(d, self.box.lo, self.box.hi), np.ones(d.shape[0], dtype=bool)
         r = project_product(d, A, b, Box(tuple(lo), tuple(hi)), blocks)
@@ -218,8 +213,6 @@ class AssumptionProjector:
         return np.stack([np.broadcast_to(out[f"p{i}"], (rows,)) for i in range(self.count)], axis=1)
 
     def __call__(self, k: int, cur: Mapping[str, Array]) -> dict[str, Array]:
-        from stlc.learn.projection import into_ball
-
         parts = []
         for inp in self.inputs:
             v = np.asarray(cur[inp.name], dtype=np.float64)
@@ -252,9 +245,9 @@ class AssumptionProjector:
         found_d, found_empty = [], []
         for g, cols in enumerate(self.groups):
             if g in self.balls:
-                centre, radius = self.balls[g]
+                ball = self.balls[g]
                 # onto the sphere a hair inside, so rounding cannot leave it just outside
-                found_d.append(into_ball(d, centre, radius * (1.0 - 1e-12)))
+                found_d.append(into_ball(d, ball.centre_array, ball.radius * (1.0 - 1e-12)))
                 found_empty.append(np.zeros(rows, dtype=bool))
             else:
                 # onto the polytope a hair inside, as for the ball: exactly on the boundary,
@@ -280,9 +273,10 @@ class AssumptionProjector:
         return out
 
 
-def _within(centre: Array, radius: float, spec: Any) -> bool:
+def _within(ball: BallBlock, spec: Any) -> bool:
     """Whether the ball lies inside the physical set ``spec`` (a SetSpec; None: no limits),
     so that the closed-form projection onto it is physical as it stands."""
+    centre, radius = ball.centre_array, ball.radius
     if spec is None:
         return True
     if spec.kind == "ball":
@@ -291,10 +285,10 @@ def _within(centre: Array, radius: float, spec: Any) -> bool:
     return bool(np.all(centre - radius >= lo) and np.all(centre + radius <= hi))
 
 
-def _ball_of(e: C.CExpr, name: str, dim: int, start: int) -> tuple[int, int, Array, float] | None:
-    """``(start, dim, centre, radius)`` when ``e`` is the predicate of ``name in ball(r, c)``
-    with a constant ``c`` and ``r`` (:func:`stlc.ir.core.ball_predicate`), ``start`` being
-    where input ``name`` begins in the stacked input vector; None otherwise."""
+def _ball_of(e: C.CExpr, name: str, dim: int, start: int) -> BallBlock | None:
+    """The ball on input ``name``'s block (from ``start`` in the stacked input vector) when
+    ``e`` is the predicate of ``name in ball(r, c)`` with a constant ``c`` and ``r``
+    (:func:`stlc.ir.core.ball_predicate`); None otherwise."""
     ball = C.ball_predicate(e)
     if ball is None:
         return None
@@ -303,5 +297,7 @@ def _ball_of(e: C.CExpr, name: str, dim: int, start: int) -> tuple[int, int, Arr
         return None
     if r.value < 0 or not (c is None or isinstance(c, C.Const)):
         return None
-    centre = np.zeros(dim) if c is None else np.asarray(c.value, dtype=np.float64)
-    return start, dim, np.broadcast_to(centre, (dim,)).copy(), r.value
+    if c is None:
+        return BallBlock(start, dim, None, r.value)
+    centre = np.broadcast_to(np.asarray(c.value, dtype=np.float64), (dim,))
+    return BallBlock(start, dim, tuple(float(x) for x in centre), r.value)

@@ -103,6 +103,18 @@ class BallBlock:
     centre: tuple[float, ...] | None
     radius: float
 
+    @property
+    def part(self) -> slice:
+        """The input's coordinates in ``d``."""
+        return slice(self.start, self.start + self.size)
+
+    @property
+    def centre_array(self) -> FloatArray:
+        """The centre as an array (the origin for ``centre`` None)."""
+        if self.centre is None:
+            return np.zeros(self.size)
+        return np.asarray(self.centre, dtype=np.float64)
+
 
 @dataclass(frozen=True, slots=True)
 class ProjectionResult:
@@ -285,8 +297,7 @@ def _qp_one(
             shape=(blk.size, m),
         )
         a_rows.append(sp.vstack([sp.csr_matrix((1, m)), -pick]))
-        c = np.zeros(blk.size) if blk.centre is None else np.asarray(blk.centre)
-        b_parts.append(np.concatenate([[blk.radius], -c]))
+        b_parts.append(np.concatenate([[blk.radius], -blk.centre_array]))
         cones.append(clarabel.SecondOrderConeT(blk.size + 1))
     settings = clarabel.DefaultSettings()
     settings.verbose = False
@@ -503,10 +514,6 @@ def project(
     return ProjectionResult(d=d, empty=empty, level=level, method="clip" if m == 1 else method)
 
 
-def _centre(blk: BallBlock) -> FloatArray | None:
-    return None if blk.centre is None else np.asarray(blk.centre, dtype=np.float64)
-
-
 def project_product(
     d_raw: FloatArray, A: FloatArray, b: FloatArray, box: Box, balls: Sequence[BallBlock]
 ) -> ProjectionResult:
@@ -530,9 +537,8 @@ def project_product(
     separate: list[BallBlock] = []
     coupled: list[BallBlock] = []
     for blk in balls:
-        part = slice(blk.start, blk.start + blk.size)
-        c = np.zeros(blk.size) if blk.centre is None else np.asarray(blk.centre)
-        alone = sum(1 for o in balls if o.start < part.stop and part.start < o.start + o.size)
+        part, c = blk.part, blk.centre_array
+        alone = sum(1 for o in balls if o.start < part.stop and part.start < o.part.stop)
         inside = np.all(c - blk.radius >= lo[part]) and np.all(c + blk.radius <= hi[part])
         if alone == 1 and not np.any(A[:, :, part]) and inside:
             separate.append(blk)
@@ -540,9 +546,8 @@ def project_product(
             coupled.append(blk)
     outside = np.zeros(d.shape[0], dtype=bool)
     for blk in coupled:
-        values = d[:, blk.start : blk.start + blk.size]
-        c = np.zeros(blk.size) if blk.centre is None else np.asarray(blk.centre)
-        outside |= np.linalg.norm(values - c, axis=1) > blk.radius * (1.0 + 1e-9) + 1e-12
+        off = d[:, blk.part] - blk.centre_array
+        outside |= np.linalg.norm(off, axis=1) > blk.radius * (1.0 + 1e-9) + 1e-12
     g_box, h_box, _ = _physical_linear(box, d.shape[1])
     # the solver meets a cone to ~1e-11: solve a hair inside each ball, so the snap below
     # into one ball cannot leave another (two balls on one input) by the solver's overshoot;
@@ -557,13 +562,11 @@ def project_product(
         else:
             d[i] = x
     for blk in separate:  # exact in closed form, whatever the other blocks did
-        part = slice(blk.start, blk.start + blk.size)
-        d[:, part] = into_ball(d_raw[:, part], _centre(blk), blk.radius)
+        d[:, blk.part] = into_ball(d_raw[:, blk.part], blk.centre_array, blk.radius)
     # into each ball (the solver's overshoot; an empty row's least-violating box point,
     # which saturation would move there anyway), then the box
     for blk in balls:
-        part = slice(blk.start, blk.start + blk.size)
-        d[:, part] = into_ball(d[:, part], _centre(blk), blk.radius)
+        d[:, blk.part] = into_ball(d[:, blk.part], blk.centre_array, blk.radius)
     d = np.clip(d, box.lo, box.hi)
     n_planes = A.shape[1]
     level = np.min(np.einsum("bhm,bm->bh", A, d) + b, axis=1) if n_planes else np.zeros(len(d))
