@@ -635,7 +635,8 @@ class Analysis:
         chunk = _chunk_header(self.text, start)
         if chunk is None:
             return None
-        if _in_falsifier_call(self.text, start) and word in FALSIFIER_OPTIONS:
+        in_call, bound = _option_context(self.text, start)
+        if in_call and word in FALSIFIER_OPTIONS:
             kind, what = FALSIFIER_OPTIONS[word]
             return f"**falsifier option** `{word}` ({_kind_words(kind)}): {what}"
         if chunk[0] != "check":
@@ -643,7 +644,6 @@ class Analysis:
         line_start = self.text.rfind("\n", 0, start) + 1
         if self.text[line_start:start].strip():
             return None  # not the line's first word: a value, not an option's name
-        bound = _inside_bound(self.text, start)
         schema, what_block = (BOUND_OPTIONS, "bound") if bound else (CHECK_OPTIONS, "check")
         if word not in schema:
             return None
@@ -919,16 +919,14 @@ class Analysis:
             items.setdefault(fn, CompletionItem(fn, "function", signature or "built-in function"))
         for t in docs.TYPE_NAMES:
             items.setdefault(t, CompletionItem(t, "class", "type"))
-        if block == "check" and _in_falsifier_call(self.text, offset):
-            for opt, (_, what) in FALSIFIER_OPTIONS.items():
-                items.setdefault(opt, CompletionItem(opt, "property", what))
-        elif block == "check":
-            schema = BOUND_OPTIONS if _inside_bound(self.text, offset) else CHECK_OPTIONS
-            for opt, (_, what) in schema.items():
-                items.setdefault(opt, CompletionItem(opt, "property", what))
+        schema = None
+        if block == "check":
+            in_call, bound = _option_context(self.text, offset)
+            schema = FALSIFIER_OPTIONS if in_call else BOUND_OPTIONS if bound else CHECK_OPTIONS
         elif block == "falsifier":
-            for opt, (_, what) in FALSIFIER_OPTIONS.items():
-                items.setdefault(opt, CompletionItem(opt, "property", what))
+            schema = FALSIFIER_OPTIONS
+        for opt, (_, what) in (schema or {}).items():
+            items.setdefault(opt, CompletionItem(opt, "property", what))
         return sorted(items.values(), key=lambda c: (c.kind == "keyword", c.label))
 
     def _vector_size(self, name: str) -> int:
@@ -1201,21 +1199,16 @@ def _open_brackets(text: str, offset: int) -> list[tuple[str, str]]:
     return stack
 
 
-def _inside_bound(text: str, offset: int) -> bool:
-    """Whether ``offset`` lies in a check's ``bound INPUT { ... }`` block (the innermost open
-    brace is the one after `bound`; a spec named `speed_bound` is not one)."""
-    braces = [head for bracket, head in _open_brackets(text, offset) if bracket == "{"]
-    return bool(braces) and braces[-1].split(" ")[:1] == ["bound"]
-
-
-def _in_falsifier_call(text: str, offset: int) -> bool:
-    """Whether ``offset`` lies in the parentheses of a ``falsifier NAME(...)`` (a check's
-    option or a declaration's), where the falsifier's options are written."""
+def _option_context(text: str, offset: int) -> tuple[bool, bool]:
+    """Where options are written at ``offset``, from one scan of the open brackets:
+    ``(in_falsifier_call, in_bound)``. The first: in the parentheses of a ``falsifier
+    NAME(...)`` (a check's option or a declaration's; a multi-line call's head is on the line
+    of its parenthesis). The second: in a check's ``bound INPUT { ... }`` block, the innermost
+    open brace being the one after `bound` (a spec named `speed_bound` is not one)."""
     open_now = _open_brackets(text, offset)
-    if not open_now or open_now[-1][0] != "(":
-        return False
-    # a multi-line call's head is on the line of its parenthesis: `falsifier cmaes(`
-    return "falsifier" in open_now[-1][1].split(" ")
+    in_call = bool(open_now) and open_now[-1][0] == "(" and "falsifier" in open_now[-1][1].split()
+    braces = [head for bracket, head in open_now if bracket == "{"]
+    return in_call, bool(braces) and braces[-1].split(" ")[:1] == ["bound"]
 
 
 def _symbol(item: object) -> SymbolNode | None:
