@@ -321,12 +321,13 @@ def read_csv(
             cell_span(path, bad + 1, None, text),
         )
     # names are mapped when the cells are not all numbers, and always when a member's name
-    # reads as one (`enum { off, inf }`: `inf` is the member, not infinity)
+    # reads as one (`enum { off, nan }`: `nan` is the member, not a missing value)
     named = {h: m for h, m in (enums or {}).items() if h in header}
-    if any(_is_number(m) for members in named.values() for m in members):
+    mapped = any(_is_number(m) for members in named.values() for m in members)
+    if mapped:
         rows = _enum_indices(rows, header, named)
     data = _parse_numbers("\n".join(rows), len(rows), width)
-    if data is None and named:
+    if data is None and named and not mapped:
         rows = _enum_indices(rows, header, named)
         data = _parse_numbers("\n".join(rows), len(rows), width)
     if data is None:
