@@ -32,8 +32,9 @@ from typing import Any
 from urllib.parse import unquote
 
 from lsprotocol import types as L
-from pygls.exceptions import JsonRpcInvalidParams
+from pygls.exceptions import JsonRpcException, JsonRpcInvalidParams, JsonRpcInvalidRequest
 from pygls.lsp.server import LanguageServer
+from pygls.protocol import LanguageServerProtocol
 from pygls.uris import from_fs_path, to_fs_path
 from pygls.workspace import TextDocument
 from pygls.workspace import workspace as pygls_workspace
@@ -107,11 +108,34 @@ class _LspTextDocument(TextDocument):
         return lines_with_ends(self.source)
 
 
+class _Protocol(LanguageServerProtocol):
+    """pygls's protocol, answering every request: pygls drops a request whose params do not
+    parse (a negative position) and any request after ``shutdown``, and a client waits for
+    them for ever. The first gets ``InvalidParams`` (-32602) and the second
+    ``InvalidRequest`` (-32600), as JSON-RPC and LSP ask."""
+
+    def structure_message(self, data: dict[str, Any]) -> Any:
+        try:
+            return super().structure_message(data)
+        except JsonRpcException as exc:
+            if "id" in data and "method" in data:
+                self._send_response(data["id"], error=exc.to_response_error())
+            raise
+
+    def handle_message(self, message: Any) -> None:
+        method = getattr(message, "method", None)
+        if self._shutdown and method not in (None, L.EXIT) and hasattr(message, "id"):
+            error = JsonRpcInvalidRequest(f"`{method}` after shutdown")
+            self._send_response(message.id, error=error.to_response_error())
+            return
+        super().handle_message(message)
+
+
 class StlcLanguageServer(LanguageServer):
     """The server's state: analyses per open document, debounce timers, running checks."""
 
     def __init__(self) -> None:
-        super().__init__("stlc", __version__)
+        super().__init__("stlc", __version__, protocol_cls=_Protocol)
         # the workspace pygls makes at `initialize` creates its documents by this name
         pygls_workspace.TextDocument = _LspTextDocument  # type: ignore[attr-defined,misc]
         self.debounce = DEFAULT_DEBOUNCE

@@ -1,0 +1,109 @@
+"""The language server over raw JSON-RPC: every request gets a response.
+
+pytest-lsp's client cannot send what these tests send (its types refuse a negative position),
+so they speak the wire format to ``python -m stlc lsp`` directly.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import threading
+from pathlib import Path
+from queue import Empty, Queue
+from typing import IO, Any
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+class Wire:
+    """A server subprocess and the messages it sends, read on a thread."""
+
+    def __init__(self, cwd: Path) -> None:
+        env = {**os.environ, "PYTHONPATH": str(ROOT)}
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "stlc", "lsp"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            cwd=cwd,
+            env=env,
+        )
+        self.inbox: Queue[dict[str, Any]] = Queue()
+        assert self.proc.stdout is not None
+        threading.Thread(target=self._read, args=(self.proc.stdout,), daemon=True).start()
+
+    def _read(self, out: IO[bytes]) -> None:
+        while True:
+            length = 0
+            while (line := out.readline()) not in (b"\r\n", b""):
+                name, _, value = line.decode().partition(":")
+                if name.strip().lower() == "content-length":
+                    length = int(value)
+            if not line:
+                return
+            self.inbox.put(json.loads(out.read(length)))
+
+    def send(self, **message: Any) -> None:
+        body = json.dumps({"jsonrpc": "2.0", **message}).encode()
+        assert self.proc.stdin is not None
+        self.proc.stdin.write(b"Content-Length: %d\r\n\r\n%s" % (len(body), body))
+        self.proc.stdin.flush()
+
+    def response(self, msg_id: int, timeout: float = 15.0) -> dict[str, Any]:
+        """The response to request ``msg_id`` (notifications are skipped)."""
+        while True:
+            try:
+                message = self.inbox.get(timeout=timeout)
+            except Empty:
+                raise AssertionError(f"no response to request {msg_id}") from None
+            if message.get("id") == msg_id and "method" not in message:
+                return message
+
+
+@pytest.fixture
+def wire(tmp_path: Path) -> Any:
+    w = Wire(tmp_path)
+    w.send(id=1, method="initialize", params={"capabilities": {}, "processId": None})
+    assert "result" in w.response(1)
+    w.send(method="initialized", params={})
+    yield w
+    if w.proc.poll() is None:
+        w.proc.kill()
+    w.proc.wait(10)
+
+
+def test_a_request_whose_params_do_not_parse_is_invalid_params(wire: Wire, tmp_path: Path) -> None:
+    """pygls dropped it, and the editor waited for ever."""
+    uri = (tmp_path / "a.stl").as_uri()
+    text = "signal x: real\nspec s = always[0, 1] (x > 0)\n"
+    wire.send(
+        method="textDocument/didOpen",
+        params={"textDocument": {"uri": uri, "languageId": "stl", "version": 1, "text": text}},
+    )
+    doc = {"textDocument": {"uri": uri}}
+    wire.send(
+        id=2, method="textDocument/hover", params={**doc, "position": {"line": -1, "character": 0}}
+    )
+    wire.send(id=3, method="textDocument/completion", params={**doc, "position": {"line": 0}})
+    wire.send(
+        id=4, method="textDocument/hover", params={**doc, "position": {"line": 1, "character": 9}}
+    )
+    assert wire.response(2)["error"]["code"] == -32602
+    assert wire.response(3)["error"]["code"] == -32602
+    assert "result" in wire.response(4)  # the server goes on
+
+
+def test_a_request_after_shutdown_is_invalid_request(wire: Wire) -> None:
+    wire.send(id=2, method="shutdown")
+    assert wire.response(2) == {"jsonrpc": "2.0", "id": 2, "result": None}
+    wire.send(id=3, method="workspace/symbol", params={"query": ""})
+    error = wire.response(3)["error"]
+    assert error["code"] == -32600
+    assert "after shutdown" in error["message"]
+    wire.send(method="exit")
+    assert wire.proc.wait(10) == 0
