@@ -87,7 +87,9 @@ class Scope:
 
 @dataclass(frozen=True)
 class Typed:
-    """A checked value expression: its type, core expression and time unit (``"s"`` or None)."""
+    """A checked value expression: its type, core expression and time unit: None (a plain
+    number, seconds where a duration is expected), ``"s"`` (a duration) or ``"s^k"`` (a power
+    of seconds, ``s^-1`` for a rate, ``s^?`` for an unknown power: no duration)."""
 
     type: T.Type
     expr: C.CExpr
@@ -210,6 +212,29 @@ def _scalar_constant(typed: Typed) -> float | None:
     return float(value) if isinstance(value, int | float) else None
 
 
+def _power(unit: str | None) -> float:
+    """The power of seconds of a :class:`Typed` unit: None 0, ``"s"`` 1, ``"s^k"`` k (nan for
+    ``"s^?"``, a power by a non-constant)."""
+    if unit is None:
+        return 0.0
+    if unit == "s":
+        return 1.0
+    return float(unit[2:]) if unit != "s^?" else math.nan
+
+
+def _unit(power: float) -> str | None:
+    """The unit of a power of seconds (:func:`_power`'s inverse)."""
+    if power == 0:
+        return None
+    if power == 1:
+        return "s"
+    return "s^?" if math.isnan(power) else f"s^{power:g}"
+
+
+def _unit_text(unit: str) -> str:
+    return "a power of seconds" if unit == "s^?" else unit
+
+
 def _shape(t: T.Type) -> tuple[int, ...]:
     return T.shape(t)
 
@@ -270,7 +295,12 @@ class Elaborator:
 
     def constant(self, e: S.Expr, what: str = "value") -> float | tuple[float, ...] | None:
         """Check ``e`` and fold it to a constant; None (with a diagnostic) when impossible."""
-        typed = self.value(e)
+        return self._folded(self.value(e), e, what)
+
+    def _folded(
+        self, typed: Typed | None, e: S.Expr, what: str
+    ) -> float | tuple[float, ...] | None:
+        """The constant value of checked ``typed`` (of ``e``), or None with a diagnostic."""
         if typed is None:
             return None
         if C.signals_of(typed.expr):
@@ -289,7 +319,11 @@ class Elaborator:
         return value
 
     def scalar_constant(self, e: S.Expr, what: str = "value") -> float | None:
-        value = self.constant(e, what)
+        return self._scalar(self.constant(e, what), e, what)
+
+    def _scalar(
+        self, value: float | tuple[float, ...] | None, e: S.Expr, what: str
+    ) -> float | None:
         if value is None:
             return None
         if isinstance(value, tuple):
@@ -300,7 +334,28 @@ class Elaborator:
     def seconds(self, e: S.Expr) -> float | None:
         """A duration in seconds: a number (seconds unless it carries a unit) or a param."""
         sub_elab = Elaborator(self.scope, dt=self.dt, allow_units=True, where="a duration")
-        value = sub_elab.scalar_constant(e, "duration") if not isinstance(e, S.Inf) else INF
+        value: float | None = INF
+        if not isinstance(e, S.Inf):
+            typed = sub_elab.value(e)
+            value = sub_elab._scalar(sub_elab._folded(typed, e, "duration"), e, "duration")
+            if value is not None and typed is not None and typed.unit not in (None, "s"):
+                value = None
+                if typed.unit == "s^2" and isinstance(e, S.Arith) and e.op == "*":
+                    sub_elab.error(
+                        UNEXPECTED_UNIT,
+                        "a product of two durations is not a duration",
+                        e.span,
+                        help="a param that carries a unit is already a duration: write it"
+                        " without another unit (`[0, T]` for `param T = 2 s`)",
+                    )
+                else:
+                    sub_elab.error(
+                        UNEXPECTED_UNIT,
+                        f"this value is in {_unit_text(typed.unit)}, not a duration",
+                        e.span,
+                        help="a duration is a number of seconds: `2 s`, `T` or `3 * T` for"
+                        " `param T = 2 s`; a quotient `1 / T` or a power `T ** 2` is not one",
+                    )
         self.diagnostics.extend(sub_elab.diagnostics)
         return value
 
@@ -532,21 +587,27 @@ class Elaborator:
         if result is None:
             return None
         t, fn = result
-        if a.unit and b.unit and e.op == "*":  # s * s is no duration: `[0, T ms]`, T = 2 s
-            self.error(
-                UNEXPECTED_UNIT,
-                "a product of two durations is not a duration",
-                e.span,
-                help="a param that carries a unit is already a duration: write it without"
-                " another unit (`[0, T]` for `param T = 2 s`)",
-            )
-            return None
-        if a.unit and b.unit and e.op == "/":
-            unit = None  # a ratio of durations has no unit
-        elif e.op in ("+", "-"):
+        pa, pb = _power(a.unit), _power(b.unit)
+        if e.op in ("+", "-"):
+            if pa and pb and pa != pb:
+                self.error(
+                    UNEXPECTED_UNIT,
+                    f"`{e.op}` of a value in {a.unit} and one in {b.unit}",
+                    e.span,
+                    help="add and subtract values of one unit (a number without a unit is"
+                    " seconds beside a duration)",
+                )
+                return None
             unit = a.unit or b.unit
-        else:
-            unit = a.unit if b.unit is None else b.unit
+        elif e.op == "*":  # `[0, T ms]` for T = 2 s is in s^2: no duration (Elaborator.seconds)
+            unit = _unit(pa + pb)
+        elif e.op == "/":
+            unit = _unit(pa - pb)
+        elif not pa and not pb:
+            unit = None
+        else:  # a power of a duration, or a duration as an exponent: no duration
+            k = _scalar_constant(b) if not pb else None
+            unit = _unit(pa * k) if k is not None else "s^?"
         if isinstance(a.expr, C.Const) and isinstance(b.expr, C.Const) and fn != "kron":
             folded = constant_value(C.Op(fn, (a.expr, b.expr), _shape(t)))
             return Typed(t, C.Const(folded, _shape(t)), unit)

@@ -1,0 +1,59 @@
+"""Units: a param that carries a unit is seconds wherever it is a number, and arithmetic keeps
+the power of seconds, so only a value in seconds is a duration (docs/language.md, Units)."""
+
+from __future__ import annotations
+
+import pytest
+
+from stlc.ir import core as C
+from stlc.passes.check import load
+
+HEADER = "param dt = 0.1 s\nparam T = 500 ms\nsignal x: real\n"
+
+
+def check(body: str) -> tuple[bool, list[str]]:
+    program = load("/nonexistent/units.stl", text=HEADER + body)
+    return program.ok, [f"{d.code}: {d.message}" for d in program.diagnostics]
+
+
+def test_a_duration_is_its_seconds_as_a_number() -> None:
+    program = load("/nonexistent/units.stl", text=HEADER + "spec a = x > T\n")
+    assert program.ok
+    pred = program.specs["a"].formula
+    assert isinstance(pred, C.Pred)
+    assert pred.expr == C.Op("sub", (C.Sig("x"), C.Const(0.5)))
+
+
+@pytest.mark.parametrize(
+    ("param", "horizon"),
+    [("2 * T", 1.0), ("T + 1", 1.5), ("T / 5", 0.1), ("(T * T) / T", 0.5), ("T - 200 ms", 0.3)],
+)
+def test_durations_from_arithmetic(param: str, horizon: float) -> None:
+    program = load(
+        "/nonexistent/units.stl",
+        text=HEADER + f"param U = {param}\nspec a = always[0, U] (x > 0)\n",
+    )
+    assert program.ok, [d.message for d in program.diagnostics]
+    assert program.specs["a"].horizon_seconds == pytest.approx(horizon)
+
+
+@pytest.mark.parametrize(
+    ("param", "unit"),
+    [("2 / T", "s^-1"), ("T * T", "s^2"), ("T ** 2", "s^2"), ("T ** 0.5", "s^0.5")],
+)
+def test_a_rate_or_a_power_is_no_duration(param: str, unit: str) -> None:
+    """`2 / T` was taken for a 4 s bound and `T ** 2` for 0.25 s."""
+    ok, messages = check(f"param U = {param}\nspec a = always[0, U] (x > 0)\n")
+    assert not ok
+    assert messages == [f"unexpected-unit: this value is in {unit}, not a duration"]
+
+
+def test_a_rate_is_a_number_where_no_duration_is_expected() -> None:
+    ok, messages = check("param rate = 2 / T\nspec a = x > rate * T\n")
+    assert ok, messages
+
+
+def test_a_sum_of_two_powers_is_refused() -> None:
+    ok, messages = check("param U = T + 1 / T\n")
+    assert not ok
+    assert messages == ["unexpected-unit: `+` of a value in s and one in s^-1"]
