@@ -835,6 +835,24 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
             )
         if tok.type == "_NL":
             span = source.span(start, start)
+        bracket_span = _one_bound_interval(source.text, base, start)
+        if bracket_span is not None:
+            lo, hi = bracket_span
+            written = source.text[lo:hi]
+            return diagnostic(
+                BAD_INTERVAL_SYNTAX,
+                "an interval has two bounds"
+                + ("" if written == "[]" else f": `{written}` has one"),
+                source.span(lo, hi),
+                help="write `[lo, hi]`, for example `[0, 10 s]`; one instant is `[a, a]`",
+            )
+        if tok.type == "IFF" and "IFF" not in expected:
+            return diagnostic(
+                SYNTAX_ERROR,
+                f"unexpected {_token_text(tok)}: `iff` does not chain",
+                span,
+                help="bracket one side: `(a iff b) iff c`",
+            )
         if tok.type == "CMP" and "CMP" not in expected and _is_tree(stack[-1:], "compare"):
             return diagnostic(
                 CHAINED_COMPARISON,
@@ -897,6 +915,25 @@ def _closed(text: str, opened: int, stop: int) -> bool:
             if not stack:
                 return True
     return False
+
+
+#: a temporal operator (by keyword or symbol: a one-letter alias may be a signal, `G[0]` an
+#: index) and a bracket without `,` or `:`, which the INTERVAL terminal does not take
+_ONE_BOUND = re.compile(
+    r"(?:(?<![\w'])(?:always|alw|eventually|ev|historically|once|until|release|since)(?![\w'])"
+    r"|[□◇■◆])[ \t]*(\[[^\[\],:\n]*\])"
+)
+
+
+def _one_bound_interval(text: str, base: int, start: int) -> tuple[int, int] | None:
+    """The span of a temporal operator's bracket with fewer than two bounds (`always[0]`,
+    `always[]`), on the line of the unexpected token at ``start`` and before or around it;
+    else None. The parser read it as a vector, so what follows it fails to parse."""
+    line = max(base, text.rfind("\n", base, start) + 1)
+    for m in _ONE_BOUND.finditer(text, line, start + 1):
+        if m.start(1) < start:
+            return m.span(1)
+    return None
 
 
 def _unclosed_bracket(text: str, start: int, stop: int) -> int | None:
