@@ -39,6 +39,35 @@ def user_code_output(fmt: str) -> Iterator[None]:
         yield
 
 
+@contextmanager
+def interrupts_deferred(what: str) -> Iterator[None]:
+    """Hold a Ctrl-C (SIGINT) back while ``what``, a set of files that belong together, is
+    written, so that an interrupt leaves them all of one run: the interrupt is raised when
+    the block ends. A second one interrupts at once. Outside the main thread (where no signal
+    handler can be set) the block runs as it is."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+
+    def hold(signum: int, frame: object) -> None:
+        if pending:
+            raise KeyboardInterrupt
+        pending.append(signum)
+        sys.stderr.write(f"stlc: finishing {what}; interrupt again to stop at once\n")
+
+    previous = signal.signal(signal.SIGINT, hold)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if pending:
+        raise KeyboardInterrupt
+
+
 def same_file(a: str, b: str) -> bool:
     """Whether paths ``a`` and ``b`` name the same existing file (links resolved); ``-``
     (standard input or output) is never a file."""

@@ -245,7 +245,12 @@ def run(args: argparse.Namespace) -> int:
             loop.iterations = args.iterations
         with live:
             result = loop.run(resume=args.resume)
-        report = write_outputs(program, check, result, out_dir, args, started)
+        from stlc.output import interrupts_deferred
+
+        # the folder's files are one run's: an interrupt half-way through left the new
+        # positives.csv beside the previous run's report.json and assume file
+        with interrupts_deferred(f"the outputs in {out_dir}"):
+            report = write_outputs(program, check, result, out_dir, args, started)
     if args.format == "json":
         import json
 

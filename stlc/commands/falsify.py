@@ -218,9 +218,14 @@ def run(args: argparse.Namespace) -> int:
         in_process = not (args.workers or args.scheduler)
         calls = _controller_calls(problem, counted=in_process)
         counterexample = None
-        if result.falsified:
-            counterexample = write_counterexample(problem, result.best_params, out_dir, spec.name)
-        _remove_stale(out_dir, spec.name, counterexample)
+        from stlc.output import interrupts_deferred
+
+        with interrupts_deferred(f"the counterexample in {out_dir}"):  # its CSV and PNG
+            if result.falsified:
+                counterexample = write_counterexample(
+                    problem, result.best_params, out_dir, spec.name
+                )
+            _remove_stale(out_dir, spec.name, counterexample)
     report = {
         "spec": spec.name,
         "system": spec.system,
