@@ -35,6 +35,8 @@ import math
 import numbers
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from decimal import Decimal
+from fractions import Fraction
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,6 +48,7 @@ __all__ = [
     "BAD_BETA",
     "BAD_COUNT",
     "BAD_EPS",
+    "MAX_SAMPLES",
     "TOO_FEW_SAMPLES",
     "Certificate",
     "a_priori_eps",
@@ -384,6 +387,18 @@ def compression_eps(n: int, k: int, beta: float) -> float:
 # --------------------------------------------------------------------------- sample sizes
 
 
+#: the most samples stlc counts: :func:`min_samples`'s log tails take N as a double
+MAX_SAMPLES = 10**305
+
+
+def _up(x: float) -> str:
+    """``x`` to 3 significant digits, rounded up."""
+    from decimal import ROUND_CEILING
+
+    e = math.floor(math.log10(x))
+    return str(Decimal(x).scaleb(-e).quantize(Decimal("0.01"), ROUND_CEILING).scaleb(e)).lower()
+
+
 def explicit_samples(eps: float, d: int, beta: float) -> int:
     """The explicit sufficient sample size ``ceil(2/eps * (ln(1/beta) + d))``.
 
@@ -394,7 +409,12 @@ def explicit_samples(eps: float, d: int, beta: float) -> int:
     eps = _probability(eps, "eps", BAD_EPS)
     d = _count(d, "the Helly dimension d", minimum=1)
     beta = _probability(beta, "beta", BAD_BETA)
-    return math.ceil(2.0 / eps * (math.log(1.0 / beta) + d))
+    x = d - math.log(beta)  # 1 / beta overflows for a subnormal beta
+    n = 2.0 / eps * x
+    if math.isfinite(n):
+        return math.ceil(n)
+    # 2 / eps overflows for eps below about 1.1e-308: the same quotient, exactly
+    return math.ceil(Fraction(2) * Fraction(x) / Fraction(eps))
 
 
 def min_samples(eps: float, d: int, beta: float) -> int:
@@ -417,6 +437,14 @@ def min_samples(eps: float, d: int, beta: float) -> int:
     if ok(lo):
         return lo
     hi = max(explicit_samples(eps, d, beta), lo + 1)
+    if hi > MAX_SAMPLES:  # the tail's arithmetic is in doubles: N must be one, with room
+        raise fail(
+            BAD_EPS,
+            f"eps = {eps:g} needs up to {Decimal(hi):.3g} samples, more than stlc"
+            f" counts ({MAX_SAMPLES:g})",
+            help=f"choose eps >= {_up(2.02 * (d - math.log(beta)) / MAX_SAMPLES)} for this d"
+            " and beta",
+        )
     while not ok(hi):
         lo, hi = hi, 2 * hi
     while hi - lo > 1:  # invariant: not ok(lo), ok(hi)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from typing import TYPE_CHECKING, Any
 
@@ -104,16 +103,24 @@ class _Count:
             return int(text)
         except ValueError:
             pass
+        from decimal import Decimal, InvalidOperation
+
         try:
             value = float(text)
-        except ValueError:
+            exact = Decimal(text.strip())
+        except (ValueError, InvalidOperation):
             return text
-        return int(value) if math.isfinite(value) and value.is_integer() else value
+        # 1e300 is 10**300 exactly, not the double nearest it (1000000000000000052504...)
+        if exact.is_finite() and exact == exact.to_integral_value():
+            return int(exact)
+        return value
 
 
 def _validate(args: argparse.Namespace) -> None:
     """Option-level checks, with messages that name the options."""
-    from stlc.certify import BAD_BETA, BAD_COUNT, BAD_EPS, TOO_FEW_SAMPLES
+    from decimal import Decimal
+
+    from stlc.certify import BAD_BETA, BAD_COUNT, BAD_EPS, MAX_SAMPLES, TOO_FEW_SAMPLES
 
     for flag in ("samples", "dim", "support", "holdout_violations", "holdout_samples"):
         value = getattr(args, flag)
@@ -123,6 +130,13 @@ def _validate(args: argparse.Namespace) -> None:
                 BAD_COUNT,
                 f"--{flag.replace('_', '-')} must be a whole number, not {shown}",
                 help="counts of samples, dimensions and constraints are integers",
+            )
+        if isinstance(value, int) and value > MAX_SAMPLES:
+            raise fail(
+                BAD_COUNT,
+                f"--{flag.replace('_', '-')} {Decimal(value):.3g} is more than stlc counts"
+                f" ({MAX_SAMPLES:g})",
+                help="the certificates' arithmetic is in doubles: counts up to 1e305",
             )
 
     if (args.holdout_violations is None) != (args.holdout_samples is None):
@@ -230,7 +244,9 @@ def _compute(args: argparse.Namespace) -> dict[str, Any]:
     needed: dict[str, dict[str, Any]] | None = None
     if args.eps is not None:
         needed = {}
-        for kind, param, helly in (("a_priori", "d", args.dim), ("paper", "p", args.dim + 3)):
+        # Theorem 1's Helly dimension first: the larger, so that an eps too small for either
+        # is refused with the smallest eps that both take
+        for kind, param, helly in (("paper", "p", args.dim + 3), ("a_priori", "d", args.dim)):
             exact = certify.min_samples(args.eps, helly, args.beta)
             explicit = certify.explicit_samples(args.eps, helly, args.beta)
             needed[kind] = {
@@ -240,6 +256,7 @@ def _compute(args: argparse.Namespace) -> dict[str, Any]:
                 "explicit": explicit,
                 "saving_percent": 100.0 * (explicit - exact) / explicit,
             }
+        needed = {kind: needed[kind] for kind in ("a_priori", "paper")}
     out = {k: (c.to_json() if c is not None else None) for k, c in certs.items()}
     if out["holdout"] is not None:
         out["holdout"]["violations"] = args.holdout_violations  # as in check's report.json

@@ -221,3 +221,40 @@ def test_counts_are_whole_numbers_and_may_be_written_1e4(
     argv = ["certify", "--dim", "3", "--beta", "1e-6", "--format", "json"]
     assert main([*argv, "--samples", "1e4"]) == 0
     assert json.loads(capsys.readouterr().out)["inputs"]["samples"] == 10000
+
+
+def test_a_count_in_exponent_notation_is_that_integer_exactly(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """`--samples 1e300` counted 1000000000000000052504... (the double nearest 10^300)."""
+    argv = ["certify", "--dim", "3", "--beta", "1e-6", "--format", "json"]
+    assert main([*argv, "--samples", "1e300"]) == 0
+    assert json.loads(capsys.readouterr().out)["inputs"]["samples"] == 10**300
+
+
+@pytest.mark.parametrize(
+    ("argv", "code"),
+    [
+        (["--eps", "1e-320", "--dim", "3"], certify.BAD_EPS),
+        (["--eps", "5e-324", "--dim", "1"], certify.BAD_EPS),
+        (["--eps", "1e-300", "--dim", "1000000"], certify.BAD_EPS),
+        (["--samples", "1e400", "--dim", "3"], certify.BAD_COUNT),
+        (["--samples", "1" + "0" * 320, "--dim", "3"], certify.BAD_COUNT),
+        (["--holdout-violations", "0", "--holdout-samples", "1e306"], certify.BAD_COUNT),
+    ],
+)
+def test_counts_beyond_doubles_are_refused(
+    argv: list[str], code: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """An eps below about 1e-308 overflowed 2 / eps (internal error, exit 3), and sample
+    counts beyond doubles overflowed the tails."""
+    assert main(["certify", "--beta", "1e-6", *argv]) == 2
+    assert f"error[{code}]" in capsys.readouterr().err
+
+
+def test_the_smallest_eps_the_refusal_names_works(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["certify", "--beta", "1e-6", "--eps", "1e-320", "--dim", "3"]) == 2
+    hint = capsys.readouterr().err.split("choose eps >= ")[1].split()[0]
+    argv = ["certify", "--beta", "1e-6", "--eps", hint, "--dim", "3", "--format", "json"]
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out)
