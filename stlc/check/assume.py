@@ -276,13 +276,13 @@ class AssumptionProjector:
 def _within(ball: BallBlock, spec: Any) -> bool:
     """Whether the ball lies inside the physical set ``spec`` (a SetSpec; None: no limits),
     so that the closed-form projection onto it is physical as it stands."""
-    centre, radius = ball.centre_array, ball.radius
     if spec is None:
         return True
-    if spec.kind == "ball":
-        return bool(np.linalg.norm(centre - np.asarray(spec.centre or 0.0)) + radius <= spec.radius)
-    lo, hi = np.asarray(spec.lo, dtype=np.float64), np.asarray(spec.hi, dtype=np.float64)
-    return bool(np.all(centre - radius >= lo) and np.all(centre + radius <= hi))
+    from stlc.ir.program import SetSpec
+
+    return bool(
+        spec.contains(SetSpec("ball", radius=ball.radius, centre=ball.centre or ()), ball.size)
+    )
 
 
 def _ball_of(e: C.CExpr, name: str, dim: int, start: int) -> BallBlock | None:

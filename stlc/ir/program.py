@@ -9,6 +9,7 @@ known (from the system, or a top-level ``param dt``), and are re-lowered for ano
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from stlc.diagnostics import Diagnostic, Span, code
@@ -43,6 +44,36 @@ class SetSpec:
             lo, hi = next(iter(pairs))
             return f"[{lo:g}, {hi:g}]" + ("" if len(self.lo) == 1 else f"^{len(self.lo)}")
         return " x ".join(f"[{lo:g}, {hi:g}]" for lo, hi in zip(self.lo, self.hi, strict=True))
+
+    def bounds(self, n: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """The ``n`` per-component bounds of a box or interval (one given for all is
+        repeated); of a ball, its bounding box."""
+        if self.kind == "ball":
+            c = self.centre or (0.0,) * n
+            return tuple(x - self.radius for x in c), tuple(x + self.radius for x in c)
+        lo, hi = self.lo, self.hi
+        return (lo * n, hi * n) if len(lo) == 1 else (lo, hi)
+
+    def contains(self, inner: SetSpec, n: int, tol: float = 0.0) -> bool:
+        """Whether set ``inner`` lies in this one (both of ``n`` components), to within
+        ``tol``: exact for every pair of boxes and balls (a ball is inside a box when its
+        bounding box is; a box is inside a ball when its farthest corner is)."""
+        if self.kind != "ball":
+            lo_o, hi_o = self.bounds(n)
+            lo_i, hi_i = inner.bounds(n)
+            return all(
+                a >= lo - tol and b <= hi + tol
+                for a, b, lo, hi in zip(lo_i, hi_i, lo_o, hi_o, strict=True)
+            )
+        centre = self.centre or (0.0,) * n
+        if inner.kind == "ball":
+            c = inner.centre or (0.0,) * n
+            return math.dist(c, centre) + inner.radius <= self.radius + tol
+        lo_i, hi_i = inner.bounds(n)
+        far = sum(
+            max((a - x) ** 2, (b - x) ** 2) for a, b, x in zip(lo_i, hi_i, centre, strict=True)
+        )
+        return math.sqrt(far) <= self.radius + tol
 
 
 @dataclass(frozen=True)

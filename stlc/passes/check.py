@@ -836,21 +836,15 @@ class Checker:
         if not isinstance(spec, SetSpec):
             return None
         phys = inp.set
-        if phys is not None and spec.kind != "ball" and phys.kind != "ball" and phys.lo:
-            n = max(len(spec.lo), len(phys.lo))
-            lo_s, hi_s = _widen(spec.lo, n), _widen(spec.hi, n)
-            lo_p, hi_p = _widen(phys.lo, n), _widen(phys.hi, n)
-            if any(a < b - 1e-12 for a, b in zip(lo_s, lo_p, strict=True)) or any(
-                a > b + 1e-12 for a, b in zip(hi_s, hi_p, strict=True)
-            ):
-                self.error(
-                    SEARCH_OUTSIDE_SET,
-                    f"the search range of `{name}` ({spec.describe()}) reaches outside its"
-                    f" physical set ({phys.describe()})",
-                    value.set.span if hasattr(value.set, "span") else value.span,
-                    help="the simulator saturates inputs to their physical set, so that part of"
-                    " the range is searched at the set's edge",
-                )
+        if phys is not None and not phys.contains(spec, _components(inp.type), tol=1e-12):
+            self.error(
+                SEARCH_OUTSIDE_SET,
+                f"the search range of `{name}` ({spec.describe()}) reaches outside its"
+                f" physical set ({phys.describe()})",
+                value.set.span if hasattr(value.set, "span") else value.span,
+                help="the simulator saturates inputs to their physical set, so that part of"
+                " the range is searched at the set's edge",
+            )
         return name, spec
 
     def unknown_option(
@@ -1114,8 +1108,11 @@ class Checker:
                 elab = Elaborator(self.system_scope(system, Scope()), where="an admitted set")
                 admitted = elab.set_spec(opt.value, inp.type)
                 self.diagnostics.extend(elab.diagnostics)
-                if isinstance(admitted, SetSpec) and not _within(admitted, inp.set):
-                    assert inp.set is not None
+                if (
+                    isinstance(admitted, SetSpec)
+                    and inp.set is not None
+                    and not inp.set.contains(admitted, _components(inp.type))
+                ):
                     self.error(
                         BAD_OPTION_VALUE,
                         f"the admitted set {admitted.describe()} is not inside the physical set"
@@ -1204,14 +1201,10 @@ class Checker:
         )
 
 
-def _within(inner: SetSpec, outer: SetSpec | None) -> bool:
-    """Whether box/interval ``inner`` lies in ``outer`` (balls and unbounded sets: trusted)."""
-    if outer is None or inner.kind == "ball" or outer.kind == "ball":
-        return True
-    return all(
-        lo_o <= lo_i and hi_i <= hi_o
-        for lo_i, hi_i, lo_o, hi_o in zip(inner.lo, inner.hi, outer.lo, outer.hi, strict=True)
-    )
+def _components(t: T.Type) -> int:
+    """How many components a value of type ``t`` has (1 for a scalar)."""
+    shape = T.shape(t)
+    return shape[0] if shape else 1
 
 
 def _assignable(value: T.Type, target: T.Type) -> bool:
@@ -1926,8 +1919,3 @@ def _signal_in_param(d: Diagnostic, param: str, signals: set[str]) -> Diagnostic
         d.primary,
         help="use `let` for values computed from signals",
     )
-
-
-def _widen(values: tuple[float, ...], n: int) -> tuple[float, ...]:
-    """Per-component bounds: one value for all components is repeated ``n`` times."""
-    return values * n if len(values) == 1 else values
