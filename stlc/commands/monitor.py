@@ -55,7 +55,14 @@ def run(args: argparse.Namespace) -> int:
     from stlc.passes.check import lower_spec
     from stlc.passes.typecheck import suggest
     from stlc.robustness.compile import UNDEFINED_ROBUSTNESS, Robustness
-    from stlc.traces import TRACE_TOO_SHORT, check_length, check_values, read_csv, write_csv
+    from stlc.traces import (
+        TRACE_DT_MISMATCH,
+        TRACE_TOO_SHORT,
+        check_length,
+        check_values,
+        read_csv,
+        write_csv,
+    )
 
     program: Any = load_checked(args.spec_file, args.format)
     if args.signal_out == "-":  # `--trace -` reads stdin, but stdout carries the report
@@ -95,7 +102,19 @@ def run(args: argparse.Namespace) -> int:
                 types.setdefault(sig.name, sig.type)
     expected = {name: T.shape(typ) for name, typ in types.items()}
     required = sorted({sig for sp in chosen for sig in sp.signals})
-    declared_dt = next((sp.dt for sp in chosen if sp.dt is not None), program.dt)
+    periods = [sp for sp in chosen if sp.dt is not None]
+    declared_dt = periods[0].dt if periods else program.dt
+    for sp in periods[1:]:  # one trace has one period: the chosen specs must agree on it
+        if abs(sp.dt - periods[0].dt) > 1e-12 * periods[0].dt:
+            raise StlcError(
+                diagnostic(
+                    TRACE_DT_MISMATCH,
+                    f"spec `{sp.name}` declares dt = {sp.dt:g} s and spec `{periods[0].name}`"
+                    f" dt = {periods[0].dt:g} s: one trace has one sampling period",
+                    sp.span,
+                    help="monitor the specs of each period on their own, with --spec",
+                )
+            )
     enums = {name: typ.members for name, typ in types.items() if isinstance(typ, T.EnumT)}
     trace = read_csv(args.trace, expected, required, declared_dt, enums)
     check_values(trace, types)

@@ -1074,3 +1074,35 @@ def test_a_member_named_like_a_number_is_the_member(
     for cells in (("nan", "nan", "nan"), ("nan", "1", "nan")):
         data.write_text("time,m\n" + "".join(f"{t},{c}\n" for t, c in enumerate(cells)))
         assert main(["monitor", str(spec), "--trace", str(data)]) == 0, capsys.readouterr()
+
+
+TWO_PERIODS = """system a {
+  param dt = 0.1 s
+  state x: real
+  dynamics discrete(dt) { x' = x }
+}
+system b {
+  param dt = 0.2 s
+  state x: real
+  dynamics discrete(dt) { x' = x }
+}
+spec sa on a = always[0, 1 s] (x < 0.5)
+spec sb on b = always[0, 1 s] (x < 0.5)
+"""
+
+
+@pytest.mark.parametrize(
+    "chosen", [[], ["--spec", "sa", "--spec", "sb"], ["--spec", "sb", "--spec", "sa"]]
+)
+def test_specs_of_two_periods_cannot_share_a_trace(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], chosen: list[str]
+) -> None:
+    """Only the first chosen spec's dt was checked: `sb` (0.2 s) was evaluated on a 0.1 s
+    trace, its 1 s window read as 10 samples, and reported violated."""
+    rows = "time,x\n" + "".join(f"{k / 10},{0.9 if k == 7 else 0}\n" for k in range(11))
+    spec, csv_path = _spec_and_trace(tmp_path, TWO_PERIODS, rows)
+    assert main(["monitor", spec, "--trace", csv_path, *chosen]) == 2
+    err = capsys.readouterr().err
+    assert "error[trace-dt-mismatch]" in err and "one trace has one sampling period" in err
+    assert main(["monitor", spec, "--trace", csv_path, "--spec", "sa"]) == 1
+    assert main(["monitor", spec, "--trace", csv_path, "--spec", "sb"]) == 2
