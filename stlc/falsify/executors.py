@@ -122,7 +122,9 @@ class ProcessExecutor(ExecutorBase):
             # without re-importing numpy (has no effect once this process's server is running)
             context.set_forkserver_preload(list(_PRELOAD))
         self._workers = workers
-        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+        self._pool = ProcessPoolExecutor(
+            max_workers=workers, mp_context=context, initializer=_ignore_interrupts
+        )
 
     @property
     def parallelism(self) -> int:
@@ -131,6 +133,11 @@ class ProcessExecutor(ExecutorBase):
     def map(self, fn: BatchFn, batches: Sequence[FloatArray]) -> list[FloatArray]:
         try:
             results = list(self._pool.map(_Guarded(fn), batches))
+        except KeyboardInterrupt:
+            # a terminal's Ctrl-C reaches the workers too; they ignore it (no traceback from
+            # each) and are stopped here, without waiting for their batches
+            self._stop()
+            raise
         except BrokenProcessPool as err:
             raise fail(
                 WORKER_FAILED,
@@ -142,6 +149,22 @@ class ProcessExecutor(ExecutorBase):
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def _stop(self) -> None:
+        """End the workers at once (an interrupt: their running batches are dropped)."""
+        processes = dict(getattr(self._pool, "_processes", None) or {})
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes.values():
+            process.terminate()
+        for process in processes.values():
+            process.join(5)
+
+
+def _ignore_interrupts() -> None:
+    """A worker's initializer: SIGINT is the parent's to handle."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class DaskExecutor(ExecutorBase):

@@ -841,3 +841,31 @@ def test_a_folder_where_the_trace_goes_is_refused_before_the_search(
     rc, report = _json_run(capsys, *PIECEWISE_CONSTANT, "--out", str(tmp_path))
     (diag,) = report["diagnostics"]
     assert rc == 2 and diag["code"] == "cannot-write" and "where a folder is" in diag["message"]
+
+
+def test_ctrl_c_with_workers_prints_no_worker_tracebacks(tmp_path: Path) -> None:
+    """A terminal sends Ctrl-C to the whole process group: each worker printed its own
+    KeyboardInterrupt traceback, and the parent waited for their batches."""
+    import signal
+    import time
+
+    cmd = [sys.executable, "-m", "stlc", "falsify", str(ROOT / "specs/robots.stl")]
+    cmd += ["--budget", "1000000", "--minimize", "--workers", "2", "--out", str(tmp_path)]
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        cwd=tmp_path,
+        # as from a terminal: a background job (CI's shell) would inherit SIGINT ignored
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    time.sleep(6)  # the workers are running batches by then
+    os.killpg(proc.pid, signal.SIGINT)
+    started = time.monotonic()
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert err.decode().strip().splitlines()[-1] == "stlc: interrupted"
+    assert "Traceback" not in err.decode()
+    assert time.monotonic() - started < 10
