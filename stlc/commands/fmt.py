@@ -35,8 +35,9 @@ def register(sub: Any) -> None:
 
 
 def expand(paths: list[str]) -> list[str]:
-    """``paths`` with each folder replaced by the ``.stl`` files under it, sorted (hidden
-    folders and files skipped); files and ``-`` are kept as given."""
+    """``paths`` with each folder replaced by the regular ``.stl`` files under it, sorted
+    (hidden folders and files skipped, and FIFOs or devices named ``.stl``); files and ``-``
+    are kept as given."""
     import os
 
     out: list[str] = []
@@ -48,13 +49,29 @@ def expand(paths: list[str]) -> list[str]:
         for root, dirs, files in os.walk(path):
             dirs[:] = [d for d in dirs if not d.startswith(".")]
             found += [
-                os.path.join(root, f) for f in files if f.endswith(".stl") and not f.startswith(".")
+                os.path.join(root, f)
+                for f in files
+                if f.endswith(".stl") and not f.startswith(".") and _regular(os.path.join(root, f))
             ]
         out += sorted(found)
     return out
 
 
+def _regular(path: str) -> bool:
+    import os
+    import stat
+
+    try:
+        return stat.S_ISREG(os.stat(path).st_mode)
+    except OSError:
+        return False
+
+
 def run(args: argparse.Namespace) -> int:
+    import errno
+    import os
+    import stat
+
     from stlc.commands._common import emit_diagnostics
     from stlc.diagnostics import StlcError
     from stlc.output import write_atomic
@@ -85,6 +102,8 @@ def run(args: argparse.Namespace) -> int:
                 stream.detach()
         else:
             try:
+                if not stat.S_ISREG(os.stat(path).st_mode):  # a FIFO's open blocks for ever
+                    raise OSError(errno.EINVAL, "not a regular file", path)
                 with open(path, encoding="utf-8") as fh:
                     text, newline = read_lines(fh)  # CRLF from Windows editors is kept
             except (OSError, UnicodeDecodeError) as exc:

@@ -492,3 +492,15 @@ def test_formatting_that_would_lose_a_comment_is_an_internal_error(
     out, diags = format_text("signal x: real  // kept?\n", "c.stl")
     assert out is None and diags[0].code == "internal-error"
     assert "would change its comments" in diags[0].message
+
+
+def test_fmt_refuses_a_fifo_and_a_folder_run_skips_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`stlc fmt fifo.stl` blocked for ever in open(), and so did a folder holding one."""
+    os.mkfifo(tmp_path / "fifo.stl")
+    assert main(["fmt", str(tmp_path / "fifo.stl")]) == 2
+    assert "not a regular file" in capsys.readouterr().err
+    (tmp_path / "a.stl").write_text("spec   a = true\n", encoding="utf-8")
+    assert main(["fmt", str(tmp_path)]) == 0
+    assert (tmp_path / "a.stl").read_text(encoding="utf-8") == "spec a = true\n"
