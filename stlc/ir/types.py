@@ -87,6 +87,11 @@ def shape(t: Type) -> tuple[int, ...]:
     return (t.dim,) if isinstance(t, VecT) else ()
 
 
+#: the most components a declared ``vecN`` may have (a vec of 10^6 took 32 s to compile, and
+#: one of 10^20 overflowed)
+MAX_DIM = 10_000
+
+
 def parse_type_name(name: str) -> Type | None:
     """The built-in type called ``name`` (``real``, ``bool``, ``int``, ``vecN``), or None."""
     if name == "real":

@@ -445,6 +445,15 @@ class Checker:
             case S.EnumType(members=members):
                 return T.EnumT("enum{" + ",".join(members) + "}", members)
             case S.NamedType(name=name):
+                if name.startswith("vec") and name[3:].isdigit() and int(name[3:]) > T.MAX_DIM:
+                    self.error(
+                        UNKNOWN_TYPE,
+                        f"`{name}` has more components than stlc takes ({T.MAX_DIM})",
+                        t.span,
+                        help="a vector signal is simulated and monitored as one array per"
+                        f" sample: use vec1 to vec{T.MAX_DIM}",
+                    )
+                    return None
                 builtin = T.parse_type_name(name)
                 if builtin is not None:
                     return builtin
