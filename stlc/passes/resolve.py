@@ -121,11 +121,18 @@ class Loader:
         self.modules: dict[str, LoadedModule] = {}
         self.diagnostics: list[Diagnostic] = []
         self._stack: list[str] = []
+        #: the first path each file was loaded by, by its real path: `D.stl` and
+        #: `../here/D.stl` (or a link) are one module, whatever the working folder
+        self._by_real: dict[str, str] = {}
 
     def load(self, path: str, text: str | None = None, at: Span | None = None) -> LoadedModule:
         key = os.path.normpath(path)
         if key in self.modules:
             return self.modules[key]
+        real = os.path.realpath(key)
+        if text is None and real in self._by_real:
+            return self.modules[self._by_real[real]]
+        self._by_real.setdefault(real, key)
         if text is None:
             try:
                 text = self.reader(key)
