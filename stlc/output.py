@@ -19,10 +19,11 @@ CANNOT_WRITE = code("cannot-write", "an output folder or file cannot be created 
 
 
 def json_number(x: float) -> float | str:
-    """Finite floats as numbers; infinities as the strings "inf" / "-inf" (JSON has none)."""
+    """Finite floats as numbers (-0.0 as 0.0, as `stlc monitor` prints it); infinities as the
+    strings "inf" / "-inf" (JSON has none)."""
     if math.isinf(x):
         return "inf" if x > 0 else "-inf"
-    return x
+    return x + 0.0
 
 
 @contextmanager

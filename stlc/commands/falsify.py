@@ -230,7 +230,7 @@ def run(args: argparse.Namespace) -> int:
         "spec": spec.name,
         "system": spec.system,
         "falsified": bool(result.falsified),
-        "robustness": float(result.best_value),
+        "robustness": float(result.best_value) + 0.0,  # -0.0 as 0.0, as monitor gives it
         "simulations": int(result.simulations),
         "seconds": round(seconds, 4),
         "counterexample": counterexample,

@@ -869,3 +869,17 @@ def test_ctrl_c_with_workers_prints_no_worker_tracebacks(tmp_path: Path) -> None
     assert err.decode().strip().splitlines()[-1] == "stlc: interrupted"
     assert "Traceback" not in err.decode()
     assert time.monotonic() - started < 10
+
+
+def test_a_zero_robustness_is_printed_as_0_not_minus_0(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """falsify printed `"robustness": -0.0` where monitor prints 0.0 for the same run."""
+    spec = tmp_path / "z.stl"
+    spec.write_text(
+        "system z {\n  param dt = 0.1 s\n  state x: real\n  dynamics discrete(dt) { x' = x }\n"
+        "  init { x == 0.5 }\n}\nspec eq on z = always[0, 1 s] (x == 0.5)\n"
+    )
+    assert main(["falsify", str(spec), "--format", "json", "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert '"robustness": 0.0' in out and "-0.0" not in out
