@@ -45,6 +45,12 @@ class SetSpec:
             return f"[{lo:g}, {hi:g}]" + ("" if len(self.lo) == 1 else f"^{len(self.lo)}")
         return " x ".join(f"[{lo:g}, {hi:g}]" for lo, hi in zip(self.lo, self.hi, strict=True))
 
+    @property
+    def bounded(self) -> bool:
+        """Whether every bound is finite (`[-inf, 1]` is a set, but none to search)."""
+        values = (*self.lo, *self.hi, *self.centre, self.radius)
+        return all(math.isfinite(v) for v in values)
+
     def bounds(self, n: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """The ``n`` per-component bounds of a box or interval (one given for all is
         repeated); of a ball, its bounding box."""

@@ -1379,6 +1379,15 @@ class SystemChecker:
                     help="falsification needs a set: `input u: real in [lo, hi]`",
                     severity=Severity.WARNING,
                 )
+            elif inp.set is not None and not inp.set.bounded:
+                self.error(
+                    UNBOUNDED_INPUT,
+                    f"input `{inp.name}` has an unbounded set, {inp.set.describe()}",
+                    inp.span,
+                    help="falsification searches the set: give finite limits, or a check's"
+                    f" `search {inp.name} in [lo, hi]`",
+                    severity=Severity.WARNING,
+                )
         lets = self._lets([it for it in items if isinstance(it, S.Let)])
         dynamics = self._dynamics([it for it in items if isinstance(it, S.Dynamics)], states)
         init = self._init([it for it in items if isinstance(it, S.Init)], lets, states)

@@ -52,6 +52,16 @@ def set_box(
                 severity=Severity.ERROR,
             )
         )
+    if not spec.bounded:
+        raise StlcError(
+            diagnostic(
+                "unbounded-input",
+                f"input `{name}`'s set {spec.describe()} is unbounded: there is no box to search",
+                span,
+                help=f"give `{name}` finite limits, or `search {name} in [lo, hi]` in a check",
+                severity=Severity.ERROR,
+            )
+        )
     if spec.kind == "ball":
         c = np.asarray(spec.centre, dtype=np.float64)
         return c - spec.radius, c + spec.radius

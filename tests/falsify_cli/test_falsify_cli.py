@@ -238,6 +238,7 @@ def test_executors_agree(tmp_path: Path) -> None:
         ([str(DATA / "ext_wrong_shape.stl")], "extern-bad-output"),
         ([str(DATA / "empty_init.stl")], "init-empty"),
         ([str(DATA / "unbounded.stl")], "unbounded-input"),  # a warning to compile, fatal here
+        ([str(DATA / "unbounded_inf.stl")], "unbounded-input"),  # was bad-search-space, unplaced
         ([str(PLANTED), "--spec", "low", "--dwell", "5"], "bad-parameterisation"),
         ([str(PLANTED), "--spec", "low", "--snap", "0.5"], "bad-search-space"),
         ([*PIECEWISE_CONSTANT, "--dwell", "-5"], "bad-parameterisation"),
