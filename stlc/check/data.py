@@ -48,7 +48,7 @@ def load_positives(
     options = dict(src.options)
     if src.extern is not None:
         module, _, function = src.extern.partition(":")
-        fn = load_callable(module, function, src.module_path, announce=announce)
+        fn = load_callable(module, function, src.module_path, announce=announce, span=src.span)
         try:
             raw: Mapping[str, Any] = fn(rng, **options)
         except (Exception, SystemExit) as exc:  # user code: any failure becomes a diagnostic

@@ -79,7 +79,11 @@ def check_budget(budget: int | None) -> None:
     if budget is not None and budget < 1:
         from stlc.falsify.optimizers.base import BAD_BUDGET
 
-        raise fail(BAD_BUDGET, f"--budget must be at least 1, not {budget}")
+        raise fail(
+            BAD_BUDGET,
+            f"--budget must be at least 1, not {budget}",
+            help="the budget is a number of simulations; leave it out for the falsifier's own",
+        )
 
 
 def prepare_out_dir(path: str) -> str:

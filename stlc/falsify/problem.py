@@ -219,6 +219,7 @@ class FalsificationProblem:
             raise fail(
                 UNBOUNDED_HORIZON,
                 f"spec `{spec.name}` has no finite horizon to simulate",
+                spec.span,
                 help="bound its temporal operators (`always[0, 10 s]`) or set the falsifier's"
                 " `horizon = ...`",
             )

@@ -20,7 +20,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-from stlc.diagnostics import code, fail
+from stlc.diagnostics import Span, code, fail
 
 EXTERN_IMPORT_FAILED = code("extern-import-failed", "an extern module that fails to import")
 EXTERN_MISSING_FUNCTION = code("extern-missing-function", "an extern module without the function")
@@ -36,9 +36,10 @@ def load_callable(
     module_path: str | None,
     *,
     announce: Callable[[str], None] | None = None,
+    span: Span | None = None,
 ) -> Callable[..., Any]:
     """Import ``module`` (from ``module_path`` when it lies beside the spec) and return
-    ``module.function``; failures become diagnostics."""
+    ``module.function``; failures become diagnostics at ``span``, the extern's declaration."""
     key = (module_path, module)
     mod = _LOADED.get(key)
     if mod is None:
@@ -68,6 +69,7 @@ def load_callable(
                 EXTERN_IMPORT_FAILED,
                 f"extern module `{where}` failed to import: {type(exc).__name__}: {exc}"
                 + (f" (raised at {line})" if line else ""),
+                span,
                 help=f"run `{how}` to see the full traceback",
             ) from None
         _LOADED[key] = mod
@@ -84,6 +86,7 @@ def load_callable(
         raise fail(
             EXTERN_MISSING_FUNCTION,
             f"extern module `{module}` has no function `{function}`",
+            span,
             help="it defines " + ", ".join(names[:10]) if names else None,
         )
     return fn  # type: ignore[no-any-return]

@@ -203,7 +203,9 @@ class Simulator:
             loaded = []
             outputs = {s.name: s for s in self.system.control_outputs}
             for c in self.system.controls:
-                fn = load_callable(c.module, c.function, c.module_path, announce=self.announce)
+                fn = load_callable(
+                    c.module, c.function, c.module_path, announce=self.announce, span=c.span
+                )
                 batched = bool(getattr(fn, "batched", True))
                 loaded.append(
                     _Control(

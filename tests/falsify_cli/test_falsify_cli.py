@@ -884,3 +884,20 @@ def test_a_zero_robustness_is_printed_as_0_not_minus_0(
     assert main(["falsify", str(spec), "--format", "json", "--out", str(tmp_path / "o")]) == 0
     out = capsys.readouterr().out
     assert '"robustness": 0.0' in out and "-0.0" not in out
+
+
+@pytest.mark.parametrize(
+    ("spec", "code", "line"),
+    [
+        ("ext_missing_function.stl", "extern-missing-function", 6),
+        ("ext_bad_import.stl", "extern-import-failed", 6),
+        ("unbounded_horizon.stl", "unbounded-horizon", 13),
+    ],
+)
+def test_extern_and_horizon_diagnostics_point_at_their_declaration(
+    spec: str, code: str, line: int, tmp_path: Path, capsys: Any
+) -> None:
+    """These had no location, though the extern's or the spec's declaration is known."""
+    assert main(["falsify", str(DATA / spec), "--out", str(tmp_path), "--format", "json"]) == 2
+    (diag,) = json.loads(capsys.readouterr().out)["diagnostics"]
+    assert (diag["code"], diag["line"]) == (code, line)
