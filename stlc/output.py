@@ -150,7 +150,13 @@ def write_atomic(path: str, data: str | bytes) -> None:
             with os.fdopen(fd, "w", encoding="utf-8") as ft:
                 ft.write(data)
         if os.path.exists(path):
-            os.chmod(tmp, os.stat(path).st_mode & 0o7777)
+            old = os.stat(path)
+            os.chmod(tmp, old.st_mode & 0o7777)
+            if (old.st_uid, old.st_gid) != (os.getuid(), os.getgid()):
+                # root formatting a user's file left it root's (their own file unreadable to
+                # them under 0600); anyone else may not give a file away, and keeps it
+                with suppress(OSError):
+                    os.chown(tmp, old.st_uid, old.st_gid)
         else:
             os.chmod(tmp, 0o644)
         os.replace(tmp, path)

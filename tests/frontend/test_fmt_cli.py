@@ -504,3 +504,16 @@ def test_fmt_refuses_a_fifo_and_a_folder_run_skips_one(
     (tmp_path / "a.stl").write_text("spec   a = true\n", encoding="utf-8")
     assert main(["fmt", str(tmp_path)]) == 0
     assert (tmp_path / "a.stl").read_text(encoding="utf-8") == "spec a = true\n"
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="only root may give a file to another user")
+def test_fmt_in_place_keeps_the_file_s_owner(tmp_path: Path) -> None:
+    """Run as root, the rename left a user's file root's: under 0600 they lost it."""
+    f = tmp_path / "a.stl"
+    f.write_text("spec   a = true\n", encoding="utf-8")
+    os.chown(f, 1234, 1234)
+    os.chmod(f, 0o600)
+    assert main(["fmt", str(f)]) == 0
+    st = f.stat()
+    assert (st.st_uid, st.st_gid, st.st_mode & 0o777) == (1234, 1234, 0o600)
+    assert f.read_text(encoding="utf-8") == "spec a = true\n"
