@@ -278,6 +278,28 @@ class _Out:
             self.lines.append(indent + c.text)
             self.last_end = c.span.end
 
+    def _rows_match(self, first_line: int, count: int) -> bool:
+        """Whether the last ``count`` printed lines hold the code of source lines
+        ``first_line`` on, line for line (spacing aside): only then does a comment keep its
+        source line's row. Equal counts alone put the comments of a call broken at other
+        commas against the wrong arguments."""
+        if self.source is None:
+            return True
+        lines = self.source.split("\n")
+        start = sum(len(line) + 1 for line in lines[: first_line - 1])
+        chars = list("\n".join(lines[first_line - 1 : first_line - 1 + count]))
+        for c in self.comments:  # those on the lines, a trailing one after the end too
+            if c.span.start - start >= len(chars):
+                break
+            for i in range(max(c.span.start - start, 0), min(c.span.end - start, len(chars))):
+                if chars[i] != "\n":
+                    chars[i] = " "
+        code = "".join(chars).split("\n")
+        printed = self.lines[len(self.lines) - count :]
+        return len(code) == len(printed) and all(
+            "".join(a.split()) == "".join(b.split()) for a, b in zip(code, printed, strict=True)
+        )
+
     def trailing(
         self,
         end_line: int | None,
@@ -309,6 +331,7 @@ class _Out:
             and end_line is not None
             and end_line - first_line + 1 == count
             and not spans_lines
+            and self._rows_match(first_line, count)
         )
         while self.comments and (
             (until is not None and self.comments[0].span.start < until)

@@ -517,3 +517,24 @@ def test_fmt_in_place_keeps_the_file_s_owner(tmp_path: Path) -> None:
     st = f.stat()
     assert (st.st_uid, st.st_gid, st.st_mode & 0o777) == (1234, 1234, 0o600)
     assert f.read_text(encoding="utf-8") == "spec a = true\n"
+
+
+def test_a_call_broken_at_other_commas_keeps_no_comment_on_a_wrong_argument() -> None:
+    """The printed call had as many lines as the source, so each comment took its source
+    line's row: `budget = 1000,  // tuned on the lane-change study:`, a comment about
+    control_points. Rows keep comments only when they hold their source line's code."""
+    text = (
+        "falsifier for s = cross_entropy(budget = 1000, // small budget for CI\n"
+        "  // tuned on the lane-change study:\n"
+        "  control_points = 10,\n"
+        "  // more samples per batch:\n"
+        "  population = 50,\n"
+        "  // a smooth input:\n"
+        "  interpolation = piecewise_linear, seed_offset_with_a_long_name = 12345678)\n"
+    )
+    out, diags = format_text(text, "c.stl")
+    assert out is not None and not diags
+    for line in out.splitlines():
+        code, _, comment = line.partition("//")
+        assert not (code.strip() and comment), line  # each comment on its own line
+    assert format_text(out, "c.stl")[0] == out
