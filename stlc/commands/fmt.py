@@ -129,7 +129,12 @@ def run(args: argparse.Namespace) -> int:
         if out == text:
             continue
         if args.diff:
-            _write_utf8(_unified_diff(text, out, path))
+            # in the file's own line endings and byte-order mark, so that `patch` applies it
+            _write_utf8(
+                _unified_diff(
+                    bom + text.replace("\n", newline), bom + out.replace("\n", newline), path
+                )
+            )
         if args.check:
             sys.stderr.write(f"would reformat {path}\n")
             status = max(status, 1)

@@ -538,3 +538,21 @@ def test_a_call_broken_at_other_commas_keeps_no_comment_on_a_wrong_argument() ->
         code, _, comment = line.partition("//")
         assert not (code.strip() and comment), line  # each comment on its own line
     assert format_text(out, "c.stl")[0] == out
+
+
+@pytest.mark.parametrize(("bom", "newline"), [("", "\r\n"), ("\ufeff", "\n"), ("\ufeff", "\r\n")])
+def test_fmt_diff_of_crlf_or_bom_files_is_a_patch_for_them(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], bom: str, newline: str
+) -> None:
+    """The diff was of the text with `\\n` endings and no byte-order mark: `patch` refused
+    it on the file itself (different line endings, or line 1 not matching)."""
+    path = tmp_path / "f.stl"
+    path.write_bytes((bom + "signal x:real\nspec a=x>0\n").replace("\n", newline).encode())
+    assert main(["fmt", "--diff", str(path)]) == 0
+    diff = capsys.readouterr().out
+    assert f"+{bom}signal x: real{newline}" in diff
+    if shutil.which("patch"):
+        (tmp_path / "d.patch").write_bytes(diff.encode())
+        subprocess.run(["patch", "-s", str(path), str(tmp_path / "d.patch")], check=True)
+        want = (bom + "signal x: real\nspec a = x > 0\n").replace("\n", newline)
+        assert path.read_bytes() == want.encode()
