@@ -476,7 +476,8 @@ def check_values(trace: Trace, types: Mapping[str, object]) -> None:
                 f"{trace.path}: row {r + 2}, column `{name}` is {float(values[r]):g}, not a value"
                 f" of its type {typ}",
                 cell_span(trace.path, r + 1, trace.column_of(name)),
-                help=f"a `{typ}` signal is written as {want}",
+                help=f"{'an' if str(typ)[:1] in 'aeiou' else 'a'} `{typ}` signal is written as"
+                f" {want}",
             )
 
 

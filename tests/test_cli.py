@@ -314,3 +314,14 @@ def test_a_negative_number_with_an_exponent_is_a_value_not_an_option(capsys: Any
     assert main(["certify", "--samples", "10", "--dim", "2", "--beta", "-1e-6"]) == 2
     err = capsys.readouterr().err
     assert "error[certify-bad-beta]" in err and "-1e-06" in err
+
+
+@pytest.mark.parametrize("command", ["falsify", "check"])
+def test_an_empty_out_folder_is_a_usage_error_not_the_default(
+    command: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`--out ""` silently wrote to the default SPEC.falsify/ or SPEC.check/ folder."""
+    with pytest.raises(SystemExit) as exit_:
+        main([command, "specs/robots.stl", "--out", ""])
+    assert exit_.value.code == 2
+    assert "error[usage-error]: argument --out: an empty path" in capsys.readouterr().err

@@ -366,7 +366,10 @@ class CheckLoop:
     # ---------------------------------------------------------------- pieces
     def fingerprint(self) -> str:
         """Identifies the inputs of a run, so a checkpoint is only resumed by the same run."""
+        from stlc import __version__
+
         h = hashlib.sha256()
+        h.update(f"stlc {__version__}\n".encode())  # another version may compute otherwise
         for path in sorted(self.program.sources):
             h.update(path.encode())
             h.update(self.program.sources[path].encode())

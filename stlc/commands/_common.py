@@ -26,6 +26,16 @@ def duration_arg(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{exc}: give seconds, as 5 or `5 s`") from None
 
 
+def folder_arg(text: str) -> str:
+    """A command-line output folder: any path but the empty one (`--out ""` is a slip, not
+    the default folder)."""
+    import argparse
+
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path: name a folder, or leave --out out")
+    return text
+
+
 def int_at_least(low: int) -> Callable[[str], int]:
     """An argparse type: an integer >= ``low``; anything else is a usage error (exit 2)."""
 

@@ -14,7 +14,7 @@ import sys
 import time
 from typing import Any
 
-from stlc.commands._common import positive_int_arg, seed_arg
+from stlc.commands._common import folder_arg, positive_int_arg, seed_arg
 from stlc.diagnostics import code, plural
 
 UNKNOWN_CHECK = code("unknown-check", "a check name the file does not declare")
@@ -45,6 +45,7 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--out",
         default=None,
+        type=folder_arg,
         metavar="DIR",
         help="output folder (default: SPEC.check/ beside the spec)",
     )

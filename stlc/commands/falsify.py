@@ -13,7 +13,7 @@ import sys
 import time
 from typing import Any
 
-from stlc.commands._common import duration_arg, positive_int_arg, seed_arg
+from stlc.commands._common import duration_arg, folder_arg, positive_int_arg, seed_arg
 from stlc.diagnostics import Severity, StlcError, code
 
 NO_PLOT = code(
@@ -101,6 +101,7 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--out",
         default=None,
+        type=folder_arg,
         metavar="DIR",
         help="where counterexamples are written (default: SPEC.falsify/ beside the spec)",
     )

@@ -203,3 +203,20 @@ def test_resuming_with_fewer_iterations_than_were_run_is_refused(
     assert code == 2 and report is not None
     assert report["diagnostics"][0]["code"] == "bad-checkpoint"
     assert "holds 2 iterations" in report["diagnostics"][0]["message"]
+
+
+def test_a_checkpoint_of_another_stlc_version_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The fingerprint held the sources, data, externs, check, seed and settings but not the
+    version, though cli.md says another version's checkpoint is bad-checkpoint."""
+    import stlc
+
+    _full("safe.stl", tmp_path, capsys, "--iterations", "1")
+    monkeypatch.setattr(stlc, "__version__", stlc.__version__ + ".other")
+    code, report = run_cli(
+        ["check", str(HERE / "safe.stl"), "--out", str(tmp_path), "--format", "json", "--resume"],
+        capsys,
+    )
+    assert code == 2 and report is not None
+    assert report["diagnostics"][0]["code"] == "bad-checkpoint"
