@@ -295,7 +295,8 @@ def _keep_inputs(
         *([str(data)] if data else []),
     ]
     plot = f"{check.name}.bound.png"
-    fixed = ("positives.csv", "report.json", f"{check.name}.assume.stl", plot)
+    checkpoint = f".{check.name}.checkpoint.pkl"  # CheckLoop.checkpoint_path, saved each iteration
+    fixed = ("positives.csv", "report.json", f"{check.name}.assume.stl", plot, checkpoint)
     # the counterexamples' names depend on the run (iteration N, up to the limit): a folder
     # named like one would stop the run after its whole loop, and an input named like one,
     # in the out folder, would be replaced or removed as a stale output

@@ -220,3 +220,17 @@ def test_a_checkpoint_of_another_stlc_version_is_refused(
     )
     assert code == 2 and report is not None
     assert report["diagnostics"][0]["code"] == "bad-checkpoint"
+
+
+def test_a_folder_where_the_checkpoint_goes_is_refused_before_the_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """It failed at the first checkpoint save, after iteration 1 had simulated."""
+    (tmp_path / ".drift.checkpoint.pkl").mkdir()
+    code, report = run_cli(
+        ["check", str(HERE / "unsafe.stl"), "--out", str(tmp_path), "--format", "json"], capsys
+    )
+    assert code == 2 and report is not None
+    (diag,) = report["diagnostics"]
+    assert diag["code"] == "cannot-write" and ".drift.checkpoint.pkl" in diag["message"]
+    assert "where a folder is" in diag["message"]
