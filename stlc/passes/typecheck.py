@@ -181,15 +181,16 @@ def _whole(typed: Typed) -> bool:
 
 
 def equality_warnings(formula: C.Formula | None, elab: Elaborator) -> list[Diagnostic]:
-    """The ``real-equality`` warnings of ``elab`` whose predicate occurs in ``formula`` under an
-    even number of negations: ``not (x == y)`` scores ``|x - y|``, which can be robust."""
+    """The ``real-equality`` warnings of ``elab`` whose predicate means an equality in
+    ``formula``: an ``==`` under an even number of negations, or a ``!=`` under an odd one
+    (``not (x != y)``); ``not (x == y)`` scores ``|x - y|``, which can be robust."""
     positive: set[int] = set()
+    negative: set[int] = set()
 
     def walk(f: C.Formula, sign: bool) -> None:
         match f:
             case C.Pred():
-                if sign:
-                    positive.add(id(f))
+                (positive if sign else negative).add(id(f))
             case C.Not(arg=arg):
                 walk(arg, not sign)
             case C.And(args=args) | C.Or(args=args):
@@ -203,7 +204,9 @@ def equality_warnings(formula: C.Formula | None, elab: Elaborator) -> list[Diagn
 
     if formula is not None:
         walk(formula, True)
-    return [d for pred, d in elab.equality_lints if id(pred) in positive]
+    return [
+        d for pred, d, equal in elab.equality_lints if id(pred) in (positive if equal else negative)
+    ]
 
 
 def _scalar_constant(typed: Typed) -> float | None:
@@ -278,7 +281,9 @@ class Elaborator:
         self.where = where
         self.diagnostics: list[Diagnostic] = []
         #: `==` predicates between reals and their warning, for :func:`equality_warnings`
-        self.equality_lints: list[tuple[C.Pred, Diagnostic]] = []
+        #: with whether the predicate is an `==` (reported where it is not negated) or a `!=`
+        #: (where it is)
+        self.equality_lints: list[tuple[C.Pred, Diagnostic, bool]] = []
 
     # ---------------------------------------------------------------- helpers
     def error(
@@ -1336,11 +1341,28 @@ class Elaborator:
                                 e.span,
                                 help="compare with a tolerance, `abs(a - b) <= 0.01`",
                             ),
+                            True,
                         )
                     )
                 return pred
             case _:  # "!="
-                return C.Pred(C.Op("abs", (sub(a.expr, b.expr),)), e.span)
+                pred = C.Pred(C.Op("abs", (sub(a.expr, b.expr),)), e.span)
+                signals = C.signals_of(a.expr) or C.signals_of(b.expr)
+                if signals and self.where == "a spec" and not (_whole(a) and _whole(b)):
+                    self.equality_lints.append(
+                        (
+                            pred,
+                            diagnostic(
+                                REAL_EQUALITY,
+                                "a negated `!=` between reals is `==`, which scores -|a - b|,"
+                                " never positive: it holds only where both are exactly equal",
+                                e.span,
+                                help="compare with a tolerance, `abs(a - b) <= 0.01`",
+                            ),
+                            False,
+                        )
+                    )
+                return pred
 
     def temporal(
         self, op: str, interval: S.Interval | None, operands: tuple[S.Expr, ...], e: S.Expr
