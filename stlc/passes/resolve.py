@@ -67,7 +67,18 @@ def read_error(path: str, exc: OSError | UnicodeDecodeError, at: Span | None = N
     ``file-not-found`` for the file named on the command line (``at`` None) and
     ``import-not-found`` for an import at ``at``."""
     if isinstance(exc, UnicodeDecodeError):
-        return diagnostic(NOT_STL_FILE, f"`{path}` is not UTF-8 text", at)
+        raw = exc.object if isinstance(exc.object, bytes) else b""
+        prefix = str(raw[: exc.start], "utf-8", "replace").removeprefix("\ufeff")
+        line = prefix.count("\n") + 1
+        column = len(prefix) - (prefix.rfind("\n") + 1) + 1
+        byte = f"0x{raw[exc.start]:02x}" if exc.start < len(raw) else "a byte"
+        return diagnostic(
+            NOT_STL_FILE,
+            f"`{path}` is not UTF-8 text",
+            at,
+            help=f"its first byte that is not UTF-8, {byte}, is at line {line}, column {column};"
+            " save the file as UTF-8",
+        )
     return diagnostic(
         IMPORT_NOT_FOUND if at is not None else FILE_NOT_FOUND,
         f"cannot read `{path}`: {(exc.strerror or 'cannot be read').lower()}",
