@@ -269,6 +269,9 @@ class _Out:
     lines: list[str] = field(default_factory=list)
     trailing_at: dict[int, int] = field(default_factory=dict)  # line index -> code width
     last_end: int = -1  # source offset of the end of the last emitted statement
+    #: the source offsets of the enclosing blocks' closing braces: a comment after a `}` on
+    #: a block's last child's line is the block's (`{ x' = x }  // why`), not the child's
+    closing: list[int] = field(default_factory=list)
 
     def leading(self, start: int | None, indent: str) -> None:
         """Emit own-line comments before offset ``start`` (all remaining when None)."""
@@ -335,7 +338,12 @@ class _Out:
         )
         while self.comments and (
             (until is not None and self.comments[0].span.start < until)
-            or (line_comments and end_line is not None and self.comments[0].span.line == end_line)
+            or (
+                line_comments
+                and end_line is not None
+                and self.comments[0].span.line == end_line
+                and (not self.closing or self.comments[0].span.start < self.closing[-1])
+            )
         ):
             c = self.comments.pop(0)
             if not same_layout and end_line is not None and c.span.line < end_line:
@@ -545,10 +553,16 @@ def _block(
     indent: str,
     after: int | None = None,
 ) -> None:
+    from stlc.diagnostics import Span
+
     span = getattr(node, "span", None)
     _header(out, span, header, indent, items[0] if items else None, after)
-    for child in items:
-        _emit(out, child, indent + INDENT)
+    out.closing.append(span.end - 1 if isinstance(span, Span) else 1 << 62)
+    try:
+        for child in items:
+            _emit(out, child, indent + INDENT)
+    finally:
+        out.closing.pop()
     _close(out, span, indent)
 
 
