@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     from stlc.commands._common import emit_diagnostics
     from stlc.diagnostics import StlcError
     from stlc.output import write_atomic
-    from stlc.syntax.format import format_text, read_lines
+    from stlc.syntax.format import format_text, mixed_endings, read_lines
 
     status = 0
     collected: list[Any] = []  # a JSON run prints them as one object at the end
@@ -86,12 +86,14 @@ def run(args: argparse.Namespace) -> int:
 
     for path in expand(args.files):
         newline = "\n"
+        mixed = False
         if path == "-":  # read as a file is: universal newlines, the ending kept
             import io
 
             stream = io.TextIOWrapper(sys.stdin.buffer, encoding="utf-8", errors="strict")
             try:
                 text, newline = read_lines(stream)
+                mixed = mixed_endings(stream)
             except UnicodeDecodeError as exc:
                 from stlc.passes.resolve import read_error
 
@@ -106,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
                     raise OSError(errno.EINVAL, "not a regular file", path)
                 with open(path, encoding="utf-8") as fh:
                     text, newline = read_lines(fh)  # CRLF from Windows editors is kept
+                    mixed = mixed_endings(fh)
             except (OSError, UnicodeDecodeError) as exc:
                 from stlc.passes.resolve import read_error
 
@@ -126,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
         if path == "-" and not args.check and not args.diff:
             _write_utf8(bom + out.replace("\n", newline))
             continue
-        if out == text:
+        if out == text and not mixed:
             continue
         if args.diff:
             # in the file's own line endings and byte-order mark, so that `patch` applies it
@@ -135,8 +138,11 @@ def run(args: argparse.Namespace) -> int:
                     bom + text.replace("\n", newline), bom + out.replace("\n", newline), path
                 )
             )
+        if args.diff and mixed and out == text:  # the diff of the text alone is empty
+            sys.stderr.write(f"{path}: its mixed line endings would all become \\n\n")
         if args.check:
-            sys.stderr.write(f"would reformat {path}\n")
+            why = " (mixed line endings)" if mixed and out == text else ""
+            sys.stderr.write(f"would reformat {path}{why}\n")
             status = max(status, 1)
         elif not args.diff:
             try:

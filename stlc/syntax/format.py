@@ -19,6 +19,12 @@ def read_lines(stream: TextIO) -> tuple[str, str]:
     return text, ends if ends in ("\r\n", "\r") else "\n"
 
 
+def mixed_endings(stream: TextIO) -> bool:
+    """Whether ``stream``, read by :func:`read_lines`, ended its lines in several ways: its
+    canonical form has ``\n`` alone, so it is not formatted as it stands."""
+    return isinstance(stream.newlines, tuple)
+
+
 def format_text(text: str, file: str | None = None) -> tuple[str | None, list[Any]]:
     """Canonical text of ``text`` (None with diagnostics when it does not parse)."""
     from stlc.diagnostics import INTERNAL_ERROR, diagnostic

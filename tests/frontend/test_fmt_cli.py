@@ -570,3 +570,17 @@ def test_a_comment_after_a_one_line_block_stays_after_its_brace() -> None:
     assert out is not None and not diags
     assert "    x' = x\n  }  // about the dynamics block\n" in out
     assert format_text(out, "b.stl")[0] == out
+
+
+def test_a_file_of_mixed_line_endings_is_not_canonical(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Otherwise formatted, it passed --check and stayed mixed, while one spacing fix made
+    every line `\\n`: the canonical form depended on an unrelated change."""
+    path = tmp_path / "m.stl"
+    path.write_bytes(b"signal x: real\r\nspec a = x > 0\n")
+    assert main(["fmt", "--check", str(path)]) == 1
+    assert "(mixed line endings)" in capsys.readouterr().err
+    assert main(["fmt", str(path)]) == 0
+    assert path.read_bytes() == b"signal x: real\nspec a = x > 0\n"
+    assert main(["fmt", "--check", str(path)]) == 0
