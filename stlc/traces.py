@@ -209,6 +209,8 @@ def read_csv(
     required: Sequence[str] | None = None,
     dt: float | None = None,
     enums: Mapping[str, Sequence[str]] | None = None,
+    *,
+    snapshots: bool = False,
 ) -> Trace:
     """Read ``path`` and check it against the ``expected`` signals (name -> per-sample shape).
 
@@ -216,7 +218,9 @@ def read_csv(
     ``required`` (default: all expected) must be present, each vector with all its components.
     ``dt``, when given, is the declared sampling period the trace must have. ``path`` ``-``
     reads standard input. A column of an enum signal in ``enums`` (name -> its members) may
-    hold a member's name as well as its index (``off`` for 0).
+    hold a member's name as well as its index (``off`` for 0). ``snapshots``: the rows are
+    independent samples (positive data), so the time column, which stlc's own positives.csv
+    writes, is not checked for order or uniform steps.
     """
     try:
         if path == "-":
@@ -345,6 +349,8 @@ def read_csv(
             help="a trace must be complete: fill or drop the sample",
         )
     time = data[:, 0]
+    if snapshots:
+        time = np.arange(time.shape[0], dtype=np.float64)
     if len(time) >= 2:
         steps = np.diff(time)
         if (steps <= 0).any():

@@ -131,7 +131,10 @@ def _read_columns(path: str) -> dict[str, Array]:
             comps[m.group(1)] = max(comps.get(m.group(1), 0), int(m.group(2)) + 1)
     expected.update({k: (n,) for k, n in comps.items()})
     if header[0] == "time":
-        trace = read_csv(path, {k: v for k, v in expected.items() if k != "time"}, [])
+        # snapshots: their times need not be in order, nor evenly spaced
+        trace = read_csv(
+            path, {k: v for k, v in expected.items() if k != "time"}, [], snapshots=True
+        )
         return dict(trace.signals)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # loadtxt's "no data" warning: reported below

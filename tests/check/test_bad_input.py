@@ -583,3 +583,17 @@ def test_a_non_finite_feature_names_the_sample_as_the_data_has_it(
     diag = _first(toy_dir, text.replace("  iterations 2\n", "  iterations 2\n" + holdout), capsys)
     assert diag["code"] == "features-not-finite", diag
     assert "on positive sample 37:" in diag["message"], diag["message"]
+
+
+def test_a_data_file_with_a_time_column_need_not_be_evenly_sampled(tmp_path: Path) -> None:
+    """Positives are snapshots: a time column (which stlc's own positives.csv has) in any
+    order and spacing was trace-non-uniform or trace-time-order."""
+    from stlc.check.data import load_positives
+    from stlc.commands._common import load_checked
+
+    system = load_checked(str(ROOT / "specs" / "robots.stl"), "concise").systems["robots"]
+    rows = ["time,p1[0],p1[1],p2[0],p2[1],pT[0],pT[1],v2[0],v2[1],vT[0],vT[1]"]
+    rows += [f"{t},0,0,1,1,2,2,0.5,{k / 10},0,0" for k, t in enumerate([0, 0.1, 7.3, 2, 2, 11])]
+    (tmp_path / "pos.csv").write_text("\n".join(rows) + "\n")
+    got = load_positives(system, np.random.default_rng(0), path=str(tmp_path / "pos.csv"))
+    np.testing.assert_array_equal(got["v2"][:, 1], np.arange(6) / 10)
