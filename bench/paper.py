@@ -28,7 +28,6 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -88,6 +87,7 @@ def spec_path(case: str, tmp: Path) -> Path:
 def run_case(case: str, seed: int, tmp: Path) -> dict[str, Any]:
     """One ``stlc check`` run in process: its report plus CPU and wall seconds and the result."""
     from stlc.check.loop import CheckLoop
+    from stlc.cli import build_parser
     from stlc.commands._common import load_checked
     from stlc.commands.check import write_outputs
 
@@ -99,7 +99,8 @@ def run_case(case: str, seed: int, tmp: Path) -> dict[str, Any]:
     check = next(iter(program.checks.values()))
     loop = CheckLoop(program, check, seed=seed, out_dir=str(out))
     result = loop.run()
-    args = SimpleNamespace(seed=seed, no_support=False, count_support=False, plot_all=False)
+    # the options `stlc check SPEC --seed S` runs with, from the command's own parser
+    args = build_parser("check").parse_args(["check", str(spec), "--seed", str(seed)])
     report = write_outputs(program, check, result, str(out), args, wall)
     report["cpu"] = time.process_time() - cpu
     report["wall"] = time.perf_counter() - wall

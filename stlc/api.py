@@ -10,6 +10,8 @@ diagnostics) when it has errors. Nothing in a spec file is executed.
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Iterator, Mapping
 from typing import Any
 
@@ -60,16 +62,17 @@ class CompiledSpec:
     def signals(self) -> tuple[str, ...]:
         return self.spec.signals
 
-    def robustness(self, signals: Mapping[str, Any]) -> NDArray[np.float64]:
+    def robustness(self, signals: Mapping[str, Any], *, _depth: int = 0) -> NDArray[np.float64]:
         """The robustness signal ``rho(t)`` for every sample (warns if traces are shorter than
         the horizon). Missing or misshapen signals raise :class:`StlcError`
         (``bad-trace-shape``)."""
         lead = self._lead(signals)
         out = self._guarded(lambda sig: self._program(sig, lead=lead), signals)
-        self._program.check_length(int(out.shape[-1]), stacklevel=2)  # the caller's line
+        # the warning points at the user's line (``_depth``: the API's own frames between)
+        self._program.check_length(int(out.shape[-1]), stacklevel=2 + _depth)
         return out
 
-    def value(self, signals: Mapping[str, Any]) -> NDArray[np.float64]:
+    def value(self, signals: Mapping[str, Any], *, _depth: int = 0) -> NDArray[np.float64]:
         """``rho(0)`` per batch member, from the horizon prefix only (warns, as
         :meth:`robustness` does, if the traces are shorter than the horizon)."""
         from stlc.robustness.kernels import BAD_TRACE_SHAPE
@@ -86,17 +89,28 @@ class CompiledSpec:
             )
         out = self._guarded(lambda sig: self._program.at_zero(sig, lead=lead), signals)
         if samples is not None:
-            self._program.check_length(samples, stacklevel=2)
+            self._program.check_length(samples, stacklevel=2 + _depth)
         return out
 
     def _lead(self, signals: Mapping[str, Any]) -> tuple[int, ...] | None:
         """The shape ``[..., T]`` of the trace for a formula that reads no signal (from the
         first signal passed, less its vector axis); None when the formula reads signals,
         after :meth:`_check_shapes`."""
+        from stlc.robustness.kernels import BAD_TRACE_SHAPE
+
+        if not isinstance(signals, Mapping):  # a list or None failed deep inside numpy
+            raise StlcError(
+                diagnostic(
+                    BAD_TRACE_SHAPE,
+                    f"signals for spec `{self.name}` are a {type(signals).__name__}, not a"
+                    " mapping of signal names to arrays",
+                    help=f"pass a dict: {{{', '.join(repr(n) for n in self.signals[:3])}:"
+                    " array, ...}",
+                )
+            )
         if self.signals:
             self._check_shapes(signals)
             return None
-        from stlc.robustness.kernels import BAD_TRACE_SHAPE
 
         for name, values in signals.items():
             shape = np.shape(values)
@@ -173,10 +187,11 @@ class CompiledSpec:
         return out
 
     def satisfied(self, signals: Mapping[str, Any]) -> NDArray[np.bool_]:
-        return np.asarray(self.value(signals) >= 0)
+        return np.asarray(self.value(signals, _depth=1) >= 0)
 
     def __repr__(self) -> str:
-        return f"CompiledSpec({self.name!r}, horizon={self.horizon_seconds} s, dt={self.dt})"
+        h = "unbounded" if self.horizon_seconds is None else f"{self.horizon_seconds} s"
+        return f"CompiledSpec({self.name!r}, horizon={h}, dt={self.dt})"
 
 
 class Specs(Mapping[str, CompiledSpec]):
@@ -216,13 +231,17 @@ class Specs(Mapping[str, CompiledSpec]):
                 )
             )
         if dt is not None and not (
-            isinstance(dt, int | float) and not isinstance(dt, bool) and 0 < dt < float("inf")
+            isinstance(dt, numbers.Real)
+            and not isinstance(dt, bool | np.bool_)
+            and 0 < dt < math.inf
         ):
             from stlc.passes.check import BAD_PERIOD
 
             raise StlcError(
                 diagnostic(BAD_PERIOD, f"dt must be a positive duration in seconds, got {dt!r}")
             )
+        if dt is not None:
+            dt = float(dt)  # a numpy integer or float, as a Python float
         key = (name, dt, smooth, temperature)
         if key not in self._cache:
             use_dt = dt if dt is not None else spec.dt
@@ -269,7 +288,7 @@ class Specs(Mapping[str, CompiledSpec]):
                     help="pick one by name: specs[NAME].robustness(signals)",
                 )
             )
-        return self.spec(names[0]).robustness(signals)
+        return self.spec(names[0]).robustness(signals, _depth=1)
 
 
 def load(path: str) -> Specs:

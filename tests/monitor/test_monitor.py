@@ -1106,3 +1106,30 @@ def test_specs_of_two_periods_cannot_share_a_trace(
     assert "error[trace-dt-mismatch]" in err and "one trace has one sampling period" in err
     assert main(["monitor", spec, "--trace", csv_path, "--spec", "sa"]) == 1
     assert main(["monitor", spec, "--trace", csv_path, "--spec", "sb"]) == 2
+
+
+def test_api_satisfied_and_specs_robustness_warn_at_the_caller_and_refuse_non_mappings(
+    tmp_path: Path,
+) -> None:
+    """Through satisfied() and Specs.robustness() the short-trace warning pointed at api.py;
+    a list of arrays or None failed inside numpy (ValueError, TypeError); a numpy integer dt
+    was bad-period; and an unbounded spec's repr said `horizon=None s`."""
+    from stlc.robustness.compile import TraceTooShortWarning
+
+    path = tmp_path / "one.stl"
+    path.write_text("param dt = 0.1 s\nsignal x: real\nspec Low = always[0, 1 s] (x <= 1)\n")
+    specs = stlc.api.load(str(path))
+    short = {"x": np.zeros(5)}
+    with pytest.warns(TraceTooShortWarning) as rec:
+        specs["Low"].satisfied(short)
+    assert rec[0].filename == __file__
+    with pytest.warns(TraceTooShortWarning) as rec:
+        specs.robustness(short)
+    assert rec[0].filename == __file__
+    for bad in ([np.zeros(20)], None):
+        with pytest.raises(stlc.api.StlcError) as err:
+            specs["Low"].robustness(bad)  # type: ignore[arg-type]
+        assert [d.code for d in err.value.diagnostics] == ["bad-trace-shape"]
+    assert specs.spec("Low", dt=np.int64(1)).dt == 1.0
+    path.write_text("param dt = 0.1 s\nsignal x: real\nspec Ever = always (x <= 1)\n")
+    assert "horizon=unbounded" in repr(stlc.api.load(str(path))["Ever"])
