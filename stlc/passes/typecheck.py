@@ -231,11 +231,16 @@ def _unit(power: float) -> str | None:
         return None
     if power == 1:
         return "s"
-    return "s^?" if math.isnan(power) else f"s^{power:g}"
+    if math.isnan(power):
+        return "s^?"
+    # exact, not to 6 digits: (T ** (1/3)) ** 3 is s
+    return f"s^{int(power)}" if power.is_integer() else f"s^{power!r}"
 
 
 def _unit_text(unit: str) -> str:
-    return "a power of seconds" if unit == "s^?" else unit
+    if unit == "s^?":
+        return "a mix of powers of seconds"
+    return unit if "." not in unit else f"s^{float(unit[2:]):g}"
 
 
 def _shape(t: T.Type) -> tuple[int, ...]:
@@ -594,16 +599,9 @@ class Elaborator:
         t, fn = result
         pa, pb = _power(a.unit), _power(b.unit)
         if e.op in ("+", "-"):
-            if pa and pb and pa != pb:
-                self.error(
-                    UNEXPECTED_UNIT,
-                    f"`{e.op}` of a value in {a.unit} and one in {b.unit}",
-                    e.span,
-                    help="add and subtract values of one unit (a number without a unit is"
-                    " seconds beside a duration)",
-                )
-                return None
-            unit = a.unit or b.unit
+            # signals and plain params have no unit, so `v * dt + a * dt ** 2` adds s and s^2
+            # and is a fine number: only no duration (refused where one is expected)
+            unit = _unit(math.nan) if pa and pb and pa != pb else a.unit or b.unit
         elif e.op == "*":  # `[0, T ms]` for T = 2 s is in s^2: no duration (Elaborator.seconds)
             unit = _unit(pa + pb)
         elif e.op == "/":

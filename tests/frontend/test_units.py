@@ -53,7 +53,23 @@ def test_a_rate_is_a_number_where_no_duration_is_expected() -> None:
     assert ok, messages
 
 
-def test_a_sum_of_two_powers_is_refused() -> None:
-    ok, messages = check("param U = T + 1 / T\n")
-    assert not ok
-    assert messages == ["unexpected-unit: `+` of a value in s and one in s^-1"]
+def test_a_sum_of_two_powers_is_a_number_but_no_duration() -> None:
+    """`p' = p + v * dt + 0.5 * a * dt ** 2` adds s and s^2 (signals have no unit): it must
+    compile; only where a duration is expected is such a sum refused."""
+    kinematics = (
+        "system car {\n  param dt = 0.1 s\n  state p: real\n  state v: real\n"
+        "  input a: real in [-1, 1]\n  dynamics discrete(dt) {\n"
+        "    p' = p + v * dt + 0.5 * a * dt ** 2\n    v' = v + a * dt\n  }\n}\n"
+        "spec k on car = always[0, 1 s] (p > v * T + 0.5 * a * T ** 2)\n"
+    )
+    ok, messages = check(kinematics + "param D = 3 * T + T ** 2\n")
+    assert ok, messages
+    ok, messages = check("param U = T + 1 / T\nspec a = always[0, U] (x > 0)\n")
+    assert messages == [
+        "unexpected-unit: this value is in a mix of powers of seconds, not a duration"
+    ]
+
+
+def test_a_power_keeps_its_exponent_exactly() -> None:
+    ok, messages = check("param back = (T ** (1 / 3)) ** 3\nspec a = always[0, back] (x > 0)\n")
+    assert ok, messages
