@@ -272,6 +272,8 @@ class _Out:
     #: the source offsets of the enclosing blocks' closing braces: a comment after a `}` on
     #: a block's last child's line is the block's (`{ x' = x }  // why`), not the child's
     closing: list[int] = field(default_factory=list)
+    #: the source offset of each line's start (made when first needed)
+    line_starts: list[int] = field(default_factory=list)
 
     def leading(self, start: int | None, indent: str) -> None:
         """Emit own-line comments before offset ``start`` (all remaining when None)."""
@@ -281,16 +283,28 @@ class _Out:
             self.lines.append(indent + c.text)
             self.last_end = c.span.end
 
+    def _takes_a_comment(self, end_line: int | None, until: int | None) -> bool:
+        """Whether :meth:`trailing` has a comment to place (else the layout test is moot)."""
+        if not self.comments:
+            return False
+        first = self.comments[0].span
+        return (until is not None and first.start < until) or first.line == end_line
+
     def _rows_match(self, first_line: int, count: int) -> bool:
         """Whether the last ``count`` printed lines hold the code of source lines
         ``first_line`` on, line for line (spacing aside): only then does a comment keep its
         source line's row. Equal counts alone put the comments of a call broken at other
         commas against the wrong arguments."""
-        if self.source is None:
+        if self.source is None or count == 1:
             return True
-        lines = self.source.split("\n")
-        start = sum(len(line) + 1 for line in lines[: first_line - 1])
-        chars = list("\n".join(lines[first_line - 1 : first_line - 1 + count]))
+        if not self.line_starts:  # once per file: this runs for every multi-line statement
+            self.line_starts = [0]
+            self.line_starts += [i + 1 for i, ch in enumerate(self.source) if ch == "\n"]
+        starts = self.line_starts
+        start = starts[first_line - 1] if first_line - 1 < len(starts) else len(self.source)
+        last = first_line - 1 + count
+        stop = starts[last] - 1 if last < len(starts) else len(self.source)
+        chars = list(self.source[start:stop])
         for c in self.comments:  # those on the lines, a trailing one after the end too
             if c.span.start - start >= len(chars):
                 break
@@ -334,7 +348,7 @@ class _Out:
             and end_line is not None
             and end_line - first_line + 1 == count
             and not spans_lines
-            and self._rows_match(first_line, count)
+            and (not self._takes_a_comment(end_line, until) or self._rows_match(first_line, count))
         )
         while self.comments and (
             (until is not None and self.comments[0].span.start < until)
