@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from typing import TYPE_CHECKING, Any
 
@@ -110,6 +111,8 @@ class _Count:
             exact = Decimal(text.strip())
         except (ValueError, InvalidOperation):
             return text
+        if exact.is_finite() and exact.adjusted() > 400:  # `1e1000000` as an int took 50 s
+            return math.inf
         # 1e300 is 10**300 exactly, not the double nearest it (1000000000000000052504...)
         if exact.is_finite() and exact == exact.to_integral_value():
             return int(exact)
@@ -124,6 +127,12 @@ def _validate(args: argparse.Namespace) -> None:
 
     for flag in ("samples", "dim", "support", "holdout_violations", "holdout_samples"):
         value = getattr(args, flag)
+        if isinstance(value, float) and value == math.inf:
+            raise fail(
+                BAD_COUNT,
+                f"--{flag.replace('_', '-')} is more than stlc counts ({MAX_SAMPLES:g})",
+                help="the certificates' arithmetic is in doubles: counts up to 1e305",
+            )
         if isinstance(value, float | str):
             shown = f"{value:g}" if isinstance(value, float) else repr(value)
             raise fail(

@@ -239,6 +239,8 @@ def test_a_count_in_exponent_notation_is_that_integer_exactly(
         (["--eps", "5e-324", "--dim", "1"], certify.BAD_EPS),
         (["--eps", "1e-300", "--dim", "1000000"], certify.BAD_EPS),
         (["--samples", "1e400", "--dim", "3"], certify.BAD_COUNT),
+        (["--samples", "1e1000000", "--dim", "3"], certify.BAD_COUNT),  # took 50 s as an int
+        (["--samples", "1e999999999999999999", "--dim", "3"], certify.BAD_COUNT),  # MemoryError
         (["--samples", "1" + "0" * 320, "--dim", "3"], certify.BAD_COUNT),
         (["--holdout-violations", "0", "--holdout-samples", "1e306"], certify.BAD_COUNT),
     ],
