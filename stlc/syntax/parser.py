@@ -842,7 +842,7 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
             return diagnostic(
                 BAD_INTERVAL_SYNTAX,
                 "an interval has two bounds"
-                + ("" if written == "[]" else f": `{written}` has one"),
+                + ("" if not written[1:-1].strip() else f": `{written}` has one"),
                 source.span(lo, hi),
                 help="write `[lo, hi]`, for example `[0, 10 s]`; one instant is `[a, a]`",
             )
@@ -927,12 +927,14 @@ _ONE_BOUND = re.compile(
 
 def _one_bound_interval(text: str, base: int, start: int) -> tuple[int, int] | None:
     """The span of a temporal operator's bracket with fewer than two bounds (`always[0]`,
-    `always[]`), on the line of the unexpected token at ``start`` and before or around it;
-    else None. The parser read it as a vector, so what follows it fails to parse."""
+    `always[]`) when the unexpected token at ``start`` is inside it or the first after it
+    (the parser read it as a vector, and what follows failed); else None. An error further
+    on is another one: `always [x] == [1] and (y > )` is a valid vector and a missing operand."""
     line = max(base, text.rfind("\n", base, start) + 1)
     for m in _ONE_BOUND.finditer(text, line, start + 1):
-        if m.start(1) < start:
-            return m.span(1)
+        lo, hi = m.span(1)
+        if lo < start < hi or (start >= hi and not text[hi:start].strip()):
+            return lo, hi
     return None
 
 
