@@ -151,12 +151,13 @@ def write_atomic(path: str, data: str | bytes) -> None:
                 ft.write(data)
         if os.path.exists(path):
             old = os.stat(path)
-            os.chmod(tmp, old.st_mode & 0o7777)
             if (old.st_uid, old.st_gid) != (os.getuid(), os.getgid()):
                 # root formatting a user's file left it root's (their own file unreadable to
-                # them under 0600); anyone else may not give a file away, and keeps it
+                # them under 0600); anyone else may not give a file away, and keeps it.
+                # Before chmod: chown clears the setuid and setgid bits
                 with suppress(OSError):
                     os.chown(tmp, old.st_uid, old.st_gid)
+            os.chmod(tmp, old.st_mode & 0o7777)
         else:
             os.chmod(tmp, 0o644)
         os.replace(tmp, path)

@@ -57,6 +57,28 @@ def expand(paths: list[str]) -> list[str]:
     return out
 
 
+def _open_source(path: str, writes: bool) -> Any:
+    """``path`` opened to read as UTF-8 text. A regular file; or, for ``--check`` and
+    ``--diff``, a pipe (``<(git show ...)``, ``/dev/stdin``), opened without waiting for a
+    writer that may never come (open() of a FIFO blocks until one does). Anything else is
+    ``OSError`` (a device such as /dev/zero would be read for ever)."""
+    import errno
+    import os
+    import stat
+
+    mode = os.stat(path).st_mode
+    if stat.S_ISFIFO(mode) and not writes:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        os.set_blocking(fd, True)  # now reads wait for data; without a writer they see the end
+        return open(fd, encoding="utf-8")
+    if not stat.S_ISREG(mode):
+        why = "not a regular file" + (
+            " (a pipe is read by --check and --diff)" if stat.S_ISFIFO(mode) else ""
+        )
+        raise OSError(errno.EINVAL, why, path)
+    return open(path, encoding="utf-8")
+
+
 def _regular(path: str) -> bool:
     import os
     import stat
@@ -68,9 +90,6 @@ def _regular(path: str) -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
-    import errno
-    import os
-    import stat
 
     from stlc.commands._common import emit_diagnostics
     from stlc.diagnostics import StlcError
@@ -104,9 +123,7 @@ def run(args: argparse.Namespace) -> int:
                 stream.detach()
         else:
             try:
-                if not stat.S_ISREG(os.stat(path).st_mode):  # a FIFO's open blocks for ever
-                    raise OSError(errno.EINVAL, "not a regular file", path)
-                with open(path, encoding="utf-8") as fh:
+                with _open_source(path, writes=not (args.check or args.diff)) as fh:
                     text, newline = read_lines(fh)  # CRLF from Windows editors is kept
                     mixed = mixed_endings(fh)
             except (OSError, UnicodeDecodeError) as exc:

@@ -512,10 +512,10 @@ def test_fmt_in_place_keeps_the_file_s_owner(tmp_path: Path) -> None:
     f = tmp_path / "a.stl"
     f.write_text("spec   a = true\n", encoding="utf-8")
     os.chown(f, 1234, 1234)
-    os.chmod(f, 0o600)
+    os.chmod(f, 0o2750)  # setgid on a group-executable file: chown after chmod cleared it
     assert main(["fmt", str(f)]) == 0
     st = f.stat()
-    assert (st.st_uid, st.st_gid, st.st_mode & 0o777) == (1234, 1234, 0o600)
+    assert (st.st_uid, st.st_gid, st.st_mode & 0o7777) == (1234, 1234, 0o2750)
     assert f.read_text(encoding="utf-8") == "spec a = true\n"
 
 
@@ -584,3 +584,17 @@ def test_a_file_of_mixed_line_endings_is_not_canonical(
     assert main(["fmt", str(path)]) == 0
     assert path.read_bytes() == b"signal x: real\nspec a = x > 0\n"
     assert main(["fmt", "--check", str(path)]) == 0
+
+
+def test_fmt_check_and_diff_read_a_pipe(tmp_path: Path) -> None:
+    """`stlc fmt --diff /dev/stdin` and `--check <(...)` were refused as not regular files
+    when FIFOs were (their open blocked); a pipe is read, without waiting for a writer."""
+    cmd = [sys.executable, "-m", "stlc", "fmt"]
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    run = subprocess.run(
+        [*cmd, "--diff", "/dev/stdin"], input=b"signal x:real\n", capture_output=True, env=env
+    )
+    assert run.returncode == 0 and b"+signal x: real" in run.stdout
+    os.mkfifo(tmp_path / "nobody.stl")  # no writer: read as empty, not waited on
+    run = subprocess.run([*cmd, "--check", str(tmp_path / "nobody.stl")], env=env, timeout=30)
+    assert run.returncode == 0
