@@ -47,7 +47,7 @@ PAPER = {
         "verdict": "unsafe (collision)",
     },
 }
-# The authors' learned upper bound on a2 (m/s^2) at dv = psi = 0 (design/CASE_STUDIES.md).
+# The authors' learned upper bound on a2 (m/s^2) at dv = psi = 0 (../shared/design/CASE_STUDIES.md).
 REFERENCE_DX = (0.0, 5.0, 6.0, 10.0)
 REFERENCE_Y = (4.0, 2.0, 0.0)
 REFERENCE_UB = np.array(

@@ -23,7 +23,7 @@ shape and scale:
 ``tests/mpc/test_data.py`` compares means, standard deviations, quantiles and correlations with the
 real file when it is available.
 
-The anchors (the authors' synthetic points, documented in design/CASE_STUDIES.md) live on the state
+The anchors (the authors' synthetic points, in ../shared/design/CASE_STUDIES.md) live on the state
 box of the learner's normalisation, ``dX in [-4, 15]``, ``Y in [-1, 4]``, ``dv in [-5, 5]``,
 ``psi in [-0.0873, 0.0873]`` (``x_min`` and ``x_min + x_norm``):
 

@@ -7,7 +7,7 @@ batched extern protocol: ``controller(t, signals) -> (a1, r1)``, where ``signals
 and the result is two arrays of shape [B]. ``controller.batched`` is True. Deterministic, no state.
 
 The optimal control problem (Chen et al., CoRL 2019, Sec. 5.2, with the authors' numbers as listed
-in design/CASE_STUDIES.md), solved afresh at every call for every batch member:
+in ../shared/design/CASE_STUDIES.md), solved afresh at every call for every batch member:
 
 State ``x = [dX, Y, v1, dv, psi]``, input ``u = [a1, r1]``, human acceleration ``a2``.
 
@@ -32,7 +32,7 @@ State ``x = [dX, Y, v1, dv, psi]``, input ``u = [a1, r1]``, human acceleration `
   the optimum or on ``J``. We keep 35 for fidelity.
 - Input bounds ``a1 in [-4, 4]``, ``r1 in [-0.2, 0.2]`` at every step. No state constraints other
   than collision avoidance: the paper's text mentions a lane-keeping constraint in the MPC, but the
-  authors' code numbers (CASE_STUDIES.md) list none, and we follow the code.
+  authors' code numbers (in the design notes) list none, and we follow the code.
 - Collision avoidance at every predicted step ``k = 1..N``:
   ``Y_k >= 3.5 - M b1_k - s`` or ``dX_k >= 4 - M b2_k - s`` with binaries ``b1_k + b2_k <= 1`` and
   one slack ``s >= 0`` shared by all steps (linear cost 1e6). We use the disjunction exactly (``M``

@@ -121,7 +121,7 @@ __all__ = [
 
 @dataclass(frozen=True, slots=True)
 class LearnerOptions:
-    """Every knob of the learner; defaults are the authors' values (CASE_STUDIES.md)."""
+    """Every knob of the learner; defaults are the authors' (../shared/design/CASE_STUDIES.md)."""
 
     hyperplanes: int = 1
     regions: int = 2

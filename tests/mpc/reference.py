@@ -30,7 +30,7 @@ def zoh(v1: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np
 def mpc_problem(
     x0: NDArray[np.float64], a2: float, avoidance: bool = True
 ) -> tuple[cp.Problem, cp.Variable]:
-    """The MPC as written in CASE_STUDIES.md, big-M with binaries; returns (problem, u)."""
+    """The MPC of ../shared/design/CASE_STUDIES.md, big-M with binaries; returns (problem, u)."""
     Ad, Bd, Ed = zoh(float(x0[2]))
     v2 = x0[2] - x0[3]
     ref = np.array([1.4 * v2, 0.0, 35.0, 35.0, 0.0])
