@@ -108,6 +108,15 @@ class CompiledSpec:
                     " array, ...}",
                 )
             )
+        for name, values in signals.items():
+            if _complex(values):  # float64 would drop the imaginary part with a warning
+                raise StlcError(
+                    diagnostic(
+                        BAD_TRACE_SHAPE,
+                        f"signal `{name}` for spec `{self.name}` holds complex numbers",
+                        help="pass real arrays (`.real` if the imaginary part is rounding error)",
+                    )
+                )
         if self.signals:
             self._check_shapes(signals)
             return None
@@ -289,6 +298,14 @@ class Specs(Mapping[str, CompiledSpec]):
                 )
             )
         return self.spec(names[0]).robustness(signals, _depth=1)
+
+
+def _complex(values: Any) -> bool:
+    """Whether ``values`` holds complex numbers (a ragged list is left to the shape checks)."""
+    try:
+        return bool(np.iscomplexobj(values))
+    except (ValueError, TypeError):
+        return False
 
 
 def load(path: str) -> Specs:

@@ -1130,6 +1130,8 @@ def test_api_satisfied_and_specs_robustness_warn_at_the_caller_and_refuse_non_ma
         with pytest.raises(stlc.api.StlcError) as err:
             specs["Low"].robustness(bad)  # type: ignore[arg-type]
         assert [d.code for d in err.value.diagnostics] == ["bad-trace-shape"]
+    with pytest.raises(stlc.api.StlcError, match="holds complex numbers"):
+        specs["Low"].robustness({"x": np.zeros(20) + 1j})  # numpy's ComplexWarning before
     assert specs.spec("Low", dt=np.int64(1)).dt == 1.0
     path.write_text("param dt = 0.1 s\nsignal x: real\nspec Ever = always (x <= 1)\n")
     assert "horizon=unbounded" in repr(stlc.api.load(str(path))["Ever"])
