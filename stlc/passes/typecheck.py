@@ -1325,42 +1325,41 @@ class Elaborator:
                 return C.Pred(sub(a.expr, b.expr), e.span)
             case "==":
                 pred = C.Pred(neg(C.Op("abs", (sub(a.expr, b.expr),))), e.span)
-                # in a spec (robustness); an init constraint `x == 0` fixes a value exactly;
-                # kept aside: it is reported only where the predicate is not negated
-                signals = C.signals_of(a.expr) or C.signals_of(b.expr)
-                if signals and self.where == "a spec" and not (_whole(a) and _whole(b)):
-                    self.equality_lints.append(
-                        (
-                            pred,
-                            diagnostic(
-                                REAL_EQUALITY,
-                                "`==` between reals scores -|a - b|, never positive: it holds"
-                                " only where both are exactly equal, and never robustly",
-                                e.span,
-                                help="compare with a tolerance, `abs(a - b) <= 0.01`",
-                            ),
-                            True,
-                        )
-                    )
+                self._lint_equality(
+                    pred,
+                    a,
+                    b,
+                    e,
+                    "`==` between reals scores -|a - b|, never positive: it holds"
+                    " only where both are exactly equal, and never robustly",
+                    equal=True,
+                )
                 return pred
             case _:  # "!="
                 pred = C.Pred(C.Op("abs", (sub(a.expr, b.expr),)), e.span)
-                signals = C.signals_of(a.expr) or C.signals_of(b.expr)
-                if signals and self.where == "a spec" and not (_whole(a) and _whole(b)):
-                    self.equality_lints.append(
-                        (
-                            pred,
-                            diagnostic(
-                                REAL_EQUALITY,
-                                "a negated `!=` between reals is `==`, which scores -|a - b|,"
-                                " never positive: it holds only where both are exactly equal",
-                                e.span,
-                                help="compare with a tolerance, `abs(a - b) <= 0.01`",
-                            ),
-                            False,
-                        )
-                    )
+                self._lint_equality(
+                    pred,
+                    a,
+                    b,
+                    e,
+                    "a negated `!=` between reals is `==`, which scores -|a - b|,"
+                    " never positive: it holds only where both are exactly equal",
+                    equal=False,
+                )
                 return pred
+
+    def _lint_equality(
+        self, pred: C.Pred, a: Typed, b: Typed, e: S.Expr, message: str, *, equal: bool
+    ) -> None:
+        """Keep a ``real-equality`` warning aside for :func:`equality_warnings`, which reports
+        an ``==`` (``equal``) where it is not negated and a ``!=`` where it is. Only in a spec
+        (robustness; an init constraint `x == 0` fixes a value exactly), and not between
+        whole numbers."""
+        signals = C.signals_of(a.expr) or C.signals_of(b.expr)
+        if signals and self.where == "a spec" and not (_whole(a) and _whole(b)):
+            help_ = "compare with a tolerance, `abs(a - b) <= 0.01`"
+            warning = diagnostic(REAL_EQUALITY, message, e.span, help=help_)
+            self.equality_lints.append((pred, warning, equal))
 
     def temporal(
         self, op: str, interval: S.Interval | None, operands: tuple[S.Expr, ...], e: S.Expr
