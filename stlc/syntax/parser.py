@@ -846,6 +846,14 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
                 source.span(lo, hi),
                 help="write `[lo, hi]`, for example `[0, 10 s]`; one instant is `[a, a]`",
             )
+        opened = _unclosed_interval(source.text, base, start)
+        if opened is not None:
+            return diagnostic(
+                UNCLOSED_DELIMITER,
+                "this interval's `[` has no `]`",
+                source.span(opened, opened + 1),
+                help="close it after its upper bound: `[lo, hi]`, for example `[0, 10 s]`",
+            )
         if tok.type == "IFF" and "IFF" not in expected:
             return diagnostic(
                 SYNTAX_ERROR,
@@ -936,6 +944,27 @@ def _one_bound_interval(text: str, base: int, start: int) -> tuple[int, int] | N
         if lo < start < hi or (start >= hi and not text[hi:start].strip()):
             return lo, hi
     return None
+
+
+#: a temporal operator (keyword or symbol) and an opening bracket
+_INTERVAL_OPEN = re.compile(
+    r"(?:(?<![\w'])(?:always|alw|eventually|ev|historically|once|until|release|since)(?![\w'])"
+    r"|[□◇■◆])[ \t]*\["
+)
+
+
+def _unclosed_interval(text: str, base: int, start: int) -> int | None:
+    """The offset of a temporal operator's `[` that is still open at the unexpected token at
+    ``start`` (`always[0, 1 (x > 0)`: the parser read a vector and stumbled on the `(`), when
+    it holds a `,` or `:` as an interval does and no other bracket opened after it; else None."""
+    line = max(base, text.rfind("\n", base, start) + 1)
+    found = None
+    for m in _INTERVAL_OPEN.finditer(text, line, start):
+        inside = text[m.end() : start]
+        upto = text[m.end() : start + 1]  # the unexpected token may be the `:` itself
+        if not any(ch in inside for ch in "[]()") and ("," in upto or ":" in upto):
+            found = m.end() - 1
+    return found
 
 
 def _unclosed_bracket(text: str, start: int, stop: int) -> int | None:

@@ -26,3 +26,12 @@ def test_the_error_names_its_cause(spec: str, code: str, message: str) -> None:
     assert diag.code == code and message in diag.message, diag.message
     if spec.startswith("always [ ]"):
         assert "has one" not in diag.message
+
+
+@pytest.mark.parametrize("spec", ["always[0, 1 s (x > 0)", "eventually[0 : 2 x > 1"])
+def test_an_interval_without_its_closing_bracket_is_named(spec: str) -> None:
+    """It read as a vector: `unexpected (; expected )`, at the formula."""
+    program = load("/nonexistent/s.stl", text=HEADER + f"spec a = {spec}\n")
+    (diag,) = program.diagnostics
+    assert diag.code == "unclosed-delimiter" and "has no `]`" in diag.message
+    assert diag.primary is not None and diag.primary.column == spec.index("[") + 10
