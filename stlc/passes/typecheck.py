@@ -237,9 +237,37 @@ def _unit(power: float) -> str | None:
     return f"s^{int(power)}" if power.is_integer() else f"s^{power!r}"
 
 
+def _arith_unit(op: str, ua: str | None, ub: str | None, exponent: float | None) -> str | None:
+    """The unit of ``a op b`` from its operands' (``exponent``: b's value when constant)."""
+    pa, pb = _power(ua), _power(ub)
+    if op in ("+", "-"):
+        # signals and plain params have no unit, so `v * dt + a * dt ** 2` adds s and s^2
+        # and is a fine number: only no duration (refused where one is expected)
+        return _unit(math.nan) if pa and pb and pa != pb else ua or ub
+    if op == "*":  # `[0, T ms]` for T = 2 s is in s^2: no duration (Elaborator.seconds)
+        return _unit(pa + pb)
+    if op == "/":
+        return _unit(pa - pb)
+    if not pa and not pb:
+        return None
+    # a power of a duration, or a duration as an exponent: no duration
+    return _unit(pa * exponent) if exponent is not None and not pb else "s^?"
+
+
+#: functions whose value is in their arguments' unit (a duration stays one): others of a value
+#: with a unit give no duration
+_UNIT_KEEPING = frozenset({"abs", "min", "max", "clip", "sat"})
+
+
+def _call_unit(func: str, units: list[str | None]) -> str | None:
+    """The unit of ``func(args)`` from its arguments' units."""
+    given = {u for u in units if u is not None}
+    if not given:
+        return None
+    return given.pop() if func in _UNIT_KEEPING and len(given) == 1 else "s^?"
+
+
 def _unit_text(unit: str) -> str:
-    if unit == "s^?":
-        return "a mix of powers of seconds"
     return unit if "." not in unit else f"s^{float(unit[2:]):g}"
 
 
@@ -361,7 +389,10 @@ class Elaborator:
                 else:
                     sub_elab.error(
                         UNEXPECTED_UNIT,
-                        f"this value is in {_unit_text(typed.unit)}, not a duration",
+                        "this value is no duration: it mixes powers of seconds, or is a"
+                        " function of a duration"
+                        if typed.unit == "s^?"
+                        else f"this value is in {_unit_text(typed.unit)}, not a duration",
                         e.span,
                         help="a duration is a number of seconds: `2 s`, `T` or `3 * T` for"
                         " `param T = 2 s`; a quotient `1 / T` or a power `T ** 2` is not one",
@@ -597,20 +628,7 @@ class Elaborator:
         if result is None:
             return None
         t, fn = result
-        pa, pb = _power(a.unit), _power(b.unit)
-        if e.op in ("+", "-"):
-            # signals and plain params have no unit, so `v * dt + a * dt ** 2` adds s and s^2
-            # and is a fine number: only no duration (refused where one is expected)
-            unit = _unit(math.nan) if pa and pb and pa != pb else a.unit or b.unit
-        elif e.op == "*":  # `[0, T ms]` for T = 2 s is in s^2: no duration (Elaborator.seconds)
-            unit = _unit(pa + pb)
-        elif e.op == "/":
-            unit = _unit(pa - pb)
-        elif not pa and not pb:
-            unit = None
-        else:  # a power of a duration, or a duration as an exponent: no duration
-            k = _scalar_constant(b) if not pb else None
-            unit = _unit(pa * k) if k is not None else "s^?"
+        unit = _arith_unit(e.op, a.unit, b.unit, _scalar_constant(b))
         if isinstance(a.expr, C.Const) and isinstance(b.expr, C.Const) and fn != "kron":
             folded = constant_value(C.Op(fn, (a.expr, b.expr), _shape(t)))
             return Typed(t, C.Const(folded, _shape(t)), unit)
@@ -652,7 +670,9 @@ class Elaborator:
             t = ta if isinstance(ta, T.VecT) else tb if isinstance(tb, T.VecT) else T.REAL
             if isinstance(ta, T.IntT) and isinstance(tb, T.IntT):
                 t = T.INT
-        return Typed(t, C.Op("ite", (c.expr, a.expr, b.expr), _shape(t)))
+        # in the branches' unit: a choice of durations is one, of a rate and a duration none
+        unit = _call_unit("max", [a.unit, b.unit])
+        return Typed(t, C.Op("ite", (c.expr, a.expr, b.expr), _shape(t)), unit)
 
     def condition(self, e: S.Expr) -> Typed | None:
         """A boolean expression evaluated as a value (``if`` conditions): no temporal operators."""
@@ -773,6 +793,38 @@ class Elaborator:
 
     # ---------------------------------------------------------------- calls
     def call(self, e: S.Call) -> Typed | None:
+        """A built-in function's value, in the unit its arguments give it (:func:`_call_unit`:
+        `max(T, 1)` of a duration T is one, `abs(2 / T)` a rate, `sqrt(T)` no duration)."""
+        typed = self._call(e)
+        if typed is None:
+            return None
+        unit = _call_unit(e.func, [self.unit_of(a) for a in e.args if not isinstance(a, S.Keyword)])
+        return typed if unit == typed.unit else Typed(typed.type, typed.expr, unit)
+
+    def unit_of(self, e: S.Expr) -> str | None:
+        """The unit of value expression ``e`` by the rules of :meth:`arith` and :meth:`call`,
+        without checking it (no diagnostics): what a call's arguments carry."""
+        match e:
+            case S.Number(unit=unit):
+                return "s" if unit is not None else None
+            case S.Name(id=name):
+                sym = self.scope.lookup(name)
+                return sym.unit if sym is not None else None
+            case S.Neg(operand=operand):
+                return self.unit_of(operand)
+            case S.Arith(op=op, left=left, right=right):
+                exponent = (
+                    right.value if isinstance(right, S.Number) and right.unit is None else None
+                )
+                return _arith_unit(op, self.unit_of(left), self.unit_of(right), exponent)
+            case S.Call(func=func, args=args):
+                units = [self.unit_of(a) for a in args if not isinstance(a, S.Keyword)]
+                return _call_unit(func, units)
+            case S.IfThenElse(then=then, orelse=orelse):
+                return _call_unit("max", [self.unit_of(then), self.unit_of(orelse)])
+        return None
+
+    def _call(self, e: S.Call) -> Typed | None:
         name = e.func
         positional = [a for a in e.args if not isinstance(a, S.Keyword)]
         keywords = {a.name: a for a in e.args if isinstance(a, S.Keyword)}

@@ -66,8 +66,26 @@ def test_a_sum_of_two_powers_is_a_number_but_no_duration() -> None:
     assert ok, messages
     ok, messages = check("param U = T + 1 / T\nspec a = always[0, U] (x > 0)\n")
     assert messages == [
-        "unexpected-unit: this value is in a mix of powers of seconds, not a duration"
+        "unexpected-unit: this value is no duration: it mixes powers of seconds, or is a"
+        " function of a duration"
     ]
+
+
+@pytest.mark.parametrize(
+    ("param", "ok"),
+    [
+        ("abs(2 / T)", False),  # were taken for 4 s: a call dropped the unit
+        ("max(2 / T, 0)", False),
+        ("if T > 0 s then 2 / T else 2 / T", False),
+        ("sqrt(T)", False),
+        ("max(T, 1)", True),
+        ("min(T, 300 ms)", True),
+        ("if T > 0 s then T else 2 s", True),
+    ],
+)
+def test_a_function_or_a_choice_keeps_its_arguments_unit(param: str, ok: bool) -> None:
+    good, messages = check(f"param U = {param}\nspec a = always[0, U] (x > 0)\n")
+    assert good == ok, messages
 
 
 def test_a_power_keeps_its_exponent_exactly() -> None:
