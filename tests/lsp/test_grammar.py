@@ -177,6 +177,36 @@ def test_manifest() -> None:
     assert {"system", "spec", "check", "assume", "import"} <= set(snippets)
 
 
+def _expanded(body: list[str]) -> str:
+    """A snippet's text with every placeholder at its default (``${1:x}`` -> ``x``, the first
+    choice of ``${1|a,b|}``, nested ones too) and the tab stops ``$0`` removed."""
+    text = "\n".join(body)
+    while True:
+        done = re.sub(r"\$\{\d+\|([^,|}]+)[^}]*\|\}", r"\1", text)
+        done = re.sub(r"\$\{\d+:([^${}]*)\}", r"\1", done)
+        if done == text:
+            return re.sub(r"\$\d+", "", done)
+        text = done
+
+
+def test_every_snippet_is_stlc_text() -> None:
+    """Only the snippets' names were checked: a body that does not parse (or a formula
+    fragment that is no formula) would be inserted as is."""
+    from stlc.syntax.parser import parse
+
+    snippets = json.loads((EXT / "snippets" / "stl-spec.json").read_text("utf-8"))
+    assert len(snippets) >= 9
+    for name, snippet in snippets.items():
+        text = _expanded(snippet["body"])
+        assert "$" not in text, (name, text)
+        if not re.match(r"\s*(system|spec|check|assume|import|dynamics)\b", text):
+            text = f"spec s = {text}"  # a formula: always, eventually, until
+        elif text.startswith("dynamics"):
+            text = "system s {\n  param dt = 0.1 s\n  state x: real\n" + text + "\n}"
+        module, diagnostics = parse(text, f"{name}.stl")
+        assert module is not None and not diagnostics, (name, text, diagnostics)
+
+
 def test_keyword_file_parses() -> None:
     from stlc.syntax.parser import parse
 
