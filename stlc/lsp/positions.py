@@ -59,8 +59,8 @@ def length(text: str, encoding: str = UTF16) -> int:
     if encoding == UTF32:
         return len(text)
     if encoding == UTF8:
-        return len(text.encode("utf-8"))
-    return len(text.encode("utf-16-le")) // 2
+        return len(text.encode("utf-8", "surrogatepass"))  # a lone surrogate: 3 bytes
+    return len(text.encode("utf-16-le", "surrogatepass")) // 2  # a client may send one
 
 
 @dataclass(frozen=True)

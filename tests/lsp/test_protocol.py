@@ -107,3 +107,30 @@ def test_a_request_after_shutdown_is_invalid_request(wire: Wire) -> None:
     assert "after shutdown" in error["message"]
     wire.send(method="exit")
     assert wire.proc.wait(10) == 0
+
+
+@pytest.mark.parametrize("before", ["/* \ud83d */ ", "/* \ud83d\ude00 */ "])
+def test_a_lone_surrogate_in_the_buffer_does_not_stop_diagnostics(
+    wire: Wire, tmp_path: Path, before: str
+) -> None:
+    """JSON lets a client send an unpaired surrogate (a broken paste): counting the line's
+    UTF-16 units raised UnicodeEncodeError, so nothing was published and hover failed."""
+    uri = (tmp_path / "s.stl").as_uri()
+    text = f"signal x: real\nspec s = {before}nosuch > 0\n"
+    wire.send(
+        method="textDocument/didOpen",
+        params={"textDocument": {"uri": uri, "languageId": "stl", "version": 1, "text": text}},
+    )
+    column = len(f"spec s = {before}".encode("utf-16-le", "surrogatepass")) // 2
+    while True:
+        message = wire.inbox.get(timeout=15)
+        if message.get("method") == "textDocument/publishDiagnostics":
+            break
+    (diag,) = message["params"]["diagnostics"]
+    assert diag["code"] == "unknown-name" and diag["range"]["start"] == {
+        "line": 1,
+        "character": column,
+    }
+    doc = {"textDocument": {"uri": uri}, "position": {"line": 1, "character": column + 1}}
+    wire.send(id=2, method="textDocument/hover", params=doc)
+    assert "error" not in wire.response(2)
