@@ -19,6 +19,7 @@ unless the client offers UTF-8 or UTF-32 first).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import functools
 import io
 import json
@@ -124,6 +125,8 @@ class _Protocol(LanguageServerProtocol):
 
     def handle_message(self, message: Any) -> None:
         method = getattr(message, "method", None)
+        if method in (L.SHUTDOWN, L.EXIT) and isinstance(self._server, StlcLanguageServer):
+            self._server.stop_checks()  # a running `stlc check` went on writing its folder
         if self._shutdown and method not in (None, L.EXIT) and hasattr(message, "id"):
             error = JsonRpcInvalidRequest(f"`{method}` after shutdown")
             self._send_response(message.id, error=error.to_response_error())
@@ -153,6 +156,8 @@ class StlcLanguageServer(LanguageServer):
         self.timers: dict[str, asyncio.TimerHandle] = {}
         self.tasks: set[asyncio.Task[Any]] = set()
         self.worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="stlc-front-end")
+        #: the `stlc check` processes running for the stlc.check command
+        self.children: set[asyncio.subprocess.Process] = set()
 
     # ---------------------------------------------------------------- documents
     @property
@@ -398,6 +403,24 @@ class StlcLanguageServer(LanguageServer):
             )
         except OSError as exc:
             return "failed", f"stlc check {name}: cannot start: {exc}", L.MessageType.Error
+        self.children.add(proc)
+        try:
+            return await self._watch(proc, token, name, use_progress)
+        finally:
+            self.children.discard(proc)
+
+    def stop_checks(self) -> None:
+        """Kill the running `stlc check` processes (at shutdown and exit: they would go on
+        writing their output folders after the editor closed)."""
+        for proc in list(self.children):
+            if proc.returncode is None:
+                with contextlib.suppress(ProcessLookupError):
+                    proc.kill()
+
+    async def _watch(
+        self, proc: asyncio.subprocess.Process, token: str, name: str, use_progress: bool
+    ) -> tuple[str, str, L.MessageType]:
+        """Wait for a running `stlc check`, reporting progress, killing it on cancel."""
         communicate = asyncio.ensure_future(proc.communicate())
         elapsed = 0
         while True:

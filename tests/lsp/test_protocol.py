@@ -134,3 +134,57 @@ def test_a_lone_surrogate_in_the_buffer_does_not_stop_diagnostics(
     doc = {"textDocument": {"uri": uri}, "position": {"line": 1, "character": column + 1}}
     wire.send(id=2, method="textDocument/hover", params=doc)
     assert "error" not in wire.response(2)
+
+
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (from /proc)."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                out.append(int(entry.name))
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_exit_stops_a_running_check(wire: Wire, tmp_path: Path) -> None:
+    """The `stlc check` child went on after the server exited, writing its folder."""
+    import shutil
+    import time
+
+    for folder in ("specs", "systems"):  # without outputs of earlier runs beside the specs
+        ignore = shutil.ignore_patterns("*.check", "*.falsify")
+        shutil.copytree(ROOT / folder, tmp_path / folder, ignore=ignore)
+    uri = (tmp_path / "specs" / "robots.stl").as_uri()
+    text = (tmp_path / "specs" / "robots.stl").read_text()
+    wire.send(
+        method="textDocument/didOpen",
+        params={"textDocument": {"uri": uri, "languageId": "stl", "version": 1, "text": text}},
+    )
+    wire.send(
+        id=2,
+        method="workspace/executeCommand",
+        params={"command": "stlc.check", "arguments": [uri, "connected"]},
+    )
+    deadline = time.monotonic() + 15
+    while not (kids := _children(wire.proc.pid)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert kids, "no stlc check started"
+    wire.send(id=3, method="shutdown")
+    wire.response(3)
+    wire.send(method="exit")
+    assert wire.proc.wait(10) == 0
+    time.sleep(1)
+    alive = [k for k in kids if Path(f"/proc/{k}").exists() and "Z" not in _state(k)]
+    assert not alive
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return "Z"
