@@ -166,10 +166,26 @@ class StlcLanguageServer(LanguageServer):
         return str(getattr(enc, "value", enc) or "utf-16")
 
     def path_of(self, uri: str) -> str:
+        """The path the front end knows document ``uri`` by. A document of another scheme
+        (``untitled:``, ``fugitive:``) is a name in the working directory, where its
+        relative imports resolve, that no file on disk has (``lib.stl (untitled)``): taken
+        for ``lib.stl`` there, an unsaved buffer stood in for the real file in every
+        document importing it."""
         path = to_fs_path(uri)
-        if path is None:  # untitled: and other schemes: a name under the working directory
-            path = os.path.join(os.getcwd(), uri.rsplit("/", 1)[-1] or "untitled.stl")
+        if path is None:
+            scheme, _, rest = uri.partition(":")
+            name = unquote(rest.rstrip("/").rsplit("/", 1)[-1]) or "untitled.stl"
+            path = os.path.join(os.getcwd(), f"{name} ({scheme})")
         return os.path.normpath(os.path.abspath(path))
+
+    def uri_for(self, path: str) -> str:
+        """The URI of ``path``: an open document's own when it is of another scheme (an
+        ``untitled:`` buffer), else the file's, percent-encoded (pygls keeps open documents'
+        URIs decoded)."""
+        uri = self.open_paths().get(path)
+        if uri is not None and not uri.startswith("file:"):
+            return uri
+        return from_fs_path(path) or path
 
     def is_open(self, uri: str) -> bool:
         """Whether ``uri`` is an open document. pygls keys documents by the unquoted URI, and
@@ -315,9 +331,7 @@ class StlcLanguageServer(LanguageServer):
                 text = read_file(span.file)
             except (OSError, UnicodeDecodeError):
                 return None
-        return L.Location(
-            uri=from_fs_path(span.file) or span.file, range=self.lsp_range(span, text)
-        )
+        return L.Location(uri=self.uri_for(span.file), range=self.lsp_range(span, text))
 
     def lsp_diagnostics(self, analysis: Analysis) -> list[L.Diagnostic]:
         caps = self.client_capabilities.text_document

@@ -188,3 +188,39 @@ def _state(pid: int) -> str:
         return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
     except OSError:
         return "Z"
+
+
+def _open(wire: Wire, uri: str, text: str) -> None:
+    wire.send(
+        method="textDocument/didOpen",
+        params={"textDocument": {"uri": uri, "languageId": "stl", "version": 1, "text": text}},
+    )
+
+
+def _diagnostics_of(wire: Wire, uri: str) -> list[dict[str, Any]]:
+    while True:
+        message = wire.inbox.get(timeout=15)
+        params = message.get("params") or {}
+        if message.get("method") == "textDocument/publishDiagnostics" and params["uri"] == uri:
+            return list(params["diagnostics"])
+
+
+def test_an_untitled_buffer_neither_shadows_a_file_nor_points_at_a_missing_one(
+    wire: Wire, tmp_path: Path
+) -> None:
+    """`untitled:/x/lib.stl` was the path `cwd/lib.stl`: importers of the real lib.stl read
+    the buffer (false unknown-import errors); and locations inside an untitled buffer were
+    `file:///cwd/untitled%3AUntitled-1`, a file that does not exist."""
+    (tmp_path / "lib.stl").write_text("signal a: real\n")
+    main = (tmp_path / "main.stl").as_uri()
+    _open(wire, "untitled:/some/where/lib.stl", "signal zzz: real\n")
+    _open(wire, main, 'import a from "lib.stl"\nspec s = a > 0\n')
+    assert _diagnostics_of(wire, main) == []
+    untitled = "untitled:Untitled-1"
+    _open(wire, untitled, "signal x: real\nspec s = x > 0\n")
+    doc = {"textDocument": {"uri": untitled}, "position": {"line": 1, "character": 9}}
+    wire.send(id=2, method="textDocument/definition", params=doc)
+    result = wire.response(2)["result"]
+    located = result if isinstance(result, dict) else result[0]
+    assert located["uri"] == untitled
+    assert located["range"]["start"] == {"line": 0, "character": 7}
