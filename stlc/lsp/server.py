@@ -258,7 +258,10 @@ class StlcLanguageServer(LanguageServer):
         version read apart from its text from ever pairing them wrongly."""
         generation = self.generations.get(uri, 0)
         doc = self.workspace.get_text_document(uri)
-        version, text = doc.version, doc.source
+        try:  # closed since the request came, pygls reads the file, which may not exist
+            version, text = doc.version, doc.source
+        except OSError:
+            raise JsonRpcInvalidParams(f"`{uri}` was closed, and is no file") from None
         hit = self._cached(uri, doc)
         if hit is not None:
             return hit

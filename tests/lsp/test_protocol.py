@@ -224,3 +224,26 @@ def test_an_untitled_buffer_neither_shadows_a_file_nor_points_at_a_missing_one(
     located = result if isinstance(result, dict) else result[0]
     assert located["uri"] == untitled
     assert located["range"]["start"] == {"line": 0, "character": 7}
+
+
+def test_a_request_on_a_document_closed_meanwhile_is_invalid_params() -> None:
+    """A hover queued just before didClose of a buffer that is no file on disk failed with
+    InternalError (FileNotFoundError and a traceback): pygls reads the file once the
+    document is closed."""
+    import types
+
+    from pygls.exceptions import JsonRpcInvalidParams
+
+    from stlc.lsp.server import StlcLanguageServer
+
+    class Closed:
+        version = 1
+
+        @property
+        def source(self) -> str:
+            raise FileNotFoundError(2, "No such file or directory")
+
+    server = StlcLanguageServer()
+    server.protocol._workspace = types.SimpleNamespace(get_text_document=lambda uri: Closed())
+    with pytest.raises(JsonRpcInvalidParams, match="was closed"):
+        server._analyse_latest("file:///gone/race.stl")
