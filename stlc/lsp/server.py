@@ -402,7 +402,8 @@ class StlcLanguageServer(LanguageServer):
                     title=f"stlc check {name}", message=os.path.basename(path), cancellable=True
                 ),
             )
-        cmd = [sys.executable, "-m", "stlc", "check", path, "--check", name, "--format", "json"]
+        # `--check=NAME`: a name such as `--help` is the option's value, never an option
+        cmd = [sys.executable, "-m", "stlc", "check", path, f"--check={name}", "--format", "json"]
         status, message, kind = await self._run_subprocess(cmd, token, name, use_progress)
         if use_progress:
             progress.end(token, L.WorkDoneProgressEnd(message=status))

@@ -247,3 +247,22 @@ def test_a_request_on_a_document_closed_meanwhile_is_invalid_params() -> None:
     server.protocol._workspace = types.SimpleNamespace(get_text_document=lambda uri: Closed())
     with pytest.raises(JsonRpcInvalidParams, match="was closed"):
         server._analyse_latest("file:///gone/race.stl")
+
+
+def test_a_check_name_is_never_read_as_an_option(wire: Wire, tmp_path: Path) -> None:
+    """The name went to the CLI as its own argument: `--help` made `--check --help`, a
+    usage error about the command line instead of the unknown check."""
+    spec = tmp_path / "s.stl"
+    spec.write_text("signal x: real\nspec s = x > 0\n")
+    _open(wire, spec.as_uri(), spec.read_text())
+    wire.send(
+        id=2,
+        method="workspace/executeCommand",
+        params={"command": "stlc.check", "arguments": [spec.as_uri(), "--help"]},
+    )
+    while True:
+        message = wire.inbox.get(timeout=30)
+        if message.get("method") == "window/showMessage":
+            break
+    text = message["params"]["message"]
+    assert "usage" not in text and "--help" in text, text
