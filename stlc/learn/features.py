@@ -13,6 +13,7 @@ reactive bound ``{d : h(x, d) >= 0}`` is a polytope. :meth:`FeatureMap.affine` c
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -70,15 +71,21 @@ class FeatureMap:
 
     def phi(self, signals: Mapping[str, Array]) -> Array:
         """Features ``[N, p]`` of samples given as signal arrays ``[N(, n)]``."""
-        out = self._eval(signals)
-        n = _rows(signals)
-        return np.broadcast_to(out["phi"], (n, self.dim)).astype(np.float64)
+        return self._matrix(self._eval(signals)["phi"], _rows(signals))
+
+    def _matrix(self, phi: Any, n: int) -> Array:
+        """The evaluated features as ``[N, p]``: a scalar feature expression is one column
+        (its ``[N]`` values broadcast against ``[N, 1]`` failed, an internal error)."""
+        values = np.asarray(phi, dtype=np.float64)
+        if self.dim == 1 and values.ndim == 1 and values.shape[0] == n:
+            values = values[:, None]
+        return np.broadcast_to(values, (n, self.dim)).astype(np.float64)
 
     def phi_and_gate(self, signals: Mapping[str, Array]) -> tuple[Array, Array | None]:
         """:meth:`phi` and :meth:`gate` from one evaluation of the compiled features."""
         out = self._eval(signals)
         n = _rows(signals)
-        phi = np.broadcast_to(out["phi"], (n, self.dim)).astype(np.float64)
+        phi = self._matrix(out["phi"], n)
         if self.bound.split is None:
             return phi, None
         return phi, np.broadcast_to(np.asarray(out["g"], dtype=np.float64), (n,)).copy()

@@ -120,9 +120,13 @@ def test_data_generator_that_raises(toy_dir: Path, capsys: pytest.CaptureFixture
     assert _code(toy_dir, text, capsys) == "extern-failed"
 
 
-def test_features_without_constant(toy_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """Without phi[0] = 1 the L1 SVM may be infeasible (h = bias is its feasible point)."""
-    text = HEAD + BOUND.replace("FEATURES", "[x, d / 3]")
+@pytest.mark.parametrize("features", ["[x, d / 3]", "d / 3"])
+def test_features_without_constant(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str], features: str
+) -> None:
+    """Without phi[0] = 1 the L1 SVM may be infeasible (h = bias is its feasible point). A
+    scalar feature expression was an internal error ([N] broadcast against [N, 1])."""
+    text = HEAD + BOUND.replace("FEATURES", features)
     assert _code(toy_dir, text, capsys) == "bad-learner-data"
 
 
