@@ -259,7 +259,7 @@ def run(args: argparse.Namespace) -> int:
 
         sys.stdout.write(json.dumps(report, indent=2, default=_default) + "\n")
     else:
-        _summary(report, result)
+        _summary(report, result, check)
     return 0 if result.verdict == "verified" else 1
 
 
@@ -743,7 +743,7 @@ def _support(result: Any, seed: int, *, exact: bool) -> tuple[int, str]:
     return int(res.k), f"exact: re-solved without each of {active.size} active positives"
 
 
-def _summary(report: dict[str, Any], result: Any) -> None:
+def _summary(report: dict[str, Any], result: Any, check: Any = None) -> None:
     from rich.console import Console
     from rich.table import Table
 
@@ -795,7 +795,18 @@ def _summary(report: dict[str, Any], result: Any) -> None:
     if report["assume"]:
         console.print(f"  bound: {report['assume']}", soft_wrap=True)
     elif verdict == "verified" and result.state.bound is None and result.feature_map is not None:
-        console.print("  no run inside the physical sets violated the spec: no bound is written")
+        searched = dict(check.get("search", ())) if check is not None else {}
+        if searched:  # only these ranges were tried: the physical sets may hold a violation
+            ranges = ", ".join(f"{name} in {spec.describe()}" for name, spec in searched.items())
+            console.print(
+                f"  no run inside the searched ranges ({ranges}) violated the spec: no bound is"
+                " written; inputs outside them were not tried",
+                soft_wrap=True,
+            )
+        else:
+            console.print(
+                "  no run inside the physical sets violated the spec: no bound is written"
+            )
     if report["files"].get("counterexample"):
         console.print(
             f"  counterexample: {report['files']['counterexample']['csv']}", soft_wrap=True

@@ -284,3 +284,20 @@ def test_an_unsafe_iteration_reports_the_robustness_of_the_trace_it_writes(
                  "--format", "json"]) == 1  # fmt: skip
     rho = json.loads(capsys.readouterr().out)["results"][0]["robustness"]
     assert rho == pytest.approx(report["iterations"][-1]["robustness"], rel=1e-12)
+
+
+def test_verified_before_learning_names_the_searched_ranges(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """With `search d in [-0.5, 0.5]` (d's physical set is [-1, 3], whose d = 3 falsifies),
+    the summary said no run inside the physical sets violated the spec."""
+    spec = toy_dir / "small.stl"
+    text = (toy_dir / "safe.stl").read_text()
+    spec.write_text(text.replace("  iterations 6\n", "  iterations 6\n  search d in [-0.5, 0.5]\n"))
+    from stlc.cli import main
+
+    code = main(["check", str(spec), "--out", str(toy_dir / "out")])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "no run inside the searched ranges (d in [-0.5, 0.5]) violated the spec" in out
+    assert "inside the physical sets" not in out
