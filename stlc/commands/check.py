@@ -696,7 +696,9 @@ def _unsafe_because(check: Any, result: Any) -> str:
     return (
         "every input of the counterexample up to its first violation is admitted by every bound"
         f" of the check's form that keeps the training positives (none can cut it to h <= {tau:g}):"
-        " the positives themselves support it, so the controller is at fault"
+        " the positives themselves support it, so the controller is at fault, unless the"
+        " features cannot tell it from them (features far below 1 in scale, or not reading"
+        f" every component of {check.bound.input}: the verdict is about the bound's form)"
     )
 
 
