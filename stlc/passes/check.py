@@ -1112,6 +1112,17 @@ class Checker:
                 features = elab.number(opt.value)
                 features_span = opt.value.span
                 self.diagnostics.extend(elab.diagnostics)
+                first = _first_feature(features.expr) if features is not None else None
+                if first is not None and not (isinstance(first, C.Const) and first.value == 1.0):
+                    # the learner needs it (phi[0] = 1 carries the offset), and found it only
+                    # after the data was loaded, at no line
+                    self.error(
+                        BAD_OPTION_VALUE,
+                        "the first feature must be the constant 1 (it carries the bound's offset)",
+                        opt.value.span,
+                        help="write `features [1, ...]`, e.g. `features [1, x, d]`",
+                    )
+                    features = None
                 continue
             if opt.name == "admits":
                 elab = Elaborator(self.system_scope(system, Scope()), where="an admitted set")
@@ -1208,6 +1219,18 @@ class Checker:
             split=split,
             options=tuple(options.items()),
         )
+
+
+def _first_feature(e: C.CExpr) -> C.CExpr | None:
+    """The first component of a features expression when it can be read off (a scalar, a
+    vector literal, a constant vector), else None."""
+    if not e.shape:
+        return e
+    if isinstance(e, C.Const) and isinstance(e.value, tuple) and e.value:
+        return C.Const(float(e.value[0]))
+    if isinstance(e, C.Op) and e.fn == "concat" and e.args:
+        return _first_feature(e.args[0])
+    return None
 
 
 def _components(t: T.Type) -> int:

@@ -120,14 +120,18 @@ def test_data_generator_that_raises(toy_dir: Path, capsys: pytest.CaptureFixture
     assert _code(toy_dir, text, capsys) == "extern-failed"
 
 
-@pytest.mark.parametrize("features", ["[x, d / 3]", "d / 3"])
+@pytest.mark.parametrize("features", ["[x, d / 3]", "d / 3", "[2, x, d]"])
 def test_features_without_constant(
     toy_dir: Path, capsys: pytest.CaptureFixture[str], features: str
 ) -> None:
-    """Without phi[0] = 1 the L1 SVM may be infeasible (h = bias is its feasible point). A
-    scalar feature expression was an internal error ([N] broadcast against [N, 1])."""
+    """Without phi[0] = 1 the L1 SVM may be infeasible (h = bias is its feasible point). The
+    learner found it after the data was loaded, at no line (bad-learner-data); it is now
+    found when the file is checked, at the features. A scalar feature expression was an
+    internal error ([N] broadcast against [N, 1])."""
     text = HEAD + BOUND.replace("FEATURES", features)
-    assert _code(toy_dir, text, capsys) == "bad-learner-data"
+    diag = _first(toy_dir, text, capsys)
+    assert diag["code"] == "bad-option-value" and "the first feature" in diag["message"]
+    assert diag["line"] is not None
 
 
 def _first(toy_dir: Path, text: str, capsys: pytest.CaptureFixture[str]) -> dict[str, Any]:

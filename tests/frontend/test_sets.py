@@ -100,7 +100,7 @@ def test_search_ranges_of_balls_are_checked(search: str, warned: bool) -> None:
 
 
 def test_an_admitted_ball_outside_the_physical_ball_is_refused() -> None:
-    bound = "bound v {\n    features [v.x, v.y, 1]\n    admits ball(2.5)\n  }"
+    bound = "bound v {\n    features [1, v.x, v.y]\n    admits ball(2.5)\n  }"
     program = load("/nonexistent/sets.stl", text=SYSTEM + f"check a on s {{\n  {bound}\n}}\n")
     assert [d.code for d in program.diagnostics] == ["bad-option-value"]
     assert "not inside the physical set ball(2)" in program.diagnostics[0].message
