@@ -317,6 +317,8 @@ class Elaborator:
         #: with whether the predicate is an `==` (reported where it is not negated) or a `!=`
         #: (where it is)
         self.equality_lints: list[tuple[C.Pred, Diagnostic, bool]] = []
+        #: the unit of each expression node checked by :meth:`value`, by id
+        self._units: dict[int, str | None] = {}
 
     # ---------------------------------------------------------------- helpers
     def error(
@@ -403,6 +405,12 @@ class Elaborator:
     # ---------------------------------------------------------------- values
     def value(self, e: S.Expr) -> Typed | None:
         """Check a numeric, enum or (in conditions) boolean expression."""
+        typed = self._value(e)
+        if typed is not None:
+            self._units[id(e)] = typed.unit  # a call's arguments' units (:meth:`call`)
+        return typed
+
+    def _value(self, e: S.Expr) -> Typed | None:
         match e:
             case S.Number(value=v, unit=unit):
                 if unit is not None:
@@ -798,31 +806,10 @@ class Elaborator:
         typed = self._call(e)
         if typed is None:
             return None
-        unit = _call_unit(e.func, [self.unit_of(a) for a in e.args if not isinstance(a, S.Keyword)])
+        # the arguments' units, as they were checked (every argument is a value: see value)
+        args = [a for a in e.args if not isinstance(a, S.Keyword)]
+        unit = _call_unit(e.func, [self._units.get(id(a)) for a in args])
         return typed if unit == typed.unit else Typed(typed.type, typed.expr, unit)
-
-    def unit_of(self, e: S.Expr) -> str | None:
-        """The unit of value expression ``e`` by the rules of :meth:`arith` and :meth:`call`,
-        without checking it (no diagnostics): what a call's arguments carry."""
-        match e:
-            case S.Number(unit=unit):
-                return "s" if unit is not None else None
-            case S.Name(id=name):
-                sym = self.scope.lookup(name)
-                return sym.unit if sym is not None else None
-            case S.Neg(operand=operand):
-                return self.unit_of(operand)
-            case S.Arith(op=op, left=left, right=right):
-                exponent = (
-                    right.value if isinstance(right, S.Number) and right.unit is None else None
-                )
-                return _arith_unit(op, self.unit_of(left), self.unit_of(right), exponent)
-            case S.Call(func=func, args=args):
-                units = [self.unit_of(a) for a in args if not isinstance(a, S.Keyword)]
-                return _call_unit(func, units)
-            case S.IfThenElse(then=then, orelse=orelse):
-                return _call_unit("max", [self.unit_of(then), self.unit_of(orelse)])
-        return None
 
     def _call(self, e: S.Call) -> Typed | None:
         name = e.func
