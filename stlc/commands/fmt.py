@@ -90,7 +90,6 @@ def _regular(path: str) -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
-
     from stlc.commands._common import emit_diagnostics
     from stlc.diagnostics import StlcError
     from stlc.output import write_atomic
@@ -148,6 +147,7 @@ def run(args: argparse.Namespace) -> int:
             continue
         if out == text and not mixed:
             continue
+        endings_only = out == text  # mixed line endings, the text canonical
         if args.diff:
             # in the file's own line endings and byte-order mark, so that `patch` applies it
             _write_utf8(
@@ -155,10 +155,10 @@ def run(args: argparse.Namespace) -> int:
                     bom + text.replace("\n", newline), bom + out.replace("\n", newline), path
                 )
             )
-        if args.diff and mixed and out == text:  # the diff of the text alone is empty
+        if args.diff and endings_only:  # the diff of the text alone is empty
             sys.stderr.write(f"{path}: its mixed line endings would all become \\n\n")
         if args.check:
-            why = " (mixed line endings)" if mixed and out == text else ""
+            why = " (mixed line endings)" if endings_only else ""
             sys.stderr.write(f"would reformat {path}{why}\n")
             status = max(status, 1)
         elif not args.diff:

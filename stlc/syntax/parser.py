@@ -925,12 +925,22 @@ def _closed(text: str, opened: int, stop: int) -> bool:
     return False
 
 
-#: a temporal operator (by keyword or symbol: a one-letter alias may be a signal, `G[0]` an
-#: index) and a bracket without `,` or `:`, which the INTERVAL terminal does not take
-_ONE_BOUND = re.compile(
-    r"(?:(?<![\w'])(?:always|alw|eventually|ev|historically|once|until|release|since)(?![\w'])"
-    r"|[□◇■◆])[ \t]*(\[[^\[\],:\n]*\])"
+#: a timed temporal operator, by keyword or symbol (not a one-letter alias, which may be a
+#: signal: `G[0]` is an index; not next or prev, which take no interval), and the space after
+_TIMED_OPERATOR = (
+    r"(?:(?<![\w'])(?:"
+    + "|".join(
+        sorted(
+            name
+            for name in {**UNARY_TEMPORAL, **BINARY_TEMPORAL}
+            if name.isalpha() and name not in ALIASES and name not in ("next", "prev")
+        )
+    )
+    + r")(?![\w'])|[□◇■◆])[ \t]*"
 )
+
+#: such an operator and a bracket without `,` or `:`, which the INTERVAL terminal does not take
+_ONE_BOUND = re.compile(_TIMED_OPERATOR + r"(\[[^\[\],:\n]*\])")
 
 
 def _one_bound_interval(text: str, base: int, start: int) -> tuple[int, int] | None:
@@ -946,11 +956,8 @@ def _one_bound_interval(text: str, base: int, start: int) -> tuple[int, int] | N
     return None
 
 
-#: a temporal operator (keyword or symbol) and an opening bracket
-_INTERVAL_OPEN = re.compile(
-    r"(?:(?<![\w'])(?:always|alw|eventually|ev|historically|once|until|release|since)(?![\w'])"
-    r"|[□◇■◆])[ \t]*\["
-)
+#: such an operator and an opening bracket
+_INTERVAL_OPEN = re.compile(_TIMED_OPERATOR + r"\[")
 
 
 def _unclosed_interval(text: str, base: int, start: int) -> int | None:
