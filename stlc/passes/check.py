@@ -845,7 +845,7 @@ class Checker:
         if not isinstance(spec, SetSpec):
             return None
         phys = inp.set
-        if phys is not None and not phys.contains(spec, _components(inp.type), tol=1e-12):
+        if phys is not None and not phys.contains(spec, T.dim(inp.type), tol=1e-12):
             self.error(
                 SEARCH_OUTSIDE_SET,
                 f"the search range of `{name}` ({spec.describe()}) reaches outside its"
@@ -1131,7 +1131,7 @@ class Checker:
                 if (
                     isinstance(admitted, SetSpec)
                     and inp.set is not None
-                    and not inp.set.contains(admitted, _components(inp.type))
+                    and not inp.set.contains(admitted, T.dim(inp.type))
                 ):
                     self.error(
                         BAD_OPTION_VALUE,
@@ -1231,12 +1231,6 @@ def _first_feature(e: C.CExpr) -> C.CExpr | None:
     if isinstance(e, C.Op) and e.fn == "concat" and e.args:
         return _first_feature(e.args[0])
     return None
-
-
-def _components(t: T.Type) -> int:
-    """How many components a value of type ``t`` has (1 for a scalar)."""
-    shape = T.shape(t)
-    return shape[0] if shape else 1
 
 
 def _assignable(value: T.Type, target: T.Type) -> bool:
