@@ -35,7 +35,7 @@ import math
 import numbers
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from decimal import Decimal
+from decimal import ROUND_CEILING, Decimal
 from fractions import Fraction
 
 import numpy as np
@@ -393,8 +393,6 @@ MAX_SAMPLES = 10**305
 
 def _up(x: float) -> str:
     """``x`` to 3 significant digits, rounded up."""
-    from decimal import ROUND_CEILING
-
     e = math.floor(math.log10(x))
     return str(Decimal(x).scaleb(-e).quantize(Decimal("0.01"), ROUND_CEILING).scaleb(e)).lower()
 

@@ -127,10 +127,13 @@ def _validate(args: argparse.Namespace) -> None:
 
     for flag in ("samples", "dim", "support", "holdout_violations", "holdout_samples"):
         value = getattr(args, flag)
-        if isinstance(value, float) and value == math.inf:
+        # a count past MAX_SAMPLES: an int, or inf for one whose exponent _Count would not expand
+        huge = value == math.inf or (isinstance(value, int) and value > MAX_SAMPLES)
+        if huge:
+            shown = "" if isinstance(value, float) else f" {Decimal(value):.3g}"
             raise fail(
                 BAD_COUNT,
-                f"--{flag.replace('_', '-')} is more than stlc counts ({MAX_SAMPLES:g})",
+                f"--{flag.replace('_', '-')}{shown} is more than stlc counts ({MAX_SAMPLES:g})",
                 help="the certificates' arithmetic is in doubles: counts up to 1e305",
             )
         if isinstance(value, float | str):
@@ -139,13 +142,6 @@ def _validate(args: argparse.Namespace) -> None:
                 BAD_COUNT,
                 f"--{flag.replace('_', '-')} must be a whole number, not {shown}",
                 help="counts of samples, dimensions and constraints are integers",
-            )
-        if isinstance(value, int) and value > MAX_SAMPLES:
-            raise fail(
-                BAD_COUNT,
-                f"--{flag.replace('_', '-')} {Decimal(value):.3g} is more than stlc counts"
-                f" ({MAX_SAMPLES:g})",
-                help="the certificates' arithmetic is in doubles: counts up to 1e305",
             )
 
     if (args.holdout_violations is None) != (args.holdout_samples is None):
