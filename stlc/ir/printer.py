@@ -482,7 +482,8 @@ def _item_lines(item: object, indent: str) -> list[str]:
         case S.Option(name=name, value=value):
             return _formula_lines(f"{name} ", value, indent)
         case S.Regions(count=count, split=split):
-            return [f"{indent}regions {print_expr(count)} split {print_expr(split)}"]
+            tail = "" if split is None else f" split {print_expr(split)}"
+            return [f"{indent}regions {print_expr(count)}{tail}"]
     raise AssertionError(f"cannot print {item!r}")  # pragma: no cover
 
 

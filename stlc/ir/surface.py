@@ -406,10 +406,11 @@ class Option:
 
 @dataclass(frozen=True, slots=True)
 class Regions:
-    """``regions N split g``: N regions blended by sigmoids of ``g - kappa``."""
+    """``regions N split g``: N regions blended by sigmoids of ``g - kappa`` (``split`` is
+    None in ``regions 1``, which needs none)."""
 
     count: Expr
-    split: Expr
+    split: Expr | None
     span: Span | None = _span()
 
 

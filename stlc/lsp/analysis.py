@@ -166,7 +166,8 @@ class _Indexer:
                         for opt in sub.items:
                             if isinstance(opt, S.Regions):
                                 self.expr(opt.count, item.system)
-                                self.expr(opt.split, item.system)
+                                if opt.split is not None:
+                                    self.expr(opt.split, item.system)
                             else:
                                 self.expr(opt.value, item.system)
                     else:

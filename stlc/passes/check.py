@@ -1093,6 +1093,16 @@ class Checker:
                             opt.count.span,
                         )
                     regions = count
+                if opt.split is None:
+                    if regions == 2:
+                        self.error(
+                            MISSING_OPTION,
+                            "`regions 2` needs a split: the signal whose sigmoid blends them",
+                            opt.span,
+                            help="write `regions 2 split EXPR`, EXPR about [-1, 1] over the data,"
+                            " e.g. `regions 2 split x / 5`",
+                        )
+                    continue
                 elab = Elaborator(scope, where="a region split")
                 g = elab.scalar(opt.split, "split")
                 self.diagnostics.extend(elab.diagnostics)

@@ -485,7 +485,8 @@ class _Builder:
         )
 
     def r_regions_option(self, node: Any, ch: list[Any]) -> S.Regions:
-        return S.Regions(self.expr(ch[0]), self.expr(ch[1]), span=self.span_of(node))
+        split = self.expr(ch[1]) if len(ch) > 1 else None
+        return S.Regions(self.expr(ch[0]), split, span=self.span_of(node))
 
     def r_option(self, node: Any, ch: list[Any]) -> S.Option:
         return S.Option(
