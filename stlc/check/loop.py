@@ -52,6 +52,11 @@ SPLIT_OUT_OF_RANGE = code(
     "a bound's split lies mostly outside the range its threshold kappa is tuned in",
     Severity.WARNING,
 )
+POSITIVES_OUTSIDE_SET = code(
+    "positives-outside-set",
+    "positive data whose bounded input lies outside the input's physical set",
+    Severity.WARNING,
+)
 ASSUMPTION_EMPTY = code(
     "assumption-empty",
     "the unsafe run of a check `assuming` leaves the assumption, which admits no input there",
@@ -424,6 +429,30 @@ class CheckLoop:
                 f" ({inside:.0%} of the positives inside): normalise the split (as `p2.x / 5`)"
             )
 
+    def _warn_outside_physical(self, positives: Mapping[str, Array]) -> None:
+        """Say so when positives put the bounded input outside its physical set: the bound
+        must keep them (so it widens towards them), yet the simulator never applies such an
+        input, so the data's units or the declared limit are likely wrong."""
+        if self.fm is None or self.announce is None or not positives:
+            return
+        info = next(i for i in self.system.inputs if i.name == self.fm.input)
+        if info.set is None:
+            return
+        values = np.asarray(positives[self.fm.input])
+        outside = ~in_set(values, info.set, self.fm.input_dim)
+        if not outside.any():
+            return
+        depth = -set_robustness(values, info.set, self.fm.input_dim)
+        far = int(np.argmax(np.where(outside, depth, -np.inf)))
+        self.announce(
+            f"stlc: warning[{POSITIVES_OUTSIDE_SET}]: {int(np.count_nonzero(outside))} of the"
+            f" {plural(values.shape[0], 'positive')} of check `{self.check.name}` put"
+            f" `{self.fm.input}` outside its physical set {info.set.describe()} (the farthest,"
+            f" row {far + 1} of the data, by {float(depth[far]):.3g}): the bound keeps them,"
+            " but the falsifier never applies such an input; check the data's units or the"
+            " input's declared set"
+        )
+
     def _warn_flat(self, learned: Any, it: int) -> None:
         """Say so, once per run, when a learned plane is zero (``h_n = 0`` was its optimum):
         it cuts off nothing, so the bound admits what that plane was to cut off, and the loop
@@ -576,6 +605,7 @@ class CheckLoop:
         if self.check.bound is not None:
             fm = FeatureMap(self.system, self.check.bound)
             self.fm = fm
+            self._warn_outside_physical(positives)
             phi_pos = fm.phi(train)
             fm.check_finite(phi_pos, train_idx)  # on every positive, before the affinity test
             fm.check_affine(train, rng_for(self.seed, PURPOSE_DATA, 2))

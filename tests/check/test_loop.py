@@ -301,3 +301,37 @@ def test_verified_before_learning_names_the_searched_ranges(
     assert code == 0
     assert "no run inside the searched ranges (d in [-0.5, 0.5]) violated the spec" in out
     assert "inside the physical sets" not in out
+
+
+def test_positives_outside_the_physical_set_are_warned_about(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Data pushing with |d| up to 4 on an input declared in [-1, 3]: the bound must keep those
+    positives, though the simulator never applies them; nothing said so."""
+    for name in ("toy.stl", "toy_env.py"):
+        (tmp_path / name).write_text((HERE / name).read_text())
+    (tmp_path / "toy.stl").write_text(
+        (HERE / "toy.stl").read_text().replace("(n = 400)", "(n = 400, dmax = 4.0)", 1)
+    )
+    safe = (HERE / "safe.stl").read_text().replace("iterations 6", "iterations 1")
+    (tmp_path / "s.stl").write_text(safe)
+    from stlc.cli import main
+
+    main(["check", str(tmp_path / "s.stl"), "--out", str(tmp_path / "o"), "--format", "json"])
+    err = capsys.readouterr().err
+    assert "warning[positives-outside-set]" in err, err
+    assert "positives of check `stay` put `d` outside its physical set [-1, 3]" in err
+    assert "row 1 of the data, by 3" in err  # the corner (-4, ...) is the first row
+
+
+def test_positives_inside_the_physical_set_are_not_warned_about(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for name in ("toy.stl", "toy_env.py"):
+        (tmp_path / name).write_text((HERE / name).read_text())
+    safe = (HERE / "safe.stl").read_text().replace("iterations 6", "iterations 1")
+    (tmp_path / "s.stl").write_text(safe)
+    from stlc.cli import main
+
+    main(["check", str(tmp_path / "s.stl"), "--out", str(tmp_path / "o"), "--format", "json"])
+    assert "positives-outside-set" not in capsys.readouterr().err
