@@ -1060,6 +1060,14 @@ class Checker:
             decl.config, self.system_scope(system, self.file_scope(root.path))
         )
 
+    @staticmethod
+    def _bound_reads(
+        system: CheckedSystem, features: C.CExpr, split: C.CExpr | None
+    ) -> tuple[set[str], set[str]]:
+        """What the features and the split read: states, inputs and control outputs."""
+        lets = C.inline_lets(system.lets)
+        return _reads(features, lets), set() if split is None else _reads(split, lets)
+
     def bound(self, item: S.Bound, system: CheckedSystem, scope: Scope) -> BoundConfig | None:
         inp = next((i for i in system.inputs if i.name == item.input), None)
         if inp is None:
@@ -1218,6 +1226,34 @@ class Checker:
                 help="give one of them: a fixed split, or a scanned and tuned one",
             )
             return None
+        reads = self._bound_reads(system, features.expr, split)
+        if item.input not in reads[0]:
+            self.error(
+                BAD_OPTION_VALUE,
+                f"the features do not read `{item.input}`, so no bound of theirs constrains it",
+                features_span,
+                help=f"let `{item.input}` enter linearly, e.g. `features [1, x, {item.input}]`",
+            )
+            return None
+        if split is not None and item.input in reads[1]:
+            self.error(
+                BAD_OPTION_VALUE,
+                f"the region split reads `{item.input}`, so the bound would not be a polytope"
+                f" in it",
+                split_span,
+                help="split on the state, e.g. `regions 2 split p2.x / 5`",
+            )
+            return None
+        if split is not None and regions == 2 and not reads[1]:
+            self.error(
+                BAD_OPTION_VALUE,
+                "the region split reads no signal: it is the same for every sample, so two regions"
+                " are one",
+                split_span,
+                help="split on a state that changes over the data, e.g. `regions 2 split x / 5`,"
+                " or use one region",
+            )
+            return None
         return BoundConfig(
             input=item.input,
             features=features.expr,
@@ -1229,6 +1265,11 @@ class Checker:
             split=split,
             options=tuple(options.items()),
         )
+
+
+def _reads(e: C.CExpr, lets: dict[str, C.CExpr]) -> set[str]:
+    """The states, inputs and control outputs ``e`` reads, through the lets."""
+    return C.signals_of(C.inline(e, lets))
 
 
 def _first_feature(e: C.CExpr) -> C.CExpr | None:

@@ -151,7 +151,8 @@ def _first(toy_dir: Path, text: str, capsys: pytest.CaptureFixture[str]) -> dict
     [
         ("[1, x, d * d]", "", "features-not-affine", 14),
         ("[1, x / 0, d / 3]", "", "features-not-finite", 14),
-        ("[1, x, d]", "    regions 2 split x + d\n", "features-not-affine", 21),
+        # a split that reads the input is refused when the file is checked, at the split
+        ("[1, x, d]", "    regions 2 split x + d\n", "bad-option-value", 21),
     ],
 )
 def test_feature_diagnostics_point_at_the_bound(
