@@ -209,6 +209,7 @@ class Checker:
         self.module_scopes: dict[str, Scope] = {}
         self.params: dict[tuple[str, str], Symbol | None] = {}
         self._in_progress: set[tuple[str, str]] = set()
+        self._said: dict[tuple[str, str], set[Diagnostic]] = {}  # per spec, at any period
         self._contexts: dict[tuple[str, str], tuple[CheckedSystem | None, str | None, bool]] = {}
 
     # ---------------------------------------------------------------- program
@@ -278,8 +279,44 @@ class Checker:
                 found = self._system_for(spec)
                 if found is not None:
                     program.systems[spec.system] = found
+        self._signals_read_elsewhere(program)
         program.diagnostics = sorted(self.diagnostics, key=Diagnostic.sort_key)
         return program
+
+    def _signals_read_elsewhere(self, program: Program) -> None:
+        """Add to ``program.signals`` the file-level signals its specs read through specs of
+        other files (``spec top = base``, ``base`` imported without its signals): a trace
+        names them, so the monitor and the API must know their types. A signal is one trace
+        column whichever file declares it, so two declarations of one name read by a spec
+        must agree on its type (``type-mismatch`` otherwise)."""
+        declared: dict[str, list[SignalInfo]] = {}
+        for path, loaded in self.loader.modules.items():
+            for name, entry in loaded.scope.items():
+                if isinstance(entry.decl, S.Signal) and entry.path == path:
+                    sym = self.file_scope(path).lookup(name)
+                    if sym is not None and sym.type is not None:
+                        info = SignalInfo(name, "signal", sym.type, entry.span)
+                        declared.setdefault(name, []).append(info)
+        for spec in [*program.specs.values(), *program.assumes.values()]:
+            system = program.systems.get(spec.system) if spec.system is not None else None
+            own = {sig.name for sig in system.signals} if system is not None else set()
+            for name in spec.signals:
+                if name in own:
+                    continue
+                infos = declared.get(name, [])
+                known = program.signals.get(name)
+                if known is None and infos:
+                    known = program.signals[name] = infos[0]
+                other = next((i for i in infos if i.type != known.type), None) if known else None
+                if known is not None and other is not None:
+                    self.error(
+                        TYPE_MISMATCH,
+                        f"spec `{spec.name}` reads signal `{name}`, which two files declare,"
+                        f" as {known.type} and as {other.type}: a trace has one column per name",
+                        known.span,
+                        help="declare the signal once, and import it where it is read",
+                    )
+                    return
 
     def _system_for(self, spec: CheckedSpec) -> CheckedSystem | None:
         if spec.file is None or spec.system is None:
@@ -380,8 +417,11 @@ class Checker:
             case S.Spec() | S.Assume():
                 kind = "spec" if isinstance(decl, S.Spec) else "assume"
 
-                def formula(entry: Entry = entry) -> tuple[C.Formula | None, float | None]:
-                    return self.spec_formula(entry)
+                def formula(
+                    dt: float | None, entry: Entry = entry
+                ) -> tuple[C.Formula | None, float | None]:
+                    # lowered at the period of the formula naming it, not at its own file's
+                    return self.spec_formula(entry, dt)
 
                 return Symbol(name, kind, T.BOOL, span=entry.span, formula=formula)
         raise AssertionError(decl)  # pragma: no cover
@@ -608,8 +648,13 @@ class Checker:
         try:
             elab = Elaborator(scope, dt=use_dt, where="a spec")  # type: ignore[arg-type]
             formula, horizon = elab.formula(decl.formula)
-            self.diagnostics.extend(elab.diagnostics)
-            self.diagnostics.extend(equality_warnings(formula, elab))
+            # lowered at a second period (named by a spec of another one): what does not
+            # depend on the period was reported the first time
+            said = self._said.setdefault(key, set())
+            for d in [*elab.diagnostics, *equality_warnings(formula, elab)]:
+                if d not in said:
+                    said.add(d)
+                    self.diagnostics.append(d)
         finally:
             self._in_progress.discard(key)
         result = (None if formula is None else nnf(formula), horizon)

@@ -57,7 +57,8 @@ class Symbol:
     expr: C.CExpr | None = None  # the value a use of the name lowers to
     unit: str | None = None
     span: Span | None = None
-    formula: Callable[[], tuple[C.Formula | None, float | None]] | None = None
+    #: a spec's or assumption's NNF formula and horizon, windows in samples of the given dt
+    formula: Callable[[float | None], tuple[C.Formula | None, float | None]] | None = None
 
 
 @dataclass
@@ -1303,7 +1304,7 @@ class Elaborator:
             case S.Name(id=name):
                 sym = self.scope.lookup(name)
                 if sym is not None and sym.kind in ("spec", "assume") and sym.formula is not None:
-                    return sym.formula()
+                    return sym.formula(self.dt)
                 typed = self.name_value(name, e.span)
                 if typed is None:
                     return None, 0.0

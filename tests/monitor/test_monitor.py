@@ -841,6 +841,38 @@ def test_an_imported_param_or_let_means_what_it_means_in_its_own_file(
     assert [r["robustness"] for r in results] == [1.0, 4.0, 0.0]
 
 
+@pytest.mark.parametrize(
+    ("lib_dt", "main_dt"), [(None, None), (None, "1 s"), ("1 s", "0.5 s"), ("0.5 s", "1 s")]
+)
+def test_a_named_spec_is_lowered_at_the_period_of_the_spec_naming_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], lib_dt: str | None, main_dt: str | None
+) -> None:
+    """`spec top = base` pasted base in with its windows counted in samples of base's own
+    file's period (or all zero when that declares none): top was violated where base held."""
+    decl = "" if lib_dt is None else f"param dt = {lib_dt}\n"
+    (tmp_path / "lib.stl").write_text(
+        decl + "signal x: real\nspec base = eventually[0, 2] (x > 0)\n"
+    )
+    decl = "" if main_dt is None else f"param dt = {main_dt}\n"
+    spec = tmp_path / "main.stl"
+    spec.write_text(
+        f'import base from "lib.stl"\n{decl}spec top = base\nspec top2 = always[0, 1] base\n'
+    )
+    step = 0.5 if main_dt == "0.5 s" else 1.0
+    n = round(3 / step) + 1  # samples 0 .. 3 s; x > 0 only at t = 2 s
+    rows = "".join(f"{k * step:g},{5 if k * step == 2 else -1}\n" for k in range(n))
+    data = tmp_path / "t.csv"
+    data.write_text("time,x\n" + rows)
+    # base itself is lowered at its own file's period, which may not be the trace's
+    chosen = ["--spec", "top", "--spec", "top2"]
+    status = main(["monitor", str(spec), "--trace", str(data), *chosen, "--format", "json"])
+    results = json.loads(capsys.readouterr().out)["results"]
+    assert status == 0, results
+    assert [(r["spec"], r["robustness"]) for r in results] == [("top", 5.0), ("top2", 5.0)]
+    lowered = stlc.api.load(str(spec)).spec("top", dt=0.5)
+    assert lowered.value({"x": np.array([-1, -1, -1, -1, 5, -1.0])}) == 5.0
+
+
 def test_kron_is_the_kronecker_product_whatever_the_dimensions(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
