@@ -104,10 +104,15 @@ class InitialSet:
                 pending.append(f)
         for f in pending:
             coupling = self._coupling(f, shapes, init_boxed)
-            if coupling is not None and all(c.state != coupling.state for c in self.couplings):
+            if (
+                coupling is not None
+                and all(c.state != coupling.state for c in self.couplings)
+                and not self._closes_a_cycle(coupling)
+            ):
                 self.couplings.append(coupling)
             else:
                 self.constraints.append(f)
+                self._tighten_to_ball(f, shapes)  # a ball on a boxed state bounds its box
         # a state in a ball that init does not mention starts anywhere in its ball (as one in
         # a box starts anywhere in its box)
         mentioned = set().union(*(C.formula_signals(f) for f in preds))
@@ -121,6 +126,13 @@ class InitialSet:
                 _Coupling(st.name, None, float(ball.radius), dim, centre=centre.copy())
             )
         coupled = {c.state for c in self.couplings}
+        for st in sysm.states:
+            if st.set is not None and st.set.kind == "ball" and st.name not in coupled:
+                # init boxes it (`p in box(...)`): the state's ball still holds at t = 0
+                dim = T.dim(st.type)
+                centre = np.broadcast_to(np.asarray(st.set.centre or (0.0,)), (dim,))
+                self._tighten_box(st.name, centre - st.set.radius, centre + st.set.radius)
+                self.constraints.append(_set_constraint(st.name, shapes[st.name], st.set))
         self._tighten_linear(coupled)
         for s in sysm.states:
             if s.name in coupled:
@@ -171,7 +183,7 @@ class InitialSet:
         offset = len(self.free)
         for c in self.couplings:
             c.offset = offset
-            offset += max(1, c.dim)
+            offset += _ball_params(c.dim)
         self.size = offset
         self._order = self._coupling_order()
         self._ints = {s.name for s in sysm.states if isinstance(s.type, T.IntT)}
@@ -182,7 +194,7 @@ class InitialSet:
         its centre at radius parameter 0, not 0.5)."""
         u = np.full(self.size, 0.5)
         for c in self.couplings:
-            if c.dim == 2:
+            if c.dim >= 2:  # radius parameter 0 (see _ball)
                 u[c.offset] = 0.0
         return u
 
@@ -315,6 +327,28 @@ class InitialSet:
                 lo = hi = 0.5 * (lo + hi)
             self.lo[name][i], self.hi[name][i] = lo, hi
 
+    def _tighten_box(self, name: str, lo: Array, hi: Array) -> None:
+        """Intersect a state's box with ``[lo, hi]`` (per component)."""
+        self.lo[name] = np.maximum(self.lo[name], lo)
+        self.hi[name] = np.minimum(self.hi[name], hi)
+
+    def _tighten_to_ball(self, f: C.Formula, shapes: dict[str, tuple[int, ...]]) -> None:
+        """Shrink a state's box to the bounding box of a ball around a constant that it must
+        lie in (``norm(p - c) <= r`` kept as a constraint, as when init also boxes ``p``):
+        the box was unbounded where no other bound applied (``init-unbounded``)."""
+        if not isinstance(f, C.Pred):
+            return
+        ball = C.ball_predicate(f.expr)
+        if ball is None:
+            return
+        r_e, a, c = ball
+        r = _const(r_e)
+        if r is None or r < 0 or a.name not in shapes or not (c is None or isinstance(c, C.Const)):
+            return
+        dim = a.shape[0] if a.shape else 1
+        centre = np.zeros(dim) if c is None else np.broadcast_to(np.asarray(c.value), (dim,))
+        self._tighten_box(a.name, centre - r, centre + r)
+
     def _tighten(
         self, comp: tuple[str, int], lo: float | None = None, hi: float | None = None
     ) -> None:
@@ -369,6 +403,20 @@ class InitialSet:
         )
         return _Coupling(a.name, None, r, dim, centre=c)
 
+    def _closes_a_cycle(self, coupling: _Coupling) -> bool:
+        """Whether ``coupling``'s anchors lead back to its state (``norm(a - b) <= r`` with
+        ``norm(b - a) <= s``): no state of such a cycle has a place to start from, so the
+        second stays a constraint and the states' missing bounds are reported."""
+        anchors = {c.state: c.anchor for c in self.couplings}
+        seen: set[str] = set()
+        at = coupling.anchor
+        while at is not None and at not in seen:
+            if at == coupling.state:
+                return True
+            seen.add(at)
+            at = anchors.get(at)
+        return False
+
     def _coupling_order(self) -> list[_Coupling]:
         coupled = {c.state: c for c in self.couplings}
         order: list[_Coupling] = []
@@ -409,7 +457,8 @@ class InitialSet:
             else:
                 assert c.centre is not None
                 base = np.broadcast_to(c.centre, (batch, c.dim))
-            out[c.state] = base + c.radius * _ball(u[:, c.offset : c.offset + c.dim], c.dim)
+            params = u[:, c.offset : c.offset + _ball_params(c.dim)]
+            out[c.state] = base + c.radius * _ball(params, c.dim)
         for s in self.system.states:
             if not T.shape(s.type):
                 out[s.name] = out[s.name][:, 0]
@@ -484,17 +533,30 @@ def _init_span(system: CheckedSystem) -> Span | None:
     return None
 
 
+def _ball_params(dim: int) -> int:
+    """Unit-cube parameters of a point in a ``dim``-ball (see :func:`_ball`)."""
+    return 1 if dim <= 1 else 2 if dim == 2 else dim + 1
+
+
 def _ball(u: Array, dim: int) -> Array:
-    """Map the unit cube onto the unit ball: uniform for dims 1 and 2 (polar with sqrt radius)."""
+    """Map the unit cube onto the unit ball, uniformly (a uniform ``u`` gives a uniform point):
+    an interval in 1-D; polar with a square-root radius in 2-D; above, the radius
+    ``u_0^(1/dim)`` times the direction of a Gaussian vector (inverse normal CDFs of
+    ``u_1 .. u_dim``), which is uniform on the sphere. ``u_0 = 0`` is the centre."""
     if dim == 1:
         return (2.0 * u - 1.0)[:, :1]
     if dim == 2:
         r = np.sqrt(u[:, 0])
         a = 2.0 * np.pi * u[:, 1]
         return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
-    v = 2.0 * u - 1.0
-    n = np.linalg.norm(v, axis=1, keepdims=True)
-    return np.where(n > 1.0, v / np.where(n > 0, n, 1.0), v)
+    from scipy.special import ndtri  # deferred: only for balls above two dimensions
+
+    g = ndtri(np.clip(u[:, 1 : dim + 1], 1e-300, 1.0 - 2.0**-53))
+    n = np.linalg.norm(g, axis=1, keepdims=True)
+    # the cube's centre row (all 0.5) has no direction: any unit vector will do
+    direction = np.where(n > 0, g / np.where(n > 0, n, 1.0), np.eye(1, dim))
+    radius = u[:, :1] ** (1.0 / dim)
+    return np.asarray(radius * direction)
 
 
 def _affine(

@@ -317,6 +317,67 @@ def test_a_state_in_a_ball_that_init_does_not_mention_starts_in_its_ball(tmp_pat
     assert d.max() <= 0.5 + 1e-12 and d.max() > 0.49 and init_set.feasible(states).all()
 
 
+def _init_of(tmp_path: Path, states: str, init: str) -> InitialSet:
+    """The initial set of a system with ``states`` (declarations) and ``init`` lines; its
+    dynamics hold every state still."""
+    names = [line.split(":")[0].split()[-1] for line in states.strip().splitlines()]
+    eqs = "".join(f"    {n}' = {n}\n" for n in names)
+    path = tmp_path / "i.stl"
+    path.write_text(
+        f"system s {{\n{states}\n  input u: real in [0, 1]\n  dynamics discrete(0.1 s) {{\n"
+        f"{eqs}  }}\n  init {{\n{init}\n  }}\n}}\n"
+    )
+    return InitialSet(_program(path).systems["s"])
+
+
+def test_a_state_in_a_ball_that_init_boxes_starts_in_both(tmp_path: Path) -> None:
+    """`state p: vec2 in ball(1)` with `init { p in box([0.5, 2]) }` started at norms up to
+    2.8: only box limits were applied, and the spec `norm(p) <= 1` was falsified at t = 0."""
+    init_set = _init_of(tmp_path, "  state p: vec2 in ball(1)", "    p in box([0.5, 2])")
+    states = init_set.decode(np.random.default_rng(0).random((4000, init_set.size)))
+    ok = init_set.feasible(states)
+    assert ok.mean() > 0.2  # the box shrank to the ball's bounding box: [0.5, 1]^2
+    p = states["p"][ok]
+    assert np.linalg.norm(p, axis=1).max() <= 1 + 1e-9 and p.min() >= 0.5
+    assert not init_set.feasible({"p": np.array([[1.0, 1.0]])})[0]
+
+
+def test_a_ball_with_a_bound_on_one_component_is_bounded(tmp_path: Path) -> None:
+    """`norm(p - [3, 0]) <= 1` with `p.x >= 2.5` was init-unbounded (p.y had no bound, the
+    ball being no coupling once p.x is boxed); the ball bounds the box now."""
+    init_set = _init_of(tmp_path, "  state p: vec2", "    norm(p - [3, 0]) <= 1\n    p.x >= 2.5")
+    states = init_set.decode(np.random.default_rng(0).random((4000, init_set.size)))
+    p = states["p"][init_set.feasible(states)]
+    assert p[:, 0].min() >= 2.5 and np.linalg.norm(p - [3, 0], axis=1).max() <= 1 + 1e-9
+    assert p[:, 1].min() < -0.8 and p[:, 1].max() > 0.8
+
+
+def test_couplings_that_anchor_each_other_leave_the_states_unbounded(tmp_path: Path) -> None:
+    """`norm(a - b) <= 0.1` and `norm(b - a) <= 3` made a anchored at b and b at a, and both
+    were drawn around the origin, a bounded set the user never wrote."""
+    with pytest.raises(StlcError) as err:
+        _init_of(
+            tmp_path, "  state a: vec2\n  state b: vec2",
+            "    norm(a - b) <= 0.1\n    norm(b - a) <= 3",
+        )  # fmt: skip
+    assert err.value.diagnostics[0].code == "init-unbounded"
+
+
+def test_a_ball_in_three_dimensions_is_sampled_uniformly(tmp_path: Path) -> None:
+    """Above two dimensions the cube was projected radially onto the ball, which put 47 % of
+    the draws on its surface; the radius of a uniform point has P(r <= q) = q^3."""
+    init_set = _init_of(tmp_path, "  state q: vec3", "    q in ball(2, [0, 0, 5])")
+    states = init_set.decode(np.random.default_rng(0).random((20000, init_set.size)))
+    r = np.linalg.norm(states["q"] - [0, 0, 5], axis=1) / 2
+    assert r.max() <= 1 + 1e-12
+    for q in (0.5, 0.8, 0.99):
+        assert abs(np.mean(r <= q) - q**3) < 0.01
+    # directions: every octant about equally often
+    octant = (states["q"] - [0, 0, 5] > 0) @ np.array([1, 2, 4])
+    assert np.bincount(octant, minlength=8).min() > 20000 / 8 * 0.9
+    np.testing.assert_allclose(init_set.decode(init_set.centre()[None])["q"][0], [0, 0, 5])
+
+
 def test_an_int_state_whose_range_holds_no_integer_is_an_empty_initial_set(
     tmp_path: Path,
 ) -> None:
@@ -363,13 +424,19 @@ def test_linear_init_constraints_bound_the_box_they_are_sampled_from(tmp_path: P
     assert init.lo["p"][0] == pytest.approx(0.9)
 
 
-@pytest.mark.parametrize(
-    "init", ["x * v <= 0.01", "abs(x - 0.5) <= 0.001", "x <= 0.5 or v <= 0.5", "max(x, v) <= 0.3"]
-)
+@pytest.mark.parametrize("init", ["x * v <= 0.01", "x <= 0.5 or v <= 0.5", "max(x, v) <= 0.3"])
 def test_nonlinear_init_constraints_leave_the_box_alone(tmp_path: Path, init: str) -> None:
     init_set = _linear_init(tmp_path, f"x in [0, 1]\n    v in [0, 1]\n    {init}")
     assert init_set.lo["x"][0] == 0.0 and init_set.hi["x"][0] == 1.0
     assert init_set.hi["v"][0] == 1.0
+
+
+def test_a_scalar_ball_on_a_boxed_state_narrows_its_box(tmp_path: Path) -> None:
+    """`abs(x - 0.5) <= 0.001` on `x in [0, 1]` is the interval [0.499, 0.501]: sampled from
+    it, not rejected 999 times in 1000."""
+    init_set = _linear_init(tmp_path, "x in [0, 1]\n    v in [0, 1]\n    abs(x - 0.5) <= 0.001")
+    assert init_set.lo["x"][0] == pytest.approx(0.499) and init_set.hi["x"][0] == 0.501
+    assert init_set.check_not_thin(np.random.default_rng(0)) == 1.0
 
 
 def test_linear_init_constraints_that_exclude_one_another_are_init_empty(
