@@ -128,7 +128,8 @@ def _sat_code(em: K.LocalEmitter, var: str, spec: SetSpec | None, shape: tuple[i
         ss = " + ".join(f"{d}[..., {i}] * {d}[..., {i}]" for i in range(shape[0]))
         out = f"{d} * ({r!r} / _np.sqrt(_np.maximum({ss}, {r * r!r})))[..., None]"
         return out if zero else f"({out} + {c})"
-    if not shape:
+    if not shape or (len(set(spec.lo)) == 1 and len(set(spec.hi)) == 1):
+        # one interval for every component: numbers broadcast faster than bound arrays
         return f"_np.minimum(_np.maximum({var}, {float(spec.lo[0])!r}), {float(spec.hi[0])!r})"
     em.consts.append(np.asarray(spec.lo, dtype=np.float64))
     em.consts.append(np.asarray(spec.hi, dtype=np.float64))
@@ -367,8 +368,13 @@ class Simulator:
             for s in sysm.states:
                 new[s.name] = f"_new[{s.name!r}]"
         else:
-            for n, e in self.updates:
+            for j, (n, e) in enumerate(self.updates):
                 new[n] = em.emit(e)
+                if self.derivs and self.substeps > 1:
+                    # the substeps rebind the states' variables: an update reads the sample's
+                    # values (`c' = x` is x[k], not x after the period's integration)
+                    em.line(f"_up{j} = {new[n]}")
+                    new[n] = f"_up{j}"
             if self.derivs:
                 h = repr(self.dt / self.substeps)
                 if self.substeps > 1:
@@ -376,7 +382,13 @@ class Simulator:
                     inner = K.LocalEmitter(consts, fallbacks, prefix="r")
                     inner.bind.update(var)
                     flow, _ = K.flow_lines(inner, dyn.integrator, self.derivs, self.shapes, h, h)
-                    inner.lines += [f"{var[n]} = {v}" for n, v in flow.items()]
+                    # a state's set is a physical limit: it holds after every substep (as
+                    # with located events), not only at the samples
+                    sets = {st.name: st.set for st in sysm.states}
+                    inner.lines += [
+                        f"{var[n]} = {_sat_code(inner, v, sets[n], self.shapes[n])}"
+                        for n, v in flow.items()
+                    ]
                     em.lines += [f"    {line}" for line in inner.lines]
                     for n, _ in self.derivs:
                         new[n] = var[n]

@@ -148,6 +148,47 @@ def test_rk4_substeps_and_euler_against_exp() -> None:
     assert 1e-4 < err < 2e-2  # first order in h = 0.01
 
 
+def _one_run(tmp_path: Path, system: str, init: dict[str, float], steps: int) -> Any:
+    """The run of ``system`` (source text of a system `s` without inputs) from ``init``."""
+    path = tmp_path / "one.stl"
+    path.write_text(system)
+    sim = Simulator(_program(path).systems["s"])
+    return sim.simulate({k: np.array([v]) for k, v in init.items()}, {}, steps)
+
+
+def test_an_update_among_substeps_reads_the_sample_it_is_clocked_at(tmp_path: Path) -> None:
+    """`c' = x` beside `der(x) = 1` gave c = 0, 1, 2 with `substeps = 2` (x after the
+    period's integration) and 0, 0, 1 with one substep: it is m[k+1] = e(signals[k])."""
+    for substeps in (1, 2, 5):
+        got = _one_run(
+            tmp_path,
+            f"system s {{\n  state x: real\n  state c: real\n  dynamics continuous(1 s,"
+            f" substeps = {substeps}) {{\n    der(x) = 1\n    c' = x\n  }}\n}}\n",
+            {"x": 0.0, "c": 0.0},
+            4,
+        )
+        np.testing.assert_allclose(got["c"][0], [0, 0, 1, 2])
+
+
+def test_a_state_limit_holds_after_every_substep_whatever_the_events(tmp_path: Path) -> None:
+    """x in [0, 1] thrown up from 0.5 (v = 4, g = 10): with `events = sampled` x was clipped
+    at the samples only, so it rose to 1.875 inside the period and ended at 0.75, while
+    `events = located` clipped every substep and ended at 0."""
+    runs = []
+    for events in ("sampled", "located"):
+        got = _one_run(
+            tmp_path,
+            "system s {\n  state x: real in [0, 1]\n  state v: real\n"
+            f"  dynamics continuous(1 s, substeps = 4, events = {events}) {{\n"
+            "    der(x) = v\n    der(v) = -10\n  }\n}\n",
+            {"x": 0.5, "v": 4.0},
+            2,
+        )
+        runs.append(got["x"][0])
+    np.testing.assert_allclose(runs[0], runs[1])
+    assert runs[0][1] == 0.0
+
+
 def test_located_switch_between_samples() -> None:
     prog = _program(DATA / "decay.stl")
     x0 = np.array([0.0, 0.05, 0.03])
