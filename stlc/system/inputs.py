@@ -143,6 +143,18 @@ class InputParameterisation:
                     else f"one segment is already longer than the horizon: use a dwell of at"
                     f" most {self.horizon:g} s",
                 )
+            # on the sample grid a switch takes effect at a sample: every segment but the
+            # last spans at least m = ceil(d / dt) samples, and the last starts by H - d
+            m, cap = self._dwell_grid()
+            if points > 1 and (points - 1) * m > cap:
+                raise fail(
+                    BAD_PARAMETERISATION,
+                    f"{points} segments of at least {dwell:g} s do not fit a {self.horizon:g} s"
+                    f" horizon on the {dt:g} s sample grid: a switch takes effect at a sample,"
+                    f" so each segment before the last lasts {plural(m, 'sample')}",
+                    help=f"use at most {plural(cap // m + 1, 'control point')}, or a dwell"
+                    " that is a whole number of samples",
+                )
         # weights only where they move a switch: with no slack every segment lasts ``d``
         self.free_dwell = dwell is not None and points > 1 and self.horizon - points * dwell > 1e-9
         blocks = []
@@ -266,6 +278,14 @@ class InputParameterisation:
             self._w = (i, i + 1, s - i)
         return self._w
 
+    def _dwell_grid(self) -> tuple[int, int]:
+        """``(m, cap)``: the fewest samples a segment before the last spans, ``ceil(d / dt)``,
+        and the latest sample the last segment may start at, ``floor((H - d) / dt)``."""
+        assert self.dwell is not None
+        m = int(np.ceil(self.dwell / self.dt - 1e-9))
+        cap = int(np.floor((self.horizon - self.dwell) / self.dt + 1e-9))
+        return m, cap
+
     def _segments(self, params: Array, blk: InputBlock) -> NDArray[np.intp]:
         """The segment index ``[B, T]`` of each sample under the searched dwell weights (only
         reached with ``free_dwell``: fixed segments go through :meth:`_weights`)."""
@@ -281,9 +301,13 @@ class InputParameterisation:
         # at dt = 0.1: switches at 0.5 and 0.9 s), so switches are pushed to keep
         # ceil(d / dt) samples between them: s_j >= s_(j-1) + m, as a running maximum
         first = np.searchsorted(self.times, bounds - 1e-9, side="left")  # [B, K-1]
-        m = int(np.ceil(self.dwell / self.dt - 1e-9))
+        m, cap = self._dwell_grid()
         ramp = np.arange(1, k) * m
         first = np.maximum(np.maximum.accumulate(first - ramp, axis=1), 0) + ramp
+        # and pulled back so that the last segment, which ends at H, lasts d too (the push
+        # could leave it 0.3 s of a 0.45 s dwell); the constructor checked that both fit,
+        # and clamping to cap - (K - 2 - j) m keeps the switches m samples apart
+        first = np.minimum(first, cap - (k - 2 - np.arange(k - 1)) * m)
         idx = np.sum(np.arange(self.steps)[None, :, None] >= first[:, None, :], axis=-1)
         out: NDArray[np.intp] = idx.astype(np.intp)
         return out

@@ -559,6 +559,16 @@ def test_a_dwell_between_samples_is_kept_on_the_sample_grid() -> None:
     for row in pc.decode(params)["d"]:
         starts = np.concatenate([[0], np.flatnonzero(np.diff(row) != 0) + 1])
         assert np.all(np.diff(starts) >= 5), starts
+        # the last segment, which ends at H = 10 s, lasts the dwell too: it could start at
+        # 9.7 s, pushed there by the switches before it
+        assert starts[-1] * 0.1 <= 10 - 0.45 + 1e-9, starts
+    # 21 segments fit 10 s in seconds (9.45 s), not on the grid: 20 x 5 samples + 0.45 s
+    with pytest.raises(StlcError) as err:
+        InputParameterisation(
+            inputs, 101, 0.1, points=21, interpolation="piecewise_constant", dwell=0.45
+        )
+    assert "on the 0.1 s sample grid" in err.value.diagnostics[0].message
+    assert "at most 20 control points" in (err.value.diagnostics[0].help or "")
 
 
 def test_dwell_without_slack_has_no_weights_to_search() -> None:
