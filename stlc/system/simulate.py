@@ -90,6 +90,8 @@ def saturator(spec: SetSpec | None) -> Callable[[Array], Array]:
         zero = not centre.any()
 
         def ball(value: Array) -> Array:
+            if r == 0:  # a point: the scaling below would be 0 / 0
+                return np.asarray(np.zeros_like(value) + centre)
             if centre.shape[0] == 1:
                 clipped: Array = np.minimum(np.maximum(value, centre[0] - r), centre[0] + r)
                 return clipped
@@ -123,6 +125,8 @@ def _sat_code(em: K.LocalEmitter, var: str, spec: SetSpec | None, shape: tuple[i
             return f"_np.minimum(_np.maximum({var}, {c0 - r!r}), {c0 + r!r})"
         em.consts.append(np.asarray(spec.centre, dtype=np.float64))
         c = f"_C[{len(em.consts) - 1}]"
+        if r == 0:  # a point: the scaling below would be 0 / 0
+            return f"(_np.zeros_like({var}) + {c})"
         zero = not any(spec.centre)
         d = var if zero else f"({var} - {c})"
         ss = " + ".join(f"{d}[..., {i}] * {d}[..., {i}]" for i in range(shape[0]))

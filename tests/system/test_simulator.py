@@ -189,6 +189,23 @@ def test_a_state_limit_holds_after_every_substep_whatever_the_events(tmp_path: P
     assert runs[0][1] == 0.0
 
 
+@pytest.mark.parametrize("centre", ["", ", [1, 1]"])
+def test_a_ball_of_radius_zero_is_its_centre(tmp_path: Path, centre: str) -> None:
+    """`input w: vec2 in ball(0, [1, 1])` compiled, and its saturation computed 0 / 0: every
+    run was NaN (numpy's RuntimeWarning, then undefined-robustness blaming the equations)."""
+    path = tmp_path / "p.stl"
+    path.write_text(
+        f"system s {{\n  state x: vec2 in ball(0{centre})\n  input w: vec2 in ball(0{centre})\n"
+        "  dynamics discrete(0.1 s) { x' = x + w }\n}\n"
+    )
+    sim = Simulator(_program(path).systems["s"])
+    want = [1.0, 1.0] if centre else [0.0, 0.0]
+    w = np.array([[want, [7.0, 7.0], want]])  # at the centre (0 / 0) and away from it
+    got = sim.simulate({"x": np.array([[0.5, 0.5]])}, {"w": w}, 3)
+    np.testing.assert_array_equal(got["w"][0], [want] * 3)
+    np.testing.assert_array_equal(got["x"][0, 1:], [want] * 2)
+
+
 def test_located_switch_between_samples() -> None:
     prog = _program(DATA / "decay.stl")
     x0 = np.array([0.0, 0.05, 0.03])
