@@ -215,6 +215,10 @@ class FalsificationProblem:
 
     def __post_init__(self) -> None:
         spec = self.spec
+        if self.system.dynamics is None:  # its specs have no period: say why, not "unbounded"
+            from stlc.system.simulate import no_dynamics
+
+            raise no_dynamics(self.system)
         if spec.formula is None or (spec.horizon_samples is None and self.settings.horizon is None):
             raise fail(
                 UNBOUNDED_HORIZON,

@@ -78,6 +78,22 @@ class SimulationStats:
         return dict(self.__dict__)
 
 
+def no_dynamics(sysm: CheckedSystem) -> StlcErrorType:
+    """``missing-dynamics`` as an error, at the system's name: compiling warns of it, and a
+    command that simulates stops there, as there is nothing to simulate."""
+    from stlc.diagnostics import Severity, diagnostic
+
+    return StlcErrorType(
+        diagnostic(
+            "missing-dynamics",
+            f"system `{sysm.name}` has no dynamics, so there is nothing to simulate",
+            getattr(sysm.surface, "name_span", None),
+            help="add `dynamics discrete(dt) { ... }`",
+            severity=Severity.ERROR,
+        )
+    )
+
+
 def saturator(spec: SetSpec | None) -> Callable[[Array], Array]:
     """The projection onto a physical set, with its constants prepared once: a clip for
     intervals and boxes (``min(max(x, lo), hi)``), a radial scaling for balls
@@ -162,11 +178,7 @@ class Simulator:
     def __post_init__(self) -> None:
         sysm = self.system
         if sysm.dynamics is None:
-            raise fail(
-                "missing-dynamics",
-                f"system `{sysm.name}` has no dynamics to simulate",
-                help="add `dynamics discrete(dt) { ... }`",
-            )
+            raise no_dynamics(sysm)
         dyn = sysm.dynamics
         self.dt = dyn.dt
         self.substeps = int(getattr(dyn, "substeps", 1) or 1)

@@ -237,6 +237,7 @@ def test_executors_agree(tmp_path: Path) -> None:
         ([str(DATA / "ext_exits.stl")], "extern-failed"),
         ([str(DATA / "ext_wrong_shape.stl")], "extern-bad-output"),
         ([str(DATA / "empty_init.stl")], "init-empty"),
+        ([str(DATA / "no_dynamics.stl")], "missing-dynamics"),  # was unbounded-horizon
         ([str(DATA / "unbounded.stl")], "unbounded-input"),  # a warning to compile, fatal here
         ([str(DATA / "unbounded_inf.stl")], "unbounded-input"),  # was bad-search-space, unplaced
         ([str(PLANTED), "--spec", "low", "--dwell", "5"], "bad-parameterisation"),
@@ -251,8 +252,8 @@ def test_bad_inputs_are_coded_diagnostics(
     rc = main(["falsify", *argv, "--out", str(tmp_path), "--format", "json"])
     captured = capsys.readouterr()
     assert rc == 2
-    (diag, *_) = json.loads(captured.out)["diagnostics"]
-    assert diag["code"] == code and diag["severity"] == "error", captured.out + captured.err
+    errors = [d for d in json.loads(captured.out)["diagnostics"] if d["severity"] == "error"]
+    assert errors and errors[0]["code"] == code, captured.out + captured.err
 
 
 def test_dwell_on_the_command_line_takes_a_unit(tmp_path: Path, capsys: Any) -> None:
