@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from stlc.diagnostics import Label, Span, StlcError, code, fail
 from stlc.ir import core as C
+from stlc.ir import types as T
 from stlc.ir.program import (
     AMBIGUOUS_SPEC,
     UNKNOWN_SPEC,
@@ -44,6 +45,8 @@ UNBOUNDED_HORIZON = code("unbounded-horizon", "a spec without a finite horizon t
 HORIZON_TOO_LONG = code("horizon-too-long", "runs longer than the simulator takes")
 #: the most samples one run may have (a [B, T] float array of one signal at B = 100 is 8 GB)
 MAX_STEPS = 10_000_000
+#: the memory one chunk of runs may take, roughly (see FalsificationProblem.rows_per_chunk)
+CHUNK_BYTES = 512 * 2**20
 UNSIMULATED_SIGNAL = code(
     "unsimulated-signal", "a spec reads a signal that its system does not simulate"
 )
@@ -344,7 +347,38 @@ class FalsificationProblem:
         return self.simulator.simulate(x0, inputs, self.steps, self.project)
 
     def evaluate(self, params: Array) -> Array:
-        """Robustness at t = 0 of each row (``+inf`` where the initial state is infeasible)."""
+        """Robustness at t = 0 of each row (``+inf`` where the initial state is infeasible).
+
+        Rows are simulated in chunks of at most :meth:`rows_per_chunk` (runs are independent,
+        so the values do not depend on the chunking): a batch of 100 runs of 5e6 samples
+        would need gigabytes at once."""
+        rows = self.rows_per_chunk()
+        if params.shape[0] <= rows:
+            return self._evaluate(params)
+        return np.concatenate(
+            [self._evaluate(params[i : i + rows]) for i in range(0, params.shape[0], rows)]
+        )
+
+    def rows_per_chunk(self) -> int:
+        """How many runs are simulated at once: :data:`CHUNK_BYTES` over an estimate of one
+        run's arrays (every signal's samples, and as many again for the work on them)."""
+        width = sum(T.dim(s.type) for s in self.system.signals) + 1
+        return max(1, CHUNK_BYTES // (self.steps * width * 8 * 4))
+
+    def _evaluate(self, params: Array) -> Array:
+        try:
+            return self._evaluate_rows(params)
+        except MemoryError:
+            raise fail(
+                HORIZON_TOO_LONG,
+                f"one run of spec `{self.spec.name}` ({self.steps} samples of dt = {self.dt:g}"
+                " s) does not fit in memory",
+                self.spec.span,
+                help="shorten the spec's windows (or the falsifier's `horizon`), or lengthen"
+                " the period",
+            ) from None
+
+    def _evaluate_rows(self, params: Array) -> Array:
         x0, inputs, ok = self.decode(params)
         signals = self.simulator.simulate(x0, inputs, self.steps, self.project, signals=self.needed)
         rho = self.robustness.at_zero(signals, lead=(params.shape[0], self.steps))

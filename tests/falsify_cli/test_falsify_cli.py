@@ -16,6 +16,7 @@ import pytest
 
 from stlc.cli import main
 from stlc.commands._common import load_checked
+from stlc.diagnostics import StlcError
 from stlc.falsify.executors import CachedFactory, InProcessExecutor, ProcessExecutor
 from stlc.falsify.optimizers import SearchProblem, make_optimizer
 from stlc.falsify.problem import Settings, build_objective, make_problem
@@ -226,6 +227,33 @@ def test_executors_agree(tmp_path: Path) -> None:
 
         with DaskExecutor(cluster.scheduler_address) as dask:
             assert run(dask, recipe) == local
+
+
+def test_runs_are_simulated_in_chunks_that_fit_in_memory(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A batch of 100 runs of 5e6 samples was simulated at once and ended in MemoryError
+    (internal-error, exit 3). Rows go in chunks bounded in memory, with the same values; a
+    single run that does not fit is horizon-too-long."""
+    import stlc.falsify.problem as problem
+
+    prog = load_checked(str(PLANTED), "concise")
+    settings = Settings.resolve(prog, prog.specs["low"], {"budget": 150})
+    pb = make_problem(prog, "low", settings, 0, None)
+    u = pb.lo + np.random.default_rng(3).random((64, pb.lo.shape[0])) * (pb.hi - pb.lo)
+    whole = pb.evaluate(u)
+    assert pb.rows_per_chunk() >= 64
+    monkeypatch.setattr(problem, "CHUNK_BYTES", 1)
+    assert pb.rows_per_chunk() == 1
+    np.testing.assert_array_equal(pb.evaluate(u), whole)
+
+    def no_memory(*args: Any, **kwargs: Any) -> Any:
+        raise MemoryError
+
+    monkeypatch.setattr(pb.simulator, "simulate", no_memory)
+    with pytest.raises(StlcError) as err:
+        pb.evaluate(u)
+    assert err.value.diagnostics[0].code == "horizon-too-long"
 
 
 @pytest.mark.parametrize(
