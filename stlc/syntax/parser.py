@@ -597,10 +597,15 @@ class _Builder:
             bounds.append(self.interval_bound(part, offset, whole))
         return S.Interval(bounds[0], bounds[1], span=whole)
 
+    #: what no token outside strings and comments holds (an interval is one token)
+    _ODD = re.compile(r"[^\x20-\x7e\t\f\r\nµ∞]")
+    # the grammar's whitespace (a bracket ignores newlines), ASCII digits and names
     _BOUND = re.compile(
-        r"^\s*(?:(?P<inf>inf|∞)"
-        r"|(?P<num>-?\s*(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?)\s*(?P<unit>[A-Za-zµ_]\w*)?"
-        r"|(?P<name>[A-Za-z_]\w*)\s*(?P<nunit>[A-Za-zµ_]\w*)?)\s*$"
+        r"^[ \t\f\r\n]*(?:(?P<inf>inf|∞)"
+        r"|(?P<num>-?[ \t\f\r\n]*([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?)[ \t\f\r\n]*"
+        r"(?P<unit>[A-Za-zµ_][A-Za-z0-9_]*)?"
+        r"|(?P<name>[A-Za-z_][A-Za-z0-9_]*)[ \t\f\r\n]*(?P<nunit>[A-Za-zµ_][A-Za-z0-9_]*)?)"
+        r"[ \t\f\r\n]*$"
     )
 
     _COMMENT = re.compile(r"/\*|//|#")
@@ -614,6 +619,16 @@ class _Builder:
                 "a comment inside an interval",
                 self.source.span(at, at + len(comment.group())),
                 help="put the comment after the interval's `]`",
+            )
+            return S.Number(0.0, span=self.source.span(at, at + 1))
+        odd = self._ODD.search(text)
+        if odd is not None:  # a non-breaking space or a digit of another script, as outside
+            at = offset + odd.start()
+            self.error(
+                UNEXPECTED_CHARACTER,
+                f"unexpected character `{repr(odd.group())[1:-1]}`",
+                self.source.span(at, at + 1),
+                help="this character has no meaning in stlc outside strings and comments",
             )
             return S.Number(0.0, span=self.source.span(at, at + 1))
         lead = len(text) - len(text.lstrip())
@@ -648,7 +663,7 @@ class _Builder:
             if unit is None:
                 return name
             return S.Arith("*", name, S.Number(1.0, unit, "1", span=span), span=span)
-        num = m.group("num").replace(" ", "").replace("\t", "")
+        num = re.sub(r"[ \t\f\r\n]+", "", m.group("num"))
         return S.Number(self.finite(num, span), unit, num, span=span)
 
     def r_compare(self, node: Any, ch: list[Any]) -> S.Expr:
@@ -1107,7 +1122,7 @@ def _misplaced_unit(unit: str, before: str) -> tuple[str, str] | None:
             f"the time unit `{unit}` follows a parenthesis; a unit follows a number",
             f"where a duration is meant, multiply: `(...) * 1 {unit}`; elsewhere drop the unit",
         )
-    if re.search(r"[\d.]\s*(ms|us|µs|s|min|h)$", before):
+    if re.search(r"[0-9.]\s*(ms|us|µs|s|min|h)$", before):
         return (
             f"the time unit `{unit}` follows another unit",
             "give a number one unit, as in `0.1 s`",
