@@ -201,10 +201,20 @@ def subformulas(f: Formula) -> tuple[Formula, ...]:
 
 
 def formula_signals(f: Formula) -> set[str]:
-    """Names of the signals a formula's predicates read."""
-    if isinstance(f, Pred):
-        return signals_of(f.expr)
-    return set().union(*(formula_signals(g) for g in subformulas(f)))
+    """Names of the signals a formula's predicates read (each shared node visited once)."""
+    out: set[str] = set()
+    seen: set[int] = set()
+    stack = [f]
+    while stack:
+        g = stack.pop()
+        if id(g) in seen:
+            continue
+        seen.add(id(g))  # the nodes stay alive in f while this runs
+        if isinstance(g, Pred):
+            out |= signals_of(g.expr)
+        else:
+            stack.extend(subformulas(g))
+    return out
 
 
 def horizon(f: Formula) -> int | None:

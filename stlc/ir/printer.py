@@ -500,11 +500,16 @@ def _emit(out: _Out, item: object, indent: str) -> None:
         case S.Init(constraints=constraints, span=span):
             header = f"{indent}init {{"
             _header(out, span, header, indent, constraints[0] if constraints else None)
-            for c in constraints:
-                text = print_expr(c)
-                if text.startswith("+"):  # a line starting with `+` continues the one before
-                    text = f"({text})"
-                out.statement(c.span, [inner + text], inner)
+            # a comment after the block's `}` stays after it, as for every other block
+            out.closing.append(span.end - 1 if span is not None else 1 << 62)
+            try:
+                for c in constraints:
+                    text = print_expr(c)
+                    if text.startswith("+"):  # a line starting with `+` continues the one before
+                        text = f"({text})"
+                    out.statement(c.span, [inner + text], inner)
+            finally:
+                out.closing.pop()
             _close(out, span, indent)
         case S.Check(name=name, system=system, assuming=assuming, items=items):
             head = f"{indent}check {name} on {system}"

@@ -187,8 +187,12 @@ def equality_warnings(formula: C.Formula | None, elab: Elaborator) -> list[Diagn
     (``not (x != y)``); ``not (x == y)`` scores ``|x - y|``, which can be robust."""
     positive: set[int] = set()
     negative: set[int] = set()
+    seen: set[tuple[int, bool]] = set()  # a shared subformula (a spec named twice) once
 
     def walk(f: C.Formula, sign: bool) -> None:
+        if (id(f), sign) in seen:
+            return
+        seen.add((id(f), sign))
         match f:
             case C.Pred():
                 (positive if sign else negative).add(id(f))

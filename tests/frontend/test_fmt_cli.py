@@ -560,15 +560,17 @@ def test_fmt_diff_of_crlf_or_bom_files_is_a_patch_for_them(
 
 def test_a_comment_after_a_one_line_block_stays_after_its_brace() -> None:
     """`dynamics ... { x' = x }  // about the block` put the comment on the equation once
-    the block was printed over three lines."""
+    the block was printed over three lines; `init { ... }` did so after that was fixed."""
     text = (
         "system p { state x: real in [0, 1]\n"
         "  dynamics discrete(0.1 s) { x' = x } // about the dynamics block\n"
+        "  init { x >= 0 }  // about the init block\n"
         "}\n"
     )
     out, diags = format_text(text, "b.stl")
     assert out is not None and not diags
     assert "    x' = x\n  }  // about the dynamics block\n" in out
+    assert "    x >= 0\n  }  // about the init block\n" in out
     assert format_text(out, "b.stl")[0] == out
 
 
