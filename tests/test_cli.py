@@ -99,6 +99,11 @@ def test_long_and_chains_compile_and_too_deep_nesting_is_located(
     deep.write_text(head + "spec a = " + "(" * 8000 + "x > 0" + ")" * 8000 + "\n")
     assert main(["compile", str(deep), "--format", "concise"]) == 2
     assert "deep.stl:4:1: error[syntax-error] the text nests too deeply" in capsys.readouterr().err
+    # a chain the parser takes but the checker's recursion did not: an internal error (exit 3)
+    deep.write_text(head + "spec a = " + " + ".join(["x"] * 5000) + " > 0\n")
+    assert main(["compile", str(deep), "--format", "concise"]) == 2
+    err = capsys.readouterr().err
+    assert "deep.stl:4:6: error[syntax-error] the text nests too deeply to be checked" in err
 
 
 def test_file_level_enum_types_and_members(tmp_path: Any, capsys: Any) -> None:

@@ -117,8 +117,21 @@ def load(
     loader = Loader(reader)
     root = loader.load(path, text)
     checker = Checker(loader)
-    program = checker.program(root)
-    return program
+    try:
+        return checker.program(root)
+    except RecursionError:  # the parser takes deeper text than the passes' recursion does
+        from stlc.syntax.parser import SYNTAX_ERROR
+
+        program = Program(root=root.path)
+        program.diagnostics = [
+            diagnostic(
+                SYNTAX_ERROR,
+                "the text nests too deeply to be checked",
+                checker.declaration,
+                help="split the formula into named specs or lets",
+            )
+        ]
+        return program
 
 
 def load_valid(path: str) -> Program:
@@ -209,6 +222,8 @@ class Checker:
         self.module_scopes: dict[str, Scope] = {}
         self.params: dict[tuple[str, str], Symbol | None] = {}
         self._in_progress: set[tuple[str, str]] = set()
+        #: the top-level declaration being checked (where a RecursionError is reported)
+        self.declaration: Span | None = None
         self._said: dict[tuple[str, str], set[Diagnostic]] = {}  # per spec, at any period
         self._contexts: dict[tuple[str, str], tuple[CheckedSystem | None, str | None, bool]] = {}
 
@@ -237,6 +252,7 @@ class Checker:
                     help="write e.g. `param dt = 0.1 s`",
                 )
         for name, entry in root.scope.items():
+            self.declaration = entry.span
             decl = entry.decl
             match decl:
                 case S.System():
