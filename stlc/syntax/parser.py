@@ -101,6 +101,13 @@ RESERVED_WORDS = frozenset((*OPERATOR_WORDS, "if", "then", "else", "in"))
 TOP_LEVEL_KEYWORDS = (
     "import", "system", "spec", "check", "assume", "signal", "param", "let", "type", "falsifier",
 )  # fmt: skip
+#: every word the grammar spells out (declarations, items, options): a time unit after one
+#: is a name being declared (`state h`, `spec s`), not a unit misplaced after a value
+KEYWORDS = frozenset(
+    (*RESERVED_WORDS, *TOP_LEVEL_KEYWORDS, "state", "input", "control", "dynamics", "init",
+     "data", "bound", "on", "from", "for", "assuming", "regions", "split", "extern", "enum",
+     "der")
+)  # fmt: skip
 #: those that, at the very start of a line, begin a declaration even inside an unclosed
 #: bracket: they never occur inside one (param, let and type do, in systems; falsifier, in
 #: checks), so a bracket left open while typing does not swallow the declarations after it
@@ -1128,7 +1135,7 @@ def _misplaced_unit(unit: str, before: str) -> tuple[str, str] | None:
             "give a number one unit, as in `0.1 s`",
         )
     name = re.search(r"[A-Za-z_][\w']*$", before)
-    if name and name.group() not in TIME_UNITS and name.group() not in RESERVED_WORDS:
+    if name and name.group() not in TIME_UNITS and name.group() not in KEYWORDS:
         return (
             f"the time unit `{unit}` follows the name `{name.group()}`; a unit follows a number",
             f"where a duration is meant, multiply: `{name.group()} * 1 {unit}`; elsewhere drop"

@@ -35,3 +35,26 @@ def test_an_interval_without_its_closing_bracket_is_named(spec: str) -> None:
     (diag,) = program.diagnostics
     assert diag.code == "unclosed-delimiter" and "has no `]`" in diag.message
     assert diag.primary is not None and diag.primary.column == spec.index("[") + 10
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["system p {\n  state h\n}\n", "spec s\n", "signal x: real\nparam min\n", "system s\n{\n}\n"],
+)
+def test_a_declared_name_that_is_a_time_unit_is_no_misplaced_unit(text: str) -> None:
+    """`state h` (no type) said "the time unit `h` follows the name `state`; multiply:
+    `state * 1 h`": a keyword before a unit is a declaration, and the error is the parser's."""
+    (diag,) = load("/nonexistent/s.stl", text=text).diagnostics
+    assert diag.code != "unknown-operator" and "time unit" not in diag.message, diag.message
+
+
+def test_every_word_of_the_grammar_is_a_keyword() -> None:
+    """The misplaced-unit hint tells declarations from values by KEYWORDS: a word the grammar
+    spells out and KEYWORDS lacks would bring the wrong hint back."""
+    import re
+    from importlib import resources
+
+    from stlc.syntax.parser import KEYWORDS
+
+    grammar = resources.files("stlc.syntax").joinpath("stl.lark").read_text(encoding="utf-8")
+    assert set(re.findall(r'"([a-z_]+)"', grammar)) <= KEYWORDS
