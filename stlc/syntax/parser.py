@@ -925,7 +925,7 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
             SYNTAX_ERROR,
             f"unexpected {_token_text(tok)}" + _describe_expected(expected),
             span,
-            help=_hint_for(tok, expected),
+            help=_hint_for(tok, expected, source.text[span.end : span.end + 1]),
         )
     raise exc  # pragma: no cover - lark only raises the three above
 
@@ -1144,7 +1144,10 @@ def _misplaced_unit(unit: str, before: str) -> tuple[str, str] | None:
     return None
 
 
-def _hint_for(tok: Any, expected: set[str]) -> str | None:
+def _hint_for(tok: Any, expected: set[str], after: str = "") -> str | None:
+    """A hint for the unexpected token ``tok`` (``after``: the character that follows it)."""
+    if tok.type == "EQUAL" and "CMP" in expected and after in ("<", ">"):
+        return f"write `{after}=`: the `=` of a comparison comes second"
     if tok.type == "EQUAL" and "CMP" in expected:
         return "use `==` to compare; `=` only binds names"
     if tok.type == "_NL" and expected:
