@@ -164,12 +164,32 @@ class _Postlexer:
                 prev_type = kind
                 yield tok
                 continue
+            if kind == "NUMBER" and _malformed_number(text, tok.end_pos):
+                # `1_000`, `1e+ 2`: a token no rule takes, so the parse stops right here and
+                # the error names the literal (it read as a number, then a unit or an operator)
+                tok = tok.update(type="BAD_NUMBER")
             if kind in _OPEN:
                 stack.append(kind)
             elif kind in _CLOSE and stack and stack[-1] == _CLOSE[kind]:
                 stack.pop()
             prev_type = kind
             yield tok
+
+
+def _malformed_number(text: str, end: int) -> bool:
+    """Whether the number literal ending at ``end`` goes on as no number can: a digit
+    separator (``1_000``) or an exponent without digits (``1e+``, ``1e+ 2``, ``2.5E)``)."""
+    nxt = text[end : end + 2]
+    if nxt[:1] == "_":
+        return True
+    if nxt[:1] not in ("e", "E"):
+        return False
+    after = nxt[1:2]
+    return after in ("+", "-") or not (after.isalnum() or after == "_")
+
+
+#: the malformed literal as written, from the number's start (see _malformed_number)
+_MALFORMED = re.compile(r"[0-9._]*(?:[eE][+-]?)?[0-9_]*")
 
 
 _COMMENTS = threading.local()
@@ -824,6 +844,19 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
             f"the declaration is not finished {where}",
             source.span(stop, stop),
             help="a closing `}` or `)` may be missing",
+        )
+    if isinstance(exc, UnexpectedToken) and exc.token.type == "BAD_NUMBER":
+        at = base + exc.token.start_pos
+        m = _MALFORMED.match(source.text, at)
+        stop = m.end() if m is not None and m.end() > at else at + 1
+        written = source.text[at:stop]
+        return diagnostic(
+            BAD_NUMBER,
+            f"`{written}` is not a valid number",
+            source.span(at, stop),
+            help="digits are not grouped: write `1000`"
+            if "_" in written
+            else "an exponent needs digits, as in `1e3` or `2.5e-4`",
         )
     if isinstance(exc, UnexpectedToken):
         tok = exc.token
