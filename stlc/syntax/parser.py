@@ -843,7 +843,7 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
             UNEXPECTED_END,
             f"the declaration is not finished {where}",
             source.span(stop, stop),
-            help="a closing `}` or `)` may be missing",
+            help=_closing_hint(source, base, stop),
         )
     if isinstance(exc, UnexpectedToken) and exc.token.type == "BAD_NUMBER":
         at = base + exc.token.start_pos
@@ -875,7 +875,7 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
                 UNEXPECTED_END,
                 f"the declaration is not finished {where}" + _describe_expected(expected),
                 source.span(stop, stop),
-                help="a closing `}`, `)` or `]` may be missing",
+                help=_closing_hint(source, base, stop),
             )
         start = base + tok.start_pos
         span = source.span(start, base + (tok.end_pos or tok.start_pos + 1))
@@ -1028,6 +1028,17 @@ def _unclosed_interval(text: str, base: int, start: int) -> int | None:
         if not any(ch in inside for ch in "[]()") and ("," in upto or ":" in upto):
             found = m.end() - 1
     return found
+
+
+def _closing_hint(source: Source, start: int, stop: int) -> str | None:
+    """The hint of a declaration left unfinished at ``stop``: the bracket still open, if one
+    is (it said "a closing bracket may be missing" when none was open, as after `spec s`)."""
+    opened = _unclosed_bracket(source.text, start, stop)
+    if opened is None:
+        return None
+    return (
+        f"a `{source.text[opened]}` is still open: close it with `{_CLOSER[source.text[opened]]}`"
+    )
 
 
 def _unclosed_bracket(text: str, start: int, stop: int) -> int | None:
