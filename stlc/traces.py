@@ -9,8 +9,9 @@ declared one.
 
 from __future__ import annotations
 
+import itertools
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,7 +52,8 @@ class Trace:
     time: NDArray[np.float64]
     signals: dict[str, NDArray[np.float64]]
     dt: float
-    rows: list[str] | None = field(default=None, repr=False, compare=False)  # the data lines
+    #: the data lines (one per sample, after the header) joined by newlines
+    body: str | None = field(default=None, repr=False, compare=False)
     #: the file's column of each scalar signal (from 0), for diagnostics that point at a cell
     column_index: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
 
@@ -61,9 +63,9 @@ class Trace:
 
     def time_text(self) -> list[str]:
         """The time column as written in the file (for outputs aligned with it)."""
-        if self.rows is None:
+        if self.body is None:
             return _format_column(self.time)
-        return [r.split(",", 1)[0].strip() for r in self.rows]
+        return [r.split(",", 1)[0].strip() for r in self.body.split("\n")]
 
     @property
     def samples(self) -> int:
@@ -203,6 +205,66 @@ def _parse_numbers(body: str, rows: int, width: int) -> NDArray[np.float64] | No
         return None
 
 
+def _plain_text(text: str) -> tuple[str, str, int] | None:
+    """``text`` as its first line, its data lines (joined by newlines, without the blank lines
+    that end it) and their number, when it is plain: ASCII, lines ended by LF or CRLF, and no
+    control character but tab. ``str.splitlines`` splits a plain text into the same lines (so
+    the first line is the header and the data lines are the rows, as :func:`read_csv` reads
+    them line by line), and a blank line is one of spaces and tabs. None for any other text."""
+    if not text.isascii():  # O(1): also rules out U+2028, U+0085 and the like
+        return None
+    if "\r" in text:
+        text = text.replace("\r\n", "\n")
+        if "\r" in text:  # a lone CR ends a line for splitlines
+            return None
+    raw = np.frombuffer(text.encode("ascii"), dtype=np.uint8)
+    breaks = np.count_nonzero(raw == 10)
+    other = np.count_nonzero(raw < 32) - breaks
+    if other and other != np.count_nonzero(raw == 9):
+        return None  # \v, \f and \x1c-\x1e end lines; NUL, \x1f, ... are not numbers
+    head = text.find("\n")
+    if head < 0:
+        return text, "", 0
+    end = len(text.rstrip(" \t\n"))  # the end of the last line that is not blank
+    if end <= head:
+        return text[:head], "", 0
+    stop = text.find("\n", end)
+    if stop < 0:
+        return text[:head], text[head + 1 :], int(breaks)
+    return text[:head], text[head + 1 : stop], int(breaks) - text.count("\n", stop)
+
+
+def _lines_of(body: str) -> Iterator[str]:
+    """The lines of ``body``, split a few thousand at a time (not into a list of them all)."""
+
+    def blocks() -> Iterator[str]:
+        start = 0
+        while start < len(body):
+            end = body.find("\n", start + (1 << 16))
+            end = len(body) if end < 0 else end + 1
+            yield body[start:end]
+            start = end
+
+    return itertools.chain.from_iterable(map(str.splitlines, blocks()))
+
+
+def _read_plain(body: str, rows: int, width: int) -> NDArray[np.float64] | None:
+    """The ``rows x width`` numbers of ``body``, the ``rows`` data lines of a plain text
+    (:func:`_plain_text`), read in one go by numpy's C reader; None unless every row has
+    ``width`` cells, each a number (the line-by-line path then finds and reports the first
+    that is not). The reader parses a cell as ``float`` does (Python's own parser on the cell
+    without its blanks), so the values are the same; cells in double quotes and Python's
+    digit separators (``1_000``), which ``float`` reads differently, leave it to that path."""
+    if '"' in body or "_" in body:
+        return None
+    try:
+        data = np.loadtxt(_lines_of(body), dtype=np.float64, delimiter=",", comments=None, ndmin=2)
+    except ValueError:  # a cell that is not a number, or a row of another length
+        return None
+    # the reader skips empty lines, which the line-by-line path reports
+    return data if data.shape == (rows, width) else None
+
+
 def read_csv(
     path: str,
     expected: Mapping[str, tuple[int, ...]],
@@ -240,9 +302,9 @@ def read_csv(
             f"cannot read trace `{path}`: {reason}",
             help="check the path (`--trace -` reads standard input)",
         ) from None
-    lines = text.splitlines()
-    while lines and not lines[-1].strip():
-        lines.pop()
+    # a plain text (the usual one) is split and read in bulk; any other line by line
+    plain = _plain_text(text)
+    lines = _lines(text) if plain is None else [plain[0]] if plain[0].strip() or plain[1] else []
     if not lines:
         raise fail(TRACE_EMPTY, f"trace `{path}` is empty", help="the first line names the columns")
     # names as spreadsheets write them too: "time","x" (quoted, without commas inside)
@@ -307,8 +369,7 @@ def read_csv(
                 cell_span(path, 0, None, text),
                 help="the spec reads this signal; add the column to the trace",
             )
-    rows = lines[1:]
-    if not rows:
+    if not (lines[1:] if plain is None else plain[1]):
         raise fail(
             TRACE_EMPTY,
             f"trace `{path}` has a header but no samples",
@@ -316,26 +377,16 @@ def read_csv(
             help="each line after the header is one sample: its time, then one number per column",
         )
     width = len(header)
-    counts = [row.count(",") for row in rows]
-    bad = next((r for r, c in enumerate(counts) if c != width - 1), None)
-    if bad is not None:
-        raise fail(
-            TRACE_ROW_LENGTH,
-            f"{path}: row {bad + 2} has {counts[bad] + 1} cells, the header {width}",
-            cell_span(path, bad + 1, None, text),
-        )
     # names are mapped when the cells are not all numbers, and always when a member's name
     # reads as one (`enum { off, nan }`: `nan` is the member, not a missing value)
     named = {h: m for h, m in (enums or {}).items() if h in header}
     mapped = any(_is_number(m) for members in named.values() for m in members)
-    if mapped:
-        rows = _enum_indices(rows, header, named)
-    data = _parse_numbers("\n".join(rows), len(rows), width)
-    if data is None and named and not mapped:
-        rows = _enum_indices(rows, header, named)
-        data = _parse_numbers("\n".join(rows), len(rows), width)
-    if data is None:
-        raise _cell_error(path, [row.split(",") for row in rows], header, text, enums)
+    data, body = None, None
+    if plain is not None and not mapped:
+        data, body = _read_plain(plain[1], plain[2], width), plain[1]
+    if data is None:  # read line by line, which finds and reports the first bad cell or row
+        rows = (lines if plain is None else _lines(text))[1:]
+        data, body = _read_rows(path, rows, header, text, enums, named, mapped)
     # a signal may be +-inf (a simulation that diverged: falsify writes such runs and monitor
     # must read them back); NaN is a missing value, and time must be finite
     finite = ~np.isnan(data)
@@ -387,7 +438,50 @@ def read_csv(
         else:
             signals[name] = np.ascontiguousarray(data[:, comps[-1]])
     index = {name: comps[-1] for name, comps in columns.items() if -1 in comps}
-    return Trace(path, time, signals, float(dt if dt is not None else step), rows, index)
+    return Trace(path, time, signals, float(dt if dt is not None else step), body, index)
+
+
+def _lines(text: str) -> list[str]:
+    """The lines of ``text`` without the blank lines that end it."""
+    lines = text.splitlines()
+    while lines and not lines[-1].strip():
+        lines.pop()
+    return lines
+
+
+def _read_rows(
+    path: str,
+    rows: list[str],
+    header: list[str],
+    text: str,
+    enums: Mapping[str, Sequence[str]] | None,
+    named: Mapping[str, Sequence[str]],
+    mapped: bool,
+) -> tuple[NDArray[np.float64], str]:
+    """The numbers of the data lines ``rows``, read line by line (enum members' names in
+    ``named`` columns as their indices, always when ``mapped``), and the lines as read, joined
+    by newlines; raise ``trace-row-length`` for the first row with more or fewer cells than
+    the header and ``trace-not-numeric`` for the first cell that is not a number."""
+    width = len(header)
+    counts = [row.count(",") for row in rows]
+    bad = next((r for r, c in enumerate(counts) if c != width - 1), None)
+    if bad is not None:
+        raise fail(
+            TRACE_ROW_LENGTH,
+            f"{path}: row {bad + 2} has {counts[bad] + 1} cells, the header {width}",
+            cell_span(path, bad + 1, None, text),
+        )
+    if mapped:
+        rows = _enum_indices(rows, header, named)
+    body = "\n".join(rows)
+    data = _parse_numbers(body, len(rows), width)
+    if data is None and named and not mapped:
+        rows = _enum_indices(rows, header, named)
+        body = "\n".join(rows)
+        data = _parse_numbers(body, len(rows), width)
+    if data is None:
+        raise _cell_error(path, [row.split(",") for row in rows], header, text, enums)
+    return data, body
 
 
 def _check_uniform(
@@ -398,7 +492,7 @@ def _check_uniform(
     on the grid ``time[0] + k * step`` (so no drift moves a sample onto its neighbour's index).
     The tolerance absorbs timestamps rounded when written (milliseconds at 30 Hz, float32);
     a dropped, doubled or shifted sample is off by half a step or more."""
-    typical = float(np.median(steps))
+    typical = _median(steps)
     tol = STEP_TOLERANCE * typical
     off = np.abs(steps - typical) > tol
     if off.any():
@@ -420,6 +514,17 @@ def _check_uniform(
             cell_span(path, r + 1, 0, text),
             help="resample the trace on a uniform grid",
         )
+
+
+def _median(values: NDArray[np.float64]) -> float:
+    """The median of ``values`` (1-D, not empty, no NaN) as ``np.median`` computes it: the
+    middle value, or the mean of the two middle values, ``(a + b) / 2``. ``np.median`` imports
+    ``numpy.ma`` on first use, about 15 ms of every monitor run."""
+    k = values.shape[0] // 2
+    if values.shape[0] % 2:
+        return float(np.partition(values, k)[k])
+    part = np.partition(values, (k - 1, k))
+    return float((part[k - 1] + part[k]) / 2)
 
 
 def _snap_step(time: NDArray[np.float64], step: float) -> float:
