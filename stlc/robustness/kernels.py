@@ -340,8 +340,12 @@ def _until_with_nan(
 def _until_finite(pa: FloatArray, qa: FloatArray, a: int, b: int | None) -> FloatArray:
     """:func:`until` on NaN-free ``pa`` and ``qa`` of one shape, ``0 <= a < T``."""
     n = pa.shape[-1]
-    # For the bounded case a span c >= T-1 already reaches T-1 from every start.
-    u = _suffix_until(pa, qa) if b is None else _bounded_until0(pa, qa, min(b - a, n - 1))
+    # A span b - a >= T-1 reaches T-1 from every start, so u is then the untimed until, in
+    # O(T log T) without blocks: _bounded_until0 with c = T-1 runs that same doubling on its
+    # one block of samples, and adds only -inf (the padding) to it, so the bits are the same.
+    # (b >= T-1 alone makes the u(t+a) read below equal too, but the blocks may then pick
+    # the other of two tied zeros, 0.0 and -0.0.)
+    u = _suffix_until(pa, qa) if b is None or b - a >= n - 1 else _bounded_until0(pa, qa, b - a)
     if a == 0:
         return u
     guard = _future_reduce(pa, 0, a - 1, np.minimum, _INF)

@@ -13,7 +13,7 @@ from collections.abc import Callable
 import numpy as np
 import numpy.typing as npt
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -339,6 +339,79 @@ def test_batched_equals_per_trace(
     for binary in (K.until, K.since):
         rows = np.stack([binary(rp, rq, a, b) for rp, rq in zip(flat_p, flat_q, strict=True)])
         assert_exact(binary(p, q, a, b), rows.reshape(p.shape))
+
+
+def _until_by_blocks(p: FloatArray, q: FloatArray, a: int, b: int) -> FloatArray:
+    """``p until[a, b] q`` as the kernel computed every bounded window before a window
+    covering the trace took the untimed path: ``u = p until[0, min(b - a, T-1)] q`` by blocks,
+    then the ``p``-prefix ``[t, t+a)`` common to every ``t'``."""
+    n = p.shape[-1]
+    if a >= n:
+        return np.full_like(q, -INF)
+    u = K._bounded_until0(p, q, min(b - a, n - 1))
+    if a == 0:
+        return u
+    guard = K._future_reduce(p, 0, a - 1, np.minimum, INF)
+    out: FloatArray = np.minimum(guard, K._shift_left(u, a, -INF))
+    return out
+
+
+def _dual(until_like: Callable[..., FloatArray]) -> Callable[..., FloatArray]:
+    """``-f(-p, -q, a, b)``: release from until, trigger from since."""
+    return lambda p, q, a, b: -until_like(-p, -q, a, b)
+
+
+def _mirrored(until_like: Callable[..., FloatArray]) -> Callable[..., FloatArray]:
+    """``f`` on the time-reversed traces, reversed back: since from until."""
+    return lambda p, q, a, b: until_like(p[..., ::-1], q[..., ::-1], a, b)[..., ::-1]
+
+
+#: each binary kernel and `_until_by_blocks` made into it, as the kernels make it of until
+BY_BLOCKS = [
+    (K.until, _until_by_blocks),
+    (K.release, _dual(_until_by_blocks)),
+    (K.since, _mirrored(_until_by_blocks)),
+    (K.trigger, _dual(_mirrored(_until_by_blocks))),
+]
+
+#: few values, so that windows tie often, 0.0 with -0.0 among them
+TIES = st.sampled_from([-1.0, -0.0, 0.0, 1.0, INF, -INF])
+
+
+@st.composite
+def near_covering_windows(draw: st.DrawFn) -> tuple[FloatArray, FloatArray, int, int]:
+    """Two traces, often of tied values, and a window ``[a, b]`` with ``b - a`` around
+    ``T-1``, on both sides of it."""
+    batch = draw(st.sampled_from([(), (3,), (2, 2)]))
+    n = draw(st.integers(1, 20))
+    elements = TIES if draw(st.booleans()) else VALUES
+    p = draw(hnp.arrays(np.float64, (*batch, n), elements=elements))
+    q = draw(hnp.arrays(np.float64, (*batch, n), elements=elements))
+    a = draw(st.one_of(st.integers(0, min(n - 1, 3)), st.integers(0, n + 2)))
+    span = n - 1 + draw(st.sampled_from([-2, -1, -1, 0, 0, 1, 2, 25]))
+    return p, q, a, a + max(span, 0)
+
+
+@pytest.mark.parametrize(
+    ("kernel", "by_blocks"), BY_BLOCKS, ids=["until", "release", "since", "trigger"]
+)
+@settings(max_examples=100, deadline=None)
+@given(case=near_covering_windows())
+# b - a = T-2 still needs the blocks: the window [0, T-2] at t = 0 misses q[T-1]
+@example(case=(np.array([1.0, 1.0]), np.array([-1.0, 1.0]), 0, 0))
+# b >= T-1 with a > 0 reads u(t+a) over a window reaching T-1 too, but the blocks give -0.0
+# at t = 0 here and the untimed until 0.0
+@example(case=(np.array([1.0, -0.0, 0.0, -INF]), np.array([-1.0, 0.0, 0.0, 1.0]), 1, 3))
+def test_a_window_covering_the_trace_is_the_blocks_result_bit_for_bit(
+    kernel: Callable[..., FloatArray],
+    by_blocks: Callable[..., FloatArray],
+    case: tuple[FloatArray, FloatArray, int, int],
+) -> None:
+    """A window with ``b - a >= T-1`` takes the untimed until instead of the blocks; it must
+    give the same bits, the sign of a zero included."""
+    p, q, a, b = case
+    got, want = kernel(p, q, a, b), by_blocks(p, q, a, b)
+    assert got.shape == want.shape and got.tobytes() == want.tobytes()
 
 
 def test_until_broadcasts_its_operands() -> None:
