@@ -51,6 +51,7 @@ from stlc.passes.typecheck import (
     suggest,
     undefined_constant,
 )
+from stlc.syntax.parser import gc_paused
 
 UNKNOWN_TYPE = code("unknown-type", "a type name that is not real, bool, int, vecN or an enum")
 UNKNOWN_SYSTEM = code("unknown-system", "a name after `on` that is not a system")
@@ -114,24 +115,25 @@ def load(
     reader: Reader = read_file,
 ) -> Program:
     """Load and check ``path`` (with ``text`` instead of the file's content when given)."""
-    loader = Loader(reader)
-    root = loader.load(path, text)
-    checker = Checker(loader)
-    try:
-        return checker.program(root)
-    except RecursionError:  # the parser takes deeper text than the passes' recursion does
-        from stlc.syntax.parser import SYNTAX_ERROR
+    with gc_paused():  # the cyclic collector only slows this down (see gc_paused)
+        loader = Loader(reader)
+        root = loader.load(path, text)
+        checker = Checker(loader)
+        try:
+            return checker.program(root)
+        except RecursionError:  # the parser takes deeper text than the passes' recursion does
+            from stlc.syntax.parser import SYNTAX_ERROR
 
-        program = Program(root=root.path)
-        program.diagnostics = [
-            diagnostic(
-                SYNTAX_ERROR,
-                "the text nests too deeply to be checked",
-                checker.declaration,
-                help="split the formula into named specs or lets",
-            )
-        ]
-        return program
+            program = Program(root=root.path)
+            program.diagnostics = [
+                diagnostic(
+                    SYNTAX_ERROR,
+                    "the text nests too deeply to be checked",
+                    checker.declaration,
+                    help="split the formula into named specs or lets",
+                )
+            ]
+            return program
 
 
 def load_valid(path: str) -> Program:

@@ -7,12 +7,14 @@ declaration at a time so that every declaration's first syntax error is reported
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import re
 import sys
 import threading
 from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import lru_cache
 from importlib import resources
 from typing import Any
@@ -1246,6 +1248,24 @@ def _top_level_chunks(text: str) -> list[tuple[int, int]]:
     return [(bounds[k], bounds[k + 1]) for k in range(len(starts))]
 
 
+@contextmanager
+def gc_paused() -> Iterator[None]:
+    """Python's cyclic garbage collector off for the block (and on again after it, unless it
+    was off already). The front end allocates nodes by the million for a big file and keeps
+    them to the end, and every full collection walked them all again: parsing and checking a
+    file of 10,000 declarations spent 3-4 s of 11-13 s collecting, a share that grew with the
+    file. Reference counting still frees what is dropped; the cycles among it wait for the
+    first collection after the block. The switch is process-wide: a block ending in another
+    thread may turn collection on early, which costs time only."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
 def _parse_text(
     source: Source, base: int, end: int
 ) -> tuple[tuple[S.Decl, ...] | None, list[Diagnostic], list[Any]]:
@@ -1254,15 +1274,16 @@ def _parse_text(
     comments: list[Any] = []
     _COMMENTS.sink = comments
     _COMMENTS.text = source.text[base:end]
-    try:
-        tree = _lark().parse(_COMMENTS.text)
-    except UnexpectedInput as exc:
-        return None, [_convert_error(exc, source, base, end)], comments
-    finally:
-        _COMMENTS.sink = None
-        _COMMENTS.text = ""
-    builder = _Builder(source, base)
-    items = builder.r_start(tree, tree.children)
+    with gc_paused():
+        try:
+            tree = _lark().parse(_COMMENTS.text)
+        except UnexpectedInput as exc:
+            return None, [_convert_error(exc, source, base, end)], comments
+        finally:
+            _COMMENTS.sink = None
+            _COMMENTS.text = ""
+        builder = _Builder(source, base)
+        items = builder.r_start(tree, tree.children)
     return items, builder.diagnostics, comments
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import random
 
 from hypothesis import HealthCheck, example, given, settings
@@ -112,3 +113,25 @@ def test_checker_never_raises_on_printed_ir(e: S.Expr) -> None:
 def test_print_expr_parenthesises_by_precedence() -> None:
     e = S.Arith("*", S.Arith("+", S.Name("a"), S.Name("b")), S.Name("c"))
     assert print_expr(e) == "(a + b) * c"
+
+
+def test_the_front_end_leaves_the_garbage_collector_as_it_found_it() -> None:
+    """parse and load pause Python's cyclic collector (``gc_paused``) and turn it on again
+    after, whether the text parses, has a syntax error or nests too deeply to parse; when the
+    caller had it off, it stays off."""
+    texts = [
+        "param dt = 0.1 s\nsignal x: real\nspec s = always[0, 1 s] (x <= 1)\n",
+        "spec s = (\n",
+        "spec s = " + "(" * 8000 + "x > 0" + ")" * 8000 + "\n",
+    ]
+    try:
+        for was_on in (True, False):
+            (gc.enable if was_on else gc.disable)()
+            for text in texts:
+                module, diags = parse(text)
+                assert gc.isenabled() is was_on
+                assert (module is None) is (text != texts[0]), diags
+                load("/nonexistent/gc.stl", text=text)
+                assert gc.isenabled() is was_on
+    finally:
+        gc.enable()
