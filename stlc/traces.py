@@ -273,6 +273,7 @@ def read_csv(
     enums: Mapping[str, Sequence[str]] | None = None,
     *,
     snapshots: bool = False,
+    only_required: bool = False,
 ) -> Trace:
     """Read ``path`` and check it against the ``expected`` signals (name -> per-sample shape).
 
@@ -282,7 +283,10 @@ def read_csv(
     reads standard input. A column of an enum signal in ``enums`` (name -> its members) may
     hold a member's name as well as its index (``off`` for 0). ``snapshots``: the rows are
     independent samples (positive data), so the time column, which stlc's own positives.csv
-    writes, is not checked for order or uniform steps.
+    writes, is not checked for order or uniform steps. ``only_required``: the trace's signals
+    are those in ``required`` alone, and other columns are not checked for NaN (a spec that
+    reads none of them cannot depend on them). A vector column without all its components is
+    left out unless required (which reports the missing one).
     """
     try:
         if path == "-":
@@ -387,9 +391,16 @@ def read_csv(
     if data is None:  # read line by line, which finds and reports the first bad cell or row
         rows = (lines if plain is None else _lines(text))[1:]
         data, body = _read_rows(path, rows, header, text, enums, named, mapped)
+    # only the signals read are checked and kept: a column no chosen spec reads may hold
+    # anything numeric (falsify writes every state, and one the spec does not read may be NaN,
+    # as `sqrt` of a negative), or only some components of a vector
+    read = set(columns) if required is None or not only_required else set(required)
+    read = {n for n in read & set(columns) if _complete(columns[n], expected[n])}
+    kept = [0, *sorted(i for name in read for i in columns[name].values())]
     # a signal may be +-inf (a simulation that diverged: falsify writes such runs and monitor
     # must read them back); NaN is a missing value, and time must be finite
-    finite = ~np.isnan(data)
+    finite = np.ones(data.shape, dtype=bool)
+    finite[:, kept] = ~np.isnan(data[:, kept])
     finite[:, 0] &= np.isfinite(data[:, 0])
     if not finite.all():
         r, c = (int(v) for v in np.argwhere(~finite)[0])
@@ -432,6 +443,8 @@ def read_csv(
         )
     signals: dict[str, NDArray[np.float64]] = {}
     for name, comps in columns.items():
+        if name not in read:
+            continue
         shape = expected[name]
         if shape:
             signals[name] = np.ascontiguousarray(data[:, [comps[k] for k in range(shape[0])]])
@@ -439,6 +452,11 @@ def read_csv(
             signals[name] = np.ascontiguousarray(data[:, comps[-1]])
     index = {name: comps[-1] for name, comps in columns.items() if -1 in comps}
     return Trace(path, time, signals, float(dt if dt is not None else step), body, index)
+
+
+def _complete(comps: Mapping[int, int], shape: tuple[int, ...]) -> bool:
+    """Whether a signal's columns hold every component of its per-sample ``shape``."""
+    return all(k in comps for k in (range(shape[0]) if shape else (-1,)))
 
 
 def _lines(text: str) -> list[str]:

@@ -116,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
                 )
             )
     enums = {name: typ.members for name, typ in types.items() if isinstance(typ, T.EnumT)}
-    trace = read_csv(args.trace, expected, required, declared_dt, enums)
+    trace = read_csv(args.trace, expected, required, declared_dt, enums, only_required=True)
     check_values(trace, types)
     results = []
     robustness_signals = {}

@@ -873,6 +873,31 @@ def test_a_named_spec_is_lowered_at_the_period_of_the_spec_naming_it(
     assert lowered.value({"x": np.array([-1, -1, -1, -1, 5, -1.0])}) == 5.0
 
 
+def test_columns_no_chosen_spec_reads_are_not_read(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """falsify writes every state, and one the spec does not read may be NaN (`y' = sqrt(x)`
+    for x < 0): monitor refused its own counterexample with trace-nan. A vector column with
+    only some components, read by no chosen spec, was an internal error (KeyError)."""
+    spec, data = _spec_and_trace(
+        tmp_path,
+        "param dt = 1 s\nsignal x: real\nsignal y: real\nsignal p: vec2\n"
+        "spec a = always[0, 1 s] (x <= 2)\nspec b = always[0, 1 s] (p[0] <= 2)\n",
+        "time,x,y,p[0]\n0,1,nan,3\n1,1,nan,3\n",
+    )
+    assert main(["monitor", spec, "--trace", data, "--spec", "a", "--format", "json"]) == 0
+    (result,) = json.loads(capsys.readouterr().out)["results"]
+    assert result["robustness"] == 1.0
+    assert main(["monitor", spec, "--trace", data, "--spec", "b"]) == 2
+    assert "error[trace-missing-column]" in capsys.readouterr().err
+    (tmp_path / "t.csv").write_text("time,x,y,p[0],p[1]\n0,1,nan,3,0\n1,1,2,3,0\n")
+    assert main(["monitor", spec, "--trace", data]) == 1  # b is violated; no spec reads y
+    assert "error[trace-nan]" not in capsys.readouterr().err
+    (tmp_path / "t.csv").write_text("time,x,y,p[0],p[1]\n0,nan,0,3,0\n1,1,2,3,0\n")
+    assert main(["monitor", spec, "--trace", data, "--spec", "a"]) == 2  # a reads x
+    assert "error[trace-nan]" in capsys.readouterr().err
+
+
 def test_kron_is_the_kronecker_product_whatever_the_dimensions(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
