@@ -742,7 +742,8 @@ class _Builder:
 
     def finite(self, text: str, span: Span | None) -> float:
         """The value of a numeric literal; one too large for a double (``1e400``) would read
-        as infinity and silently unbound an interval, so it is ``bad-number`` (value 0)."""
+        as infinity and silently unbound an interval, so it is ``bad-number`` (value 0), and so
+        is a positive one too small for a double (``1e-400``), which would read as 0."""
         value = float(text)
         if math.isinf(value):
             self.error(
@@ -752,6 +753,14 @@ class _Builder:
                 help="numbers are 64-bit floats; an unbounded interval is written `inf`",
             )
             return 0.0
+        if value == 0.0 and re.search(r"[1-9]", re.split(r"[eE]", text)[0]):
+            self.error(  # 1e-400: a positive number that would silently read as 0
+                BAD_NUMBER,
+                f"`{text}` is too small: it is below the smallest number, about 4.9e-324, and"
+                " would read as 0",
+                span,
+                help="numbers are 64-bit floats; write 0 where zero is meant",
+            )
         return value
 
     def r_name(self, node: Any, ch: list[Any]) -> S.Expr:
