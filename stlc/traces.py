@@ -360,7 +360,13 @@ def read_csv(
                 help=f"`{name}` is written as {want}",
             )
         columns.setdefault(name, {})[comp] = i
-    for name in required if required is not None else expected:
+    # every signal required, and with only_required unset every signal with a column, must
+    # have all its components (a lone `p[1]` would be dropped silently, or fail later)
+    complete = [
+        *(required if required is not None else expected),
+        *([] if only_required else columns),
+    ]
+    for name in dict.fromkeys(complete):
         shape = expected[name]
         have = columns.get(name, {})
         needed = list(range(shape[0])) if shape else [-1]
@@ -371,7 +377,10 @@ def read_csv(
                 TRACE_MISSING_COLUMN,
                 f"{path}: no column `{col}` for signal `{name}`",
                 cell_span(path, 0, None, text),
-                help="the spec reads this signal; add the column to the trace",
+                help="the spec reads this signal; add the column to the trace"
+                if required is None or name in required
+                else f"a vector is written as all its components, `{name}[0]` ..."
+                f" `{name}[{shape[0] - 1}]`: add the missing ones, or drop the others",
             )
     if not (lines[1:] if plain is None else plain[1]):
         raise fail(
@@ -395,7 +404,7 @@ def read_csv(
     # anything numeric (falsify writes every state, and one the spec does not read may be NaN,
     # as `sqrt` of a negative), or only some components of a vector
     read = set(columns) if required is None or not only_required else set(required)
-    read = {n for n in read & set(columns) if _complete(columns[n], expected[n])}
+    read = {n for n in read & set(columns) if _complete(columns[n], expected[n])}  # see above
     kept = [0, *sorted(i for name in read for i in columns[name].values())]
     # a signal may be +-inf (a simulation that diverged: falsify writes such runs and monitor
     # must read them back); NaN is a missing value, and time must be finite

@@ -606,3 +606,18 @@ def test_a_data_file_with_a_time_column_need_not_be_evenly_sampled(tmp_path: Pat
     (tmp_path / "pos.csv").write_text("\n".join(rows) + "\n")
     got = load_positives(system, np.random.default_rng(0), path=str(tmp_path / "pos.csv"))
     np.testing.assert_array_equal(got["v2"][:, 1], np.arange(6) / 10)
+
+
+def test_a_data_file_with_a_time_column_and_a_lone_component_is_refused(tmp_path: Path) -> None:
+    """`time,...,v2[1]` without `v2[0]` was an internal error (KeyError), and for a moment a
+    silent loss of the column: it names the missing component now."""
+    from stlc.check.data import load_positives
+    from stlc.commands._common import load_checked
+
+    system = load_checked(str(ROOT / "specs" / "robots.stl"), "concise").systems["robots"]
+    rows = ["time,p1[0],p1[1],p2[0],p2[1],pT[0],pT[1],v2[1],vT[0],vT[1]", "0,0,0,1,1,2,2,0.5,0,0"]
+    (tmp_path / "pos.csv").write_text("\n".join(rows) + "\n")
+    with pytest.raises(StlcError) as err:
+        load_positives(system, np.random.default_rng(0), path=str(tmp_path / "pos.csv"))
+    (diag,) = err.value.diagnostics
+    assert "no column `v2[0]` for signal `v2`" in diag.message and "`v2[0]` ..." in str(diag.help)
