@@ -688,7 +688,9 @@ class Checker:
         seen = len(self.diagnostics)
         _, system, system_name, ok = self.spec_scope(decl, entry.path)
         formula, horizon_s = self.spec_formula(entry)
-        if not ok or formula is None or self._errors_since(seen):
+        # an error its lowering at another period reported first is not reported again
+        said = any(d.is_error for d in self._said.get(key, ()))
+        if not ok or formula is None or said or self._errors_since(seen):
             self.checked_specs[key] = None
             return None
         if system is not None and not self._same_system_refs(
