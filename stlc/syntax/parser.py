@@ -524,9 +524,18 @@ class _Builder:
 
     # expressions --------------------------------------------------------
     def r_binary_bool(self, node: Any, ch: list[Any]) -> S.Expr:
-        return S.BoolOp(
-            BOOL_OPS[str(ch[1])], self.expr(ch[0]), self.expr(ch[2]), span=self.span_of(node)
-        )
+        left, right = self.expr(ch[0]), self.expr(ch[2])
+        if str(ch[1]) == "=>" and isinstance(right, S.Number) and right.unit is None:
+            # `x => 0`: a number is never a formula, so `>=` was meant (it was two
+            # expected-formula errors, neither naming the arrow)
+            number = right.text if right.text is not None else f"{right.value:g}"
+            self.error(
+                SYNTAX_ERROR,
+                f"`=>` is `implies`, and `{number}` is no formula",
+                self.span_of(ch[1]),
+                help="a comparison is written with its `=` second: `>=`",
+            )
+        return S.BoolOp(BOOL_OPS[str(ch[1])], left, right, span=self.span_of(node))
 
     def r_binary_temporal(self, node: Any, ch: list[Any]) -> S.Expr:
         op = BINARY_TEMPORAL[str(ch[1])]

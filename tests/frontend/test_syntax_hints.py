@@ -60,8 +60,12 @@ def test_every_word_of_the_grammar_is_a_keyword() -> None:
     assert set(re.findall(r'"([a-z_]+)"', grammar)) <= KEYWORDS
 
 
-@pytest.mark.parametrize(("spec", "hint"), [("x =< 0", "write `<=`"), ("x = 0", "use `==`")])
+@pytest.mark.parametrize(
+    ("spec", "hint"),
+    [("x =< 0", "write `<=`"), ("x = 0", "use `==`"), ("x => 0", "a comparison is written")],
+)
 def test_a_comparison_written_backwards_gets_the_right_hint(spec: str, hint: str) -> None:
-    """`x =< 0` got "use `==` to compare", where `<=` was meant."""
+    """`x =< 0` got "use `==` to compare", where `<=` was meant; `x => 0` (an implication)
+    got two expected-formula errors, neither naming the arrow."""
     (diag,) = load("/nonexistent/s.stl", text=HEADER + f"spec a = {spec}\n").diagnostics
     assert diag.help is not None and diag.help.startswith(hint), diag.help
