@@ -13,9 +13,9 @@ inside predicates (``Pred(e)`` has robustness ``e`` and holds iff ``e >= 0``), `
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, TypeAlias
+from typing import Any, TypeAlias, TypeVar
 
 from stlc.diagnostics import Span
 
@@ -200,21 +200,41 @@ def subformulas(f: Formula) -> tuple[Formula, ...]:
             return ()
 
 
+R = TypeVar("R")
+
+
+def shared_walk(step: Callable[[Formula, Callable[[Formula], R]], R]) -> Callable[[Formula], R]:
+    """A recursive walk over a formula that visits each node once per call: ``step(f, rec)``
+    computes ``f``'s value from ``rec(child)``. A formula may share subformulas (a spec that
+    names another twice), and a plain recursion walks the unfolded tree: exponentially many
+    nodes in a chain of such specs (18 of them took 3 s to compile, 30 did not finish)."""
+
+    def walk(f: Formula) -> R:
+        memo: dict[int, tuple[Formula, R]] = {}  # each node kept, so that its id stays its
+
+        def rec(g: Formula) -> R:
+            hit = memo.get(id(g))
+            if hit is None:
+                hit = memo[id(g)] = (g, step(g, rec))
+            return hit[1]
+
+        return rec(f)
+
+    return walk
+
+
 def formula_signals(f: Formula) -> set[str]:
-    """Names of the signals a formula's predicates read (each shared node visited once)."""
-    out: set[str] = set()
-    seen: set[int] = set()
-    stack = [f]
-    while stack:
-        g = stack.pop()
-        if id(g) in seen:
-            continue
-        seen.add(id(g))  # the nodes stay alive in f while this runs
-        if isinstance(g, Pred):
-            out |= signals_of(g.expr)
-        else:
-            stack.extend(subformulas(g))
-    return out
+    """Names of the signals a formula's predicates read."""
+    return set(_formula_signals(f))
+
+
+def _signals_step(f: Formula, rec: Callable[[Formula], frozenset[str]]) -> frozenset[str]:
+    if isinstance(f, Pred):
+        return frozenset(signals_of(f.expr))
+    return frozenset().union(*(rec(g) for g in subformulas(f)))
+
+
+_formula_signals = shared_walk(_signals_step)
 
 
 def horizon(f: Formula) -> int | None:
@@ -223,16 +243,20 @@ def horizon(f: Formula) -> int | None:
     ``hor(always[a,b] f) = b + hor(f)``, ``hor(f until[a,b] g) = b + max(hor f, hor g)``,
     ``hor(next f) = 1 + hor(f)``; past operators add nothing; predicates have horizon 0.
     """
+    return _horizon(f)
+
+
+def _horizon_step(f: Formula, hor: Callable[[Formula], int | None]) -> int | None:
     match f:
         case Pred() | BoolConst():
             return 0
         case Not(arg=a):
-            return horizon(a)
+            return hor(a)
         case And(args=args) | Or(args=args):
-            values = [horizon(a) for a in args]
+            values = [hor(a) for a in args]
             return None if any(v is None for v in values) else max(values, default=0)  # type: ignore[type-var]
         case Unary(op=op, window=w, arg=a):
-            inner = horizon(a)
+            inner = hor(a)
             if inner is None:
                 return None
             if op in PAST_OPS:
@@ -241,7 +265,7 @@ def horizon(f: Formula) -> int | None:
                 return inner + 1
             return None if w.hi is None else w.hi + inner
         case Binary(op=op, window=w, left=left, right=right):
-            hl, hr = horizon(left), horizon(right)
+            hl, hr = hor(left), hor(right)
             if hl is None or hr is None:
                 return None
             if op in PAST_OPS:
@@ -250,28 +274,38 @@ def horizon(f: Formula) -> int | None:
     raise AssertionError(f)  # pragma: no cover
 
 
+_horizon = shared_walk(_horizon_step)
+
+
 def reach(f: Formula) -> int:
     """Least look-ahead in samples: how far past t the trace must go for every window that
     ``rho(f)(t)`` opens to hold a sample. It is :func:`horizon` with an unbounded window
     ``[a, inf)`` counted as ``[a, a]``: ``eventually[5 s, inf] p`` needs the trace to reach
     5 s, or its window is empty and its value the empty window's (-inf; +inf for always).
     When :func:`horizon` is finite, the two are equal."""
+    return _reach(f)
+
+
+def _reach_step(f: Formula, rec: Callable[[Formula], int]) -> int:
     match f:
         case Pred() | BoolConst():
             return 0
         case Not(arg=a):
-            return reach(a)
+            return rec(a)
         case And(args=args) | Or(args=args):
-            return max((reach(a) for a in args), default=0)
+            return max((rec(a) for a in args), default=0)
         case Unary(op=op, window=w, arg=a):
             if op in PAST_OPS:
-                return reach(a)
+                return rec(a)
             if op in ("next", "next_strong"):
-                return reach(a) + 1
-            return (w.lo if w.hi is None else w.hi) + reach(a)
+                return rec(a) + 1
+            return (w.lo if w.hi is None else w.hi) + rec(a)
         case Binary(op=op, window=w, left=left, right=right):
-            inner = max(reach(left), reach(right))
+            inner = max(rec(left), rec(right))
             if op in PAST_OPS:
                 return inner
             return (w.lo if w.hi is None else w.hi) + inner
     raise AssertionError(f)  # pragma: no cover
+
+
+_reach = shared_walk(_reach_step)

@@ -68,26 +68,22 @@ class Robustness:
     def __init__(self, formula: C.Formula, *, smooth: bool = False, temperature: float = 0.1):
         # structurally equal subformulas become one node, so the identity-keyed memo of an
         # evaluation computes each shared subformula once
-        self.formula = _intern(formula, {})
+        self.formula = _intern(formula)
         self.horizon = C.horizon(formula)
         self.reach = C.reach(formula)  # the least look-ahead (unbounded windows' starts)
         self.smooth = smooth
         # a bad temperature is refused here, not at the first evaluation
         self.temperature = K.check_temperature(temperature) if smooth else float(temperature)
-        self.signals = _signals(formula)
+        self.signals = _signals(self.formula)
         # every predicate of the formula in one generated numpy function (shared
         # subexpressions once); predicates are found again by node identity when evaluating
         from stlc.ir.codegen import compile_exprs
 
         keys: dict[C.Pred, str] = {}
         self._pred_key: dict[int, str] = {}
-        stack: list[C.Formula] = [self.formula]
-        while stack:
-            g = stack.pop()
-            if isinstance(g, C.Pred):
-                key = keys.setdefault(g, f"p{len(keys)}")
-                self._pred_key[id(g)] = key
-            stack.extend(C.subformulas(g))
+        for g in _predicates_of(self.formula):
+            key = keys.setdefault(g, f"p{len(keys)}")
+            self._pred_key[id(g)] = key
         self._preds = compile_exprs({k: p.expr for p, k in keys.items()}) if keys else None
 
     # ---------------------------------------------------------------- evaluation
@@ -354,22 +350,36 @@ class Robustness:
         raise AssertionError(f)  # pragma: no cover
 
 
-def _intern(f: C.Formula, table: dict[C.Formula, C.Formula]) -> C.Formula:
-    """``f`` rebuilt bottom-up so that equal subtrees are the same object."""
-    match f:
-        case C.Not(arg=a):
-            node: C.Formula = C.Not(_intern(a, table))
-        case C.And(args=args):
-            node = C.And(tuple(_intern(a, table) for a in args))
-        case C.Or(args=args):
-            node = C.Or(tuple(_intern(a, table) for a in args))
-        case C.Unary(op=op, window=w, arg=a):
-            node = C.Unary(op, w, _intern(a, table))
-        case C.Binary(op=op, window=w, left=left, right=right):
-            node = C.Binary(op, w, _intern(left, table), _intern(right, table))
-        case _:
-            node = f
-    return table.setdefault(node, node)
+def _intern(f: C.Formula) -> C.Formula:
+    """``f`` rebuilt bottom-up so that equal subtrees are the same object. A node is keyed by
+    its operator and the identities of its children, which are interned already (so equal
+    children are one object): each distinct node is hashed once, not with its whole subtree,
+    and a subformula the formula shares (a spec named twice) is rebuilt once."""
+    table: dict[tuple[object, ...], C.Formula] = {}
+
+    def step(g: C.Formula, rec: Callable[[C.Formula], C.Formula]) -> C.Formula:
+        match g:
+            case C.Not(arg=a):
+                kids: tuple[C.Formula, ...] = (rec(a),)
+                node: C.Formula = C.Not(kids[0])
+            case C.And(args=args):
+                kids = tuple(rec(a) for a in args)
+                node = C.And(kids)
+            case C.Or(args=args):
+                kids = tuple(rec(a) for a in args)
+                node = C.Or(kids)
+            case C.Unary(op=op, window=w, arg=a):
+                kids = (rec(a),)
+                node = C.Unary(op, w, kids[0])
+            case C.Binary(op=op, window=w, left=left, right=right):
+                kids = (rec(left), rec(right))
+                node = C.Binary(op, w, *kids)
+            case _:  # a predicate or a constant: a leaf, keyed by its value
+                return table.setdefault((g,), g)
+        key = (type(node), getattr(node, "op", None), getattr(node, "window", None))
+        return table.setdefault((*key, *map(id, kids)), node)
+
+    return C.shared_walk(step)(f)
 
 
 def _signals(f: C.Formula) -> tuple[tuple[str, tuple[int, ...]], ...]:
@@ -385,14 +395,25 @@ def _signals(f: C.Formula) -> tuple[tuple[str, tuple[int, ...]], ...]:
             case _:
                 pass
 
-    def walk(g: C.Formula) -> None:
-        if isinstance(g, C.Pred):
-            walk_expr(g.expr)
-        for s in C.subformulas(g):
-            walk(s)
-
-    walk(f)
+    for pred in _predicates_of(f):
+        walk_expr(pred.expr)
     return tuple(sorted(found.items()))
+
+
+def _predicates_of(f: C.Formula) -> list[C.Pred]:
+    """The predicate nodes of ``f``, each node visited once (shared ones too)."""
+    out: list[C.Pred] = []
+    seen: set[int] = set()
+    stack = [f]
+    while stack:
+        g = stack.pop()
+        if id(g) in seen:
+            continue
+        seen.add(id(g))  # the nodes stay alive in f while this runs
+        if isinstance(g, C.Pred):
+            out.append(g)
+        stack.extend(C.subformulas(g))
+    return out
 
 
 def _lead_shape(

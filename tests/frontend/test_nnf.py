@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -12,6 +13,7 @@ from hypothesis import strategies as st
 from stlc.ir import core as C
 from stlc.passes.check import load
 from stlc.passes.normalise import nnf
+from stlc.robustness.compile import Robustness
 
 PAIRS_FILE = Path(__file__).resolve().parent / "nnf_pairs.txt"
 HEADER = "param dt = 0.1 s\nsignal x: real\nsignal y: real\nsignal v: vec2\n"
@@ -96,3 +98,22 @@ def test_nnf_properties(f: C.Formula) -> None:
     assert nnf(C.Not(f)) == nnf(f, negate=True)
     assert nnf(C.Not(C.Not(f))) == g
     assert nnf(nnf(C.Not(f)), negate=True) == g
+
+
+def test_a_spec_named_twice_by_each_of_a_chain_is_walked_once_per_node() -> None:
+    """`spec s_{i+1} = always[0, 1] s_i and eventually[0, 1] s_i` shares s_i twice: walks over
+    the unfolded tree took 2^n steps (18 specs: 3 s to compile; 30 never finished, in the
+    horizon and the robustness program's interning). Every walk now visits each node once."""
+    lines = ["param dt = 1 s", "signal x: real", "spec s0 = x > 0"]
+    lines += [f"spec s{i + 1} = always[0, 1] s{i} and eventually[0, 1] s{i}" for i in range(40)]
+    program = load("/nonexistent/chain.stl", text="\n".join(lines) + "\n")
+    assert program.ok, program.diagnostics
+    top = program.specs["s40"]
+    assert top.horizon_samples == 40 and top.signals == ("x",)
+    rho = Robustness(top.formula)  # type: ignore[arg-type]
+    x = np.array([1.0, 2.0, 3.0] * 14)[:41]
+    assert rho({"x": x})[0] == 1.0  # the same value the unfolded tree has (x's least, 1)
+    steps = []
+    walk = C.shared_walk(lambda f, rec: steps.append(f) or [rec(g) for g in C.subformulas(f)])
+    walk(top.formula)  # type: ignore[arg-type]
+    assert len(steps) == len({id(f) for f in steps}) < 400
