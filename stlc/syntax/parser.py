@@ -637,13 +637,15 @@ class _Builder:
 
     #: what no token outside strings and comments holds (an interval is one token)
     _ODD = re.compile(r"[^\x20-\x7e\t\f\r\nµ∞]")
-    # the grammar's whitespace (a bracket ignores newlines), ASCII digits and names
+    #: the grammar's whitespace (a bracket ignores newlines)
+    _WS = r"[ \t\f\r\n]"
+    # ASCII digits and names, as the grammar's NUMBER and NAME
     _BOUND = re.compile(
-        r"^[ \t\f\r\n]*(?:(?P<inf>inf|∞)"
-        r"|(?P<num>-?[ \t\f\r\n]*([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?)[ \t\f\r\n]*"
+        rf"^{_WS}*(?:(?P<inf>inf|∞)"
+        rf"|(?P<num>-?{_WS}*([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?){_WS}*"
         r"(?P<unit>[A-Za-zµ_][A-Za-z0-9_]*)?"
-        r"|(?P<name>[A-Za-z_][A-Za-z0-9_]*)[ \t\f\r\n]*(?P<nunit>[A-Za-zµ_][A-Za-z0-9_]*)?)"
-        r"[ \t\f\r\n]*$"
+        rf"|(?P<name>[A-Za-z_][A-Za-z0-9_]*){_WS}*(?P<nunit>[A-Za-zµ_][A-Za-z0-9_]*)?)"
+        rf"{_WS}*$"
     )
 
     _COMMENT = re.compile(r"/\*|//|#")
@@ -661,14 +663,9 @@ class _Builder:
             return S.Number(0.0, span=self.source.span(at, at + 1))
         odd = self._ODD.search(text)
         if odd is not None:  # a non-breaking space or a digit of another script, as outside
-            at = offset + odd.start()
-            self.error(
-                UNEXPECTED_CHARACTER,
-                f"unexpected character `{repr(odd.group())[1:-1]}`",
-                self.source.span(at, at + 1),
-                help="this character has no meaning in stlc outside strings and comments",
-            )
-            return S.Number(0.0, span=self.source.span(at, at + 1))
+            where = self.source.span(offset + odd.start(), offset + odd.start() + 1)
+            self.diagnostics.append(_unexpected_character(odd.group(), where))
+            return S.Number(0.0, span=where)
         lead = len(text) - len(text.lstrip())
         span = self.source.span(offset + lead, offset + len(text.rstrip()))
         if not text.strip():
@@ -701,7 +698,7 @@ class _Builder:
             if unit is None:
                 return name
             return S.Arith("*", name, S.Number(1.0, unit, "1", span=span), span=span)
-        num = re.sub(r"[ \t\f\r\n]+", "", m.group("num"))
+        num = re.sub(self._WS, "", m.group("num"))
         return S.Number(self.finite(num, span), unit, num, span=span)
 
     def r_compare(self, node: Any, ch: list[Any]) -> S.Expr:
@@ -849,13 +846,7 @@ def _convert_error(exc: Exception, source: Source, base: int, end: int) -> Diagn
                 span,
                 help="write the next-state equation as `x' = ...` with no space before `'`",
             )
-        shown = repr(ch)[1:-1] if ch else "end of input"
-        return diagnostic(
-            UNEXPECTED_CHARACTER,
-            f"unexpected character `{shown}`",
-            span,
-            help="this character has no meaning in stlc outside strings and comments",
-        )
+        return _unexpected_character(ch, span)
     where = "at the end of the file" if end >= len(source.text) else "before the next declaration"
     if isinstance(exc, UnexpectedEOF):
         stop = base + len(source.text[base:end].rstrip())
@@ -1048,6 +1039,17 @@ def _unclosed_interval(text: str, base: int, start: int) -> int | None:
         if not any(ch in inside for ch in "[]()") and ("," in upto or ":" in upto):
             found = m.end() - 1
     return found
+
+
+def _unexpected_character(ch: str, span: Span | None) -> Diagnostic:
+    """``unexpected-character`` for ``ch`` (empty at the end of the input)."""
+    shown = repr(ch)[1:-1] if ch else "end of input"
+    return diagnostic(
+        UNEXPECTED_CHARACTER,
+        f"unexpected character `{shown}`",
+        span,
+        help="this character has no meaning in stlc outside strings and comments",
+    )
 
 
 def _closing_hint(source: Source, start: int, stop: int) -> str | None:
