@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.diagnostics import Span, fail
+from stlc.diagnostics import Severity, Span, diagnostic, fail
 from stlc.diagnostics import StlcError as StlcErrorType
 from stlc.ir import core as C
 from stlc.ir import types as T
@@ -81,8 +81,6 @@ class SimulationStats:
 def no_dynamics(sysm: CheckedSystem) -> StlcErrorType:
     """``missing-dynamics`` as an error, at the system's name: compiling warns of it, and a
     command that simulates stops there, as there is nothing to simulate."""
-    from stlc.diagnostics import Severity, diagnostic
-
     return StlcErrorType(
         diagnostic(
             "missing-dynamics",
@@ -119,10 +117,16 @@ def saturator(spec: SetSpec | None) -> Callable[[Array], Array]:
         return ball
     lo = np.asarray(spec.lo, dtype=np.float64)
     hi = np.asarray(spec.hi, dtype=np.float64)
-    if lo.shape[0] == 1:
+    if _one_interval(spec):
         lo1, hi1 = float(lo[0]), float(hi[0])
         return lambda value: np.minimum(np.maximum(value, lo1), hi1)
     return lambda value: np.minimum(np.maximum(value, lo), hi)
+
+
+def _one_interval(spec: SetSpec) -> bool:
+    """Whether a box has one interval for every component: it is clipped against numbers,
+    which numpy broadcasts faster than bound arrays (the same values)."""
+    return len(set(spec.lo)) == 1 and len(set(spec.hi)) == 1
 
 
 def saturate(value: Array, spec: SetSpec | None) -> Array:
@@ -148,8 +152,7 @@ def _sat_code(em: K.LocalEmitter, var: str, spec: SetSpec | None, shape: tuple[i
         ss = " + ".join(f"{d}[..., {i}] * {d}[..., {i}]" for i in range(shape[0]))
         out = f"{d} * ({r!r} / _np.sqrt(_np.maximum({ss}, {r * r!r})))[..., None]"
         return out if zero else f"({out} + {c})"
-    if not shape or (len(set(spec.lo)) == 1 and len(set(spec.hi)) == 1):
-        # one interval for every component: numbers broadcast faster than bound arrays
+    if not shape or _one_interval(spec):
         return f"_np.minimum(_np.maximum({var}, {float(spec.lo[0])!r}), {float(spec.hi[0])!r})"
     em.consts.append(np.asarray(spec.lo, dtype=np.float64))
     em.consts.append(np.asarray(spec.hi, dtype=np.float64))
