@@ -10,7 +10,8 @@ grammar would not need it.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 from stlc.ir import surface as S
@@ -275,6 +276,16 @@ class _Out:
     #: the source offset of each line's start (made when first needed)
     line_starts: list[int] = field(default_factory=list)
 
+    @contextmanager
+    def inside(self, span: object) -> Iterator[None]:
+        """Within the block of ``span``: comments after its closing brace stay after it."""
+        end = getattr(span, "end", None)
+        self.closing.append(end - 1 if isinstance(end, int) else 1 << 62)
+        try:
+            yield
+        finally:
+            self.closing.pop()
+
     def leading(self, start: int | None, indent: str) -> None:
         """Emit own-line comments before offset ``start`` (all remaining when None)."""
         while self.comments and (start is None or self.comments[0].span.start < start):
@@ -500,16 +511,12 @@ def _emit(out: _Out, item: object, indent: str) -> None:
         case S.Init(constraints=constraints, span=span):
             header = f"{indent}init {{"
             _header(out, span, header, indent, constraints[0] if constraints else None)
-            # a comment after the block's `}` stays after it, as for every other block
-            out.closing.append(span.end - 1 if span is not None else 1 << 62)
-            try:
+            with out.inside(span):
                 for c in constraints:
                     text = print_expr(c)
                     if text.startswith("+"):  # a line starting with `+` continues the one before
                         text = f"({text})"
                     out.statement(c.span, [inner + text], inner)
-            finally:
-                out.closing.pop()
             _close(out, span, indent)
         case S.Check(name=name, system=system, assuming=assuming, items=items):
             head = f"{indent}check {name} on {system}"
@@ -573,16 +580,11 @@ def _block(
     indent: str,
     after: int | None = None,
 ) -> None:
-    from stlc.diagnostics import Span
-
     span = getattr(node, "span", None)
     _header(out, span, header, indent, items[0] if items else None, after)
-    out.closing.append(span.end - 1 if isinstance(span, Span) else 1 << 62)
-    try:
+    with out.inside(span):
         for child in items:
             _emit(out, child, indent + INDENT)
-    finally:
-        out.closing.pop()
     _close(out, span, indent)
 
 
