@@ -107,7 +107,7 @@ class AssumptionProjector:
         # each disjunct's predicates as columns of the stacked predicate values
         ends = np.cumsum([0, *(len(g) for g in groups)])
         self.groups = [list(range(a, z)) for a, z in pairwise(ends)]
-        defs = {let.name: let.expr for let in system.lets if let.expr is not None}
+        defs = C.inline_lets(system.lets)  # a let of lets too, down to states and inputs
         exprs = {f"p{i}": inline(p.expr, defs) for i, p in enumerate(preds)}
         used = set().union(*(C.signals_of(e) for e in exprs.values())) if exprs else set()
         inputs = [i for i in system.inputs if i.name in used]

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from stlc.diagnostics import code, fail
 from stlc.ir import types as T
 from stlc.ir.codegen import compile_exprs
-from stlc.ir.core import inline
+from stlc.ir.core import inline, inline_lets
 from stlc.ir.program import BoundConfig, CheckedSystem
 
 Array = NDArray[np.float64]
@@ -46,8 +46,9 @@ class FeatureMap:
         self.input_shape = T.shape(info.type)
         self.input_dim = T.dim(info.type)
         self.dim = bound.feature_dim
-        # lets are inlined, so features read only states, inputs and control outputs
-        defs = {let.name: let.expr for let in system.lets if let.expr is not None}
+        # lets are inlined (a let of lets too), so features read only states, inputs and
+        # control outputs
+        defs = inline_lets(system.lets)
         exprs = {"phi": inline(bound.features, defs)}
         if bound.split is not None:
             exprs["g"] = inline(bound.split, defs)

@@ -327,3 +327,31 @@ def test_an_assumption_that_admits_no_input_is_warned_about(
     assert ("warning[assumption-empty]" in err) == warned, err
     if warned:
         assert "leaves assumption `calm` at t = 0 s" in err
+
+
+def test_an_assumption_and_features_may_read_a_let_of_lets(
+    toy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The assumption's projector and the bound's features inlined each let once, so a let
+    reading another let (`push2 = 3 * push`, `push = d / 3`) left `push` unread: the features
+    were features-bad-signal and the assumption constrained no input."""
+    toy = toy_dir / "toy.stl"
+    toy.write_text(
+        toy.read_text().replace(
+            "  let u = -k * x\n",
+            "  let u = -k * x\n  let push = d / 3\n  let push2 = 3 * push\n",
+            1,
+        )
+    )
+    body = "assume pushes on safe_toy = always (push2 <= 1 and push2 >= -1)\n"
+    code, report, _ = _run(
+        toy_dir, body + "check stay on safe_toy assuming pushes " + FALSIFIER, capsys
+    )
+    assert report is not None and (code, report["verdict"]) == (0, "verified"), report
+    assert 0.45 <= report["iterations"][0]["robustness"] <= 0.55  # as under |d| <= 1
+    bound = (
+        "check stay on safe_toy {\n  bound d {\n    features [1, x, push2, x * push2]\n  }\n"
+        "  falsifier cross_entropy(budget = 200, control_points = 4)\n  iterations 2\n}\n"
+    )
+    code, report, _ = _run(toy_dir, bound, capsys)
+    assert report is not None and "verdict" in report, report
