@@ -1125,14 +1125,6 @@ class Checker:
             decl.config, self.system_scope(system, self.file_scope(root.path))
         )
 
-    @staticmethod
-    def _bound_reads(
-        system: CheckedSystem, features: C.CExpr, split: C.CExpr | None
-    ) -> tuple[set[str], set[str]]:
-        """What the features and the split read: states, inputs and control outputs."""
-        lets = C.inline_lets(system.lets)
-        return _reads(features, lets), set() if split is None else _reads(split, lets)
-
     def bound(self, item: S.Bound, system: CheckedSystem, scope: Scope) -> BoundConfig | None:
         inp = next((i for i in system.inputs if i.name == item.input), None)
         if inp is None:
@@ -1291,8 +1283,10 @@ class Checker:
                 help="give one of them: a fixed split, or a scanned and tuned one",
             )
             return None
-        reads = self._bound_reads(system, features.expr, split)
-        if item.input not in reads[0]:
+        # what the features and the split read: states, inputs and control outputs
+        lets = C.inline_lets(system.lets)
+        split_reads = set() if split is None else _reads(split, lets)
+        if item.input not in _reads(features.expr, lets):
             self.error(
                 BAD_OPTION_VALUE,
                 f"the features do not read `{item.input}`, so no bound of theirs constrains it",
@@ -1300,7 +1294,7 @@ class Checker:
                 help=f"let `{item.input}` enter linearly, e.g. `features [1, x, {item.input}]`",
             )
             return None
-        if split is not None and item.input in reads[1]:
+        if item.input in split_reads:
             self.error(
                 BAD_OPTION_VALUE,
                 f"the region split reads `{item.input}`, so the bound would not be a polytope"
@@ -1309,7 +1303,7 @@ class Checker:
                 help="split on the state, e.g. `regions 2 split p2.x / 5`",
             )
             return None
-        if split is not None and regions == 2 and not reads[1]:
+        if split is not None and regions == 2 and not split_reads:
             self.error(
                 BAD_OPTION_VALUE,
                 "the region split reads no signal: it is the same for every sample, so two regions"
