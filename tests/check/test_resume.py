@@ -23,6 +23,20 @@ def _full(spec: str, out: Path, capsys: pytest.CaptureFixture[str], *extra: str)
     return report
 
 
+def _refused_resume(
+    spec: str, out: Path, capsys: pytest.CaptureFixture[str], *extra: str
+) -> dict[str, Any]:
+    """The first diagnostic of `stlc check SPEC --resume EXTRA`, which must be refused."""
+    code, report = run_cli(
+        ["check", str(HERE / spec), "--out", str(out), "--format", "json", "--resume", *extra],
+        capsys,
+    )
+    assert code == 2 and report is not None
+    diag: dict[str, Any] = report["diagnostics"][0]
+    assert diag["code"] == "bad-checkpoint", diag
+    return diag
+
+
 @pytest.mark.parametrize("spec", ["safe.stl", "unsafe.stl"])
 def test_resume_after_iteration_limit(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], spec: str
@@ -72,22 +86,7 @@ def test_checkpoint_of_another_seed_is_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     _full("safe.stl", tmp_path, capsys, "--iterations", "1")
-    code, report = run_cli(
-        [
-            "check",
-            str(HERE / "safe.stl"),
-            "--out",
-            str(tmp_path),
-            "--format",
-            "json",
-            "--resume",
-            "--seed",
-            "5",
-        ],
-        capsys,
-    )
-    assert code == 2 and report is not None
-    assert report["diagnostics"][0]["code"] == "bad-checkpoint"
+    _refused_resume("safe.stl", tmp_path, capsys, "--seed", "5")
 
 
 def test_resume_without_a_checkpoint_says_it_starts_afresh(
@@ -197,12 +196,10 @@ def test_resuming_with_fewer_iterations_than_were_run_is_refused(
     """A checkpoint of 2 inconclusive iterations resumed with --iterations 1 reported both:
     not what an uninterrupted run of 1 iteration ends with (a helper's audit)."""
     argv = ["check", str(HERE / "unsafe.stl"), "--out", str(tmp_path), "--format", "json"]
-    code, report = run_cli([*argv, "--iterations", "2"], capsys)
+    _, report = run_cli([*argv, "--iterations", "2"], capsys)
     assert report is not None and len(report["iterations"]) == 2, report
-    code, report = run_cli([*argv, "--iterations", "1", "--resume"], capsys)
-    assert code == 2 and report is not None
-    assert report["diagnostics"][0]["code"] == "bad-checkpoint"
-    assert "holds 2 iterations" in report["diagnostics"][0]["message"]
+    diag = _refused_resume("unsafe.stl", tmp_path, capsys, "--iterations", "1")
+    assert "holds 2 iterations" in diag["message"]
 
 
 def test_a_checkpoint_of_another_stlc_version_is_refused(
@@ -214,12 +211,7 @@ def test_a_checkpoint_of_another_stlc_version_is_refused(
 
     _full("safe.stl", tmp_path, capsys, "--iterations", "1")
     monkeypatch.setattr(stlc, "__version__", stlc.__version__ + ".other")
-    code, report = run_cli(
-        ["check", str(HERE / "safe.stl"), "--out", str(tmp_path), "--format", "json", "--resume"],
-        capsys,
-    )
-    assert code == 2 and report is not None
-    assert report["diagnostics"][0]["code"] == "bad-checkpoint"
+    _refused_resume("safe.stl", tmp_path, capsys)
 
 
 def test_a_folder_where_the_checkpoint_goes_is_refused_before_the_run(
